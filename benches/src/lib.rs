@@ -1,0 +1,1 @@
+//! Criterion benchmarks live in `benches/`; see README.md there.

@@ -1,0 +1,3 @@
+//! Measures over particle states.
+
+pub mod chamfer;

@@ -1,0 +1,134 @@
+//! `deformgen bench ...`.
+
+use clap::{Args, Subcommand, ValueEnum};
+use std::path::Path;
+
+use crate::bench::physics;
+use crate::sim::integrator::IntegratorKind;
+use crate::sim::object::ObjectSpec;
+use crate::sim::simulator::SimulatorConfig;
+
+/// What to benchmark.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Simulated frames per second of the push scene, per object, integrator and thread count.
+    Physics(PhysicsArgs),
+}
+
+/// The bundled objects.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ObjectName {
+    /// The routing rope (~2k particles).
+    Rope,
+    /// The stuffed toy (~4k particles).
+    Toy,
+    /// The cloth (4761 particles, ~70k springs, self-collision).
+    Cloth,
+}
+
+impl ObjectName {
+    fn file(self) -> &'static str {
+        match self {
+            ObjectName::Rope => "rope.toml",
+            ObjectName::Toy => "toy.toml",
+            ObjectName::Cloth => "cloth.toml",
+        }
+    }
+}
+
+/// Options of `bench physics`.
+#[derive(Debug, Args)]
+pub struct PhysicsArgs {
+    /// Object to simulate; all three when absent.
+    #[arg(long = "task")]
+    task: Option<ObjectName>,
+    /// Integrator; both when absent.
+    #[arg(long)]
+    integrator: Option<IntegratorKind>,
+    /// Worker threads; 1 and 2 when absent.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Timed frames (default: 5 for phystwin, 60 for xpbd).
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Untimed frames first.
+    #[arg(long, default_value_t = 2)]
+    warmup: usize,
+    /// Sub-steps per frame (default: the integrator's).
+    #[arg(long)]
+    substeps: Option<usize>,
+    /// Print one JSON object per run instead of a table row.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs a benchmark command.
+pub fn run(assets: &Path, command: BenchCommand) -> Result<(), String> {
+    match command {
+        BenchCommand::Physics(args) => physics_bench(assets, &args),
+    }
+}
+
+fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
+    let objects = args.task.map_or(
+        vec![ObjectName::Rope, ObjectName::Toy, ObjectName::Cloth],
+        |t| vec![t],
+    );
+    let integrators = args
+        .integrator
+        .map_or(vec![IntegratorKind::Xpbd, IntegratorKind::Phystwin], |i| {
+            vec![i]
+        });
+    let threads = args.threads.map_or(vec![1, 2], |t| vec![t]);
+    if !args.json {
+        println!(
+            "{:<6} {:<9} {:>7} {:>9} {:>8} {:>8} {:>10} {:>12}",
+            "task",
+            "integr.",
+            "threads",
+            "particles",
+            "springs",
+            "substeps",
+            "frames/s",
+            "ns/spring/ss"
+        );
+    }
+    for object in objects {
+        let spec = ObjectSpec::from_file(&assets.join("objects").join(object.file()))
+            .map_err(|e| e.to_string())?;
+        for &integrator in &integrators {
+            for &t in &threads {
+                let config = SimulatorConfig {
+                    integrator,
+                    substeps: args.substeps,
+                    threads: t,
+                };
+                let frames = args.frames.unwrap_or(match integrator {
+                    IntegratorKind::Phystwin => 5,
+                    IntegratorKind::Xpbd => 60,
+                });
+                let result =
+                    physics::run(&spec, config, args.warmup, frames).map_err(|e| e.to_string())?;
+                if args.json {
+                    println!(
+                        "{}",
+                        serde_json::to_string(&result).map_err(|e| e.to_string())?
+                    );
+                } else {
+                    println!(
+                        "{:<6} {:<9} {:>7} {:>9} {:>8} {:>8} {:>10.1} {:>12.2}",
+                        result.task,
+                        result.integrator.name(),
+                        result.threads,
+                        result.particles,
+                        result.springs,
+                        result.substeps,
+                        result.frames_per_s,
+                        result.ns_per_spring_substep
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}

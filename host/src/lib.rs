@@ -1,0 +1,7 @@
+//! deformgen: from one demonstration of a deformable-object task, many
+//! physically valid demonstrations, simulated on a CPU.
+
+pub mod analysis;
+pub mod bench;
+pub mod cli;
+pub mod sim;

@@ -1,0 +1,5 @@
+//! The `deformgen` command.
+
+fn main() -> std::process::ExitCode {
+    deformgen::cli::main()
+}

@@ -1,0 +1,79 @@
+//! The integrator interface: one frame of the deformable body against the
+//! rigid world. Each method is one file: [`super::phystwin`], [`super::xpbd`].
+
+use serde::{Deserialize, Serialize};
+
+use super::body::{Body, ParticleState};
+use super::rigid_world::FrameMotion;
+
+/// The integrators, by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorKind {
+    /// PhysTwin's semi-implicit Euler at dt = 1/30/667 s: the fidelity reference.
+    Phystwin,
+    /// Extended position-based dynamics with small steps: the fast default.
+    Xpbd,
+}
+
+impl IntegratorKind {
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Phystwin => "phystwin",
+            IntegratorKind::Xpbd => "xpbd",
+        }
+    }
+
+    /// Sub-steps per frame unless told otherwise.
+    pub fn default_substeps(self) -> usize {
+        match self {
+            IntegratorKind::Phystwin => 667,
+            IntegratorKind::Xpbd => 32,
+        }
+    }
+}
+
+impl std::fmt::Display for IntegratorKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What a frame measured.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameReport {
+    /// Per collider (in the order added), the mean normal contact force the
+    /// particles exerted on it over the frame (N, particle masses in kg).
+    pub contact_force: Vec<f32>,
+}
+
+/// One frame of time integration. Implementations own only scratch memory;
+/// everything they change is passed in.
+pub trait Integrator: Send {
+    /// Which integrator this is.
+    fn kind(&self) -> IntegratorKind;
+    /// Sub-steps per frame.
+    fn substeps(&self) -> usize;
+    /// Advances `state` by one frame of `frame.frame_dt` seconds.
+    fn step_frame(
+        &mut self,
+        body: &Body,
+        state: &mut ParticleState,
+        frame: &FrameMotion,
+    ) -> FrameReport;
+}
+
+/// Per-collider mean forces from per-particle normal impulses (`rows[i * colliders + k]`),
+/// summed in particle order.
+pub fn contact_forces(rows: &[f32], colliders: usize, frame_dt: f32) -> Vec<f32> {
+    let mut sums = vec![0.0f64; colliders];
+    for row in rows.chunks_exact(colliders.max(1)) {
+        for (s, r) in sums.iter_mut().zip(row) {
+            *s += *r as f64;
+        }
+    }
+    sums.into_iter()
+        .map(|s| (s / frame_dt as f64) as f32)
+        .collect()
+}

@@ -1,0 +1,17 @@
+//! The deformable-body simulator: particles and springs (PhysTwin's model),
+//! two integrators behind one trait, and the rigid world in rapier3d.
+
+pub mod body;
+pub mod contact;
+pub mod integrator;
+pub mod material;
+pub mod object;
+pub mod parallel;
+pub mod phystwin;
+pub mod rigid_world;
+pub mod self_collision;
+pub mod shape;
+pub mod simulator;
+pub mod spatial_sort;
+pub mod springs;
+pub mod xpbd;

@@ -1,0 +1,79 @@
+//! Data-parallel loops over particles and springs whose results do not depend
+//! on the number of threads: every index is computed by the same code from
+//! the same inputs, and nothing is summed across indices.
+
+use rayon::prelude::*;
+use std::marker::PhantomData;
+use std::ops::Range;
+
+/// Loops shorter than this run on the calling thread.
+const MIN_PARALLEL_LEN: usize = 2048;
+/// Smallest piece of a loop handed to one thread.
+const MIN_PIECE: usize = 512;
+
+/// Calls `f` on pieces of `0..n` that together cover it once, in parallel on
+/// the current rayon pool when the loop is long enough to pay for it. The
+/// caller loops over each piece, so the loop body inlines.
+#[inline]
+pub fn for_each_range(n: usize, f: impl Fn(Range<usize>) + Sync + Send) {
+    if n < MIN_PARALLEL_LEN || rayon::current_num_threads() == 1 {
+        f(0..n);
+    } else {
+        (0..n.div_ceil(MIN_PIECE))
+            .into_par_iter()
+            .for_each(|piece| {
+                f(piece * MIN_PIECE..((piece + 1) * MIN_PIECE).min(n));
+            });
+    }
+}
+
+/// A mutable slice that parallel tasks write at distinct indices.
+pub struct Disjoint<'a, T> {
+    ptr: *mut T,
+    len: usize,
+    _borrow: PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: `Disjoint` only hands out `&mut T` through the unsafe `get`, whose
+// contract forbids two live references to one element.
+unsafe impl<T: Send> Send for Disjoint<'_, T> {}
+unsafe impl<T: Send> Sync for Disjoint<'_, T> {}
+
+impl<'a, T> Disjoint<'a, T> {
+    /// Borrows `slice` for disjoint writes.
+    pub fn new(slice: &'a mut [T]) -> Self {
+        Self {
+            ptr: slice.as_mut_ptr(),
+            len: slice.len(),
+            _borrow: PhantomData,
+        }
+    }
+
+    /// The element at `i`.
+    ///
+    /// # Safety
+    /// No other reference to element `i` may be alive while the result is.
+    #[allow(clippy::mut_from_ref)]
+    #[inline]
+    pub unsafe fn get(&self, i: usize) -> &mut T {
+        assert!(i < self.len, "index {i} out of bounds {}", self.len);
+        // SAFETY: in bounds, and the caller guarantees exclusive access to `i`.
+        unsafe { &mut *self.ptr.add(i) }
+    }
+
+    /// Elements `i * width .. (i + 1) * width`, as one row.
+    ///
+    /// # Safety
+    /// No other reference into that row may be alive while the result is.
+    #[allow(clippy::mut_from_ref)]
+    #[inline]
+    pub unsafe fn row(&self, i: usize, width: usize) -> &mut [T] {
+        assert!(
+            (i + 1) * width <= self.len,
+            "row {i} of width {width} out of bounds {}",
+            self.len
+        );
+        // SAFETY: in bounds, and the caller guarantees exclusive access to the row.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(i * width), width) }
+    }
+}

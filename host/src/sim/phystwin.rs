@@ -1,0 +1,219 @@
+//! PhysTwin's spring-mass model, integrated as its simulator does: explicit
+//! spring and dashpot forces, semi-implicit Euler with drag, velocity impulses
+//! for self-collision, collider and table contact, 667 sub-steps per frame.
+//! This is the fidelity reference; see `shared/reference/physics.md`.
+
+use glam::Vec3;
+use rapier3d::math::Pose;
+
+use super::body::{Body, ParticleState};
+use super::contact::{APPROACH_EPS, impact_response};
+use super::integrator::{FrameReport, Integrator, IntegratorKind, contact_forces};
+use super::material::GRAVITY;
+use super::parallel::{Disjoint, for_each_range};
+use super::rigid_world::FrameMotion;
+use super::self_collision::{Candidates, collision_velocity};
+use super::springs::Incidence;
+
+/// The semi-implicit Euler integrator of PhysTwin.
+pub struct PhysTwin {
+    substeps: usize,
+    spring_force: Vec<Vec3>,
+    v_before: Vec<Vec3>,
+    impulse: Vec<f32>,
+}
+
+impl PhysTwin {
+    /// An integrator taking `substeps` sub-steps per frame.
+    pub fn new(substeps: usize) -> Self {
+        Self {
+            substeps: substeps.max(1),
+            spring_force: Vec::new(),
+            v_before: Vec::new(),
+            impulse: Vec::new(),
+        }
+    }
+}
+
+/// Force on the first particle of every spring: elastic (strain times Y)
+/// plus dashpot along the spring.
+fn spring_forces(body: &Body, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
+    let springs = body.springs();
+    let (a, b, rest, stiffness) = (
+        &springs.a,
+        &springs.b,
+        &springs.rest_length,
+        body.stiffness(),
+    );
+    let dashpot = body.material().dashpot;
+    let out = Disjoint::new(out);
+    for_each_range(springs.len(), |range| {
+        for s in range {
+            let (i, j) = (a[s] as usize, b[s] as usize);
+            let d = x[j] - x[i];
+            let len = d.length();
+            let n = d / len.max(1e-6);
+            let magnitude = stiffness[s] * (len / rest[s] - 1.0) + dashpot * (v[j] - v[i]).dot(n);
+            // SAFETY: each spring index is visited once.
+            unsafe { *out.get(s) = magnitude * n };
+        }
+    });
+}
+
+/// Sum of the spring forces on particle `i`.
+#[inline]
+fn gathered_force(incidence: &Incidence, spring_force: &[Vec3], i: usize) -> Vec3 {
+    incidence.of(i).iter().fold(Vec3::ZERO, |f, &e| {
+        let s = (e & !Incidence::SECOND_END) as usize;
+        if e & Incidence::SECOND_END == 0 {
+            f + spring_force[s]
+        } else {
+            f - spring_force[s]
+        }
+    })
+}
+
+/// Contact of one particle with the colliders it is near, on its predicted
+/// position, then the table with time of impact; returns the new position.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn contacts_and_advance(
+    frame: &FrameMotion,
+    poses: &[Pose],
+    mass: f32,
+    mut x: Vec3,
+    v: &mut Vec3,
+    near: u32,
+    impulse_row: &mut [f32],
+    ground: (f32, f32, f32),
+    dt: f32,
+) -> Vec3 {
+    let mut mask = near;
+    while mask != 0 {
+        let k = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        let material = frame.collider(k).material;
+        let Some(c) = frame.contact(k, &poses[k], x + *v * dt) else {
+            continue;
+        };
+        if c.distance >= material.margin {
+            continue;
+        }
+        let v_rel = *v - c.velocity;
+        let new_rel = impact_response(v_rel, c.normal, material.elasticity, material.friction);
+        impulse_row[k] += mass * (new_rel - v_rel).dot(c.normal);
+        *v = c.velocity + new_rel;
+        if c.distance < 0.0 {
+            x += c.normal * -c.distance;
+        }
+    }
+    let (height, elasticity, friction) = ground;
+    let z = x.z - height;
+    if z + v.z * dt < 0.0 && v.z < -APPROACH_EPS {
+        let after = impact_response(*v, Vec3::Z, elasticity, friction);
+        let toi = (-z / v.z).clamp(0.0, dt);
+        let moved = x + *v * toi + after * (dt - toi);
+        *v = after;
+        moved
+    } else {
+        x + *v * dt
+    }
+}
+
+impl Integrator for PhysTwin {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::Phystwin
+    }
+
+    fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    fn step_frame(
+        &mut self,
+        body: &Body,
+        state: &mut ParticleState,
+        frame: &FrameMotion,
+    ) -> FrameReport {
+        let n = body.len();
+        let colliders = frame.len();
+        let dt = frame.frame_dt / self.substeps as f32;
+        let material = body.material();
+        let decay = (-dt * material.drag).exp();
+        let gravity = Vec3::from(GRAVITY);
+        let ground = (
+            frame.ground_height,
+            material.ground_elasticity,
+            material.ground_friction,
+        );
+        self.spring_force.resize(body.springs().len(), Vec3::ZERO);
+        self.v_before.resize(n, Vec3::ZERO);
+        self.impulse.clear();
+        self.impulse.resize(n * colliders, 0.0);
+        let candidates = material
+            .self_collision
+            .then(|| Candidates::build(body, &state.x));
+        let (incidence, inv_mass, mass) = (body.incidence(), body.inv_mass(), body.mass());
+
+        for s in 0..self.substeps {
+            let poses = frame.body_poses((s + 1) as f32 / self.substeps as f32);
+            spring_forces(body, &state.x, &state.v, &mut self.spring_force);
+            {
+                let v = Disjoint::new(&mut state.v);
+                let spring_force = &self.spring_force;
+                for_each_range(n, |range| {
+                    for i in range {
+                        let f = gathered_force(incidence, spring_force, i);
+                        // SAFETY: each particle index is visited once.
+                        let v = unsafe { v.get(i) };
+                        *v = if body.is_pinned(i) {
+                            Vec3::ZERO
+                        } else {
+                            (*v + dt * (f * inv_mass[i] + gravity)) * decay
+                        };
+                    }
+                });
+            }
+            if let Some(candidates) = candidates.as_ref().filter(|c| !c.is_empty()) {
+                std::mem::swap(&mut state.v, &mut self.v_before);
+                let (x, v_before) = (&state.x, &self.v_before);
+                let v = Disjoint::new(&mut state.v);
+                for_each_range(n, |range| {
+                    for i in range {
+                        // SAFETY: each particle index is visited once.
+                        unsafe { *v.get(i) = collision_velocity(body, candidates, x, v_before, i) };
+                    }
+                });
+            }
+            let x = Disjoint::new(&mut state.x);
+            let v = Disjoint::new(&mut state.v);
+            let impulse = Disjoint::new(&mut self.impulse);
+            let poses = &poses;
+            for_each_range(n, |range| {
+                for i in range {
+                    if body.is_pinned(i) {
+                        continue;
+                    }
+                    // SAFETY: each particle index (and its impulse row) is visited once.
+                    let (xi, vi) = unsafe { (x.get(i), v.get(i)) };
+                    // SAFETY: rows of distinct particles do not overlap.
+                    let row = unsafe { impulse.row(i, colliders) };
+                    *xi = contacts_and_advance(
+                        frame,
+                        poses,
+                        mass[i],
+                        *xi,
+                        vi,
+                        frame.near[i],
+                        row,
+                        ground,
+                        dt,
+                    );
+                }
+            });
+        }
+        FrameReport {
+            contact_force: contact_forces(&self.impulse, colliders, frame.frame_dt),
+        }
+    }
+}

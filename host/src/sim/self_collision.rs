@@ -1,0 +1,106 @@
+//! Self-collision candidates: for each particle, the particles near it at the
+//! start of a frame, less those that were close at rest (neighbours in the
+//! material, never collided). Rebuilt once per frame, used by every sub-step.
+
+use glam::Vec3;
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
+
+use super::body::Body;
+use super::contact::{APPROACH_EPS, impact_response};
+
+/// Per-particle candidate lists, in a fixed (sorted) order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Candidates {
+    /// `offsets[i]..offsets[i + 1]` is particle `i`'s range of `others`.
+    pub offsets: Vec<u32>,
+    /// Candidate partners.
+    pub others: Vec<u32>,
+}
+
+impl Candidates {
+    /// Finds the candidates of every particle at positions `x`.
+    pub fn build(body: &Body, x: &[Vec3]) -> Self {
+        let material = body.material();
+        let points: Vec<[f32; 3]> = x.iter().map(|p| p.to_array()).collect();
+        let Ok(tree) = ImmutableKdTree::<f32, 3>::new_from_slice(&points) else {
+            return Self {
+                offsets: vec![0; x.len() + 1],
+                others: Vec::new(),
+            };
+        };
+        let radius_sq = material.candidate_radius().powi(2);
+        let exclude_sq = material.rest_exclusion_radius().powi(2);
+        let rest = body.rest();
+        let lists: Vec<Vec<u32>> = points
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let mut found: Vec<u32> = tree
+                    .query(p)
+                    .within::<SquaredEuclidean<f32>>(radius_sq)
+                    .unsorted()
+                    .execute()
+                    .into_iter()
+                    .map(|hit| hit.item)
+                    .filter(|&j| rest[i].distance_squared(rest[j as usize]) >= exclude_sq)
+                    .collect();
+                found.sort_unstable();
+                found
+            })
+            .collect();
+        let mut offsets = Vec::with_capacity(x.len() + 1);
+        offsets.push(0u32);
+        let mut others = Vec::with_capacity(lists.iter().map(Vec::len).sum());
+        for list in lists {
+            others.extend_from_slice(&list);
+            offsets.push(others.len() as u32);
+        }
+        Self { offsets, others }
+    }
+
+    /// The candidates of particle `i`.
+    #[inline]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.others[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    /// Whether no particle has a candidate.
+    pub fn is_empty(&self) -> bool {
+        self.others.is_empty()
+    }
+}
+
+/// PhysTwin's self-collision response of particle `i`: its velocity after the
+/// mean impulse over all approaching partners closer than the collision
+/// distance, computed from positions `x` and velocities `v_before`.
+#[inline]
+pub fn collision_velocity(
+    body: &Body,
+    candidates: &Candidates,
+    x: &[Vec3],
+    v_before: &[Vec3],
+    i: usize,
+) -> Vec3 {
+    let m = body.material();
+    let w = body.inv_mass();
+    let (mut sum, mut count) = (Vec3::ZERO, 0u32);
+    for &j in candidates.of(i) {
+        let j = j as usize;
+        let d = x[j] - x[i];
+        let len = d.length();
+        let v_rel = v_before[j] - v_before[i];
+        if len < m.collision_dist && len > 1e-9 && d.dot(v_rel) < -APPROACH_EPS && w[i] + w[j] > 0.0
+        {
+            // Partner j meets i as a particle meets a surface whose normal is d.
+            let new_rel = impact_response(v_rel, d / len, m.self_elasticity, m.self_friction);
+            sum += (new_rel - v_rel) * (w[i] / (w[i] + w[j]));
+            count += 1;
+        }
+    }
+    if count == 0 {
+        v_before[i]
+    } else {
+        v_before[i] - sum / count as f32
+    }
+}

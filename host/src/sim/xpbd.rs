@@ -1,0 +1,325 @@
+//! Extended position-based dynamics with small steps (Macklin et al. 2016,
+//! 2019): the same springs, dashpots, drag, contacts and friction as
+//! [`super::phystwin`], in a few dozen sub-steps of one constraint pass each.
+//!
+//! A spring of stiffness Y (force per unit strain) and rest length L0 is a
+//! distance constraint of compliance L0 / Y; its dashpot c is XPBD damping
+//! with the same coefficient. Contacts are position projections with Coulomb
+//! friction on the sub-step's tangential displacement (the friction rule of
+//! [`super::contact`], applied to displacements) and restitution in a velocity
+//! pass; self-collision separates close pairs, then applies PhysTwin's impulse.
+
+use glam::Vec3;
+
+use super::body::{Body, ParticleState};
+use super::contact::friction_scale;
+use super::integrator::{FrameReport, Integrator, IntegratorKind, contact_forces};
+use super::material::GRAVITY;
+use super::parallel::{Disjoint, for_each_range};
+use super::rigid_world::FrameMotion;
+use super::self_collision::{Candidates, collision_velocity};
+use super::springs::PackedSpring;
+
+/// Spring groups smaller than this are projected on the calling thread.
+const MIN_PARALLEL_GROUP: usize = 4096;
+
+/// A contact to bounce off in the velocity pass.
+#[derive(Clone, Copy, Debug, Default)]
+struct Bounce {
+    normal: Vec3,
+    surface_velocity: Vec3,
+    /// Normal relative speed before the sub-step (negative: approaching).
+    approach: f32,
+    elasticity: f32,
+}
+
+/// A surface a particle touches, at its contact point.
+struct Surface {
+    normal: Vec3,
+    velocity: Vec3,
+    elasticity: f32,
+    friction: f32,
+}
+
+/// Pushes `x` out of a surface by `depth` along its normal, removes tangential
+/// motion (relative to the surface, over the sub-step) by Coulomb friction,
+/// and notes the contact for the restitution pass. Returns the push (metres).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn touch(
+    x: &mut Vec3,
+    bounce: &mut Bounce,
+    surface: &Surface,
+    depth: f32,
+    x_prev: Vec3,
+    v_prev: Vec3,
+    h: f32,
+) -> f32 {
+    let n = surface.normal;
+    *x += n * depth;
+    let moved = *x - x_prev - surface.velocity * h;
+    let tangential = moved - moved.dot(n) * n;
+    *x -= (1.0 - friction_scale(surface.friction, depth, tangential.length())) * tangential;
+    *bounce = Bounce {
+        normal: n,
+        surface_velocity: surface.velocity,
+        approach: (v_prev - surface.velocity).dot(n),
+        elasticity: surface.elasticity,
+    };
+    depth
+}
+
+/// The small-step XPBD integrator.
+pub struct Xpbd {
+    substeps: usize,
+    x_prev: Vec<Vec3>,
+    v_prev: Vec<Vec3>,
+    snapshot: Vec<Vec3>,
+    bounce: Vec<Bounce>,
+    impulse: Vec<f32>,
+    coefficients: Vec<[f32; 2]>,
+}
+
+impl Xpbd {
+    /// An integrator taking `substeps` sub-steps per frame.
+    pub fn new(substeps: usize) -> Self {
+        Self {
+            substeps: substeps.max(1),
+            x_prev: Vec::new(),
+            v_prev: Vec::new(),
+            snapshot: Vec::new(),
+            bounce: Vec::new(),
+            impulse: Vec::new(),
+            coefficients: Vec::new(),
+        }
+    }
+}
+
+/// Per packed spring, for sub-steps of `h` seconds: its damping factor gamma
+/// and the inverse of its XPBD denominator (zero for springs that do nothing).
+fn spring_coefficients(body: &Body, h: f32, out: &mut Vec<[f32; 2]>) {
+    let w = body.inv_mass();
+    let dashpot = body.material().dashpot;
+    out.clear();
+    out.extend(body.colouring().springs.iter().map(|s| {
+        let (wi, wj) = (w[s.a as usize], w[s.b as usize]);
+        if !s.compliance.is_finite() || wi + wj == 0.0 {
+            return [0.0, 0.0];
+        }
+        let gamma = s.compliance * dashpot / h;
+        [
+            gamma,
+            1.0 / ((1.0 + gamma) * (wi + wj) + s.compliance / (h * h)),
+        ]
+    }));
+}
+
+/// One XPBD projection of every spring, group by group.
+fn project_springs(body: &Body, coefficients: &[[f32; 2]], x: &mut [Vec3], x_prev: &[Vec3]) {
+    let w = body.inv_mass();
+    let colouring = body.colouring();
+    let x = Disjoint::new(x);
+    let project = |(spring, &[gamma, inv_denominator]): (&PackedSpring, &[f32; 2])| {
+        let (i, j) = (spring.a as usize, spring.b as usize);
+        // SAFETY: springs of one group share no particle, and each is visited once.
+        let (xi, xj) = unsafe { (x.get(i), x.get(j)) };
+        let d = *xj - *xi;
+        let len = d.length();
+        if len < 1e-9 {
+            return;
+        }
+        let n = d / len;
+        let relative_motion = n.dot((*xj - x_prev[j]) - (*xi - x_prev[i]));
+        let dl = (spring.rest_length - len - gamma * relative_motion) * inv_denominator;
+        *xi -= (w[i] * dl) * n;
+        *xj += (w[j] * dl) * n;
+    };
+    for g in 0..colouring.groups() {
+        let range = colouring.ranges[g] as usize..colouring.ranges[g + 1] as usize;
+        let (group, coefficients) = (&colouring.springs[range.clone()], &coefficients[range]);
+        if group.len() < MIN_PARALLEL_GROUP {
+            group.iter().zip(coefficients).for_each(project);
+        } else {
+            for_each_range(group.len(), |r| {
+                group[r.clone()]
+                    .iter()
+                    .zip(&coefficients[r])
+                    .for_each(project)
+            });
+        }
+    }
+}
+
+impl Integrator for Xpbd {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::Xpbd
+    }
+
+    fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    fn step_frame(
+        &mut self,
+        body: &Body,
+        state: &mut ParticleState,
+        frame: &FrameMotion,
+    ) -> FrameReport {
+        let n = body.len();
+        let colliders = frame.len();
+        let h = frame.frame_dt / self.substeps as f32;
+        let material = body.material();
+        let decay = (-h * material.drag).exp();
+        let gravity = Vec3::from(GRAVITY);
+        // Slower impacts than gravity gives in two sub-steps do not bounce (no jitter at rest).
+        let bounce_threshold = 2.0 * gravity.length() * h;
+        let (inv_mass, mass) = (body.inv_mass(), body.mass());
+        self.x_prev.resize(n, Vec3::ZERO);
+        self.v_prev.resize(n, Vec3::ZERO);
+        self.snapshot.resize(n, Vec3::ZERO);
+        self.bounce.resize(n, Bounce::default());
+        self.impulse.clear();
+        self.impulse.resize(n * colliders, 0.0);
+        spring_coefficients(body, h, &mut self.coefficients);
+        let candidates = material
+            .self_collision
+            .then(|| Candidates::build(body, &state.x))
+            .filter(|c| !c.is_empty());
+
+        for s in 0..self.substeps {
+            let poses = frame.body_poses((s + 1) as f32 / self.substeps as f32);
+            // Predict.
+            self.x_prev.copy_from_slice(&state.x);
+            self.v_prev.copy_from_slice(&state.v);
+            {
+                let (x, v) = (Disjoint::new(&mut state.x), Disjoint::new(&mut state.v));
+                for_each_range(n, |range| {
+                    for i in range {
+                        if body.is_pinned(i) {
+                            continue;
+                        }
+                        // SAFETY: each particle index is visited once.
+                        let (xi, vi) = unsafe { (x.get(i), v.get(i)) };
+                        *vi = (*vi + h * gravity) * decay;
+                        *xi += h * *vi;
+                    }
+                });
+            }
+            project_springs(body, &self.coefficients, &mut state.x, &self.x_prev);
+            if let Some(candidates) = &candidates {
+                self.snapshot.copy_from_slice(&state.x);
+                let snapshot = &self.snapshot;
+                let x = Disjoint::new(&mut state.x);
+                for_each_range(n, |range| {
+                    for i in range {
+                        let mut push = Vec3::ZERO;
+                        let mut count = 0u32;
+                        for &j in candidates.of(i) {
+                            let j = j as usize;
+                            let d = snapshot[j] - snapshot[i];
+                            let len = d.length();
+                            if len < material.collision_dist
+                                && len > 1e-9
+                                && inv_mass[i] + inv_mass[j] > 0.0
+                            {
+                                let share = inv_mass[i] / (inv_mass[i] + inv_mass[j]);
+                                push -= d * ((material.collision_dist - len) / len * share);
+                                count += 1;
+                            }
+                        }
+                        if count > 0 {
+                            // SAFETY: each particle index is visited once.
+                            unsafe { *x.get(i) = snapshot[i] + push / count as f32 };
+                        }
+                    }
+                });
+            }
+            // Contacts with colliders and the table, with friction.
+            {
+                let (x, bounce) = (Disjoint::new(&mut state.x), Disjoint::new(&mut self.bounce));
+                let impulse = Disjoint::new(&mut self.impulse);
+                let (x_prev, v_prev, poses) = (&self.x_prev, &self.v_prev, &poses);
+                for_each_range(n, |range| {
+                    for i in range {
+                        // SAFETY: each particle index (and its impulse row) is visited once.
+                        let (xi, bi, row) =
+                            unsafe { (x.get(i), bounce.get(i), impulse.row(i, colliders)) };
+                        bi.elasticity = 0.0;
+                        if body.is_pinned(i) {
+                            continue;
+                        }
+                        let mut mask = frame.near[i];
+                        while mask != 0 {
+                            let k = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            let m = frame.collider(k).material;
+                            if let Some(c) = frame.contact(k, &poses[k], *xi)
+                                && c.distance < m.margin
+                            {
+                                let surface = Surface {
+                                    normal: c.normal,
+                                    velocity: c.velocity,
+                                    elasticity: m.elasticity,
+                                    friction: m.friction,
+                                };
+                                row[k] += mass[i]
+                                    * touch(
+                                        xi,
+                                        bi,
+                                        &surface,
+                                        m.margin - c.distance,
+                                        x_prev[i],
+                                        v_prev[i],
+                                        h,
+                                    )
+                                    / h;
+                            }
+                        }
+                        let below = frame.ground_height - xi.z;
+                        if below > 0.0 {
+                            let surface = Surface {
+                                normal: Vec3::Z,
+                                velocity: Vec3::ZERO,
+                                elasticity: material.ground_elasticity,
+                                friction: material.ground_friction,
+                            };
+                            touch(xi, bi, &surface, below, x_prev[i], v_prev[i], h);
+                        }
+                    }
+                });
+            }
+            // Velocities from positions, then restitution and self-collision impulses.
+            {
+                let (x, x_prev) = (&state.x, &self.x_prev);
+                let v = Disjoint::new(&mut state.v);
+                let bounce = &self.bounce;
+                for_each_range(n, |range| {
+                    for i in range {
+                        let mut vi = (x[i] - x_prev[i]) / h;
+                        let b = bounce[i];
+                        if b.elasticity > 0.0 && b.approach < -bounce_threshold {
+                            let normal_speed = (vi - b.surface_velocity).dot(b.normal);
+                            vi += b.normal * (-b.elasticity * b.approach - normal_speed);
+                        }
+                        // SAFETY: each particle index is visited once.
+                        unsafe { *v.get(i) = vi };
+                    }
+                });
+            }
+            if let Some(candidates) = &candidates {
+                self.snapshot.copy_from_slice(&state.v);
+                let (x, v_before) = (&state.x, &self.snapshot);
+                let v = Disjoint::new(&mut state.v);
+                for_each_range(n, |range| {
+                    for i in range {
+                        // SAFETY: each particle index is visited once.
+                        unsafe { *v.get(i) = collision_velocity(body, candidates, x, v_before, i) };
+                    }
+                });
+            }
+        }
+        FrameReport {
+            contact_force: contact_forces(&self.impulse, colliders, frame.frame_dt),
+        }
+    }
+}

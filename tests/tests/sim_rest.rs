@@ -1,0 +1,155 @@
+//! Bodies come to rest: a pinned rope hangs, a dropped cloth lies on the
+//! table, a rope pushed against a fixture stays outside it.
+
+use deformgen::sim::material::ContactMaterial;
+use deformgen::sim::rigid_world::{RigidWorld, TableSpec};
+use deformgen::sim::simulator::FRAME_RATE;
+use deformgen_tests::{INTEGRATORS, cloth, max_strain, rms_speed, rope, run, simulator};
+use glam::Vec3;
+use rapier3d::geometry::SharedShape;
+use rapier3d::math::Pose;
+
+#[test]
+fn pinned_rope_hangs_and_comes_to_rest() {
+    for kind in INTEGRATORS {
+        // A 20 cm rope, horizontal at 40 cm, pinned at its -x end: it swings down and settles.
+        let mut body = rope(0.2, [0.3, 0.0, 0.4]);
+        let min_x = body.rest().iter().map(|p| p.x).fold(f32::MAX, f32::min);
+        let rest_in_order = body.positions_in_original_order(&body.rest_state());
+        let pinned: Vec<u32> = (0..body.len() as u32)
+            .filter(|&i| rest_in_order[i as usize].x < min_x + 0.004)
+            .collect();
+        body.pin(&pinned).unwrap();
+        let mut state = body.rest_state();
+        let mut world = RigidWorld::new(&TableSpec::default());
+        let mut sim = simulator(kind, 2);
+        let frames = match kind {
+            deformgen::sim::integrator::IntegratorKind::Phystwin => 120,
+            deformgen::sim::integrator::IntegratorKind::Xpbd => 150,
+        };
+        run(&mut sim, &body, &mut state, &mut world, frames);
+        let speed = rms_speed(&state);
+        let strain = max_strain(&body, &state);
+        // The rope's reach: the farthest particle from the pinned end, against 0.2 m at rest.
+        let anchor = Vec3::new(min_x, 0.0, 0.41);
+        let reach = state
+            .x
+            .iter()
+            .map(|p| p.distance(anchor))
+            .fold(0.0f32, f32::max);
+        let rest_reach = body
+            .rest()
+            .iter()
+            .map(|p| p.distance(anchor))
+            .fold(0.0f32, f32::max);
+        let lowest = state.x.iter().map(|p| p.z).fold(f32::MAX, f32::min);
+        println!(
+            "{kind}: after {frames} frames rms speed {speed:.4} m/s, max strain {strain:.4}, lowest z {lowest:.3}, \
+             reach {reach:.4} m (rest {rest_reach:.4} m)"
+        );
+        assert!(
+            lowest < 0.4 - 0.05,
+            "{kind}: the rope did not swing down (lowest z {lowest})"
+        );
+        // Each particle weighs 1 kg (PhysTwin's convention), so the root strains visibly; the rope's
+        // reach stays within 10% of its rest length.
+        assert!(
+            (reach / rest_reach - 1.0).abs() < 0.10,
+            "{kind}: reach {reach} m against {rest_reach} m at rest"
+        );
+        assert!(strain < 0.6, "{kind}: a spring is strained by {strain}");
+        // PhysTwin's drag (3/s) halves speed every 0.23 s: it has settled to below 2 cm/s.
+        let bound = 0.03;
+        assert!(
+            speed < bound,
+            "{kind}: rms speed {speed} m/s after {frames} frames"
+        );
+        let pinned_moved = body
+            .rest()
+            .iter()
+            .zip(&state.x)
+            .filter(|(r, x)| r.distance(**x) > 0.0)
+            .count();
+        assert!(
+            pinned_moved >= body.len() - pinned.len(),
+            "free particles must move"
+        );
+    }
+}
+
+#[test]
+fn dropped_cloth_rests_on_the_table() {
+    for kind in INTEGRATORS {
+        let body = cloth(0.12, [0.4, 0.0, 0.03], true);
+        let mut state = body.rest_state();
+        let mut world = RigidWorld::new(&TableSpec::default());
+        let mut sim = simulator(kind, 2);
+        run(&mut sim, &body, &mut state, &mut world, 30);
+        let lowest = state.x.iter().map(|p| p.z).fold(f32::MAX, f32::min);
+        let highest = state.x.iter().map(|p| p.z).fold(f32::MIN, f32::max);
+        println!("{kind}: cloth z in [{lowest:.5}, {highest:.5}] after 1 s");
+        assert!(
+            lowest > world.ground_height() - 0.001,
+            "{kind}: a particle sank to z = {lowest}"
+        );
+        assert!(
+            highest < 0.01,
+            "{kind}: the cloth has not landed (highest z {highest})"
+        );
+    }
+}
+
+#[test]
+fn rope_pushed_against_a_fixture_does_not_pass_through() {
+    for kind in INTEGRATORS {
+        // A rope along x at y = 0; a wall (a clip side) at y = 0.04; a pusher drives the rope into it.
+        let body = rope(0.16, [0.5, 0.0, 0.0]);
+        let mut state = body.rest_state();
+        let mut world = RigidWorld::new(&TableSpec::default());
+        let wall = SharedShape::cuboid(0.1, 0.005, 0.015);
+        let wall_pose = Pose::from_translation(Vec3::new(0.5, 0.045, 0.015));
+        world
+            .add_fixture(
+                "clip wall",
+                wall.clone(),
+                wall_pose,
+                ContactMaterial::FIXTURE,
+            )
+            .unwrap();
+        let pusher_shape = SharedShape::cuboid(0.04, 0.005, 0.02);
+        let pusher = world
+            .add_kinematic(
+                "pusher",
+                pusher_shape,
+                Pose::from_translation(Vec3::new(0.5, -0.02, 0.015)),
+                ContactMaterial::FINGER,
+            )
+            .unwrap();
+        let mut sim = simulator(kind, 2);
+        let frames = 30;
+        for frame in 0..frames {
+            // 0.1 m/s along +y until the pusher's face is 3 cm from the wall, then hold.
+            let y = (-0.02 + 0.1 * (frame + 1) as f32 / FRAME_RATE).min(0.012);
+            world
+                .set_kinematic_target(pusher, Pose::from_translation(Vec3::new(0.5, y, 0.015)))
+                .unwrap();
+            sim.step(&body, &mut state, &mut world);
+        }
+        let inside = state
+            .x
+            .iter()
+            .filter(|p| wall.contains_point(&wall_pose, **p))
+            .count();
+        let beyond = state.x.iter().filter(|p| p.y > 0.045).count();
+        let nearest = state.x.iter().map(|p| 0.04 - p.y).fold(f32::MAX, f32::min);
+        println!(
+            "{kind}: closest particle {nearest:.4} m from the wall face, {inside} inside, {beyond} beyond"
+        );
+        assert_eq!(inside, 0, "{kind}: {inside} particles inside the wall");
+        assert_eq!(beyond, 0, "{kind}: {beyond} particles passed the wall");
+        assert!(
+            nearest < 0.01,
+            "{kind}: the rope never reached the wall (closest {nearest} m)"
+        );
+    }
+}
