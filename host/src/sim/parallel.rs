@@ -5,6 +5,7 @@
 use rayon::prelude::*;
 use std::marker::PhantomData;
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Loops shorter than this run on the calling thread.
 const MIN_PARALLEL_LEN: usize = 2048;
@@ -75,5 +76,69 @@ impl<'a, T> Disjoint<'a, T> {
         );
         // SAFETY: in bounds, and the caller guarantees exclusive access to the row.
         unsafe { std::slice::from_raw_parts_mut(self.ptr.add(i * width), width) }
+    }
+}
+
+/// Runs `f(g, piece)` for every group `g` of `groups` in order, where the
+/// pieces of group `g` cover `ranges(g)` once and are spread over the pool's
+/// threads; every thread finishes group `g` before any starts group `g + 1`.
+/// One broadcast and a spinning barrier per group: far cheaper than one rayon
+/// job per group when groups are small.
+pub fn for_each_group(
+    groups: usize,
+    ranges: impl Fn(usize) -> Range<usize> + Sync,
+    f: impl Fn(Range<usize>) + Sync,
+) {
+    let threads = rayon::current_num_threads();
+    if threads == 1 {
+        (0..groups).for_each(|g| f(ranges(g)));
+        return;
+    }
+    let barrier = SpinBarrier::new(threads);
+    rayon::broadcast(|ctx| {
+        let t = ctx.index();
+        for g in 0..groups {
+            let range = ranges(g);
+            let per = range.len().div_ceil(threads);
+            let start = (range.start + t * per).min(range.end);
+            f(start..(start + per).min(range.end));
+            barrier.wait();
+        }
+    });
+}
+
+/// A barrier for a fixed number of threads that spins (yielding now and
+/// then) instead of sleeping: waits here last microseconds.
+struct SpinBarrier {
+    threads: usize,
+    arrived: AtomicUsize,
+    generation: AtomicUsize,
+}
+
+impl SpinBarrier {
+    fn new(threads: usize) -> Self {
+        Self {
+            threads,
+            arrived: AtomicUsize::new(0),
+            generation: AtomicUsize::new(0),
+        }
+    }
+
+    fn wait(&self) {
+        let generation = self.generation.load(Ordering::Acquire);
+        if self.arrived.fetch_add(1, Ordering::AcqRel) + 1 == self.threads {
+            self.arrived.store(0, Ordering::Relaxed);
+            self.generation.fetch_add(1, Ordering::Release);
+        } else {
+            let mut spins = 0u32;
+            while self.generation.load(Ordering::Acquire) == generation {
+                spins += 1;
+                if spins % 1024 == 0 {
+                    std::thread::yield_now();
+                } else {
+                    std::hint::spin_loop();
+                }
+            }
+        }
     }
 }

@@ -21,6 +21,7 @@ pub struct PhysTwin {
     spring_force: Vec<Vec3>,
     v_before: Vec<Vec3>,
     impulse: Vec<f32>,
+    inv_rest: Vec<f32>,
 }
 
 impl PhysTwin {
@@ -31,20 +32,16 @@ impl PhysTwin {
             spring_force: Vec::new(),
             v_before: Vec::new(),
             impulse: Vec::new(),
+            inv_rest: Vec::new(),
         }
     }
 }
 
 /// Force on the first particle of every spring: elastic (strain times Y)
-/// plus dashpot along the spring.
-fn spring_forces(body: &Body, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
+/// plus dashpot along the spring. `inv_rest` holds 1 / rest length.
+fn spring_forces(body: &Body, inv_rest: &[f32], x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
     let springs = body.springs();
-    let (a, b, rest, stiffness) = (
-        &springs.a,
-        &springs.b,
-        &springs.rest_length,
-        body.stiffness(),
-    );
+    let (a, b, stiffness) = (&springs.a, &springs.b, body.stiffness());
     let dashpot = body.material().dashpot;
     let out = Disjoint::new(out);
     for_each_range(springs.len(), |range| {
@@ -52,10 +49,11 @@ fn spring_forces(body: &Body, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
             let (i, j) = (a[s] as usize, b[s] as usize);
             let d = x[j] - x[i];
             let len = d.length();
-            let n = d / len.max(1e-6);
-            let magnitude = stiffness[s] * (len / rest[s] - 1.0) + dashpot * (v[j] - v[i]).dot(n);
+            let inv_len = 1.0 / len.max(1e-6);
+            let magnitude =
+                stiffness[s] * (len * inv_rest[s] - 1.0) + dashpot * (v[j] - v[i]).dot(d) * inv_len;
             // SAFETY: each spring index is visited once.
-            unsafe { *out.get(s) = magnitude * n };
+            unsafe { *out.get(s) = (magnitude * inv_len) * d };
         }
     });
 }
@@ -65,11 +63,9 @@ fn spring_forces(body: &Body, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
 fn gathered_force(incidence: &Incidence, spring_force: &[Vec3], i: usize) -> Vec3 {
     incidence.of(i).iter().fold(Vec3::ZERO, |f, &e| {
         let s = (e & !Incidence::SECOND_END) as usize;
-        if e & Incidence::SECOND_END == 0 {
-            f + spring_force[s]
-        } else {
-            f - spring_force[s]
-        }
+        // +1 for the first end, -1 for the second, without a branch.
+        let sign = 1.0 - 2.0 * (e >> 31) as f32;
+        f + sign * spring_force[s]
     })
 }
 
@@ -147,6 +143,9 @@ impl Integrator for PhysTwin {
             material.ground_friction,
         );
         self.spring_force.resize(body.springs().len(), Vec3::ZERO);
+        self.inv_rest.clear();
+        self.inv_rest
+            .extend(body.springs().rest_length.iter().map(|l| 1.0 / l));
         self.v_before.resize(n, Vec3::ZERO);
         self.impulse.clear();
         self.impulse.resize(n * colliders, 0.0);
@@ -157,7 +156,13 @@ impl Integrator for PhysTwin {
 
         for s in 0..self.substeps {
             let poses = frame.body_poses((s + 1) as f32 / self.substeps as f32);
-            spring_forces(body, &state.x, &state.v, &mut self.spring_force);
+            spring_forces(
+                body,
+                &self.inv_rest,
+                &state.x,
+                &state.v,
+                &mut self.spring_force,
+            );
             {
                 let v = Disjoint::new(&mut state.v);
                 let spring_force = &self.spring_force;

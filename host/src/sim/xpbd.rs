@@ -15,13 +15,10 @@ use super::body::{Body, ParticleState};
 use super::contact::friction_scale;
 use super::integrator::{FrameReport, Integrator, IntegratorKind, contact_forces};
 use super::material::GRAVITY;
-use super::parallel::{Disjoint, for_each_range};
+use super::parallel::{Disjoint, for_each_group, for_each_range};
 use super::rigid_world::FrameMotion;
 use super::self_collision::{Candidates, collision_velocity};
 use super::springs::PackedSpring;
-
-/// Spring groups smaller than this are projected on the calling thread.
-const MIN_PARALLEL_GROUP: usize = 4096;
 
 /// A contact to bounce off in the velocity pass.
 #[derive(Clone, Copy, Debug, Default)]
@@ -134,20 +131,13 @@ fn project_springs(body: &Body, coefficients: &[[f32; 2]], x: &mut [Vec3], x_pre
         *xi -= (w[i] * dl) * n;
         *xj += (w[j] * dl) * n;
     };
-    for g in 0..colouring.groups() {
-        let range = colouring.ranges[g] as usize..colouring.ranges[g + 1] as usize;
-        let (group, coefficients) = (&colouring.springs[range.clone()], &coefficients[range]);
-        if group.len() < MIN_PARALLEL_GROUP {
-            group.iter().zip(coefficients).for_each(project);
-        } else {
-            for_each_range(group.len(), |r| {
-                group[r.clone()]
-                    .iter()
-                    .zip(&coefficients[r])
-                    .for_each(project)
-            });
-        }
-    }
+    let group_range = |g: usize| colouring.ranges[g] as usize..colouring.ranges[g + 1] as usize;
+    for_each_group(colouring.groups(), group_range, |r| {
+        colouring.springs[r.clone()]
+            .iter()
+            .zip(&coefficients[r])
+            .for_each(project);
+    });
 }
 
 impl Integrator for Xpbd {
