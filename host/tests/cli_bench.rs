@@ -50,45 +50,39 @@ fn bench_physics_prints_json_with_every_field() {
     assert!(json["frames_per_s"].as_f64().unwrap() > 0.0);
 }
 
+/// Runs deformgen with `args`, checks that it fails, and returns what it printed on stderr.
+fn failure(args: &[&str]) -> String {
+    let out = deformgen().args(args).output().expect("run deformgen");
+    assert!(!out.status.success(), "deformgen {args:?} succeeded");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 #[test]
 fn bad_arguments_and_missing_assets_are_reported() {
-    let out = deformgen()
-        .args(["bench", "physics", "--integrator", "euler"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("euler"));
-    let out = deformgen()
-        .args([
-            "--assets",
-            "/nonexistent",
-            "bench",
-            "physics",
-            "--task",
-            "rope",
-            "--frames",
-            "1",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(failure(&["bench", "physics", "--integrator", "euler"]).contains("euler"));
+    let err = failure(&[
+        "--assets",
+        "/nonexistent",
+        "bench",
+        "physics",
+        "--task",
+        "rope",
+        "--frames",
+        "1",
+    ]);
     assert!(
         err.contains("cannot read object file /nonexistent/objects/rope.toml"),
         "{err}"
     );
-    let out = deformgen()
-        .args([
-            "bench",
-            "physics",
-            "--threads",
-            "0",
-            "--task",
-            "rope",
-            "--frames",
-            "1",
-        ])
-        .output()
-        .unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("threads must be at least 1"));
+    let err = failure(&[
+        "bench",
+        "physics",
+        "--threads",
+        "0",
+        "--task",
+        "rope",
+        "--frames",
+        "1",
+    ]);
+    assert!(err.contains("threads must be at least 1"), "{err}");
 }

@@ -92,11 +92,6 @@ pub fn centroid(state: &ParticleState, indices: &[usize]) -> Vec3 {
     indices.iter().map(|&i| state.x[i]).sum::<Vec3>() / indices.len() as f32
 }
 
-/// Root-mean-square particle speed (m/s).
-pub fn rms_speed(state: &ParticleState) -> f32 {
-    (state.v.iter().map(|v| v.length_squared()).sum::<f32>() / state.len() as f32).sqrt()
-}
-
 /// Runs the push scene for `frames` frames.
 pub fn run_scene(
     scene: &mut deformgen::bench::push_scene::PushScene,

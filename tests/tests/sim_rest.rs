@@ -4,7 +4,7 @@
 use deformgen::sim::material::ContactMaterial;
 use deformgen::sim::rigid_world::{RigidWorld, TableSpec};
 use deformgen::sim::simulator::FRAME_RATE;
-use deformgen_tests::{INTEGRATORS, cloth, max_strain, rms_speed, rope, run, simulator};
+use deformgen_tests::{INTEGRATORS, cloth, max_strain, rope, run, simulator};
 use glam::Vec3;
 use rapier3d::geometry::SharedShape;
 use rapier3d::math::Pose;
@@ -28,7 +28,8 @@ fn pinned_rope_hangs_and_comes_to_rest() {
             deformgen::sim::integrator::IntegratorKind::Xpbd => 150,
         };
         run(&mut sim, &body, &mut state, &mut world, frames);
-        let speed = rms_speed(&state);
+        let energy = state.kinetic_energy(&body);
+        let speed = (2.0 * energy / body.len() as f64).sqrt();
         let strain = max_strain(&body, &state);
         // The rope's reach: the farthest particle from the pinned end, against 0.2 m at rest.
         let anchor = Vec3::new(min_x, 0.0, 0.41);
@@ -44,7 +45,7 @@ fn pinned_rope_hangs_and_comes_to_rest() {
             .fold(0.0f32, f32::max);
         let lowest = state.x.iter().map(|p| p.z).fold(f32::MAX, f32::min);
         println!(
-            "{kind}: after {frames} frames rms speed {speed:.4} m/s, max strain {strain:.4}, lowest z {lowest:.3}, \
+            "{kind}: after {frames} frames kinetic energy {energy:.4} J (rms speed {speed:.4} m/s), max strain {strain:.4}, lowest z {lowest:.3}, \
              reach {reach:.4} m (rest {rest_reach:.4} m)"
         );
         assert!(

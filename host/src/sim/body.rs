@@ -467,13 +467,6 @@ impl Body {
         &self.material
     }
 
-    /// Replaces the material, checking it.
-    pub fn set_material(&mut self, material: Material) -> Result<(), BodyError> {
-        check_material(&material)?;
-        self.material = material;
-        Ok(())
-    }
-
     /// The body at rest: rest positions, zero velocity.
     pub fn rest_state(&self) -> ParticleState {
         ParticleState {

@@ -232,16 +232,6 @@ impl RigidWorld {
         }
     }
 
-    /// The name a collider was added with.
-    pub fn name(&self, id: ColliderId) -> &str {
-        &self.contact[id.0].name
-    }
-
-    /// Number of colliders particles touch.
-    pub fn contact_colliders(&self) -> usize {
-        self.contact.len()
-    }
-
     /// The collider's motion over the coming frame of `frame_dt` seconds.
     fn motion(&self, entry: &ContactCollider, frame_dt: f32) -> ColliderMotion {
         let collider: &Collider = &self.colliders[entry.collider];
