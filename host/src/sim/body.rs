@@ -136,6 +136,7 @@ pub struct Body {
     inv_mass: Vec<f32>,
     springs: Springs,
     stiffness: Vec<f32>,
+    inv_rest_length: Vec<f32>,
     incidence: Incidence,
     colouring: SpringColouring,
     original_index: Vec<u32>,
@@ -402,6 +403,7 @@ impl Body {
         Ok(Self {
             inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
             stiffness,
+            inv_rest_length: springs.rest_length.iter().map(|l| 1.0 / l).collect(),
             rest,
             mass,
             springs,
@@ -445,6 +447,11 @@ impl Body {
     /// Spring stiffness Y, clamped, derived from `springs().log_stiffness`.
     pub fn stiffness(&self) -> &[f32] {
         &self.stiffness
+    }
+
+    /// 1 / rest length of every spring, derived from `springs().rest_length`.
+    pub fn inv_rest_length(&self) -> &[f32] {
+        &self.inv_rest_length
     }
 
     /// Per-particle spring lists.

@@ -62,24 +62,24 @@ impl<'a, T> Disjoint<'a, T> {
         unsafe { &mut *self.ptr.add(i) }
     }
 
-    /// Elements `i * width .. (i + 1) * width`, as one row.
+    /// Elements `range`, as one slice.
     ///
     /// # Safety
-    /// No other reference into that row may be alive while the result is.
+    /// No other reference into that range may be alive while the result is.
     #[allow(clippy::mut_from_ref)]
     #[inline]
-    pub unsafe fn row(&self, i: usize, width: usize) -> &mut [T] {
+    pub unsafe fn slice(&self, range: Range<usize>) -> &mut [T] {
         assert!(
-            (i + 1) * width <= self.len,
-            "row {i} of width {width} out of bounds {}",
+            range.start <= range.end && range.end <= self.len,
+            "{range:?} out of bounds {}",
             self.len
         );
-        // SAFETY: in bounds, and the caller guarantees exclusive access to the row.
-        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(i * width), width) }
+        // SAFETY: in bounds, and the caller guarantees exclusive access to the range.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(range.start), range.len()) }
     }
 }
 
-/// Runs `f(g, piece)` for every group `g` of `groups` in order, where the
+/// Runs `f(piece)` for every group `g` of `groups` in order, where the
 /// pieces of group `g` cover `ranges(g)` once and are spread over the pool's
 /// threads; every thread finishes group `g` before any starts group `g + 1`.
 /// One broadcast and a spinning barrier per group: far cheaper than one rayon

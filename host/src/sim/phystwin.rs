@@ -19,9 +19,10 @@ use super::springs::Incidence;
 pub struct PhysTwin {
     substeps: usize,
     spring_force: Vec<Vec3>,
+    own_force: Vec<Vec3>,
+    poses: Vec<Pose>,
     v_before: Vec<Vec3>,
     impulse: Vec<f32>,
-    inv_rest: Vec<f32>,
 }
 
 impl PhysTwin {
@@ -30,43 +31,55 @@ impl PhysTwin {
         Self {
             substeps: substeps.max(1),
             spring_force: Vec::new(),
+            own_force: Vec::new(),
+            poses: Vec::new(),
             v_before: Vec::new(),
             impulse: Vec::new(),
-            inv_rest: Vec::new(),
         }
     }
 }
 
-/// Force on the first particle of every spring: elastic (strain times Y)
-/// plus dashpot along the spring. `inv_rest` holds 1 / rest length.
-fn spring_forces(body: &Body, inv_rest: &[f32], x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
+/// Spring and dashpot forces, particle by particle: for each spring whose
+/// first end is `i`, the force on `i` (elastic: strain times Y; dashpot:
+/// along the spring) goes to `spring_force[s]`, and their sum to `own[i]`.
+fn spring_forces(body: &Body, x: &[Vec3], v: &[Vec3], spring_force: &mut [Vec3], own: &mut [Vec3]) {
     let springs = body.springs();
-    let (a, b, stiffness) = (&springs.a, &springs.b, body.stiffness());
+    let (b, stiffness, inv_rest) = (&springs.b, body.stiffness(), body.inv_rest_length());
+    let incidence = body.incidence();
     let dashpot = body.material().dashpot;
-    let out = Disjoint::new(out);
-    for_each_range(springs.len(), |range| {
-        for s in range {
-            let (i, j) = (a[s] as usize, b[s] as usize);
-            let d = x[j] - x[i];
-            let len = d.length();
-            let inv_len = 1.0 / len.max(1e-6);
-            let magnitude =
-                stiffness[s] * (len * inv_rest[s] - 1.0) + dashpot * (v[j] - v[i]).dot(d) * inv_len;
-            // SAFETY: each spring index is visited once.
-            unsafe { *out.get(s) = (magnitude * inv_len) * d };
+    let (spring_force, own) = (Disjoint::new(spring_force), Disjoint::new(own));
+    for_each_range(x.len(), |range| {
+        for i in range {
+            let (xi, vi) = (x[i], v[i]);
+            let mut sum = Vec3::ZERO;
+            let row = incidence.first_end(i);
+            // SAFETY: the springs of a row have one first end, and each particle is visited once.
+            let out = unsafe { spring_force.slice(row.clone()) };
+            let params = stiffness[row.clone()].iter().zip(&inv_rest[row.clone()]);
+            for ((f_out, &j), (&y, &inv_rest)) in out.iter_mut().zip(&b[row]).zip(params) {
+                let j = j as usize;
+                let d = x[j] - xi;
+                let len = d.length();
+                let inv_len = 1.0 / len.max(1e-6);
+                let magnitude = y * (len * inv_rest - 1.0) + dashpot * (v[j] - vi).dot(d) * inv_len;
+                let f = (magnitude * inv_len) * d;
+                *f_out = f;
+                sum += f;
+            }
+            // SAFETY: each particle index is visited once.
+            unsafe { *own.get(i) = sum };
         }
     });
 }
 
-/// Sum of the spring forces on particle `i`.
+/// Total spring force on particle `i`: its first-end sum minus the forces of
+/// the springs it ends.
 #[inline]
-fn gathered_force(incidence: &Incidence, spring_force: &[Vec3], i: usize) -> Vec3 {
-    incidence.of(i).iter().fold(Vec3::ZERO, |f, &e| {
-        let s = (e & !Incidence::SECOND_END) as usize;
-        // +1 for the first end, -1 for the second, without a branch.
-        let sign = 1.0 - 2.0 * (e >> 31) as f32;
-        f + sign * spring_force[s]
-    })
+fn gathered_force(incidence: &Incidence, spring_force: &[Vec3], own: &[Vec3], i: usize) -> Vec3 {
+    incidence
+        .second_end(i)
+        .iter()
+        .fold(own[i], |f, &s| f - spring_force[s as usize])
 }
 
 /// Contact of one particle with the colliders it is near, on its predicted
@@ -79,15 +92,12 @@ fn contacts_and_advance(
     mass: f32,
     mut x: Vec3,
     v: &mut Vec3,
-    near: u32,
+    i: usize,
     impulse_row: &mut [f32],
     ground: (f32, f32, f32),
     dt: f32,
 ) -> Vec3 {
-    let mut mask = near;
-    while mask != 0 {
-        let k = mask.trailing_zeros() as usize;
-        mask &= mask - 1;
+    for k in frame.near_colliders(i) {
         let material = frame.collider(k).material;
         let Some(c) = frame.contact(k, &poses[k], x + *v * dt) else {
             continue;
@@ -143,9 +153,7 @@ impl Integrator for PhysTwin {
             material.ground_friction,
         );
         self.spring_force.resize(body.springs().len(), Vec3::ZERO);
-        self.inv_rest.clear();
-        self.inv_rest
-            .extend(body.springs().rest_length.iter().map(|l| 1.0 / l));
+        self.own_force.resize(n, Vec3::ZERO);
         self.v_before.resize(n, Vec3::ZERO);
         self.impulse.clear();
         self.impulse.resize(n * colliders, 0.0);
@@ -155,20 +163,20 @@ impl Integrator for PhysTwin {
         let (incidence, inv_mass, mass) = (body.incidence(), body.inv_mass(), body.mass());
 
         for s in 0..self.substeps {
-            let poses = frame.body_poses((s + 1) as f32 / self.substeps as f32);
+            frame.body_poses_into((s + 1) as f32 / self.substeps as f32, &mut self.poses);
             spring_forces(
                 body,
-                &self.inv_rest,
                 &state.x,
                 &state.v,
                 &mut self.spring_force,
+                &mut self.own_force,
             );
             {
                 let v = Disjoint::new(&mut state.v);
-                let spring_force = &self.spring_force;
+                let (spring_force, own) = (&self.spring_force, &self.own_force);
                 for_each_range(n, |range| {
                     for i in range {
-                        let f = gathered_force(incidence, spring_force, i);
+                        let f = gathered_force(incidence, spring_force, own, i);
                         // SAFETY: each particle index is visited once.
                         let v = unsafe { v.get(i) };
                         *v = if body.is_pinned(i) {
@@ -193,7 +201,7 @@ impl Integrator for PhysTwin {
             let x = Disjoint::new(&mut state.x);
             let v = Disjoint::new(&mut state.v);
             let impulse = Disjoint::new(&mut self.impulse);
-            let poses = &poses;
+            let poses = &self.poses;
             for_each_range(n, |range| {
                 for i in range {
                     if body.is_pinned(i) {
@@ -202,18 +210,8 @@ impl Integrator for PhysTwin {
                     // SAFETY: each particle index (and its impulse row) is visited once.
                     let (xi, vi) = unsafe { (x.get(i), v.get(i)) };
                     // SAFETY: rows of distinct particles do not overlap.
-                    let row = unsafe { impulse.row(i, colliders) };
-                    *xi = contacts_and_advance(
-                        frame,
-                        poses,
-                        mass[i],
-                        *xi,
-                        vi,
-                        frame.near[i],
-                        row,
-                        ground,
-                        dt,
-                    );
+                    let row = unsafe { impulse.slice(i * colliders..(i + 1) * colliders) };
+                    *xi = contacts_and_advance(frame, poses, mass[i], *xi, vi, i, row, ground, dt);
                 }
             });
         }

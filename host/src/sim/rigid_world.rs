@@ -373,9 +373,23 @@ impl FrameMotion<'_> {
         &self.colliders[k]
     }
 
-    /// Poses of every collider's body at fraction `t` of the frame.
-    pub fn body_poses(&self, t: f32) -> Vec<Pose> {
-        self.colliders.iter().map(|c| c.body_pose(t)).collect()
+    /// Writes the pose of every collider's body at fraction `t` of the frame into `out`.
+    pub fn body_poses_into(&self, t: f32, out: &mut Vec<Pose>) {
+        out.clear();
+        out.extend(self.colliders.iter().map(|c| c.body_pose(t)));
+    }
+
+    /// The colliders particle `i` may touch during the frame, by index.
+    #[inline]
+    pub fn near_colliders(&self, i: usize) -> impl Iterator<Item = usize> {
+        let mut mask = self.near[i];
+        std::iter::from_fn(move || {
+            (mask != 0).then(|| {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                k
+            })
+        })
     }
 
     /// The contact of point `p` with collider `k` whose body is at `body_pose`,

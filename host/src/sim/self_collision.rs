@@ -104,3 +104,27 @@ pub fn collision_velocity(
         v_before[i] - sum / count as f32
     }
 }
+
+/// Where particle `i` goes when pushed out of every partner closer than the
+/// collision distance: the mean of the mass-weighted separations, computed
+/// from positions `x`.
+#[inline]
+pub fn separated_position(body: &Body, candidates: &Candidates, x: &[Vec3], i: usize) -> Vec3 {
+    let m = body.material();
+    let w = body.inv_mass();
+    let (mut push, mut count) = (Vec3::ZERO, 0u32);
+    for &j in candidates.of(i) {
+        let j = j as usize;
+        let d = x[j] - x[i];
+        let len = d.length();
+        if len < m.collision_dist && len > 1e-9 && w[i] + w[j] > 0.0 {
+            push -= d * ((m.collision_dist - len) / len * (w[i] / (w[i] + w[j])));
+            count += 1;
+        }
+    }
+    if count == 0 {
+        x[i]
+    } else {
+        x[i] + push / count as f32
+    }
+}

@@ -4,6 +4,7 @@
 use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use std::num::NonZeroUsize;
+use std::ops::Range;
 
 use super::material::SpringParams;
 
@@ -79,51 +80,66 @@ pub fn neighbour_pairs(rest: &[Vec3], params: &SpringParams) -> Vec<[u32; 2]> {
 
 /// For every particle, the springs that touch it, in a fixed order, so that
 /// forces can be gathered per particle without races and with the same
-/// summation order on any number of threads.
+/// summation order on any number of threads. Springs are sorted by their
+/// first end, so a particle's first-end springs are one contiguous range of
+/// the spring arrays; its second-end springs are listed.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Incidence {
-    /// `offsets[i]..offsets[i + 1]` is particle `i`'s range of `entries`.
-    pub offsets: Vec<u32>,
-    /// Spring index, with [`Incidence::SECOND_END`] set where the particle is the spring's `b`.
-    pub entries: Vec<u32>,
+    /// `first[i]..first[i + 1]` are the springs whose first end is particle `i`.
+    pub first: Vec<u32>,
+    /// `second_offsets[i]..second_offsets[i + 1]` is particle `i`'s range of `second`.
+    pub second_offsets: Vec<u32>,
+    /// Springs by second end.
+    pub second: Vec<u32>,
+}
+
+/// Prefix sums of per-particle counts: offsets of `n` consecutive ranges.
+fn offsets(n: usize, ends: &[u32]) -> Vec<u32> {
+    let mut offsets = vec![0u32; n + 1];
+    for &e in ends {
+        offsets[e as usize + 1] += 1;
+    }
+    for i in 0..n {
+        offsets[i + 1] += offsets[i];
+    }
+    offsets
 }
 
 impl Incidence {
-    /// Flag bit: the particle is the second end of the spring (its force is negated).
-    pub const SECOND_END: u32 = 1 << 31;
-
-    /// Builds the incidence lists of `springs` over `n` particles.
+    /// Builds the incidence lists of `springs` (sorted by first end) over `n` particles.
     pub fn new(n: usize, springs: &Springs) -> Self {
-        let mut counts = vec![0u32; n + 1];
-        for (&a, &b) in springs.a.iter().zip(&springs.b) {
-            counts[a as usize + 1] += 1;
-            counts[b as usize + 1] += 1;
-        }
-        for i in 0..n {
-            counts[i + 1] += counts[i];
-        }
-        let offsets = counts.clone();
-        let mut cursor = counts;
-        let mut entries = vec![0u32; 2 * springs.len()];
-        for (s, (&a, &b)) in springs.a.iter().zip(&springs.b).enumerate() {
-            entries[cursor[a as usize] as usize] = s as u32;
-            cursor[a as usize] += 1;
-            entries[cursor[b as usize] as usize] = s as u32 | Self::SECOND_END;
+        debug_assert!(springs.a.is_sorted(), "springs must be sorted by first end");
+        let first = offsets(n, &springs.a);
+        let second_offsets = offsets(n, &springs.b);
+        let mut cursor = second_offsets.clone();
+        let mut second = vec![0u32; springs.len()];
+        for (s, &b) in springs.b.iter().enumerate() {
+            second[cursor[b as usize] as usize] = s as u32;
             cursor[b as usize] += 1;
         }
-        Self { offsets, entries }
+        Self {
+            first,
+            second_offsets,
+            second,
+        }
     }
 
-    /// The incidence entries of particle `i`.
-    pub fn of(&self, i: usize) -> &[u32] {
-        &self.entries[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    /// The springs whose first end is particle `i`.
+    #[inline]
+    pub fn first_end(&self, i: usize) -> Range<usize> {
+        self.first[i] as usize..self.first[i + 1] as usize
+    }
+
+    /// The springs whose second end is particle `i`.
+    #[inline]
+    pub fn second_end(&self, i: usize) -> &[u32] {
+        &self.second[self.second_offsets[i] as usize..self.second_offsets[i + 1] as usize]
     }
 
     /// The largest number of springs at one particle.
     pub fn max_degree(&self) -> usize {
-        self.offsets
-            .windows(2)
-            .map(|w| (w[1] - w[0]) as usize)
+        (0..self.first.len() - 1)
+            .map(|i| self.first_end(i).len() + self.second_end(i).len())
             .max()
             .unwrap_or(0)
     }
@@ -246,12 +262,13 @@ mod tests {
     }
 
     #[test]
-    fn incidence_lists_every_spring_twice() {
+    fn incidence_lists_every_spring_once_per_end() {
         let springs = line(5);
         let inc = Incidence::new(5, &springs);
-        assert_eq!(inc.of(0), &[0]);
-        assert_eq!(inc.of(2), &[1 | Incidence::SECOND_END, 2]);
-        assert_eq!(inc.entries.len(), 8);
+        assert_eq!((inc.first_end(0), inc.second_end(0)), (0..1, &[][..]));
+        assert_eq!((inc.first_end(2), inc.second_end(2)), (2..3, &[1][..]));
+        assert_eq!((inc.first_end(4), inc.second_end(4)), (4..4, &[3][..]));
+        assert_eq!(inc.max_degree(), 2);
     }
 
     #[test]

@@ -10,6 +10,7 @@
 //! pass; self-collision separates close pairs, then applies PhysTwin's impulse.
 
 use glam::Vec3;
+use rapier3d::math::Pose;
 
 use super::body::{Body, ParticleState};
 use super::contact::friction_scale;
@@ -17,7 +18,7 @@ use super::integrator::{FrameReport, Integrator, IntegratorKind, contact_forces}
 use super::material::GRAVITY;
 use super::parallel::{Disjoint, for_each_group, for_each_range};
 use super::rigid_world::FrameMotion;
-use super::self_collision::{Candidates, collision_velocity};
+use super::self_collision::{Candidates, collision_velocity, separated_position};
 use super::springs::PackedSpring;
 
 /// A contact to bounce off in the velocity pass.
@@ -75,6 +76,7 @@ pub struct Xpbd {
     bounce: Vec<Bounce>,
     impulse: Vec<f32>,
     coefficients: Vec<[f32; 2]>,
+    poses: Vec<Pose>,
 }
 
 impl Xpbd {
@@ -88,6 +90,7 @@ impl Xpbd {
             bounce: Vec::new(),
             impulse: Vec::new(),
             coefficients: Vec::new(),
+            poses: Vec::new(),
         }
     }
 }
@@ -163,7 +166,7 @@ impl Integrator for Xpbd {
         let gravity = Vec3::from(GRAVITY);
         // Slower impacts than gravity gives in two sub-steps do not bounce (no jitter at rest).
         let bounce_threshold = 2.0 * gravity.length() * h;
-        let (inv_mass, mass) = (body.inv_mass(), body.mass());
+        let mass = body.mass();
         self.x_prev.resize(n, Vec3::ZERO);
         self.v_prev.resize(n, Vec3::ZERO);
         self.snapshot.resize(n, Vec3::ZERO);
@@ -177,19 +180,23 @@ impl Integrator for Xpbd {
             .filter(|c| !c.is_empty());
 
         for s in 0..self.substeps {
-            let poses = frame.body_poses((s + 1) as f32 / self.substeps as f32);
-            // Predict.
-            self.x_prev.copy_from_slice(&state.x);
-            self.v_prev.copy_from_slice(&state.v);
+            frame.body_poses_into((s + 1) as f32 / self.substeps as f32, &mut self.poses);
+            // Keep the sub-step's start, and predict.
             {
                 let (x, v) = (Disjoint::new(&mut state.x), Disjoint::new(&mut state.v));
+                let (x_prev, v_prev) = (
+                    Disjoint::new(&mut self.x_prev),
+                    Disjoint::new(&mut self.v_prev),
+                );
                 for_each_range(n, |range| {
                     for i in range {
+                        // SAFETY: each particle index is visited once.
+                        let (xi, vi) = unsafe { (x.get(i), v.get(i)) };
+                        // SAFETY: as above.
+                        unsafe { (*x_prev.get(i), *v_prev.get(i)) = (*xi, *vi) };
                         if body.is_pinned(i) {
                             continue;
                         }
-                        // SAFETY: each particle index is visited once.
-                        let (xi, vi) = unsafe { (x.get(i), v.get(i)) };
                         *vi = (*vi + h * gravity) * decay;
                         *xi += h * *vi;
                     }
@@ -202,25 +209,8 @@ impl Integrator for Xpbd {
                 let x = Disjoint::new(&mut state.x);
                 for_each_range(n, |range| {
                     for i in range {
-                        let mut push = Vec3::ZERO;
-                        let mut count = 0u32;
-                        for &j in candidates.of(i) {
-                            let j = j as usize;
-                            let d = snapshot[j] - snapshot[i];
-                            let len = d.length();
-                            if len < material.collision_dist
-                                && len > 1e-9
-                                && inv_mass[i] + inv_mass[j] > 0.0
-                            {
-                                let share = inv_mass[i] / (inv_mass[i] + inv_mass[j]);
-                                push -= d * ((material.collision_dist - len) / len * share);
-                                count += 1;
-                            }
-                        }
-                        if count > 0 {
-                            // SAFETY: each particle index is visited once.
-                            unsafe { *x.get(i) = snapshot[i] + push / count as f32 };
-                        }
+                        // SAFETY: each particle index is visited once.
+                        unsafe { *x.get(i) = separated_position(body, candidates, snapshot, i) };
                     }
                 });
             }
@@ -228,20 +218,22 @@ impl Integrator for Xpbd {
             {
                 let (x, bounce) = (Disjoint::new(&mut state.x), Disjoint::new(&mut self.bounce));
                 let impulse = Disjoint::new(&mut self.impulse);
-                let (x_prev, v_prev, poses) = (&self.x_prev, &self.v_prev, &poses);
+                let (x_prev, v_prev, poses) = (&self.x_prev, &self.v_prev, &self.poses);
                 for_each_range(n, |range| {
                     for i in range {
                         // SAFETY: each particle index (and its impulse row) is visited once.
-                        let (xi, bi, row) =
-                            unsafe { (x.get(i), bounce.get(i), impulse.row(i, colliders)) };
+                        let (xi, bi, row) = unsafe {
+                            (
+                                x.get(i),
+                                bounce.get(i),
+                                impulse.slice(i * colliders..(i + 1) * colliders),
+                            )
+                        };
                         bi.elasticity = 0.0;
                         if body.is_pinned(i) {
                             continue;
                         }
-                        let mut mask = frame.near[i];
-                        while mask != 0 {
-                            let k = mask.trailing_zeros() as usize;
-                            mask &= mask - 1;
+                        for k in frame.near_colliders(i) {
                             let m = frame.collider(k).material;
                             if let Some(c) = frame.contact(k, &poses[k], *xi)
                                 && c.distance < m.margin
