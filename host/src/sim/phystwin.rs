@@ -5,6 +5,7 @@
 
 use glam::Vec3;
 use rapier3d::math::Pose;
+use wide::f32x4;
 
 use super::body::{Body, ParticleState};
 use super::contact::{APPROACH_EPS, impact_response};
@@ -42,32 +43,65 @@ impl PhysTwin {
 /// Spring and dashpot forces, particle by particle: for each spring whose
 /// first end is `i`, the force on `i` (elastic: strain times Y; dashpot:
 /// along the spring) goes to `spring_force[s]`, and their sum to `own[i]`.
+/// Four springs at a time in SIMD lanes (a short last block repeats its last
+/// spring in the spare lanes and ignores them), so every spring is computed
+/// by the same lane arithmetic whatever its place.
 fn spring_forces(body: &Body, x: &[Vec3], v: &[Vec3], spring_force: &mut [Vec3], own: &mut [Vec3]) {
     let springs = body.springs();
     let (b, stiffness, inv_rest) = (&springs.b, body.stiffness(), body.inv_rest_length());
     let incidence = body.incidence();
-    let dashpot = body.material().dashpot;
+    let dashpot = f32x4::splat(body.material().dashpot);
+    let (one, tiny) = (f32x4::splat(1.0), f32x4::splat(1e-6));
     let (spring_force, own) = (Disjoint::new(spring_force), Disjoint::new(own));
     for_each_range(x.len(), |range| {
         for i in range {
             let (xi, vi) = (x[i], v[i]);
-            let mut sum = Vec3::ZERO;
             let row = incidence.first_end(i);
             // SAFETY: the springs of a row have one first end, and each particle is visited once.
             let out = unsafe { spring_force.slice(row.clone()) };
-            let params = stiffness[row.clone()].iter().zip(&inv_rest[row.clone()]);
-            for ((f_out, &j), (&y, &inv_rest)) in out.iter_mut().zip(&b[row]).zip(params) {
-                let j = j as usize;
-                let d = x[j] - xi;
-                let len = d.length();
-                let inv_len = 1.0 / len.max(1e-6);
-                let magnitude = y * (len * inv_rest - 1.0) + dashpot * (v[j] - vi).dot(d) * inv_len;
-                let f = (magnitude * inv_len) * d;
-                *f_out = f;
-                sum += f;
+            let (b, stiffness, inv_rest) =
+                (&b[row.clone()], &stiffness[row.clone()], &inv_rest[row]);
+            let mut sum = [f32x4::ZERO; 3];
+            for start in (0..out.len()).step_by(4) {
+                let last = out.len() - 1;
+                let lanes = [
+                    start,
+                    (start + 1).min(last),
+                    (start + 2).min(last),
+                    (start + 3).min(last),
+                ];
+                let js = lanes.map(|k| b[k] as usize);
+                let (xj, vj) = (js.map(|j| x[j]), js.map(|j| v[j]));
+                let d = [
+                    f32x4::from(xj.map(|p| p.x)) - f32x4::splat(xi.x),
+                    f32x4::from(xj.map(|p| p.y)) - f32x4::splat(xi.y),
+                    f32x4::from(xj.map(|p| p.z)) - f32x4::splat(xi.z),
+                ];
+                let dv = [
+                    f32x4::from(vj.map(|p| p.x)) - f32x4::splat(vi.x),
+                    f32x4::from(vj.map(|p| p.y)) - f32x4::splat(vi.y),
+                    f32x4::from(vj.map(|p| p.z)) - f32x4::splat(vi.z),
+                ];
+                let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let inv_len = one / len.max(tiny);
+                let strain = len * f32x4::from(lanes.map(|k| inv_rest[k])) - one;
+                let closing = dv[0] * d[0] + dv[1] * d[1] + dv[2] * d[2];
+                let magnitude =
+                    f32x4::from(lanes.map(|k| stiffness[k])) * strain + dashpot * closing * inv_len;
+                let scale = magnitude * inv_len;
+                let f = d.map(|dc| (scale * dc).to_array());
+                let valid = (out.len() - start).min(4);
+                for k in 0..valid {
+                    out[start + k] = Vec3::new(f[0][k], f[1][k], f[2][k]);
+                }
+                let keep = f32x4::from([0, 1, 2, 3].map(|k| if k < valid { 1.0 } else { 0.0 }));
+                for c in 0..3 {
+                    sum[c] += scale * d[c] * keep;
+                }
             }
+            let total = sum.map(|s| s.to_array().iter().sum::<f32>());
             // SAFETY: each particle index is visited once.
-            unsafe { *own.get(i) = sum };
+            unsafe { *own.get(i) = Vec3::from(total) };
         }
     });
 }
@@ -126,6 +160,55 @@ fn contacts_and_advance(
     }
 }
 
+/// What advancing a particle through contacts needs, for one sub-step.
+struct Step<'a, 'w> {
+    frame: &'a FrameMotion<'w>,
+    poses: &'a [Pose],
+    mass: &'a [f32],
+    ground: (f32, f32, f32),
+    dt: f32,
+    colliders: usize,
+}
+
+impl Step<'_, '_> {
+    /// Contacts and position update of particle `i` (pinned particles stay).
+    ///
+    /// # Safety
+    /// No other reference to element `i` of `x`, `v` or row `i` of `impulse` may be alive.
+    #[inline]
+    unsafe fn advance(
+        &self,
+        body: &Body,
+        x: &Disjoint<Vec3>,
+        v: &Disjoint<Vec3>,
+        impulse: &Disjoint<f32>,
+        i: usize,
+    ) {
+        if body.is_pinned(i) {
+            return;
+        }
+        // SAFETY: the caller guarantees exclusive access to particle i and its row.
+        let (xi, vi, row) = unsafe {
+            (
+                x.get(i),
+                v.get(i),
+                impulse.slice(i * self.colliders..(i + 1) * self.colliders),
+            )
+        };
+        *xi = contacts_and_advance(
+            self.frame,
+            self.poses,
+            self.mass[i],
+            *xi,
+            vi,
+            i,
+            row,
+            self.ground,
+            self.dt,
+        );
+    }
+}
+
 impl Integrator for PhysTwin {
     fn kind(&self) -> IntegratorKind {
         IntegratorKind::Phystwin
@@ -160,6 +243,7 @@ impl Integrator for PhysTwin {
         let candidates = material
             .self_collision
             .then(|| Candidates::build(body, &state.x));
+        let self_colliding = candidates.as_ref().filter(|c| !c.is_empty());
         let (incidence, inv_mass, mass) = (body.incidence(), body.inv_mass(), body.mass());
 
         for s in 0..self.substeps {
@@ -171,49 +255,58 @@ impl Integrator for PhysTwin {
                 &mut self.spring_force,
                 &mut self.own_force,
             );
+            let (spring_force, own, poses) = (&self.spring_force, &self.own_force, &self.poses);
+            let step = Step {
+                frame,
+                poses,
+                mass,
+                ground,
+                dt,
+                colliders,
+            };
             {
-                let v = Disjoint::new(&mut state.v);
-                let (spring_force, own) = (&self.spring_force, &self.own_force);
+                let (x, v) = (Disjoint::new(&mut state.x), Disjoint::new(&mut state.v));
+                let impulse = Disjoint::new(&mut self.impulse);
                 for_each_range(n, |range| {
                     for i in range {
                         let f = gathered_force(incidence, spring_force, own, i);
                         // SAFETY: each particle index is visited once.
-                        let v = unsafe { v.get(i) };
-                        *v = if body.is_pinned(i) {
+                        let vi = unsafe { v.get(i) };
+                        *vi = if body.is_pinned(i) {
                             Vec3::ZERO
                         } else {
-                            (*v + dt * (f * inv_mass[i] + gravity)) * decay
+                            (*vi + dt * (f * inv_mass[i] + gravity)) * decay
                         };
+                        if self_colliding.is_none() {
+                            // SAFETY: each particle index is visited once; `vi` is not used again.
+                            unsafe { step.advance(body, &x, &v, &impulse, i) };
+                        }
                     }
                 });
             }
-            if let Some(candidates) = candidates.as_ref().filter(|c| !c.is_empty()) {
+            if let Some(candidates) = self_colliding {
                 std::mem::swap(&mut state.v, &mut self.v_before);
-                let (x, v_before) = (&state.x, &self.v_before);
-                let v = Disjoint::new(&mut state.v);
+                {
+                    let (x, v_before) = (&state.x, &self.v_before);
+                    let v = Disjoint::new(&mut state.v);
+                    for_each_range(n, |range| {
+                        for i in range {
+                            // SAFETY: each particle index is visited once.
+                            unsafe {
+                                *v.get(i) = collision_velocity(body, candidates, x, v_before, i)
+                            };
+                        }
+                    });
+                }
+                let (x, v) = (Disjoint::new(&mut state.x), Disjoint::new(&mut state.v));
+                let impulse = Disjoint::new(&mut self.impulse);
                 for_each_range(n, |range| {
                     for i in range {
                         // SAFETY: each particle index is visited once.
-                        unsafe { *v.get(i) = collision_velocity(body, candidates, x, v_before, i) };
+                        unsafe { step.advance(body, &x, &v, &impulse, i) };
                     }
                 });
             }
-            let x = Disjoint::new(&mut state.x);
-            let v = Disjoint::new(&mut state.v);
-            let impulse = Disjoint::new(&mut self.impulse);
-            let poses = &self.poses;
-            for_each_range(n, |range| {
-                for i in range {
-                    if body.is_pinned(i) {
-                        continue;
-                    }
-                    // SAFETY: each particle index (and its impulse row) is visited once.
-                    let (xi, vi) = unsafe { (x.get(i), v.get(i)) };
-                    // SAFETY: rows of distinct particles do not overlap.
-                    let row = unsafe { impulse.slice(i * colliders..(i + 1) * colliders) };
-                    *xi = contacts_and_advance(frame, poses, mass[i], *xi, vi, i, row, ground, dt);
-                }
-            });
         }
         FrameReport {
             contact_force: contact_forces(&self.impulse, colliders, frame.frame_dt),

@@ -75,7 +75,7 @@ pub struct Xpbd {
     snapshot: Vec<Vec3>,
     bounce: Vec<Bounce>,
     impulse: Vec<f32>,
-    coefficients: Vec<[f32; 2]>,
+    coefficients: Vec<[f32; 3]>,
     poses: Vec<Pose>,
 }
 
@@ -96,30 +96,28 @@ impl Xpbd {
 }
 
 /// Per packed spring, for sub-steps of `h` seconds: its damping factor gamma
-/// and the inverse of its XPBD denominator (zero for springs that do nothing).
-fn spring_coefficients(body: &Body, h: f32, out: &mut Vec<[f32; 2]>) {
+/// and, for each end, its inverse mass over the XPBD denominator (zero for
+/// springs that do nothing), so a projection reads no masses.
+fn spring_coefficients(body: &Body, h: f32, out: &mut Vec<[f32; 3]>) {
     let w = body.inv_mass();
     let dashpot = body.material().dashpot;
     out.clear();
     out.extend(body.colouring().springs.iter().map(|s| {
         let (wi, wj) = (w[s.a as usize], w[s.b as usize]);
         if !s.compliance.is_finite() || wi + wj == 0.0 {
-            return [0.0, 0.0];
+            return [0.0; 3];
         }
         let gamma = s.compliance * dashpot / h;
-        [
-            gamma,
-            1.0 / ((1.0 + gamma) * (wi + wj) + s.compliance / (h * h)),
-        ]
+        let inv_denominator = 1.0 / ((1.0 + gamma) * (wi + wj) + s.compliance / (h * h));
+        [gamma, wi * inv_denominator, wj * inv_denominator]
     }));
 }
 
 /// One XPBD projection of every spring, group by group.
-fn project_springs(body: &Body, coefficients: &[[f32; 2]], x: &mut [Vec3], x_prev: &[Vec3]) {
-    let w = body.inv_mass();
+fn project_springs(body: &Body, coefficients: &[[f32; 3]], x: &mut [Vec3], x_prev: &[Vec3]) {
     let colouring = body.colouring();
     let x = Disjoint::new(x);
-    let project = |(spring, &[gamma, inv_denominator]): (&PackedSpring, &[f32; 2])| {
+    let project = |(spring, &[gamma, step_i, step_j]): (&PackedSpring, &[f32; 3])| {
         let (i, j) = (spring.a as usize, spring.b as usize);
         // SAFETY: springs of one group share no particle, and each is visited once.
         let (xi, xj) = unsafe { (x.get(i), x.get(j)) };
@@ -130,9 +128,9 @@ fn project_springs(body: &Body, coefficients: &[[f32; 2]], x: &mut [Vec3], x_pre
         }
         let n = d / len;
         let relative_motion = n.dot((*xj - x_prev[j]) - (*xi - x_prev[i]));
-        let dl = (spring.rest_length - len - gamma * relative_motion) * inv_denominator;
-        *xi -= (w[i] * dl) * n;
-        *xj += (w[j] * dl) * n;
+        let dl = spring.rest_length - len - gamma * relative_motion;
+        *xi -= (step_i * dl) * n;
+        *xj += (step_j * dl) * n;
     };
     let group_range = |g: usize| colouring.ranges[g] as usize..colouring.ranges[g + 1] as usize;
     for_each_group(colouring.groups(), group_range, |r| {
