@@ -15,21 +15,11 @@ use rapier3d::math::Pose;
 use super::body::{Body, ParticleState};
 use super::contact::friction_scale;
 use super::integrator::{FrameReport, Integrator, IntegratorKind, contact_forces};
-use super::material::GRAVITY;
+use super::material::{GRAVITY, Material};
 use super::parallel::{Disjoint, for_each_group, for_each_range};
 use super::rigid_world::FrameMotion;
 use super::self_collision::{Candidates, collision_velocity, separated_position};
 use super::springs::PackedSpring;
-
-/// A contact to bounce off in the velocity pass.
-#[derive(Clone, Copy, Debug, Default)]
-struct Bounce {
-    normal: Vec3,
-    surface_velocity: Vec3,
-    /// Normal relative speed before the sub-step (negative: approaching).
-    approach: f32,
-    elasticity: f32,
-}
 
 /// A surface a particle touches, at its contact point.
 struct Surface {
@@ -39,32 +29,75 @@ struct Surface {
     friction: f32,
 }
 
-/// Pushes `x` out of a surface by `depth` along its normal, removes tangential
-/// motion (relative to the surface, over the sub-step) by Coulomb friction,
-/// and notes the contact for the restitution pass. Returns the push (metres).
+/// Pushes `x` out of a surface by `depth` along its normal and removes
+/// tangential motion (relative to the surface, over the sub-step) by Coulomb
+/// friction.
 #[inline]
-#[allow(clippy::too_many_arguments)]
-fn touch(
-    x: &mut Vec3,
-    bounce: &mut Bounce,
-    surface: &Surface,
-    depth: f32,
-    x_prev: Vec3,
-    v_prev: Vec3,
-    h: f32,
-) -> f32 {
+fn touch(x: &mut Vec3, surface: &Surface, depth: f32, x_prev: Vec3, h: f32) {
     let n = surface.normal;
     *x += n * depth;
     let moved = *x - x_prev - surface.velocity * h;
     let tangential = moved - moved.dot(n) * n;
     *x -= (1.0 - friction_scale(surface.friction, depth, tangential.length())) * tangential;
-    *bounce = Bounce {
-        normal: n,
-        surface_velocity: surface.velocity,
-        approach: (v_prev - surface.velocity).dot(n),
-        elasticity: surface.elasticity,
-    };
-    depth
+}
+
+/// What resolving a particle's contacts needs, for one sub-step.
+struct Contact<'a, 'w> {
+    frame: &'a FrameMotion<'w>,
+    poses: &'a [Pose],
+    material: &'a Material,
+    mass: &'a [f32],
+    h: f32,
+    /// Slower impacts than this do not bounce (no jitter at rest).
+    bounce_threshold: f32,
+}
+
+impl Contact<'_, '_> {
+    /// Projects particle `i` out of the colliders and the table with
+    /// friction, adds the pushes to its impulse `row`, and returns its new
+    /// velocity: the sub-step's displacement over `h`, with the last surface
+    /// touched bouncing it back by its restitution.
+    #[inline]
+    fn resolve(&self, i: usize, x: &mut Vec3, x_prev: Vec3, v_prev: Vec3, row: &mut [f32]) -> Vec3 {
+        let mut last: Option<Surface> = None;
+        for k in self.frame.near_colliders(i) {
+            let m = self.frame.collider(k).material;
+            if let Some(c) = self.frame.contact(k, &self.poses[k], *x)
+                && c.distance < m.margin
+            {
+                let surface = Surface {
+                    normal: c.normal,
+                    velocity: c.velocity,
+                    elasticity: m.elasticity,
+                    friction: m.friction,
+                };
+                let depth = m.margin - c.distance;
+                touch(x, &surface, depth, x_prev, self.h);
+                row[k] += self.mass[i] * depth / self.h;
+                last = Some(surface);
+            }
+        }
+        let below = self.frame.ground_height - x.z;
+        if below > 0.0 {
+            let surface = Surface {
+                normal: Vec3::Z,
+                velocity: Vec3::ZERO,
+                elasticity: self.material.ground_elasticity,
+                friction: self.material.ground_friction,
+            };
+            touch(x, &surface, below, x_prev, self.h);
+            last = Some(surface);
+        }
+        let mut v = (*x - x_prev) / self.h;
+        if let Some(b) = last {
+            let approach = (v_prev - b.velocity).dot(b.normal);
+            if b.elasticity > 0.0 && approach < -self.bounce_threshold {
+                let normal_speed = (v - b.velocity).dot(b.normal);
+                v += b.normal * (-b.elasticity * approach - normal_speed);
+            }
+        }
+        v
+    }
 }
 
 /// The small-step XPBD integrator.
@@ -73,7 +106,6 @@ pub struct Xpbd {
     x_prev: Vec<Vec3>,
     v_prev: Vec<Vec3>,
     snapshot: Vec<Vec3>,
-    bounce: Vec<Bounce>,
     impulse: Vec<f32>,
     coefficients: Vec<[f32; 3]>,
     poses: Vec<Pose>,
@@ -87,7 +119,6 @@ impl Xpbd {
             x_prev: Vec::new(),
             v_prev: Vec::new(),
             snapshot: Vec::new(),
-            bounce: Vec::new(),
             impulse: Vec::new(),
             coefficients: Vec::new(),
             poses: Vec::new(),
@@ -162,13 +193,12 @@ impl Integrator for Xpbd {
         let material = body.material();
         let decay = (-h * material.drag).exp();
         let gravity = Vec3::from(GRAVITY);
-        // Slower impacts than gravity gives in two sub-steps do not bounce (no jitter at rest).
+        // Impacts slower than gravity gives in two sub-steps do not bounce.
         let bounce_threshold = 2.0 * gravity.length() * h;
         let mass = body.mass();
         self.x_prev.resize(n, Vec3::ZERO);
         self.v_prev.resize(n, Vec3::ZERO);
         self.snapshot.resize(n, Vec3::ZERO);
-        self.bounce.resize(n, Bounce::default());
         self.impulse.clear();
         self.impulse.resize(n * colliders, 0.0);
         spring_coefficients(body, h, &mut self.coefficients);
@@ -177,29 +207,37 @@ impl Integrator for Xpbd {
             .then(|| Candidates::build(body, &state.x))
             .filter(|c| !c.is_empty());
 
-        for s in 0..self.substeps {
-            frame.body_poses_into((s + 1) as f32 / self.substeps as f32, &mut self.poses);
-            // Keep the sub-step's start, and predict.
-            {
-                let (x, v) = (Disjoint::new(&mut state.x), Disjoint::new(&mut state.v));
-                let (x_prev, v_prev) = (
-                    Disjoint::new(&mut self.x_prev),
-                    Disjoint::new(&mut self.v_prev),
-                );
+        let pinned = |i: usize| body.is_pinned(i);
+        let gravity_step = h * gravity;
+        // Keeps particle i's sub-step start and predicts it under gravity and drag.
+        let predict =
+            |x: &mut Vec3, v: &mut Vec3, x_prev: &mut Vec3, v_prev: &mut Vec3, i: usize| {
+                (*x_prev, *v_prev) = (*x, *v);
+                if !pinned(i) {
+                    *v = (*v + gravity_step) * decay;
+                    *x += h * *v;
+                }
+            };
+        let predict_all =
+            |x: &mut [Vec3], v: &mut [Vec3], x_prev: &mut [Vec3], v_prev: &mut [Vec3]| {
+                let (x, v) = (Disjoint::new(x), Disjoint::new(v));
+                let (x_prev, v_prev) = (Disjoint::new(x_prev), Disjoint::new(v_prev));
                 for_each_range(n, |range| {
                     for i in range {
                         // SAFETY: each particle index is visited once.
-                        let (xi, vi) = unsafe { (x.get(i), v.get(i)) };
-                        // SAFETY: as above.
-                        unsafe { (*x_prev.get(i), *v_prev.get(i)) = (*xi, *vi) };
-                        if body.is_pinned(i) {
-                            continue;
-                        }
-                        *vi = (*vi + h * gravity) * decay;
-                        *xi += h * *vi;
+                        unsafe { predict(x.get(i), v.get(i), x_prev.get(i), v_prev.get(i), i) };
                     }
                 });
-            }
+            };
+        predict_all(
+            &mut state.x,
+            &mut state.v,
+            &mut self.x_prev,
+            &mut self.v_prev,
+        );
+        for s in 0..self.substeps {
+            let last = s + 1 == self.substeps;
+            frame.body_poses_into((s + 1) as f32 / self.substeps as f32, &mut self.poses);
             project_springs(body, &self.coefficients, &mut state.x, &self.x_prev);
             if let Some(candidates) = &candidates {
                 self.snapshot.copy_from_slice(&state.x);
@@ -212,77 +250,43 @@ impl Integrator for Xpbd {
                     }
                 });
             }
-            // Contacts with colliders and the table, with friction.
+            // Contacts with friction, velocities from positions with restitution, and (without
+            // self-collision, whose impulses come in between) the next sub-step's prediction.
             {
-                let (x, bounce) = (Disjoint::new(&mut state.x), Disjoint::new(&mut self.bounce));
+                let (x, v) = (Disjoint::new(&mut state.x), Disjoint::new(&mut state.v));
+                let (x_prev, v_prev) = (
+                    Disjoint::new(&mut self.x_prev),
+                    Disjoint::new(&mut self.v_prev),
+                );
                 let impulse = Disjoint::new(&mut self.impulse);
-                let (x_prev, v_prev, poses) = (&self.x_prev, &self.v_prev, &self.poses);
+                let contact = Contact {
+                    frame,
+                    poses: &self.poses,
+                    material,
+                    mass,
+                    h,
+                    bounce_threshold,
+                };
                 for_each_range(n, |range| {
                     for i in range {
                         // SAFETY: each particle index (and its impulse row) is visited once.
-                        let (xi, bi, row) = unsafe {
+                        let (xi, vi, xpi, vpi, row) = unsafe {
                             (
                                 x.get(i),
-                                bounce.get(i),
+                                v.get(i),
+                                x_prev.get(i),
+                                v_prev.get(i),
                                 impulse.slice(i * colliders..(i + 1) * colliders),
                             )
                         };
-                        bi.elasticity = 0.0;
-                        if body.is_pinned(i) {
-                            continue;
+                        *vi = if pinned(i) {
+                            Vec3::ZERO
+                        } else {
+                            contact.resolve(i, xi, *xpi, *vpi, row)
+                        };
+                        if candidates.is_none() && !last {
+                            predict(xi, vi, xpi, vpi, i);
                         }
-                        for k in frame.near_colliders(i) {
-                            let m = frame.collider(k).material;
-                            if let Some(c) = frame.contact(k, &poses[k], *xi)
-                                && c.distance < m.margin
-                            {
-                                let surface = Surface {
-                                    normal: c.normal,
-                                    velocity: c.velocity,
-                                    elasticity: m.elasticity,
-                                    friction: m.friction,
-                                };
-                                row[k] += mass[i]
-                                    * touch(
-                                        xi,
-                                        bi,
-                                        &surface,
-                                        m.margin - c.distance,
-                                        x_prev[i],
-                                        v_prev[i],
-                                        h,
-                                    )
-                                    / h;
-                            }
-                        }
-                        let below = frame.ground_height - xi.z;
-                        if below > 0.0 {
-                            let surface = Surface {
-                                normal: Vec3::Z,
-                                velocity: Vec3::ZERO,
-                                elasticity: material.ground_elasticity,
-                                friction: material.ground_friction,
-                            };
-                            touch(xi, bi, &surface, below, x_prev[i], v_prev[i], h);
-                        }
-                    }
-                });
-            }
-            // Velocities from positions, then restitution and self-collision impulses.
-            {
-                let (x, x_prev) = (&state.x, &self.x_prev);
-                let v = Disjoint::new(&mut state.v);
-                let bounce = &self.bounce;
-                for_each_range(n, |range| {
-                    for i in range {
-                        let mut vi = (x[i] - x_prev[i]) / h;
-                        let b = bounce[i];
-                        if b.elasticity > 0.0 && b.approach < -bounce_threshold {
-                            let normal_speed = (vi - b.surface_velocity).dot(b.normal);
-                            vi += b.normal * (-b.elasticity * b.approach - normal_speed);
-                        }
-                        // SAFETY: each particle index is visited once.
-                        unsafe { *v.get(i) = vi };
                     }
                 });
             }
@@ -296,6 +300,14 @@ impl Integrator for Xpbd {
                         unsafe { *v.get(i) = collision_velocity(body, candidates, x, v_before, i) };
                     }
                 });
+                if !last {
+                    predict_all(
+                        &mut state.x,
+                        &mut state.v,
+                        &mut self.x_prev,
+                        &mut self.v_prev,
+                    );
+                }
             }
         }
         FrameReport {
