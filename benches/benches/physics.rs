@@ -2,12 +2,14 @@
 //! bundled object, integrator and thread count. `deformgen bench physics`
 //! measures the same scene over longer runs; benches/README.md has the figures.
 
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use deformgen::bench::physics::PUSH_SPEED;
 use deformgen::bench::push_scene::PushScene;
 use deformgen::sim::integrator::IntegratorKind;
 use deformgen::sim::object::ObjectSpec;
+use deformgen::sim::phystwin::spring_forces;
 use deformgen::sim::simulator::{Simulator, SimulatorConfig};
+use glam::Vec3;
 use std::path::Path;
 
 fn object(name: &str) -> ObjectSpec {
@@ -36,5 +38,25 @@ fn frame(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, frame);
+/// PhysTwin's spring and dashpot force pass alone, on one thread: the figure
+/// to set beside a plain scalar port's 6-13 ns per spring.
+fn phystwin_spring_forces(c: &mut Criterion) {
+    let body = object("cloth").build().expect("bundled object builds");
+    let state = body.rest_state();
+    let mut by_second_end = vec![Vec3::ZERO; body.springs().len()];
+    let mut own = vec![Vec3::ZERO; body.len()];
+    let mut group = c.benchmark_group("phystwin_spring_forces");
+    group.throughput(Throughput::Elements(body.springs().len() as u64));
+    // Outside a simulator's pool the kernel runs on rayon's global pool: make it one thread.
+    // (Only this benchmark uses the global pool; a second build would fail harmlessly.)
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build_global();
+    group.bench_function("cloth", |b| {
+        b.iter(|| spring_forces(&body, &state.x, &state.v, &mut by_second_end, &mut own))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, frame, phystwin_spring_forces);
 criterion_main!(benches);

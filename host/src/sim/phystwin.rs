@@ -42,28 +42,37 @@ impl PhysTwin {
 
 /// Spring and dashpot forces, particle by particle: for each spring whose
 /// first end is `i`, the force on `i` (elastic: strain times Y; dashpot:
-/// along the spring) goes to `spring_force[s]`, and their sum to `own[i]`.
+/// along the spring) goes to its second-end slot of `by_second_end`, and
+/// their sum to `own[i]`.
 /// Four springs at a time in SIMD lanes (a short last block repeats its last
 /// spring in the spare lanes and ignores them), so every spring is computed
 /// by the same lane arithmetic whatever its place.
-fn spring_forces(body: &Body, x: &[Vec3], v: &[Vec3], spring_force: &mut [Vec3], own: &mut [Vec3]) {
+pub fn spring_forces(
+    body: &Body,
+    x: &[Vec3],
+    v: &[Vec3],
+    by_second_end: &mut [Vec3],
+    own: &mut [Vec3],
+) {
     let springs = body.springs();
     let (b, stiffness, inv_rest) = (&springs.b, body.stiffness(), body.inv_rest_length());
     let incidence = body.incidence();
     let dashpot = f32x4::splat(body.material().dashpot);
     let (one, tiny) = (f32x4::splat(1.0), f32x4::splat(1e-6));
-    let (spring_force, own) = (Disjoint::new(spring_force), Disjoint::new(own));
+    let (by_second_end, own) = (Disjoint::new(by_second_end), Disjoint::new(own));
     for_each_range(x.len(), |range| {
         for i in range {
             let (xi, vi) = (x[i], v[i]);
             let row = incidence.first_end(i);
-            // SAFETY: the springs of a row have one first end, and each particle is visited once.
-            let out = unsafe { spring_force.slice(row.clone()) };
-            let (b, stiffness, inv_rest) =
-                (&b[row.clone()], &stiffness[row.clone()], &inv_rest[row]);
+            let (b, stiffness, inv_rest) = (
+                &b[row.clone()],
+                &stiffness[row.clone()],
+                &inv_rest[row.clone()],
+            );
+            let slots = &incidence.second_slot[row];
             let mut sum = [f32x4::ZERO; 3];
-            for start in (0..out.len()).step_by(4) {
-                let last = out.len() - 1;
+            for start in (0..b.len()).step_by(4) {
+                let last = b.len() - 1;
                 let lanes = [
                     start,
                     (start + 1).min(last),
@@ -90,9 +99,13 @@ fn spring_forces(body: &Body, x: &[Vec3], v: &[Vec3], spring_force: &mut [Vec3],
                     f32x4::from(lanes.map(|k| stiffness[k])) * strain + dashpot * closing * inv_len;
                 let scale = magnitude * inv_len;
                 let f = d.map(|dc| (scale * dc).to_array());
-                let valid = (out.len() - start).min(4);
+                let valid = (b.len() - start).min(4);
                 for k in 0..valid {
-                    out[start + k] = Vec3::new(f[0][k], f[1][k], f[2][k]);
+                    // SAFETY: every spring has its own slot, and each spring is visited once.
+                    unsafe {
+                        *by_second_end.get(slots[start + k] as usize) =
+                            Vec3::new(f[0][k], f[1][k], f[2][k])
+                    };
                 }
                 let keep = f32x4::from([0, 1, 2, 3].map(|k| if k < valid { 1.0 } else { 0.0 }));
                 for c in 0..3 {
@@ -107,13 +120,12 @@ fn spring_forces(body: &Body, x: &[Vec3], v: &[Vec3], spring_force: &mut [Vec3],
 }
 
 /// Total spring force on particle `i`: its first-end sum minus the forces of
-/// the springs it ends.
+/// the springs it ends, read in one run of `by_second_end`.
 #[inline]
-fn gathered_force(incidence: &Incidence, spring_force: &[Vec3], own: &[Vec3], i: usize) -> Vec3 {
-    incidence
-        .second_end(i)
+fn gathered_force(incidence: &Incidence, by_second_end: &[Vec3], own: &[Vec3], i: usize) -> Vec3 {
+    by_second_end[incidence.second_end(i)]
         .iter()
-        .fold(own[i], |f, &s| f - spring_force[s as usize])
+        .fold(own[i], |f, g| f - *g)
 }
 
 /// Contact of one particle with the colliders it is near, on its predicted

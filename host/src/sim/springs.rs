@@ -82,15 +82,17 @@ pub fn neighbour_pairs(rest: &[Vec3], params: &SpringParams) -> Vec<[u32; 2]> {
 /// forces can be gathered per particle without races and with the same
 /// summation order on any number of threads. Springs are sorted by their
 /// first end, so a particle's first-end springs are one contiguous range of
-/// the spring arrays; its second-end springs are listed.
+/// the spring arrays. Each spring also has a slot in an array ordered by
+/// second end, where a particle's second-end springs are contiguous too: a
+/// force written to its spring's slot is gathered by a sequential read.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Incidence {
     /// `first[i]..first[i + 1]` are the springs whose first end is particle `i`.
     pub first: Vec<u32>,
-    /// `second_offsets[i]..second_offsets[i + 1]` is particle `i`'s range of `second`.
-    pub second_offsets: Vec<u32>,
-    /// Springs by second end.
+    /// `second[i]..second[i + 1]` are the slots of the springs whose second end is particle `i`.
     pub second: Vec<u32>,
+    /// The slot of each spring in second-end order.
+    pub second_slot: Vec<u32>,
 }
 
 /// Prefix sums of per-particle counts: offsets of `n` consecutive ranges.
@@ -110,17 +112,20 @@ impl Incidence {
     pub fn new(n: usize, springs: &Springs) -> Self {
         debug_assert!(springs.a.is_sorted(), "springs must be sorted by first end");
         let first = offsets(n, &springs.a);
-        let second_offsets = offsets(n, &springs.b);
-        let mut cursor = second_offsets.clone();
-        let mut second = vec![0u32; springs.len()];
-        for (s, &b) in springs.b.iter().enumerate() {
-            second[cursor[b as usize] as usize] = s as u32;
-            cursor[b as usize] += 1;
-        }
+        let second = offsets(n, &springs.b);
+        let mut cursor = second.clone();
+        let second_slot = springs
+            .b
+            .iter()
+            .map(|&b| {
+                cursor[b as usize] += 1;
+                cursor[b as usize] - 1
+            })
+            .collect();
         Self {
             first,
-            second_offsets,
             second,
+            second_slot,
         }
     }
 
@@ -130,10 +135,10 @@ impl Incidence {
         self.first[i] as usize..self.first[i + 1] as usize
     }
 
-    /// The springs whose second end is particle `i`.
+    /// The slots (see [`Incidence::second_slot`]) of the springs whose second end is particle `i`.
     #[inline]
-    pub fn second_end(&self, i: usize) -> &[u32] {
-        &self.second[self.second_offsets[i] as usize..self.second_offsets[i + 1] as usize]
+    pub fn second_end(&self, i: usize) -> Range<usize> {
+        self.second[i] as usize..self.second[i + 1] as usize
     }
 
     /// The largest number of springs at one particle.
@@ -265,9 +270,11 @@ mod tests {
     fn incidence_lists_every_spring_once_per_end() {
         let springs = line(5);
         let inc = Incidence::new(5, &springs);
-        assert_eq!((inc.first_end(0), inc.second_end(0)), (0..1, &[][..]));
-        assert_eq!((inc.first_end(2), inc.second_end(2)), (2..3, &[1][..]));
-        assert_eq!((inc.first_end(4), inc.second_end(4)), (4..4, &[3][..]));
+        assert_eq!((inc.first_end(0), inc.second_end(0)), (0..1, 0..0));
+        assert_eq!((inc.first_end(2), inc.second_end(2)), (2..3, 1..2));
+        assert_eq!((inc.first_end(4), inc.second_end(4)), (4..4, 3..4));
+        // Spring s (s -> s + 1) is the only second-end spring of particle s + 1.
+        assert_eq!(inc.second_slot, vec![0, 1, 2, 3]);
         assert_eq!(inc.max_degree(), 2);
     }
 
