@@ -71,6 +71,50 @@ impl Candidates {
     }
 }
 
+/// A partner closer to particle `i` than the collision distance.
+struct Touching {
+    j: usize,
+    /// From `i` to `j`.
+    offset: Vec3,
+    distance: f32,
+    /// The share of a correction that `i` takes: w_i / (w_i + w_j).
+    share: f32,
+}
+
+/// The candidates of `i` closer than the collision distance (and not both pinned).
+#[inline]
+fn touching<'a>(
+    body: &'a Body,
+    candidates: &'a Candidates,
+    x: &'a [Vec3],
+    i: usize,
+) -> impl Iterator<Item = Touching> + 'a {
+    let limit = body.material().collision_dist;
+    let w = body.inv_mass();
+    candidates.of(i).iter().filter_map(move |&j| {
+        let j = j as usize;
+        let offset = x[j] - x[i];
+        let distance = offset.length();
+        (distance < limit && distance > 1e-9 && w[i] + w[j] > 0.0).then(|| Touching {
+            j,
+            offset,
+            distance,
+            share: w[i] / (w[i] + w[j]),
+        })
+    })
+}
+
+/// The mean of `changes`, or zero when there are none.
+#[inline]
+fn mean(changes: impl Iterator<Item = Vec3>) -> Vec3 {
+    let (sum, count) = changes.fold((Vec3::ZERO, 0u32), |(s, c), d| (s + d, c + 1));
+    if count == 0 {
+        Vec3::ZERO
+    } else {
+        sum / count as f32
+    }
+}
+
 /// PhysTwin's self-collision response of particle `i`: its velocity after the
 /// mean impulse over all approaching partners closer than the collision
 /// distance, computed from positions `x` and velocities `v_before`.
@@ -83,26 +127,20 @@ pub fn collision_velocity(
     i: usize,
 ) -> Vec3 {
     let m = body.material();
-    let w = body.inv_mass();
-    let (mut sum, mut count) = (Vec3::ZERO, 0u32);
-    for &j in candidates.of(i) {
-        let j = j as usize;
-        let d = x[j] - x[i];
-        let len = d.length();
-        let v_rel = v_before[j] - v_before[i];
-        if len < m.collision_dist && len > 1e-9 && d.dot(v_rel) < -APPROACH_EPS && w[i] + w[j] > 0.0
-        {
-            // Partner j meets i as a particle meets a surface whose normal is d.
-            let new_rel = impact_response(v_rel, d / len, m.self_elasticity, m.self_friction);
-            sum += (new_rel - v_rel) * (w[i] / (w[i] + w[j]));
-            count += 1;
-        }
-    }
-    if count == 0 {
-        v_before[i]
-    } else {
-        v_before[i] - sum / count as f32
-    }
+    let impulses = touching(body, candidates, x, i).filter_map(|t| {
+        let v_rel = v_before[t.j] - v_before[i];
+        // Partner j meets i as a particle meets a surface whose normal is the offset.
+        (t.offset.dot(v_rel) < -APPROACH_EPS).then(|| {
+            let new_rel = impact_response(
+                v_rel,
+                t.offset / t.distance,
+                m.self_elasticity,
+                m.self_friction,
+            );
+            (new_rel - v_rel) * t.share
+        })
+    });
+    v_before[i] - mean(impulses)
 }
 
 /// Where particle `i` goes when pushed out of every partner closer than the
@@ -110,21 +148,8 @@ pub fn collision_velocity(
 /// from positions `x`.
 #[inline]
 pub fn separated_position(body: &Body, candidates: &Candidates, x: &[Vec3], i: usize) -> Vec3 {
-    let m = body.material();
-    let w = body.inv_mass();
-    let (mut push, mut count) = (Vec3::ZERO, 0u32);
-    for &j in candidates.of(i) {
-        let j = j as usize;
-        let d = x[j] - x[i];
-        let len = d.length();
-        if len < m.collision_dist && len > 1e-9 && w[i] + w[j] > 0.0 {
-            push -= d * ((m.collision_dist - len) / len * (w[i] / (w[i] + w[j])));
-            count += 1;
-        }
-    }
-    if count == 0 {
-        x[i]
-    } else {
-        x[i] + push / count as f32
-    }
+    let gap = body.material().collision_dist;
+    let pushes = touching(body, candidates, x, i)
+        .map(|t| t.offset * (-(gap - t.distance) / t.distance * t.share));
+    x[i] + mean(pushes)
 }
