@@ -4,4 +4,5 @@
 pub mod analysis;
 pub mod bench;
 pub mod cli;
+pub mod robot;
 pub mod sim;

@@ -1,0 +1,7 @@
+//! The robot: the xArm7's kinematics, damped-least-squares inverse
+//! kinematics, and the command filter that turns commanded end-effector poses
+//! into executed ones as Real2Sim-Eval does.
+
+pub mod command_filter;
+pub mod ik;
+pub mod kinematics;
