@@ -6,3 +6,4 @@ pub mod bench;
 pub mod cli;
 pub mod robot;
 pub mod sim;
+pub mod task;

@@ -1,0 +1,5 @@
+//! Tasks: the success criteria of the paper's three tasks, each a pure
+//! function of the particle history and the fixture geometry.
+
+pub mod rope_routing;
+pub mod toy_packing;

@@ -1,0 +1,219 @@
+//! Rope routing success (pipeline.md): spring segments crossing both planes
+//! y = y_min and y = y_max of the clip box, inside its xz rectangle, in
+//! enough of the last frames.
+//!
+//! The paper's count threshold (100 crossings per plane) belongs to its
+//! particle resolution. Ours is stated relative to the rope itself: a plane
+//! cut square across the rope at rest is crossed by `section` springs, and a
+//! frame is routed when each clip plane is crossed by at least
+//! `section_fraction` of that many.
+
+use glam::{Quat, Vec3};
+use serde::{Deserialize, Serialize};
+
+use crate::sim::springs::Springs;
+
+/// The clip's check box: a box on the table, turned about z.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClipBox {
+    /// Centre of its footprint on the table (metres); the box spans z from `centre[2]` up.
+    pub centre: [f32; 3],
+    /// Extent along its own x, y and z (metres).
+    pub size: [f32; 3],
+    /// Turn about z (degrees).
+    pub yaw_deg: f32,
+}
+
+impl ClipBox {
+    /// The paper's box: 3.5 x 3.5 cm, 3 cm tall, at (0.62, 0.05, 0), turned -2 degrees.
+    pub fn paper() -> Self {
+        Self {
+            centre: [0.62, 0.05, 0.0],
+            size: [0.035, 0.035, 0.03],
+            yaw_deg: -2.0,
+        }
+    }
+
+    /// `p` in the box frame: origin at the footprint centre, axes turned with the box.
+    fn local(&self, p: Vec3) -> Vec3 {
+        Quat::from_rotation_z(-self.yaw_deg.to_radians()) * (p - Vec3::from(self.centre))
+    }
+
+    /// Spring segments of `x` crossing the planes y = -size_y/2 and y = +size_y/2
+    /// of the box frame at a point inside the box's xz rectangle.
+    pub fn crossings(&self, springs: &Springs, x: &[Vec3]) -> [usize; 2] {
+        let [sx, sy, sz] = self.size;
+        let local: Vec<Vec3> = x.iter().map(|p| self.local(*p)).collect();
+        let mut counts = [0usize; 2];
+        for (plane, count) in [-0.5 * sy, 0.5 * sy].into_iter().zip(&mut counts) {
+            for (&a, &b) in springs.a.iter().zip(&springs.b) {
+                let (p, q) = (local[a as usize], local[b as usize]);
+                if (p.y - plane) * (q.y - plane) >= 0.0 {
+                    continue;
+                }
+                let hit = p + (q - p) * ((plane - p.y) / (q.y - p.y));
+                if hit.x.abs() <= 0.5 * sx && (0.0..=sz).contains(&hit.z) {
+                    *count += 1;
+                }
+            }
+        }
+        counts
+    }
+}
+
+/// The rope routing criterion.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RopeRouting {
+    /// The clip's check box.
+    pub clip: ClipBox,
+    /// A plane counts when crossed by this fraction of the rope's rest cross-section springs.
+    pub section_fraction: f32,
+    /// Frames at the end of the episode that are checked (paper: 100).
+    pub window: usize,
+    /// Routed frames needed among them (paper: 30).
+    pub min_routed: usize,
+}
+
+/// What the rope criterion measured.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RopeRoutingResult {
+    /// Crossings a plane needs.
+    pub threshold: usize,
+    /// Routed frames among the checked ones.
+    pub routed_frames: usize,
+    /// Frames checked.
+    pub checked_frames: usize,
+    /// Whether the episode succeeded.
+    pub success: bool,
+}
+
+/// Springs crossing the plane through the rest rope's middle, square to its
+/// longest extent: the rope's cross-section count.
+pub fn section_springs(springs: &Springs, rest: &[Vec3]) -> usize {
+    let (lo, hi) = rest.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let axis = (hi - lo).max_position();
+    let middle = 0.5 * (lo[axis] + hi[axis]);
+    springs
+        .a
+        .iter()
+        .zip(&springs.b)
+        .filter(|&(&a, &b)| {
+            (rest[a as usize][axis] - middle) * (rest[b as usize][axis] - middle) < 0.0
+        })
+        .count()
+}
+
+impl RopeRouting {
+    /// The paper's settings with the stated scaling: half the rope's cross-section.
+    pub fn paper() -> Self {
+        Self {
+            clip: ClipBox::paper(),
+            section_fraction: 0.5,
+            window: 100,
+            min_routed: 30,
+        }
+    }
+
+    /// Evaluates an episode: `history` holds the positions of every frame.
+    pub fn evaluate(
+        &self,
+        springs: &Springs,
+        rest: &[Vec3],
+        history: &[Vec<Vec3>],
+    ) -> RopeRoutingResult {
+        let threshold = ((self.section_fraction * section_springs(springs, rest) as f32).ceil()
+            as usize)
+            .max(1);
+        let checked = &history[history.len().saturating_sub(self.window)..];
+        let routed_frames = checked
+            .iter()
+            .filter(|x| {
+                self.clip
+                    .crossings(springs, x)
+                    .iter()
+                    .all(|&c| c >= threshold)
+            })
+            .count();
+        RopeRoutingResult {
+            threshold,
+            routed_frames,
+            checked_frames: checked.len(),
+            success: routed_frames >= self.min_routed,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::body::Body;
+    use crate::sim::material::{Material, SpringParams};
+    use crate::sim::shape::{Placement, ShapeSpec};
+
+    /// A 30 cm rope along y, its axis 1.5 cm up, centred at `(x, y)`, turned to run along y.
+    fn rope_along_y(x: f32, y: f32) -> (Body, Vec<Vec3>) {
+        let shape = ShapeSpec::Rope {
+            length: 0.3,
+            radius: 0.01,
+            spacing: 0.005,
+        };
+        let placement = Placement {
+            position: [x, y, 0.005],
+            rotation_deg: [0.0, 0.0, 90.0],
+        };
+        let points = shape.sample(&placement).unwrap();
+        let body =
+            Body::from_rest_positions(&points, &SpringParams::default(), Material::default())
+                .unwrap();
+        let state = body.rest_state();
+        (body, state.x)
+    }
+
+    fn judge(x: f32, y: f32) -> RopeRoutingResult {
+        let (body, at) = rope_along_y(x, y);
+        let history = vec![at; 100];
+        RopeRouting::paper().evaluate(body.springs(), body.rest(), &history)
+    }
+
+    #[test]
+    fn a_threaded_rope_succeeds_and_others_fail() {
+        let threaded = judge(0.62, 0.05);
+        assert!(threaded.success, "{threaded:?}");
+        assert_eq!(threaded.routed_frames, 100);
+        // Beside the clip: no crossing at all.
+        let beside = judge(0.72, 0.05);
+        assert!(!beside.success && beside.routed_frames == 0, "{beside:?}");
+        // Half through: the rope ends inside the box, crossing only the near plane.
+        let half = judge(0.62, 0.05 - 0.15);
+        assert!(!half.success, "{half:?}");
+    }
+
+    #[test]
+    fn too_few_routed_frames_fail() {
+        let (body, through) = rope_along_y(0.62, 0.05);
+        let (_, beside) = rope_along_y(0.72, 0.05);
+        let criterion = RopeRouting::paper();
+        let mut history = vec![beside.clone(); 120];
+        for frame in history.iter_mut().skip(120 - 29) {
+            *frame = through.clone();
+        }
+        assert!(
+            !criterion
+                .evaluate(body.springs(), body.rest(), &history)
+                .success,
+            "29 routed frames"
+        );
+        history[120 - 30] = through;
+        assert!(
+            criterion
+                .evaluate(body.springs(), body.rest(), &history)
+                .success,
+            "30 routed frames"
+        );
+    }
+}
