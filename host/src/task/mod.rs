@@ -1,5 +1,6 @@
 //! Tasks: the success criteria of the paper's three tasks, each a pure
 //! function of the particle history and the fixture geometry.
 
+pub mod cloth_folding;
 pub mod rope_routing;
 pub mod toy_packing;

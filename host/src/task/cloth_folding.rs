@@ -1,0 +1,502 @@
+//! Cloth folding success (pipeline.md): the particles seen from above are
+//! rasterised, cleaned by morphology, reduced to their largest connected
+//! piece; its contour simplified must have 3 or 4 corners, and the minimal
+//! enclosing triangle must fit it (IoU and area ratio over thresholds).
+//!
+//! As measured in the released code's pitfall, the enclosing triangle often
+//! reaches past the raster: here it is compared on a canvas that holds the
+//! whole triangle, and its area comes from its vertices.
+
+use glam::{Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// The cloth criterion's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClothFolding {
+    /// Raster side (pixels).
+    pub resolution: usize,
+    /// Padding around the particles, as a fraction of their extent, on each side.
+    pub padding: f32,
+    /// Radius of the dot drawn per particle (pixels).
+    pub dot_radius: f32,
+    /// Side of the square closing kernel (pixels).
+    pub close: usize,
+    /// Side of the square opening kernel (pixels).
+    pub open: usize,
+    /// Douglas-Peucker tolerance as a fraction of the contour's length.
+    pub simplify: f32,
+    /// Least IoU of the mask with its enclosing triangle.
+    pub min_iou: f32,
+    /// Least ratio of the mask's area to the triangle's.
+    pub min_area_ratio: f32,
+}
+
+impl Default for ClothFolding {
+    fn default() -> Self {
+        Self {
+            resolution: 256,
+            padding: 0.08,
+            dot_radius: 2.0,
+            close: 5,
+            open: 3,
+            simplify: 0.03,
+            min_iou: 0.72,
+            min_area_ratio: 0.80,
+        }
+    }
+}
+
+/// What the cloth criterion measured.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ClothFoldingResult {
+    /// Corners of the simplified contour.
+    pub corners: usize,
+    /// IoU of the mask and its minimal enclosing triangle.
+    pub iou: f32,
+    /// Mask area over triangle area.
+    pub area_ratio: f32,
+    /// Whether the fold succeeded.
+    pub success: bool,
+}
+
+/// A binary image, row-major.
+#[derive(Clone, Debug, PartialEq)]
+struct Mask {
+    side: usize,
+    on: Vec<bool>,
+}
+
+impl Mask {
+    fn get(&self, x: isize, y: isize) -> Option<bool> {
+        let s = self.side as isize;
+        (x >= 0 && y >= 0 && x < s && y < s).then(|| self.on[y as usize * self.side + x as usize])
+    }
+
+    /// Square max (dilate) or min (erode) filter of side `k`; outside the
+    /// image counts as `outside`.
+    fn filter(&self, k: usize, dilate: bool, outside: bool) -> Self {
+        let r = (k / 2) as isize;
+        let pass = |src: &Mask, horizontal: bool| {
+            let mut out = src.clone();
+            for y in 0..src.side as isize {
+                for x in 0..src.side as isize {
+                    let mut acc = !dilate;
+                    for o in -r..=r {
+                        let v = if horizontal {
+                            src.get(x + o, y)
+                        } else {
+                            src.get(x, y + o)
+                        }
+                        .unwrap_or(outside);
+                        acc = if dilate { acc || v } else { acc && v };
+                    }
+                    out.on[y as usize * src.side + x as usize] = acc;
+                }
+            }
+            out
+        };
+        pass(&pass(self, true), false)
+    }
+
+    /// The largest 8-connected piece, and its pixel count.
+    fn largest_component(&self) -> (Self, usize) {
+        let mut label = vec![0u32; self.on.len()];
+        let (mut best, mut best_size, mut next) = (0u32, 0usize, 0u32);
+        for start in 0..self.on.len() {
+            if !self.on[start] || label[start] != 0 {
+                continue;
+            }
+            next += 1;
+            let (mut stack, mut size) = (vec![start], 0usize);
+            label[start] = next;
+            while let Some(p) = stack.pop() {
+                size += 1;
+                let (x, y) = ((p % self.side) as isize, (p / self.side) as isize);
+                for (dx, dy) in NEIGHBOURS {
+                    if self.get(x + dx, y + dy) == Some(true) {
+                        let q = (y + dy) as usize * self.side + (x + dx) as usize;
+                        if label[q] == 0 {
+                            label[q] = next;
+                            stack.push(q);
+                        }
+                    }
+                }
+            }
+            if size > best_size {
+                (best, best_size) = (next, size);
+            }
+        }
+        (
+            Self {
+                side: self.side,
+                on: label.iter().map(|&l| l == best && l != 0).collect(),
+            },
+            best_size,
+        )
+    }
+
+    /// The outer boundary of the (single) piece, by Moore-neighbour tracing, as pixel centres.
+    fn contour(&self) -> Vec<Vec2> {
+        let Some(start) = self.on.iter().position(|&v| v) else {
+            return Vec::new();
+        };
+        let start = ((start % self.side) as isize, (start / self.side) as isize);
+        let mut contour = vec![start];
+        let (mut current, mut from) = (start, 4usize); // entered from the west
+        loop {
+            let mut found = None;
+            for turn in 1..=8 {
+                let dir = (from + turn) % 8;
+                let (dx, dy) = NEIGHBOURS[dir];
+                if self.get(current.0 + dx, current.1 + dy) == Some(true) {
+                    found = Some((dir, (current.0 + dx, current.1 + dy)));
+                    break;
+                }
+            }
+            let Some((dir, next)) = found else { break };
+            // Search the next neighbourhood starting just past where we came from.
+            from = (dir + 4) % 8;
+            if next == start && contour.len() > 1 {
+                break;
+            }
+            contour.push(next);
+            current = next;
+            if contour.len() > 4 * self.on.len() {
+                break;
+            }
+        }
+        contour
+            .into_iter()
+            .map(|(x, y)| Vec2::new(x as f32 + 0.5, y as f32 + 0.5))
+            .collect()
+    }
+}
+
+/// The eight neighbours, clockwise from east (image y down).
+const NEIGHBOURS: [(isize, isize); 8] = [
+    (1, 0),
+    (1, 1),
+    (0, 1),
+    (-1, 1),
+    (-1, 0),
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+];
+
+/// Distance of `p` from the segment `a`-`b`.
+fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+    let ab = b - a;
+    let t = if ab.length_squared() > 0.0 {
+        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    p.distance(a + ab * t)
+}
+
+/// Douglas-Peucker on an open chain: appends the points kept to `keep`.
+fn simplify_chain(points: &[Vec2], epsilon: f32, keep: &mut Vec<Vec2>) {
+    let (a, b) = (points[0], points[points.len() - 1]);
+    let far = points[1..points.len() - 1]
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (k + 1, segment_distance(*p, a, b)))
+        .fold((0, 0.0f32), |best, c| if c.1 > best.1 { c } else { best });
+    if far.1 > epsilon {
+        simplify_chain(&points[..=far.0], epsilon, keep);
+        keep.pop();
+        simplify_chain(&points[far.0..], epsilon, keep);
+    } else {
+        keep.push(a);
+        keep.push(b);
+    }
+}
+
+/// Douglas-Peucker on a closed contour: split at the point farthest from the
+/// first, simplify both halves, return the corners.
+fn simplify_closed(contour: &[Vec2], epsilon: f32) -> Vec<Vec2> {
+    if contour.len() < 3 {
+        return contour.to_vec();
+    }
+    let far = (1..contour.len()).max_by(|&i, &j| {
+        contour[0]
+            .distance(contour[i])
+            .total_cmp(&contour[0].distance(contour[j]))
+    });
+    let far = far.unwrap_or(1);
+    let mut ring: Vec<Vec2> = contour.to_vec();
+    ring.push(contour[0]);
+    let mut keep = Vec::new();
+    simplify_chain(&ring[..=far], epsilon, &mut keep);
+    keep.pop();
+    simplify_chain(&ring[far..], epsilon, &mut keep);
+    keep.pop();
+    keep
+}
+
+/// Convex hull (counter-clockwise, monotone chain).
+fn convex_hull(points: &[Vec2]) -> Vec<Vec2> {
+    let mut pts = points.to_vec();
+    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let cross = |o: Vec2, a: Vec2, b: Vec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * pts.len());
+    for pass in [pts.clone(), pts.iter().rev().copied().collect()] {
+        let base = hull.len();
+        for p in pass {
+            while hull.len() >= base + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// The support line of `hull` with outward normal at angle `angle`: (normal, offset).
+fn support(hull: &[Vec2], angle: f32) -> (Vec2, f32) {
+    let n = Vec2::from_angle(angle);
+    (n, hull.iter().map(|p| p.dot(n)).fold(f32::MIN, f32::max))
+}
+
+/// The triangle bounded by three support lines, if their normals surround the origin.
+fn triangle(hull: &[Vec2], angles: [f32; 3]) -> Option<[Vec2; 3]> {
+    let mut sorted = angles.map(|a| a.rem_euclid(std::f32::consts::TAU));
+    sorted.sort_by(f32::total_cmp);
+    let gaps = [
+        sorted[1] - sorted[0],
+        sorted[2] - sorted[1],
+        sorted[0] + std::f32::consts::TAU - sorted[2],
+    ];
+    if gaps.iter().any(|g| *g >= std::f32::consts::PI - 1e-4) {
+        return None;
+    }
+    let lines = sorted.map(|a| support(hull, a));
+    let meet = |(n1, h1): (Vec2, f32), (n2, h2): (Vec2, f32)| {
+        let det = n1.perp_dot(n2);
+        Vec2::new(h1 * n2.y - h2 * n1.y, n1.x * h2 - n2.x * h1) / det
+    };
+    Some([
+        meet(lines[0], lines[1]),
+        meet(lines[1], lines[2]),
+        meet(lines[2], lines[0]),
+    ])
+}
+
+fn area(t: &[Vec2; 3]) -> f32 {
+    0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs()
+}
+
+/// The minimal-area triangle enclosing a convex polygon: one side lies on a
+/// polygon edge (Klee and Laskowski); the other two support angles are found
+/// by a 1-degree search, then refined.
+fn minimal_enclosing_triangle(hull: &[Vec2]) -> Option<[Vec2; 3]> {
+    if hull.len() < 3 {
+        return None;
+    }
+    let step = 1f32.to_radians();
+    let mut best: Option<([f32; 3], f32)> = None;
+    let consider = |angles: [f32; 3], best: &mut Option<([f32; 3], f32)>| {
+        if let Some(t) = triangle(hull, angles) {
+            let a = area(&t);
+            if a.is_finite() && best.is_none_or(|(_, b)| a < b) {
+                *best = Some((angles, a));
+            }
+        }
+    };
+    for k in 0..hull.len() {
+        let edge = hull[(k + 1) % hull.len()] - hull[k];
+        let flush = (-edge.perp()).to_angle();
+        for i in 1..180 {
+            for j in (i + 1)..360 {
+                consider(
+                    [flush, flush + i as f32 * step, flush + j as f32 * step],
+                    &mut best,
+                );
+            }
+        }
+    }
+    let (mut angles, _) = best?;
+    let mut delta = step;
+    while delta > 1e-5 {
+        let mut improved = false;
+        for which in 1..3 {
+            for sign in [-1.0, 1.0] {
+                let mut trial = angles;
+                trial[which] += sign * delta;
+                let before = best.map(|b| b.1);
+                consider(trial, &mut best);
+                if best.map(|b| b.1) != before {
+                    angles = trial;
+                    improved = true;
+                }
+            }
+        }
+        if !improved {
+            delta *= 0.5;
+        }
+    }
+    triangle(hull, angles)
+}
+
+fn inside_triangle(p: Vec2, t: &[Vec2; 3]) -> bool {
+    let s = [0, 1, 2].map(|k| (t[(k + 1) % 3] - t[k]).perp_dot(p - t[k]));
+    s.iter().all(|v| *v >= 0.0) || s.iter().all(|v| *v <= 0.0)
+}
+
+impl ClothFolding {
+    /// Rasterises the particles seen from above.
+    fn raster(&self, x: &[Vec3]) -> Mask {
+        let side = self.resolution;
+        let (lo, hi) = x.iter().fold(
+            (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)),
+            |(lo, hi), p| (lo.min(p.truncate()), hi.max(p.truncate())),
+        );
+        let extent = (hi - lo).max_element().max(1e-6);
+        let span = extent * (1.0 + 2.0 * self.padding);
+        let origin = 0.5 * (lo + hi) - Vec2::splat(0.5 * span);
+        let scale = side as f32 / span;
+        let mut mask = Mask {
+            side,
+            on: vec![false; side * side],
+        };
+        let r = self.dot_radius;
+        for p in x {
+            let c = (p.truncate() - origin) * scale;
+            let (x0, x1) = (
+                (c.x - r).floor().max(0.0) as usize,
+                ((c.x + r).ceil() as usize).min(side - 1),
+            );
+            let (y0, y1) = (
+                (c.y - r).floor().max(0.0) as usize,
+                ((c.y + r).ceil() as usize).min(side - 1),
+            );
+            for py in y0..=y1 {
+                for px in x0..=x1 {
+                    if Vec2::new(px as f32 + 0.5, py as f32 + 0.5).distance(c) <= r {
+                        mask.on[py * side + px] = true;
+                    }
+                }
+            }
+        }
+        mask
+    }
+
+    /// Evaluates the final frame `x`.
+    pub fn evaluate(&self, x: &[Vec3]) -> ClothFoldingResult {
+        let failed = ClothFoldingResult {
+            corners: 0,
+            iou: 0.0,
+            area_ratio: 0.0,
+            success: false,
+        };
+        if x.is_empty() {
+            return failed;
+        }
+        let mask = self
+            .raster(x)
+            .filter(self.close, true, false)
+            .filter(self.close, false, true);
+        let mask = mask
+            .filter(self.open, false, true)
+            .filter(self.open, true, false);
+        let (piece, size) = mask.largest_component();
+        let contour = piece.contour();
+        if size == 0 || contour.len() < 3 {
+            return failed;
+        }
+        let perimeter: f32 = (0..contour.len())
+            .map(|k| contour[k].distance(contour[(k + 1) % contour.len()]))
+            .sum();
+        let corners = simplify_closed(&contour, self.simplify * perimeter).len();
+        let Some(tri) = minimal_enclosing_triangle(&convex_hull(&contour)) else {
+            return failed;
+        };
+        // Compare on a canvas holding both the raster and the whole triangle.
+        let lo = tri.iter().fold(Vec2::ZERO, |lo, v| lo.min(*v)).floor();
+        let hi = tri
+            .iter()
+            .fold(Vec2::splat(self.resolution as f32), |hi, v| hi.max(*v))
+            .ceil();
+        let (mut both, mut either) = (0usize, 0usize);
+        for py in lo.y as isize..hi.y as isize {
+            for px in lo.x as isize..hi.x as isize {
+                let m = piece.get(px, py) == Some(true);
+                let t = inside_triangle(Vec2::new(px as f32 + 0.5, py as f32 + 0.5), &tri);
+                both += (m && t) as usize;
+                either += (m || t) as usize;
+            }
+        }
+        let iou = both as f32 / either.max(1) as f32;
+        let area_ratio = size as f32 / area(&tri);
+        let success =
+            (3..=4).contains(&corners) && iou >= self.min_iou && area_ratio >= self.min_area_ratio;
+        ClothFoldingResult {
+            corners,
+            iou,
+            area_ratio,
+            success,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A grid of particles over the part of a square of side 0.3 m where `keep(u, v)` holds (u, v in [0, 1]).
+    fn sheet(keep: impl Fn(f32, f32) -> bool) -> Vec<Vec3> {
+        let n = 60;
+        (0..=n)
+            .flat_map(|i| (0..=n).map(move |j| (i as f32 / n as f32, j as f32 / n as f32)))
+            .filter(|&(u, v)| keep(u, v))
+            .map(|(u, v)| Vec3::new(0.4 + 0.3 * u, 0.3 * v, 0.002))
+            .collect()
+    }
+
+    #[test]
+    fn a_triangle_fold_succeeds() {
+        // Folded along the diagonal: the sheet covers the triangle below it.
+        let result = ClothFolding::default().evaluate(&sheet(|u, v| v <= u));
+        println!("triangle: {result:?}");
+        assert!(result.success, "{result:?}");
+        assert_eq!(result.corners, 3);
+        assert!(result.iou > 0.9 && result.area_ratio > 0.9, "{result:?}");
+    }
+
+    #[test]
+    fn a_flat_sheet_and_a_rectangle_fold_fail() {
+        let flat = ClothFolding::default().evaluate(&sheet(|_, _| true));
+        println!("flat: {flat:?}");
+        assert!(!flat.success, "{flat:?}");
+        // The released code's pitfall: on a canvas holding the whole triangle the square scores about 0.5.
+        assert!(flat.iou < 0.6, "{flat:?}");
+        let rectangle = ClothFolding::default().evaluate(&sheet(|_, v| v <= 0.5));
+        println!("rectangle: {rectangle:?}");
+        assert!(!rectangle.success, "{rectangle:?}");
+        assert_eq!(rectangle.corners, 4);
+    }
+
+    #[test]
+    fn the_enclosing_triangle_of_a_square_has_twice_its_area() {
+        let square = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
+        let t = minimal_enclosing_triangle(&square).unwrap();
+        assert!((area(&t) - 2.0).abs() < 1e-3, "{t:?}: {}", area(&t));
+        // Every corner is inside or on the triangle (to rounding).
+        let orientation = (t[1] - t[0]).perp_dot(t[2] - t[0]).signum();
+        for p in square {
+            for k in 0..3 {
+                let side = (t[(k + 1) % 3] - t[k]).perp_dot(p - t[k]) * orientation;
+                assert!(side > -1e-4, "{p} outside {t:?}");
+            }
+        }
+    }
+}
