@@ -120,10 +120,16 @@ pub fn solve(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
     use rand::{RngExt, SeedableRng, rngs::StdRng};
 
-    /// Near the start pose of Real2Sim-Eval: the tool at (0.257, 0, 0.404) m, pointing down.
-    const START: [f64; JOINTS] = [0.0, 1.15, 0.0, -1.9, 0.0, -3.05, 0.0];
+    /// Near the start pose of Real2Sim-Eval, (0.2568, 0, 0.4005) m with the tool pointing down.
+    const START: [f64; JOINTS] = [0.0, -0.7, 0.0, 1.1, 0.0, 1.8, 0.0];
+
+    fn down(yaw: f64) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+    }
 
     fn errors(arm: &Arm, q: &[f64; JOINTS], target: &Isometry3<f64>) -> (f64, f64) {
         let e = pose_error(target, &arm.forward(q));
@@ -156,6 +162,31 @@ mod tests {
             worst.1.to_degrees()
         );
         assert!(worst.0 < 1e-3 && worst.1 < 0.5f64.to_radians(), "{worst:?}");
+    }
+
+    #[test]
+    fn reaches_the_start_pose_and_task_poses_from_it() {
+        let arm = Arm::xarm7(0.172);
+        let start_pose = Isometry3::from_parts(Translation3::new(0.2568, 0.0, 0.4005), down(0.0));
+        let start = solve(&arm, &start_pose, &START, &IkConfig::default()).expect("start pose");
+        let mut rng = StdRng::seed_from_u64(11);
+        for _ in 0..100 {
+            // The tasks' workspace: over the table from the rope to the clip and the container.
+            let p = Vector3::new(
+                rng.random_range(0.3..0.65),
+                rng.random_range(-0.2..0.2),
+                rng.random_range(0.02..0.3),
+            );
+            let target =
+                Isometry3::from_parts(Translation3::from(p), down(rng.random_range(-1.0..1.0)));
+            let q = solve(&arm, &target, &start, &IkConfig::default())
+                .unwrap_or_else(|e| panic!("{p}: {e}"));
+            let (pe, ae) = errors(&arm, &q, &target);
+            assert!(
+                pe < 1e-3 && ae < 0.5f64.to_radians(),
+                "{p}: {pe} m, {ae} rad"
+            );
+        }
     }
 
     #[test]

@@ -58,14 +58,19 @@ pub const XARM7_DH: [DhRow; JOINTS] = [
     },
 ];
 
-/// Joint limits of the xArm7 (radians), low and high.
+/// Joint limits of the xArm7 (radians), low and high, in the sign
+/// convention of the D-H table above (the manufacturer's). physics.md lists
+/// joints 2, 4 and 6 from a model of opposite sign; mirrored, they are these,
+/// and with them the start pose of Real2Sim-Eval sits well inside the limits
+/// (joints 2, 4, 6 near -0.7, 1.1, 1.8), where the mirrored list puts joint
+/// 6 against its stop.
 pub const XARM7_LIMITS: [(f64, f64); JOINTS] = [
     (-2.0 * PI, 2.0 * PI),
-    (-2.0944, 2.0595),
+    (-2.0595, 2.0944),
     (-2.0 * PI, 2.0 * PI),
-    (-3.9270, 0.1920),
+    (-0.1920, 3.9270),
     (-2.0 * PI, 2.0 * PI),
-    (-PI, 1.6930),
+    (-1.6930, PI),
     (-2.0 * PI, 2.0 * PI),
 ];
 
