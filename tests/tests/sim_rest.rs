@@ -1,6 +1,7 @@
 //! Bodies come to rest: a pinned rope hangs, a dropped cloth lies on the
 //! table, a rope pushed against a fixture stays outside it.
 
+use deformgen::sim::fixture::FixtureSpec;
 use deformgen::sim::material::ContactMaterial;
 use deformgen::sim::rigid_world::{RigidWorld, TableSpec};
 use deformgen::sim::simulator::FRAME_RATE;
@@ -8,6 +9,7 @@ use deformgen_tests::{INTEGRATORS, cloth, max_strain, rope, run, simulator};
 use glam::Vec3;
 use rapier3d::geometry::SharedShape;
 use rapier3d::math::Pose;
+use rapier3d::parry::query::PointQuery;
 
 #[test]
 fn pinned_rope_hangs_and_comes_to_rest() {
@@ -101,56 +103,57 @@ fn dropped_cloth_rests_on_the_table() {
 }
 
 #[test]
-fn rope_pushed_against_a_fixture_does_not_pass_through() {
+fn rope_pushed_against_the_clip_does_not_pass_through() {
     for kind in INTEGRATORS {
-        // A rope along x at y = 0; a wall (a clip side) at y = 0.04; a pusher drives the rope into it.
-        let body = rope(0.16, [0.5, 0.0, 0.0]);
+        // A rope along x at y = 0, square across the clip's tunnel; a pusher drives it into the clip.
+        let body = rope(0.16, [0.62, 0.0, 0.0]);
         let mut state = body.rest_state();
         let mut world = RigidWorld::new(&TableSpec::default());
-        let wall = SharedShape::cuboid(0.1, 0.005, 0.015);
-        let wall_pose = Pose::from_translation(Vec3::new(0.5, 0.045, 0.015));
+        let clip = FixtureSpec::paper_clip();
+        let (shape, pose) = (clip.collider_shape(), clip.pose());
         world
-            .add_fixture(
-                "clip wall",
-                wall.clone(),
-                wall_pose,
-                ContactMaterial::FIXTURE,
-            )
+            .add_fixture(&clip.name, shape.clone(), pose, ContactMaterial::FIXTURE)
             .unwrap();
         let pusher_shape = SharedShape::cuboid(0.04, 0.005, 0.02);
+        let pusher_pose = |y: f32| Pose::from_translation(Vec3::new(0.62, y, 0.015));
         let pusher = world
             .add_kinematic(
                 "pusher",
                 pusher_shape,
-                Pose::from_translation(Vec3::new(0.5, -0.02, 0.015)),
+                pusher_pose(-0.02),
                 ContactMaterial::FINGER,
             )
             .unwrap();
         let mut sim = simulator(kind, 2);
-        let frames = 30;
-        for frame in 0..frames {
-            // 0.1 m/s along +y until the pusher's face is 3 cm from the wall, then hold.
-            let y = (-0.02 + 0.1 * (frame + 1) as f32 / FRAME_RATE).min(0.012);
-            world
-                .set_kinematic_target(pusher, Pose::from_translation(Vec3::new(0.5, y, 0.015)))
-                .unwrap();
+        for frame in 0..30 {
+            // 0.1 m/s along +y until the pusher's face presses the rope onto the clip's posts, then hold.
+            let y = (-0.02 + 0.1 * (frame + 1) as f32 / FRAME_RATE).min(0.008);
+            world.set_kinematic_target(pusher, pusher_pose(y)).unwrap();
             sim.step(&body, &mut state, &mut world);
         }
         let inside = state
             .x
             .iter()
-            .filter(|p| wall.contains_point(&wall_pose, **p))
+            .filter(|p| shape.contains_point(&pose, **p))
             .count();
-        let beyond = state.x.iter().filter(|p| p.y > 0.045).count();
-        let nearest = state.x.iter().map(|p| 0.04 - p.y).fold(f32::MAX, f32::min);
+        let back = pose.transform_point(Vec3::new(0.0, 0.0175, 0.0)).y;
+        let beyond = state.x.iter().filter(|p| p.y > back).count();
+        let nearest = state
+            .x
+            .iter()
+            .map(|p| shape.distance_to_point(&pose, *p, true))
+            .fold(f32::MAX, f32::min);
         println!(
-            "{kind}: closest particle {nearest:.4} m from the wall face, {inside} inside, {beyond} beyond"
+            "{kind}: closest particle {nearest:.4} m from the clip, {inside} inside, {beyond} beyond it"
         );
-        assert_eq!(inside, 0, "{kind}: {inside} particles inside the wall");
-        assert_eq!(beyond, 0, "{kind}: {beyond} particles passed the wall");
+        assert_eq!(inside, 0, "{kind}: {inside} particles inside the clip");
+        assert_eq!(
+            beyond, 0,
+            "{kind}: {beyond} particles passed through the clip"
+        );
         assert!(
-            nearest < 0.01,
-            "{kind}: the rope never reached the wall (closest {nearest} m)"
+            nearest < 0.003,
+            "{kind}: the rope never reached the clip (closest {nearest} m)"
         );
     }
 }

@@ -3,6 +3,7 @@
 
 pub mod body;
 pub mod contact;
+pub mod fixture;
 pub mod integrator;
 pub mod material;
 pub mod object;

@@ -5,29 +5,10 @@
 //! The paper's count (3050 particles) belongs to its toy's resolution; ours
 //! is the fraction `min_fraction` of the toy's particles, stated in the task.
 
-use glam::{Quat, Vec3};
+use glam::Vec3;
+
+pub use crate::sim::fixture::OrientedBox;
 use serde::{Deserialize, Serialize};
-
-/// An oriented box: centre, half extents along its own axes, and its turn about z.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct OrientedBox {
-    /// Centre (metres).
-    pub centre: [f32; 3],
-    /// Half extents along the box's own axes (metres).
-    pub half_extents: [f32; 3],
-    /// Turn about z (degrees).
-    pub yaw_deg: f32,
-}
-
-impl OrientedBox {
-    /// Whether `p` lies inside the box scaled by `scale` about its centre.
-    pub fn contains(&self, p: Vec3, scale: f32) -> bool {
-        let local =
-            Quat::from_rotation_z(-self.yaw_deg.to_radians()) * (p - Vec3::from(self.centre));
-        (local.abs() - Vec3::from(self.half_extents) * scale).max_element() <= 0.0
-    }
-}
 
 /// The toy packing criterion.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

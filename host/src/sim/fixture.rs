@@ -1,0 +1,213 @@
+//! Fixture geometry, designed from physics.md's facts (the meshes are not
+//! public): the rope clip, a channel along its y axis, and the toy's open
+//! container. Each is a compound of boxes in its own frame (origin at the
+//! centre of its footprint on the table, z up), placed by a position and a
+//! turn about z.
+
+use glam::{Quat, Vec3};
+use rapier3d::geometry::SharedShape;
+use rapier3d::math::Pose;
+use serde::{Deserialize, Serialize};
+
+/// An oriented box: centre, half extents along its own axes, and its turn about z.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OrientedBox {
+    /// Centre (metres).
+    pub centre: [f32; 3],
+    /// Half extents along the box's own axes (metres).
+    pub half_extents: [f32; 3],
+    /// Turn about z (degrees).
+    pub yaw_deg: f32,
+}
+
+impl OrientedBox {
+    /// Whether `p` lies inside the box scaled by `scale` about its centre.
+    pub fn contains(&self, p: Vec3, scale: f32) -> bool {
+        let local =
+            Quat::from_rotation_z(-self.yaw_deg.to_radians()) * (p - Vec3::from(self.centre));
+        (local.abs() - Vec3::from(self.half_extents) * scale).max_element() <= 0.0
+    }
+}
+
+/// A fixture's shape.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FixtureShape {
+    /// Two posts and a bridge: a tunnel along y the rope is threaded through.
+    Clip {
+        /// Clear width between the posts (metres).
+        inner_width: f32,
+        /// Clear height under the bridge (metres).
+        inner_height: f32,
+        /// Length of the tunnel along y (metres).
+        length: f32,
+        /// Thickness of posts and bridge (metres).
+        wall: f32,
+    },
+    /// An open box: a floor and four walls.
+    Container {
+        /// Outer extent in x, y and z (metres).
+        size: [f32; 3],
+        /// Thickness of floor and walls (metres).
+        wall: f32,
+    },
+}
+
+/// A fixture as a task places it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixtureSpec {
+    /// Name, for messages.
+    pub name: String,
+    /// Its shape.
+    pub shape: FixtureShape,
+    /// Centre of its footprint (metres).
+    pub position: [f32; 3],
+    /// Turn about z (degrees).
+    #[serde(default)]
+    pub yaw_deg: f32,
+}
+
+/// A box part: centre and half extents, in the fixture frame.
+fn part(centre: [f32; 3], half: [f32; 3]) -> (Pose, SharedShape) {
+    (
+        Pose::from_translation(Vec3::from(centre)),
+        SharedShape::cuboid(half[0], half[1], half[2]),
+    )
+}
+
+impl FixtureSpec {
+    /// The clip of the paper's rope task: a 3.5 cm wide, 3 cm high tunnel
+    /// along y around the success box at (0.62, 0.05, 0), turned -2 degrees.
+    pub fn paper_clip() -> Self {
+        Self {
+            name: "clip".into(),
+            shape: FixtureShape::Clip {
+                inner_width: 0.035,
+                inner_height: 0.03,
+                length: 0.035,
+                wall: 0.005,
+            },
+            position: [0.62, 0.05, 0.0],
+            yaw_deg: -2.0,
+        }
+    }
+
+    /// The toy task's open box: 27 x 20 cm, 13 cm deep, at (0.45, 0.18, 0).
+    pub fn paper_container() -> Self {
+        Self {
+            name: "container".into(),
+            shape: FixtureShape::Container {
+                size: [0.27, 0.20, 0.13],
+                wall: 0.005,
+            },
+            position: [0.45, 0.18, 0.0],
+            yaw_deg: 0.0,
+        }
+    }
+
+    /// Where the fixture stands.
+    pub fn pose(&self) -> Pose {
+        Pose::from_parts(
+            Vec3::from(self.position),
+            Quat::from_rotation_z(self.yaw_deg.to_radians()),
+        )
+    }
+
+    /// The parts of the shape, in the fixture frame.
+    fn parts(&self) -> Vec<(Pose, SharedShape)> {
+        match self.shape {
+            FixtureShape::Clip {
+                inner_width,
+                inner_height,
+                length,
+                wall,
+            } => {
+                let post_x = 0.5 * (inner_width + wall);
+                let post = [0.5 * wall, 0.5 * length, 0.5 * (inner_height + wall)];
+                vec![
+                    part([-post_x, 0.0, post[2]], post),
+                    part([post_x, 0.0, post[2]], post),
+                    part(
+                        [0.0, 0.0, inner_height + 0.5 * wall],
+                        [0.5 * inner_width + wall, 0.5 * length, 0.5 * wall],
+                    ),
+                ]
+            }
+            FixtureShape::Container {
+                size: [sx, sy, sz],
+                wall,
+            } => {
+                let (hx, hy, hz) = (0.5 * sx, 0.5 * sy, 0.5 * sz);
+                let half_wall = 0.5 * wall;
+                vec![
+                    part([0.0, 0.0, half_wall], [hx, hy, half_wall]),
+                    part([hx - half_wall, 0.0, hz], [half_wall, hy, hz]),
+                    part([-hx + half_wall, 0.0, hz], [half_wall, hy, hz]),
+                    part([0.0, hy - half_wall, hz], [hx, half_wall, hz]),
+                    part([0.0, -hy + half_wall, hz], [hx, half_wall, hz]),
+                ]
+            }
+        }
+    }
+
+    /// The shape, in the fixture frame, for [`super::rigid_world::RigidWorld::add_fixture`].
+    pub fn collider_shape(&self) -> SharedShape {
+        SharedShape::compound(self.parts())
+    }
+
+    /// The fixture's minimal oriented bounding box (its boxes are aligned
+    /// with its frame, so its local bounding box is the minimal one).
+    pub fn bounding_box(&self) -> OrientedBox {
+        let aabb = self.collider_shape().compute_local_aabb();
+        let centre = self.pose().transform_point(0.5 * (aabb.mins + aabb.maxs));
+        OrientedBox {
+            centre: centre.to_array(),
+            half_extents: (0.5 * (aabb.maxs - aabb.mins)).to_array(),
+            yaw_deg: self.yaw_deg,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rapier3d::parry::query::PointQuery;
+
+    #[test]
+    fn the_clip_is_a_tunnel_and_the_container_is_open() {
+        let clip = FixtureSpec::paper_clip();
+        let (shape, pose) = (clip.collider_shape(), clip.pose());
+        let centre = Vec3::new(0.62, 0.05, 0.015);
+        assert!(!shape.contains_point(&pose, centre), "the tunnel is clear");
+        let post = pose.transform_point(Vec3::new(0.0175 + 0.0025, 0.0, 0.015));
+        assert!(shape.contains_point(&pose, post), "a post stands beside it");
+        let bridge = pose.transform_point(Vec3::new(0.0, 0.0, 0.0325));
+        assert!(shape.contains_point(&pose, bridge), "the bridge spans it");
+
+        let container = FixtureSpec::paper_container();
+        let (shape, pose) = (container.collider_shape(), container.pose());
+        assert!(
+            !shape.contains_point(&pose, Vec3::new(0.45, 0.18, 0.07)),
+            "open inside"
+        );
+        assert!(
+            shape.contains_point(&pose, Vec3::new(0.45, 0.18, 0.002)),
+            "a floor"
+        );
+        assert!(
+            shape.contains_point(&pose, Vec3::new(0.45 + 0.133, 0.18, 0.07)),
+            "a wall"
+        );
+        let obb = container.bounding_box();
+        assert!(
+            (Vec3::from(obb.half_extents) - Vec3::new(0.135, 0.10, 0.065)).length() < 1e-6,
+            "{obb:?}"
+        );
+        assert!(
+            (Vec3::from(obb.centre) - Vec3::new(0.45, 0.18, 0.065)).length() < 1e-6,
+            "{obb:?}"
+        );
+    }
+}
