@@ -173,7 +173,6 @@ impl FixtureSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rapier3d::parry::query::PointQuery;
 
     #[test]
     fn the_clip_is_a_tunnel_and_the_container_is_open() {
