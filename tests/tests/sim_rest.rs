@@ -9,7 +9,6 @@ use deformgen_tests::{INTEGRATORS, cloth, max_strain, rope, run, simulator};
 use glam::Vec3;
 use rapier3d::geometry::SharedShape;
 use rapier3d::math::Pose;
-use rapier3d::parry::query::PointQuery;
 
 #[test]
 fn pinned_rope_hangs_and_comes_to_rest() {
