@@ -3,5 +3,6 @@
 //! into executed ones as Real2Sim-Eval does.
 
 pub mod command_filter;
+pub mod gripper;
 pub mod ik;
 pub mod kinematics;
