@@ -3,6 +3,7 @@
 //! into executed ones as Real2Sim-Eval does.
 
 pub mod command_filter;
+pub mod controller;
 pub mod gripper;
 pub mod ik;
 pub mod kinematics;

@@ -1,0 +1,231 @@
+//! The robot as the simulator drives it: 8-D commands in the paper's
+//! convention, [x, y, z, qw, qx, qy, qz, gripper] (base frame, metres,
+//! gripper 0 open, 1 closed), solved by IK from the executed joints and
+//! passed through the command filter, so executed poses lag commands.
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use thiserror::Error;
+
+use super::command_filter::CommandFilter;
+use super::ik::{IkConfig, IkError, solve};
+use super::kinematics::{Arm, JOINTS};
+
+/// Quaternions whose norm is further than this from 1 are refused.
+pub const UNIT_TOLERANCE: f32 = 1e-3;
+
+/// Why a command was refused. The robot does not move on a refused command.
+#[derive(Debug, Error, PartialEq)]
+pub enum CommandError {
+    /// A component is NaN or infinite.
+    #[error("command component {index} ({name}) is {value}, not a finite number")]
+    NonFinite {
+        /// Index in the 8-D command.
+        index: usize,
+        /// Its name.
+        name: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// The orientation is not a unit quaternion.
+    #[error(
+        "the command's quaternion (qw, qx, qy, qz) has norm {norm}, not 1 (within {UNIT_TOLERANCE})"
+    )]
+    NonUnitQuaternion {
+        /// Its norm.
+        norm: f32,
+    },
+    /// The gripper value is outside [0, 1].
+    #[error("the command's gripper value is {value}; it must be between 0 (open) and 1 (closed)")]
+    GripperOutOfRange {
+        /// The value.
+        value: f32,
+    },
+    /// The pose cannot be reached.
+    #[error(transparent)]
+    Unreachable(#[from] IkError),
+}
+
+/// Names of the 8-D components.
+pub const COMPONENTS: [&str; 8] = ["x", "y", "z", "qw", "qx", "qy", "qz", "gripper"];
+
+/// Checks an 8-D command and splits it into a tool pose and a gripper value.
+pub fn parse_command(command: &[f32; 8]) -> Result<(Isometry3<f64>, f32), CommandError> {
+    if let Some(index) = command.iter().position(|v| !v.is_finite()) {
+        return Err(CommandError::NonFinite {
+            index,
+            name: COMPONENTS[index],
+            value: command[index],
+        });
+    }
+    let [x, y, z, qw, qx, qy, qz, gripper] = *command;
+    let norm = (qw * qw + qx * qx + qy * qy + qz * qz).sqrt();
+    if (norm - 1.0).abs() > UNIT_TOLERANCE {
+        return Err(CommandError::NonUnitQuaternion { norm });
+    }
+    if !(0.0..=1.0).contains(&gripper) {
+        return Err(CommandError::GripperOutOfRange { value: gripper });
+    }
+    let rotation = UnitQuaternion::from_quaternion(Quaternion::new(
+        qw as f64, qx as f64, qy as f64, qz as f64,
+    ));
+    Ok((
+        Isometry3::from_parts(Translation3::new(x as f64, y as f64, z as f64), rotation),
+        gripper,
+    ))
+}
+
+/// A tool pose and gripper value as an 8-D vector.
+pub fn to_command(pose: &Isometry3<f64>, gripper: f32) -> [f32; 8] {
+    let t = pose.translation.vector;
+    let q = pose.rotation.quaternion();
+    [
+        t.x as f32, t.y as f32, t.z as f32, q.w as f32, q.i as f32, q.j as f32, q.k as f32, gripper,
+    ]
+}
+
+/// The arm and gripper state the commands move.
+#[derive(Clone, Debug)]
+pub struct Robot {
+    arm: Arm,
+    ik: IkConfig,
+    filter: CommandFilter,
+    joints: [f64; JOINTS],
+    gripper: f32,
+}
+
+impl Robot {
+    /// The robot with its tool at `start` (solved from `seed` joints), gripper open.
+    pub fn new(arm: Arm, start: &Isometry3<f64>, seed: &[f64; JOINTS]) -> Result<Self, IkError> {
+        let ik = IkConfig::default();
+        let joints = solve(&arm, start, seed, &ik)?;
+        Ok(Self {
+            arm,
+            ik,
+            filter: CommandFilter::default(),
+            joints,
+            gripper: 0.0,
+        })
+    }
+
+    /// Executed joint angles.
+    pub fn joints(&self) -> &[f64; JOINTS] {
+        &self.joints
+    }
+
+    /// The executed state in the 8-D convention.
+    pub fn state(&self) -> [f32; 8] {
+        to_command(&self.arm.forward(&self.joints), self.gripper)
+    }
+
+    /// The executed tool pose.
+    pub fn tool_pose(&self) -> Isometry3<f64> {
+        self.arm.forward(&self.joints)
+    }
+
+    /// The executed gripper value (0 open, 1 closed).
+    pub fn gripper(&self) -> f32 {
+        self.gripper
+    }
+
+    /// One 30 Hz frame towards `command`. A refused command leaves the robot where it is.
+    pub fn step(&mut self, command: &[f32; 8]) -> Result<(), CommandError> {
+        let (target, gripper) = parse_command(command)?;
+        let goal = solve(&self.arm, &target, &self.joints, &self.ik)?;
+        self.joints = self.filter.step_joints(&self.joints, &goal);
+        self.gripper = self
+            .filter
+            .step_gripper(self.gripper as f64, gripper as f64) as f32;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    fn start() -> Isometry3<f64> {
+        let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+        Isometry3::from_parts(Translation3::new(0.2568, 0.0, 0.4005), down)
+    }
+
+    fn robot() -> Robot {
+        Robot::new(
+            Arm::xarm7(0.172),
+            &start(),
+            &[0.0, -0.7, 0.0, 1.1, 0.0, 1.8, 0.0],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn executed_poses_lag_and_then_reach_the_command() {
+        let mut robot = robot();
+        let target = Isometry3::from_parts(Translation3::new(0.4, 0.1, 0.2), start().rotation);
+        let command = to_command(&target, 1.0);
+        let mut distances = Vec::new();
+        for _ in 0..120 {
+            robot.step(&command).unwrap();
+            distances
+                .push((robot.tool_pose().translation.vector - target.translation.vector).norm());
+        }
+        assert!(
+            distances[0] > 0.2,
+            "one frame does not jump to the command ({})",
+            distances[0]
+        );
+        assert!(
+            distances.windows(2).all(|w| w[1] <= w[0] + 1e-9),
+            "the approach is monotonic"
+        );
+        assert!(
+            distances[119] < 1e-3,
+            "reached within 1 mm after 4 s ({})",
+            distances[119]
+        );
+        // The gripper closes at 2/30 per frame: 15 frames from open to closed.
+        let mut fresh = self::robot();
+        for frame in 1..=15 {
+            fresh.step(&to_command(&start(), 1.0)).unwrap();
+            assert!((fresh.gripper() - (frame as f32 * 2.0 / 30.0).min(1.0)).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn bad_commands_are_refused_and_the_robot_stays() {
+        let mut robot = robot();
+        let before = *robot.joints();
+        let mut command = robot.state();
+        command[4] = f32::NAN;
+        assert!(
+            robot
+                .step(&command)
+                .unwrap_err()
+                .to_string()
+                .contains("component 4 (qx) is NaN")
+        );
+        let mut command = robot.state();
+        command[4] *= 1.5;
+        assert!(matches!(
+            robot.step(&command),
+            Err(CommandError::NonUnitQuaternion { .. })
+        ));
+        let mut command = robot.state();
+        command[7] = 2.0;
+        assert!(matches!(
+            robot.step(&command),
+            Err(CommandError::GripperOutOfRange { value: 2.0 })
+        ));
+        let mut command = robot.state();
+        command[0] = 3.0;
+        assert!(matches!(
+            robot.step(&command),
+            Err(CommandError::Unreachable(IkError::Unreachable { .. }))
+        ));
+        assert_eq!(
+            *robot.joints(),
+            before,
+            "no refused command moved the robot"
+        );
+    }
+}
