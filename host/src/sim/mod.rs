@@ -8,6 +8,7 @@ pub mod integrator;
 pub mod material;
 pub mod object;
 pub mod parallel;
+pub mod particle_file;
 pub mod phystwin;
 pub mod rigid_world;
 pub mod self_collision;
