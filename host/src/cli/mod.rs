@@ -1,6 +1,7 @@
 //! The `deformgen` command line.
 
 mod bench;
+mod tasks;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -25,6 +26,8 @@ enum Command {
     /// Measure speed.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// List the bundled tasks.
+    Tasks,
 }
 
 /// Runs the command line and returns the process exit code.
@@ -33,6 +36,7 @@ pub fn main() -> ExitCode {
     let assets = cli.assets.unwrap_or_else(|| PathBuf::from(BUNDLED_ASSETS));
     let result = match cli.command {
         Command::Bench(command) => bench::run(&assets, command),
+        Command::Tasks => tasks::run(&assets),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,4 +3,5 @@
 
 pub mod cloth_folding;
 pub mod rope_routing;
+pub mod spec;
 pub mod toy_packing;

@@ -1,0 +1,366 @@
+//! Task files (`assets/tasks/*.toml`): the object, the table and fixtures,
+//! the cameras, the integrator, the augmentation and warping parameters of
+//! pipeline.md, and the success criterion with its thresholds. Unknown keys
+//! are errors; every problem names the file and the field.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+use super::cloth_folding::ClothFolding;
+use super::rope_routing::RopeRouting;
+use super::toy_packing::ToyPacking;
+use crate::sim::body::Body;
+use crate::sim::fixture::FixtureSpec;
+use crate::sim::integrator::IntegratorKind;
+use crate::sim::object::{ObjectError, ObjectSpec};
+use crate::sim::rigid_world::TableSpec;
+
+/// Why a task could not be loaded.
+#[derive(Debug, Error)]
+pub enum TaskError {
+    /// The file could not be read.
+    #[error("cannot read task file {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not a valid task description (missing field, unknown key, wrong type).
+    #[error("task file {path}: {source}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What the TOML reader said, with the field and line.
+        source: toml::de::Error,
+    },
+    /// The object could not be loaded.
+    #[error("task file {path}: field `object`: {source}")]
+    Object {
+        /// The task file.
+        path: PathBuf,
+        /// Why.
+        source: Box<ObjectError>,
+    },
+    /// A value is out of range.
+    #[error("task file {path}: field `{field}`: {problem}")]
+    Invalid {
+        /// The task file.
+        path: PathBuf,
+        /// The field.
+        field: String,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// Where a camera is mounted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mount {
+    /// Fixed in the robot base frame.
+    Base,
+    /// On the end effector.
+    Tool,
+}
+
+/// A pinhole camera, OpenCV convention (z forward, y down).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Camera {
+    /// Image width (pixels).
+    pub width: u32,
+    /// Image height (pixels).
+    pub height: u32,
+    /// Focal lengths and principal point (pixels).
+    pub fx: f32,
+    /// See `fx`.
+    pub fy: f32,
+    /// See `fx`.
+    pub cx: f32,
+    /// See `fx`.
+    pub cy: f32,
+    /// Camera-to-mount rotation, by rows.
+    pub rotation: [[f32; 3]; 3],
+    /// Camera position in the mount frame (metres).
+    pub position: [f32; 3],
+    /// What the camera is fixed to.
+    pub mount: Mount,
+}
+
+/// The two cameras of the paper's policies.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cameras {
+    /// The fixed front camera.
+    pub front: Camera,
+    /// The wrist camera.
+    pub wrist: Camera,
+}
+
+/// State perturbation by random gripper motions (pipeline.md, stage 1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Augmentation {
+    /// Source demo frame the perturbation starts from.
+    pub start_frame: usize,
+    /// Random steps (one per frame).
+    pub steps: usize,
+    /// Translation sizes drawn from (metres).
+    pub sizes: Vec<f32>,
+    /// Rotation step about the gripper's z (degrees).
+    pub theta_deg: f32,
+    /// Probability that a step rotates instead of translating.
+    pub p_rot: f32,
+    /// Seed of state 0, and the stride between states.
+    pub seed_base: u64,
+    /// See `seed_base`.
+    pub seed_stride: u64,
+    /// Frames over which the gripper opens at the end (0: no release).
+    pub release_frames: usize,
+    /// Settling frames before the perturbation and after it.
+    pub settle_before: usize,
+    /// See `settle_before`.
+    pub settle_after: usize,
+    /// Frames held before the state is saved.
+    pub hold_frames: usize,
+}
+
+/// How the warp's rotation is restricted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RotationMode {
+    /// The full rotation.
+    Full,
+    /// Only the yaw about the table normal.
+    Yaw,
+    /// No rotation change.
+    None,
+}
+
+/// How the warp fades over the manipulation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Decay {
+    /// alpha = 1.
+    None,
+    /// alpha = 1 - t / (T - 1).
+    Linear,
+    /// alpha = exp(-rate t).
+    Exponential {
+        /// Per frame.
+        rate: f32,
+    },
+}
+
+/// Trajectory synthesis (pipeline.md, stage 2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Warping {
+    /// Nearest particles for the grasp pose.
+    pub grasp_k: usize,
+    /// Nearest particles during manipulation; all particles when absent.
+    #[serde(default)]
+    pub manipulation_k: Option<usize>,
+    /// Fading of the warp.
+    pub decay: Decay,
+    /// Rotation restriction.
+    pub rotation: RotationMode,
+    /// Frames of each phase: approach, grasp, rotate back, manipulation.
+    pub approach_frames: usize,
+    /// See `approach_frames`.
+    pub grasp_frames: usize,
+    /// See `approach_frames`.
+    pub rotate_frames: usize,
+    /// See `approach_frames`.
+    pub manipulation_frames: usize,
+}
+
+/// The success criterion as written in a task file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SuccessSpec {
+    /// See [`RopeRouting`].
+    RopeRouting(RopeRouting),
+    /// The particles in a named fixture's bounding box, scaled.
+    ToyPacking {
+        /// The container fixture.
+        fixture: String,
+        /// Scale of its box (paper: 1.05).
+        scale: f32,
+        /// Fraction of the particles needed inside.
+        min_fraction: f32,
+    },
+    /// See [`ClothFolding`].
+    ClothFolding(ClothFolding),
+}
+
+/// A success criterion ready to evaluate.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Success {
+    /// Rope routing.
+    RopeRouting(RopeRouting),
+    /// Toy packing.
+    ToyPacking(ToyPacking),
+    /// Cloth folding.
+    ClothFolding(ClothFolding),
+}
+
+/// A task file's content.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskSpec {
+    /// Short name (`rope`, `toy`, `cloth`).
+    pub name: String,
+    /// One line for people.
+    pub description: String,
+    /// The object file, relative to the task file.
+    pub object: PathBuf,
+    /// The integrator.
+    #[serde(default = "default_integrator")]
+    pub integrator: IntegratorKind,
+    /// The table.
+    #[serde(default)]
+    pub table: TableSpec,
+    /// Fixed fixtures.
+    #[serde(default)]
+    pub fixtures: Vec<FixtureSpec>,
+    /// The cameras.
+    pub cameras: Cameras,
+    /// State perturbation.
+    pub augmentation: Augmentation,
+    /// Trajectory synthesis.
+    pub warping: Warping,
+    /// The success criterion.
+    pub success: SuccessSpec,
+}
+
+fn default_integrator() -> IntegratorKind {
+    IntegratorKind::Xpbd
+}
+
+/// A loaded, checked task.
+#[derive(Clone, Debug)]
+pub struct Task {
+    /// What the file says.
+    pub spec: TaskSpec,
+    /// The object description.
+    pub object: ObjectSpec,
+    /// The object's body.
+    pub body: Body,
+    /// The success criterion.
+    pub success: Success,
+}
+
+impl Task {
+    /// Reads and checks a task file: the object builds, no fixture overlaps
+    /// it at rest, parameters are in range, the success criterion resolves.
+    pub fn from_file(path: &Path) -> Result<Self, TaskError> {
+        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Read {
+            path: path.into(),
+            source,
+        })?;
+        let spec: TaskSpec = toml::from_str(&text).map_err(|source| TaskError::Parse {
+            path: path.into(),
+            source,
+        })?;
+        let invalid = |field: &str, problem: String| TaskError::Invalid {
+            path: path.into(),
+            field: field.into(),
+            problem,
+        };
+        let base = path.parent().unwrap_or(Path::new("."));
+        let object = ObjectSpec::from_file(&base.join(&spec.object)).map_err(|source| {
+            TaskError::Object {
+                path: path.into(),
+                source: Box::new(source),
+            }
+        })?;
+        let body = object.build().map_err(|source| TaskError::Object {
+            path: path.into(),
+            source: Box::new(source),
+        })?;
+        for (k, fixture) in spec.fixtures.iter().enumerate() {
+            let (shape, pose) = (fixture.collider_shape(), fixture.pose());
+            if let Some(i) = body
+                .rest()
+                .iter()
+                .position(|p| shape.contains_point(&pose, *p))
+            {
+                return Err(invalid(
+                    &format!("fixtures[{k}]"),
+                    format!(
+                        "fixture `{}` overlaps the object at rest (particle at {})",
+                        fixture.name,
+                        body.rest()[i]
+                    ),
+                ));
+            }
+        }
+        let a = &spec.augmentation;
+        if a.sizes.is_empty() || a.sizes.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(invalid(
+                "augmentation.sizes",
+                format!("{:?}: give one or more positive sizes", a.sizes),
+            ));
+        }
+        if !(0.0..=1.0).contains(&a.p_rot) {
+            return Err(invalid(
+                "augmentation.p_rot",
+                format!("{} is not a probability", a.p_rot),
+            ));
+        }
+        if spec.warping.grasp_k == 0 || spec.warping.manipulation_k == Some(0) {
+            return Err(invalid(
+                "warping",
+                "grasp_k and manipulation_k must be at least 1".into(),
+            ));
+        }
+        for (name, camera) in [
+            ("cameras.front", &spec.cameras.front),
+            ("cameras.wrist", &spec.cameras.wrist),
+        ] {
+            if camera.width == 0 || camera.height == 0 || !(camera.fx > 0.0 && camera.fy > 0.0) {
+                return Err(invalid(
+                    name,
+                    "width, height, fx and fy must be positive".into(),
+                ));
+            }
+        }
+        let success = match &spec.success {
+            SuccessSpec::RopeRouting(r) => Success::RopeRouting(r.clone()),
+            SuccessSpec::ClothFolding(c) => Success::ClothFolding(c.clone()),
+            SuccessSpec::ToyPacking {
+                fixture,
+                scale,
+                min_fraction,
+            } => {
+                let Some(container) = spec.fixtures.iter().find(|f| &f.name == fixture) else {
+                    return Err(invalid(
+                        "success.fixture",
+                        format!("no fixture is named `{fixture}`"),
+                    ));
+                };
+                let valid = (0.0..=1.0).contains(min_fraction) && scale.is_finite() && *scale > 0.0;
+                if !valid {
+                    return Err(invalid(
+                        "success",
+                        "scale must be positive and min_fraction within [0, 1]".into(),
+                    ));
+                }
+                Success::ToyPacking(ToyPacking {
+                    container: container.bounding_box(),
+                    scale: *scale,
+                    min_fraction: *min_fraction,
+                })
+            }
+        };
+        Ok(Self {
+            spec,
+            object,
+            body,
+            success,
+        })
+    }
+}
