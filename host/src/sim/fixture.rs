@@ -34,15 +34,15 @@ impl OrientedBox {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum FixtureShape {
-    /// Two posts and a bridge: a tunnel along y the rope is threaded through.
+    /// Two posts: an open-top channel along y the rope is pressed into.
     Clip {
         /// Clear width between the posts (metres).
         inner_width: f32,
-        /// Clear height under the bridge (metres).
-        inner_height: f32,
-        /// Length of the tunnel along y (metres).
+        /// Height of the posts (metres).
+        height: f32,
+        /// Length of the channel along y (metres).
         length: f32,
-        /// Thickness of posts and bridge (metres).
+        /// Thickness of the posts (metres).
         wall: f32,
     },
     /// An open box: a floor and four walls.
@@ -78,14 +78,14 @@ fn part(centre: [f32; 3], half: [f32; 3]) -> (Pose, SharedShape) {
 }
 
 impl FixtureSpec {
-    /// The clip of the paper's rope task: a 3.5 cm wide, 3 cm high tunnel
-    /// along y around the success box at (0.62, 0.05, 0), turned -2 degrees.
+    /// The clip of the paper's rope task: a 3.5 cm wide channel between 3 cm
+    /// posts, along y around the success box at (0.62, 0.05, 0), turned -2 degrees.
     pub fn paper_clip() -> Self {
         Self {
             name: "clip".into(),
             shape: FixtureShape::Clip {
                 inner_width: 0.035,
-                inner_height: 0.03,
+                height: 0.03,
                 length: 0.035,
                 wall: 0.005,
             },
@@ -120,19 +120,15 @@ impl FixtureSpec {
         match self.shape {
             FixtureShape::Clip {
                 inner_width,
-                inner_height,
+                height,
                 length,
                 wall,
             } => {
                 let post_x = 0.5 * (inner_width + wall);
-                let post = [0.5 * wall, 0.5 * length, 0.5 * (inner_height + wall)];
+                let post = [0.5 * wall, 0.5 * length, 0.5 * height];
                 vec![
                     part([-post_x, 0.0, post[2]], post),
                     part([post_x, 0.0, post[2]], post),
-                    part(
-                        [0.0, 0.0, inner_height + 0.5 * wall],
-                        [0.5 * inner_width + wall, 0.5 * length, 0.5 * wall],
-                    ),
                 ]
             }
             FixtureShape::Container {
@@ -175,15 +171,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_clip_is_a_tunnel_and_the_container_is_open() {
+    fn the_clip_and_the_container_are_open_channels() {
         let clip = FixtureSpec::paper_clip();
         let (shape, pose) = (clip.collider_shape(), clip.pose());
         let centre = Vec3::new(0.62, 0.05, 0.015);
-        assert!(!shape.contains_point(&pose, centre), "the tunnel is clear");
+        assert!(!shape.contains_point(&pose, centre), "the channel is clear");
         let post = pose.transform_point(Vec3::new(0.0175 + 0.0025, 0.0, 0.015));
         assert!(shape.contains_point(&pose, post), "a post stands beside it");
-        let bridge = pose.transform_point(Vec3::new(0.0, 0.0, 0.0325));
-        assert!(shape.contains_point(&pose, bridge), "the bridge spans it");
+        let above = pose.transform_point(Vec3::new(0.0175 + 0.0025, 0.0, 0.0325));
+        assert!(!shape.contains_point(&pose, above), "the posts end at 3 cm");
 
         let container = FixtureSpec::paper_container();
         let (shape, pose) = (container.collider_shape(), container.pose());
