@@ -4,6 +4,8 @@
 pub mod analysis;
 pub mod bench;
 pub mod cli;
+pub mod episode;
+pub mod io;
 pub mod robot;
 pub mod sim;
 pub mod task;

@@ -114,3 +114,112 @@ fn bad_bench_arguments_and_missing_assets_are_reported() {
     ]);
     assert!(err.contains("threads must be at least 1"), "{err}");
 }
+
+/// A short rope script that never grasps: 20 frames from the start pose towards the rope.
+const IDLE_ROPE_SCRIPT: &str = r#"
+task = "rope"
+description = "Moves towards the rope and does nothing."
+
+[[keyframes]]
+frame = 0
+position = [0.2568, 0.0, 0.4005]
+gripper = 0.0
+
+[[keyframes]]
+frame = 19
+position = [0.4, 0.05, 0.2]
+yaw_deg = 90.0
+gripper = 0.5
+"#;
+
+/// Reads a float32 `.npy` file: its shape and values.
+fn npy(path: &std::path::Path) -> (Vec<u64>, Vec<f32>) {
+    let bytes = std::fs::read(path).unwrap();
+    let file = npyz::NpyFile::new(&bytes[..]).unwrap();
+    let shape = file.shape().to_vec();
+    (shape, file.into_vec::<f32>().unwrap())
+}
+
+#[test]
+fn demo_refuses_a_failing_script_and_replay_writes_every_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("idle.keyframes.toml");
+    std::fs::write(&script, IDLE_ROPE_SCRIPT).unwrap();
+    let demo = dir.path().join("idle.json");
+    let (script_arg, demo_arg) = (script.to_str().unwrap(), demo.to_str().unwrap());
+    let err = failure(&["demo", "--keyframes", script_arg, "--out", demo_arg]);
+    assert!(err.contains("does not succeed on task rope"), "{err}");
+    assert!(!demo.exists(), "a failing script wrote its demo");
+    let text = success(&[
+        "demo",
+        "--keyframes",
+        script_arg,
+        "--out",
+        demo_arg,
+        "--allow-failure",
+    ]);
+    assert!(text.contains("success: false"), "{text}");
+
+    let out = dir.path().join("replay");
+    let out_arg = out.to_str().unwrap();
+    let args = [
+        "replay", "--task", "rope", "--demo", demo_arg, "--out", out_arg,
+    ];
+    let text = success(&args);
+    assert!(text.contains("routed frames: 0 of the last 20"), "{text}");
+    assert!(text.contains("success: false"), "{text}");
+    let (shape, particles) = npy(&out.join("particles.npy"));
+    assert_eq!(shape[0], 20);
+    assert_eq!(shape[2], 3);
+    assert!(shape[1] > 1500 && particles.iter().all(|v| v.is_finite()));
+    let (shape, states) = npy(&out.join("states.npy"));
+    assert_eq!(shape, [20, 8]);
+    let (shape, commands) = npy(&out.join("commands.npy"));
+    assert_eq!(shape, [20, 8]);
+    // The executed tool lags the commanded one (the command filter).
+    let last = 19 * 8;
+    let lag: f32 = (0..3)
+        .map(|k| (states[last + k] - commands[last + k]).powi(2))
+        .sum::<f32>()
+        .sqrt();
+    assert!(lag > 0.01, "executed within {lag} m of the command");
+    assert_eq!(&commands[last..last + 3], &[0.4, 0.05, 0.2]);
+    let outcome: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("outcome.json")).unwrap()).unwrap();
+    assert_eq!(outcome["kind"], "rope_routing");
+    assert_eq!(outcome["success"], false);
+
+    // A second replay into the same folder is refused unless forced.
+    let err = failure(&args);
+    assert!(err.contains("particles.npy already exists"), "{err}");
+    let forced: Vec<&str> = args.iter().copied().chain(["--force"]).collect();
+    success(&forced);
+}
+
+#[test]
+fn bad_replay_arguments_are_reported() {
+    let err = failure(&["replay", "--task", "ropes"]);
+    assert!(
+        err.contains("cannot read task file") && err.contains("ropes.toml"),
+        "{err}"
+    );
+    let err = failure(&["replay", "--task", "rope", "--demo", "/nonexistent.json"]);
+    assert!(
+        err.contains("cannot read demonstration /nonexistent.json"),
+        "{err}"
+    );
+    let toy_demo = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demos/toy.json");
+    let err = failure(&["replay", "--task", "rope", "--demo", toy_demo]);
+    assert!(err.contains("is for task `toy`, not `rope`"), "{err}");
+    let err = failure(&[
+        "demo",
+        "--keyframes",
+        "/nonexistent.toml",
+        "--out",
+        "x.json",
+    ]);
+    assert!(
+        err.contains("cannot read keyframe file /nonexistent.toml"),
+        "{err}"
+    );
+}

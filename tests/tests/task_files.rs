@@ -76,8 +76,18 @@ fn bad_task_files_name_the_file_and_the_field() {
         // The clip moved onto the rope.
         (
             "position = [0.62, 0.05, 0.0]",
-            "position = [0.62, 0.0, 0.0]",
+            "position = [0.59, 0.05, 0.0]",
             "field `fixtures[0]`: fixture `clip` overlaps the object at rest",
+        ),
+        (
+            "[augmentation]",
+            "[gripper]\nmin_gap = 0.1\n\n[augmentation]",
+            "field `gripper`: min_gap 0.1 and max_gap 0.085 must satisfy",
+        ),
+        (
+            "[augmentation]",
+            "[gripper]\nrelease_force = 5.0e4\n\n[augmentation]",
+            "release_force 50000 and stop_force 20000",
         ),
         (
             "kind = \"rope_routing\"",

@@ -1,10 +1,12 @@
 //! The `deformgen` command line.
 
 mod bench;
+mod demo;
+mod replay;
 mod tasks;
 
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// The bundled assets, next to the workspace root.
@@ -28,6 +30,31 @@ enum Command {
     Bench(bench::BenchCommand),
     /// List the bundled tasks.
     Tasks,
+    /// Execute a demonstration in its task's scene and judge it.
+    Replay(replay::ReplayArgs),
+    /// Make a demonstration from a scripted expert's keyframes.
+    Demo(demo::DemoArgs),
+}
+
+/// The task file a `--task` argument names: a path when it has a folder or
+/// ends in `.toml`, else `<assets>/tasks/<name>.toml`.
+fn task_path(assets: &Path, task: &str) -> PathBuf {
+    let path = Path::new(task);
+    if path.extension().is_some_and(|e| e == "toml") || path.components().count() > 1 {
+        path.into()
+    } else {
+        assets.join("tasks").join(format!("{task}.toml"))
+    }
+}
+
+/// The bundled demonstration of a task: `<assets>/demos/<task>.json`.
+fn demo_path(assets: &Path, task: &str) -> PathBuf {
+    assets.join("demos").join(format!("{task}.json"))
+}
+
+/// All cores.
+fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 /// Runs the command line and returns the process exit code.
@@ -37,6 +64,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bench(command) => bench::run(&assets, command),
         Command::Tasks => tasks::run(&assets),
+        Command::Replay(args) => replay::run(&assets, &args),
+        Command::Demo(args) => demo::run(&assets, &args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

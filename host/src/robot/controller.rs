@@ -83,6 +83,27 @@ pub fn to_command(pose: &Isometry3<f64>, gripper: f32) -> [f32; 8] {
     ]
 }
 
+/// Real2Sim-Eval's start position of the tool centre point (metres, base frame).
+pub const START_POSITION: [f64; 3] = [0.2568, 0.0, 0.4005];
+
+/// Joint angles near the start pose, where IK starts from.
+pub const START_SEED: [f64; JOINTS] = [0.0, -0.7, 0.0, 1.1, 0.0, 1.8, 0.0];
+
+/// The gripper's length along the flange's z axis (metres).
+pub const TOOL_OFFSET: f64 = 0.172;
+
+/// The tool pointing straight down (its z along world -z), turned by `yaw` (radians) about world z.
+pub fn tool_down(yaw: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), yaw)
+        * UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI)
+}
+
+/// The start pose: tool at [`START_POSITION`], pointing down.
+pub fn start_pose() -> Isometry3<f64> {
+    let [x, y, z] = START_POSITION;
+    Isometry3::from_parts(Translation3::new(x, y, z), tool_down(0.0))
+}
+
 /// The arm and gripper state the commands move.
 #[derive(Clone, Debug)]
 pub struct Robot {
@@ -105,6 +126,11 @@ impl Robot {
             joints,
             gripper: 0.0,
         })
+    }
+
+    /// The xArm7 with its gripper at the start pose, gripper open.
+    pub fn at_start() -> Result<Self, IkError> {
+        Self::new(Arm::xarm7(TOOL_OFFSET), &start_pose(), &START_SEED)
     }
 
     /// Executed joint angles.
@@ -142,20 +168,13 @@ impl Robot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Vector3;
 
     fn start() -> Isometry3<f64> {
-        let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
-        Isometry3::from_parts(Translation3::new(0.2568, 0.0, 0.4005), down)
+        start_pose()
     }
 
     fn robot() -> Robot {
-        Robot::new(
-            Arm::xarm7(0.172),
-            &start(),
-            &[0.0, -0.7, 0.0, 1.1, 0.0, 1.8, 0.0],
-        )
-        .unwrap()
+        Robot::at_start().unwrap()
     }
 
     #[test]

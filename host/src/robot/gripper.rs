@@ -1,7 +1,9 @@
 //! The parallel-jaw gripper: two kinematic finger boxes on either side of
-//! the tool centre point, along the tool's y axis. They close as commanded
-//! until the contact force on both exceeds a threshold, and then hold
-//! (Real2Sim-Eval's rule); grasping is by contact and friction.
+//! the tool centre point, along the tool's y axis. They close as commanded,
+//! at a bounded speed, until the contact force on both exceeds a threshold;
+//! then they hold their gap until the force on both falls below a release
+//! threshold or the command opens them (Real2Sim-Eval's rule). Grasping is
+//! by contact and friction.
 
 use glam::Vec3;
 use rapier3d::geometry::SharedShape;
@@ -14,23 +16,65 @@ use crate::sim::rigid_world::{ColliderId, RigidWorld, RigidWorldError};
 
 /// The gripper's geometry and force rule.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct GripperSpec {
     /// Half extents of a finger box: across the jaw (x), thickness (y), length (z), metres.
     pub finger_half_extents: [f32; 3],
     /// Gap between the inner faces when fully open (metres).
     pub max_gap: f32,
+    /// Gap between the inner faces when fully closed (metres): the pads'
+    /// compliance, which keeps a pinched sheet between them.
+    pub min_gap: f32,
     /// The fingers stop closing once the contact force on each exceeds this (N).
     pub stop_force: f32,
+    /// A held grasp counts as released once the force on both is below this (N).
+    pub release_force: f32,
+    /// The gap changes by at most this fraction of `max_gap` per frame.
+    pub max_step: f32,
 }
 
 impl Default for GripperSpec {
     fn default() -> Self {
         Self {
             finger_half_extents: [0.01, 0.0025, 0.02],
-            max_gap: 0.08,
+            max_gap: 0.085,
+            min_gap: 0.0,
             stop_force: 2.0e4,
+            release_force: 100.0,
+            max_step: 2.0 / 30.0,
         }
+    }
+}
+
+impl GripperSpec {
+    /// Checks that the sizes, gaps, forces and rate make a gripper; says what does not.
+    pub fn check(&self) -> Result<(), String> {
+        if !self
+            .finger_half_extents
+            .iter()
+            .all(|e| e.is_finite() && *e > 0.0)
+        {
+            return Err(format!(
+                "finger_half_extents {:?} must all be positive",
+                self.finger_half_extents
+            ));
+        }
+        if !(self.min_gap >= 0.0 && self.min_gap < self.max_gap && self.max_gap.is_finite()) {
+            return Err(format!(
+                "min_gap {} and max_gap {} must satisfy 0 <= min_gap < max_gap",
+                self.min_gap, self.max_gap
+            ));
+        }
+        if !(self.release_force >= 0.0 && self.release_force < self.stop_force) {
+            return Err(format!(
+                "release_force {} and stop_force {} must satisfy 0 <= release_force < stop_force",
+                self.release_force, self.stop_force
+            ));
+        }
+        if !(self.max_step > 0.0 && self.max_step <= 1.0) {
+            return Err(format!("max_step {} must be within (0, 1]", self.max_step));
+        }
+        Ok(())
     }
 }
 
@@ -40,6 +84,7 @@ pub struct Gripper {
     spec: GripperSpec,
     fingers: [ColliderId; 2],
     gap: f32,
+    holding: bool,
 }
 
 impl Gripper {
@@ -61,7 +106,12 @@ impl Gripper {
             )
         };
         let fingers = [add(1.0, "left finger")?, add(-1.0, "right finger")?];
-        Ok(Self { spec, fingers, gap })
+        Ok(Self {
+            spec,
+            fingers,
+            gap,
+            holding: false,
+        })
     }
 
     /// The gap between the inner faces (metres).
@@ -74,19 +124,22 @@ impl Gripper {
         self.fingers
     }
 
-    /// Whether both fingers pressed harder than the stop force in the frame `report` describes.
-    pub fn is_stalled(&self, report: &FrameReport) -> bool {
-        self.fingers.iter().all(|f| {
-            report
-                .contact_force
-                .get(f.0)
-                .is_some_and(|&force| force > self.spec.stop_force)
-        })
+    /// Whether the fingers hold their gap on a grasped object.
+    pub fn is_holding(&self) -> bool {
+        self.holding
+    }
+
+    /// The force on each finger in the frame `report` describes.
+    fn forces(&self, report: &FrameReport) -> [f32; 2] {
+        self.fingers
+            .map(|f| report.contact_force.get(f.0).copied().unwrap_or(0.0))
     }
 
     /// Sets the fingers' targets for the next frame: the tool at `tool`,
-    /// closed by `closure` (0 open, 1 closed). A stalled gripper (`last` is
-    /// the previous frame's report) does not close further, but may open.
+    /// closed by `closure` (0 open, 1 closed). `last` is the previous
+    /// frame's report: once both fingers pressed harder than the stop force
+    /// the gripper holds, and closes no further until both fall below the
+    /// release force; it may always open.
     pub fn command(
         &mut self,
         world: &mut RigidWorld,
@@ -94,9 +147,20 @@ impl Gripper {
         closure: f32,
         last: &FrameReport,
     ) -> Result<(), RigidWorldError> {
-        let wanted = self.spec.max_gap * (1.0 - closure.clamp(0.0, 1.0));
-        if wanted > self.gap || !self.is_stalled(last) {
-            self.gap = wanted;
+        let forces = self.forces(last);
+        if forces.iter().all(|&f| f > self.spec.stop_force) {
+            self.holding = true;
+        } else if forces.iter().all(|&f| f < self.spec.release_force) {
+            self.holding = false;
+        }
+        let (open, closed) = (self.spec.max_gap, self.spec.min_gap);
+        let wanted = open - (open - closed) * closure.clamp(0.0, 1.0);
+        let step = self.spec.max_gap * self.spec.max_step;
+        if wanted > self.gap {
+            self.gap = wanted.min(self.gap + step);
+            self.holding = false;
+        } else if !self.holding {
+            self.gap = wanted.max(self.gap - step);
         }
         for (finger, side) in self.fingers.iter().zip([1.0, -1.0]) {
             world
@@ -111,4 +175,92 @@ impl Gripper {
 fn finger_offset(spec: &GripperSpec, side: f32, gap: f32) -> Pose {
     let [_, hy, hz] = spec.finger_half_extents;
     Pose::from_translation(Vec3::new(0.0, side * (0.5 * gap + hy), -hz))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::rigid_world::TableSpec;
+
+    /// The report of a frame whose fingers felt `forces`.
+    fn report(gripper: &Gripper, forces: [f32; 2]) -> FrameReport {
+        let mut contact_force = vec![0.0; gripper.fingers()[1].0 + 1];
+        for (finger, force) in gripper.fingers().iter().zip(forces) {
+            contact_force[finger.0] = force;
+        }
+        FrameReport { contact_force }
+    }
+
+    #[test]
+    fn the_gap_closes_at_a_bounded_rate_holds_on_force_and_releases_below_the_release_force() {
+        let mut world = RigidWorld::new(&TableSpec::default());
+        let spec = GripperSpec {
+            min_gap: 0.005,
+            ..GripperSpec::default()
+        };
+        let mut gripper = Gripper::new(&mut world, spec.clone(), Pose::IDENTITY).unwrap();
+        let step = spec.max_gap * spec.max_step;
+        let free = report(&gripper, [0.0, 0.0]);
+        gripper
+            .command(&mut world, Pose::IDENTITY, 1.0, &free)
+            .unwrap();
+        assert!((gripper.gap() - (spec.max_gap - step)).abs() < 1e-7);
+        // One finger pressing is not a grasp; both are.
+        let one = report(&gripper, [3.0e4, 0.0]);
+        gripper
+            .command(&mut world, Pose::IDENTITY, 1.0, &one)
+            .unwrap();
+        assert!(!gripper.is_holding());
+        let both = report(&gripper, [3.0e4, 2.5e4]);
+        gripper
+            .command(&mut world, Pose::IDENTITY, 1.0, &both)
+            .unwrap();
+        assert!(gripper.is_holding());
+        let held = gripper.gap();
+        // Forces that fall, but not below the release force, keep the hold.
+        let weaker = report(&gripper, [5.0e3, 200.0]);
+        gripper
+            .command(&mut world, Pose::IDENTITY, 1.0, &weaker)
+            .unwrap();
+        assert_eq!(gripper.gap(), held);
+        // Below it on both fingers the grasp is over and the fingers close on, to min_gap.
+        for _ in 0..40 {
+            gripper
+                .command(&mut world, Pose::IDENTITY, 1.0, &free)
+                .unwrap();
+        }
+        assert!(!gripper.is_holding());
+        assert!((gripper.gap() - spec.min_gap).abs() < 1e-7);
+        // Opening is always allowed, also while holding.
+        let mut holding = Gripper::new(&mut world, spec.clone(), Pose::IDENTITY).unwrap();
+        let both = report(&holding, [3.0e4, 3.0e4]);
+        let free = report(&holding, [0.0, 0.0]);
+        holding
+            .command(&mut world, Pose::IDENTITY, 0.5, &free)
+            .unwrap();
+        holding
+            .command(&mut world, Pose::IDENTITY, 0.5, &both)
+            .unwrap();
+        let closed = holding.gap();
+        assert!(holding.is_holding() && closed < spec.max_gap);
+        holding
+            .command(&mut world, Pose::IDENTITY, 0.0, &both)
+            .unwrap();
+        assert!(holding.gap() > closed && !holding.is_holding());
+    }
+
+    #[test]
+    fn impossible_grippers_are_refused() {
+        let bad = GripperSpec {
+            min_gap: 0.09,
+            ..GripperSpec::default()
+        };
+        assert!(bad.check().unwrap_err().contains("min_gap 0.09"));
+        let bad = GripperSpec {
+            max_step: 0.0,
+            ..GripperSpec::default()
+        };
+        assert!(bad.check().unwrap_err().contains("max_step 0"));
+        assert!(GripperSpec::default().check().is_ok());
+    }
 }

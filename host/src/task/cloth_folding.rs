@@ -56,6 +56,10 @@ pub struct ClothFoldingResult {
     pub iou: f32,
     /// Mask area over triangle area.
     pub area_ratio: f32,
+    /// The IoU needed.
+    pub min_iou: f32,
+    /// The area ratio needed.
+    pub min_area_ratio: f32,
     /// Whether the fold succeeded.
     pub success: bool,
 }
@@ -396,6 +400,8 @@ impl ClothFolding {
             corners: 0,
             iou: 0.0,
             area_ratio: 0.0,
+            min_iou: self.min_iou,
+            min_area_ratio: self.min_area_ratio,
             success: false,
         };
         if x.is_empty() {
@@ -443,6 +449,8 @@ impl ClothFolding {
             corners,
             iou,
             area_ratio,
+            min_iou: self.min_iou,
+            min_area_ratio: self.min_area_ratio,
             success,
         }
     }

@@ -85,6 +85,8 @@ pub struct RopeRoutingResult {
     pub routed_frames: usize,
     /// Frames checked.
     pub checked_frames: usize,
+    /// Routed frames needed.
+    pub min_routed: usize,
     /// Whether the episode succeeded.
     pub success: bool,
 }
@@ -143,6 +145,7 @@ impl RopeRouting {
             threshold,
             routed_frames,
             checked_frames: checked.len(),
+            min_routed: self.min_routed,
             success: routed_frames >= self.min_routed,
         }
     }

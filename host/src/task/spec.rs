@@ -10,6 +10,7 @@ use thiserror::Error;
 use super::cloth_folding::ClothFolding;
 use super::rope_routing::RopeRouting;
 use super::toy_packing::ToyPacking;
+use crate::robot::gripper::GripperSpec;
 use crate::sim::body::Body;
 use crate::sim::fixture::FixtureSpec;
 use crate::sim::integrator::IntegratorKind;
@@ -226,6 +227,9 @@ pub struct TaskSpec {
     /// Fixed fixtures.
     #[serde(default)]
     pub fixtures: Vec<FixtureSpec>,
+    /// The gripper's fingers and force rule.
+    #[serde(default)]
+    pub gripper: GripperSpec,
     /// The cameras.
     pub cameras: Cameras,
     /// State perturbation.
@@ -316,6 +320,9 @@ impl Task {
                 "warping",
                 "grasp_k and manipulation_k must be at least 1".into(),
             ));
+        }
+        if let Err(problem) = spec.gripper.check() {
+            return Err(invalid("gripper", problem));
         }
         for (name, camera) in [
             ("cameras.front", &spec.cameras.front),

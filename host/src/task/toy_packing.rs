@@ -29,6 +29,8 @@ pub struct ToyPackingResult {
     pub inside: usize,
     /// Their fraction of all particles.
     pub fraction: f32,
+    /// The fraction needed.
+    pub min_fraction: f32,
     /// Whether the episode succeeded.
     pub success: bool,
 }
@@ -44,6 +46,7 @@ impl ToyPacking {
         ToyPackingResult {
             inside,
             fraction,
+            min_fraction: self.min_fraction,
             success: !x.is_empty() && fraction >= self.min_fraction,
         }
     }

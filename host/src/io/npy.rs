@@ -1,0 +1,48 @@
+//! `.npy` arrays of float32, written atomically.
+
+use npyz::WriterBuilder;
+use std::path::Path;
+
+use super::atomic::{WriteError, write_atomically};
+
+/// Writes `data` (row-major, `shape` long) as a float32 `.npy` array.
+pub fn write_f32(path: &Path, shape: &[u64], data: &[f32]) -> Result<(), WriteError> {
+    let expected: u64 = shape.iter().product();
+    if expected != data.len() as u64 {
+        return Err(WriteError::Encode {
+            path: path.into(),
+            reason: format!(
+                "shape {shape:?} holds {expected} values but {} were given",
+                data.len()
+            ),
+        });
+    }
+    write_atomically(path, |w| {
+        let mut writer = npyz::WriteOptions::new()
+            .default_dtype()
+            .shape(shape)
+            .writer(w)
+            .begin_nd()?;
+        writer.extend(data.iter().copied())?;
+        writer.finish()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arrays_read_back_with_their_shape() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.npy");
+        let data: Vec<f32> = (0..24).map(|k| k as f32 * 0.5).collect();
+        write_f32(&path, &[2, 4, 3], &data).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let array = npyz::NpyFile::new(&bytes[..]).unwrap();
+        assert_eq!(array.shape(), &[2, 4, 3]);
+        assert_eq!(array.into_vec::<f32>().unwrap(), data);
+        let wrong = write_f32(&path, &[5], &data).unwrap_err();
+        assert!(wrong.to_string().contains("holds 5 values but 24"));
+    }
+}
