@@ -287,7 +287,8 @@ mod tests {
         let path = dir.path().join("nan.json");
         // JSON has no NaN: serde_json writes null, which is refused as not a number.
         nan.save(&path).unwrap();
-        assert!(Demo::from_file(&path).is_err());
+        let refused = Demo::from_file(&path).unwrap_err().to_string();
+        assert!(refused.contains("nan.json") && refused.contains("null"), "{refused}");
         let mut tilted = demo.clone();
         tilted.commands[1][3] = 0.5;
         tilted.save(&path).unwrap();
