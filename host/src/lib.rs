@@ -6,6 +6,8 @@ pub mod bench;
 pub mod cli;
 pub mod episode;
 pub mod io;
+pub mod pipeline;
+pub mod plugin;
 pub mod robot;
 pub mod sim;
 pub mod task;

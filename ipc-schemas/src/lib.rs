@@ -1,6 +1,9 @@
 //! The contracts between the deformgen host, its plugins and external policy
-//! servers: `#[repr(C)]` payloads, service names and the plugin ABI.
+//! servers: `#[repr(C)]` records, service names and the plugin ABI, and
+//! nothing else.
 //!
-//! The simulator (the first milestone) needs no contract yet; the plugin ABI
-//! and the iceoryx2 payloads land here with the plugin host and the policy
-//! services, and nothing else lives in this crate.
+//! The plugin ABI is in [`plugin::abi`]; a plugin author implements
+//! [`plugin::author::Perturb`] and calls [`export_perturb_plugin!`]. The
+//! iceoryx2 payloads of the policy services land here later.
+
+pub mod plugin;

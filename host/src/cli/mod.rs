@@ -2,6 +2,7 @@
 
 mod bench;
 mod demo;
+mod perturb;
 mod replay;
 mod tasks;
 
@@ -34,6 +35,8 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// Make a demonstration from a scripted expert's keyframes.
     Demo(demo::DemoArgs),
+    /// Make new object states with a perturbation plugin.
+    Perturb(perturb::PerturbArgs),
 }
 
 /// The task file a `--task` argument names: a path when it has a folder or
@@ -66,6 +69,7 @@ pub fn main() -> ExitCode {
         Command::Tasks => tasks::run(&assets),
         Command::Replay(args) => replay::run(&assets, &args),
         Command::Demo(args) => demo::run(&assets, &args),
+        Command::Perturb(args) => perturb::run_command(&assets, &args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

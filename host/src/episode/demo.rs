@@ -221,6 +221,25 @@ impl Demo {
     }
 }
 
+/// The grasp frame of a demonstration (pipeline.md): the end of the longest
+/// run of frames whose gripper command rises by more than 0.01 per frame.
+/// `None` when the gripper never closes.
+pub fn grasp_frame(commands: &[[f32; 8]]) -> Option<usize> {
+    let mut best: Option<(usize, usize)> = None;
+    let mut run = 0;
+    for frame in 1..commands.len() {
+        if commands[frame][7] - commands[frame - 1][7] > 0.01 {
+            run += 1;
+            if best.is_none_or(|(length, _)| run > length) {
+                best = Some((run, frame));
+            }
+        } else {
+            run = 0;
+        }
+    }
+    best.map(|(_, frame)| frame)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -256,6 +275,20 @@ mod tests {
     }
 
     #[test]
+    fn the_grasp_frame_ends_the_longest_closing_run() {
+        let with = |grippers: &[f32]| {
+            grippers
+                .iter()
+                .map(|&g| [0.3, 0.0, 0.2, 0.0, 1.0, 0.0, 0.0, g])
+                .collect::<Vec<_>>()
+        };
+        let commands = with(&[0.0, 0.2, 0.4, 0.4, 0.5, 0.6, 0.7, 0.8, 0.8, 0.0]);
+        assert_eq!(grasp_frame(&commands), Some(7));
+        assert_eq!(grasp_frame(&with(&[0.0, 0.005, 0.01, 0.0])), None);
+        assert_eq!(grasp_frame(&[]), None);
+    }
+
+    #[test]
     fn a_saved_demo_reads_back_and_restores_the_state_in_storage_order() {
         let body = body();
         let demo = demo(&body);
@@ -288,7 +321,10 @@ mod tests {
         // JSON has no NaN: serde_json writes null, which is refused as not a number.
         nan.save(&path).unwrap();
         let refused = Demo::from_file(&path).unwrap_err().to_string();
-        assert!(refused.contains("nan.json") && refused.contains("null"), "{refused}");
+        assert!(
+            refused.contains("nan.json") && refused.contains("null"),
+            "{refused}"
+        );
         let mut tilted = demo.clone();
         tilted.commands[1][3] = 0.5;
         tilted.save(&path).unwrap();

@@ -7,7 +7,7 @@ use thiserror::Error;
 use super::scene::{Scene, SceneError};
 use crate::robot::controller::CommandError;
 use crate::sim::body::ParticleState;
-use crate::sim::simulator::SimulatorConfig;
+use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
 use crate::task::outcome::Outcome;
 use crate::task::spec::Task;
 
@@ -17,6 +17,9 @@ pub enum ReplayError {
     /// The scene could not be built.
     #[error(transparent)]
     Scene(#[from] SceneError),
+    /// The simulator configuration is invalid.
+    #[error(transparent)]
+    Simulator(#[from] SimulatorError),
     /// A command was refused (the robot did not move on it).
     #[error("command of frame {frame}: {source}")]
     Command {
@@ -53,12 +56,13 @@ pub fn replay(
     commands: &[[f32; 8]],
     config: SimulatorConfig,
 ) -> Result<Episode, ReplayError> {
-    let mut scene = Scene::new(task, state, config)?;
+    let mut simulator = Simulator::new(config)?;
+    let mut scene = Scene::new(task, state)?;
     let mut history = Vec::with_capacity(commands.len());
     let mut executed = Vec::with_capacity(commands.len());
     for (frame, command) in commands.iter().enumerate() {
         scene
-            .step(command)
+            .step(&mut simulator, command)
             .map_err(|source| ReplayError::Command { frame, source })?;
         if !scene.state.is_finite() {
             return Err(ReplayError::Diverged { frame });

@@ -1,7 +1,8 @@
 //! A task's scene, ready to run: the table and fixtures in a rigid world,
 //! the robot at its start pose with the gripper's fingers in that world,
-//! the object at its initial state, and a simulator. One call advances it a
-//! 30 Hz frame under an 8-D command.
+//! and the object at its initial state. One call advances it a 30 Hz frame
+//! under an 8-D command, with the simulator it is given. A scene is plain
+//! data: clone it to branch an episode.
 
 use glam::{DQuat, DVec3};
 use nalgebra::Isometry3;
@@ -15,7 +16,7 @@ use crate::sim::body::{Body, ParticleState};
 use crate::sim::integrator::FrameReport;
 use crate::sim::material::ContactMaterial;
 use crate::sim::rigid_world::{RigidWorld, RigidWorldError};
-use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
+use crate::sim::simulator::Simulator;
 use crate::task::spec::Task;
 
 /// Why a scene could not be built.
@@ -27,12 +28,10 @@ pub enum SceneError {
     /// The robot's start pose is out of reach.
     #[error("cannot place the robot at its start pose: {0}")]
     Robot(#[from] IkError),
-    /// The simulator configuration is invalid.
-    #[error(transparent)]
-    Simulator(#[from] SimulatorError),
 }
 
-/// Everything one episode changes, and what changes it.
+/// Everything one episode changes.
+#[derive(Clone)]
 pub struct Scene {
     /// The object.
     pub body: Body,
@@ -44,7 +43,6 @@ pub struct Scene {
     pub robot: Robot,
     /// The gripper's fingers.
     pub gripper: Gripper,
-    simulator: Simulator,
     last_report: FrameReport,
 }
 
@@ -59,13 +57,8 @@ pub fn to_pose(pose: &Isometry3<f64>) -> Pose {
 }
 
 impl Scene {
-    /// The scene of `task` with the object at `state`, simulated as `config` says.
-    pub fn new(
-        task: &Task,
-        state: ParticleState,
-        config: SimulatorConfig,
-    ) -> Result<Self, SceneError> {
-        let simulator = Simulator::new(config)?;
+    /// The scene of `task` with the object at `state`.
+    pub fn new(task: &Task, state: ParticleState) -> Result<Self, SceneError> {
         let mut world = RigidWorld::new(&task.spec.table);
         for fixture in &task.spec.fixtures {
             world.add_fixture(
@@ -87,13 +80,16 @@ impl Scene {
             world,
             robot,
             gripper,
-            simulator,
             last_report: FrameReport::default(),
         })
     }
 
-    /// One frame under `command` (8-D). A refused command changes nothing.
-    pub fn step(&mut self, command: &[f32; 8]) -> Result<&FrameReport, CommandError> {
+    /// One frame under `command` (8-D), advanced by `simulator`. A refused command changes nothing.
+    pub fn step(
+        &mut self,
+        simulator: &mut Simulator,
+        command: &[f32; 8],
+    ) -> Result<&FrameReport, CommandError> {
         self.robot.step(command)?;
         self.gripper
             .command(
@@ -103,9 +99,7 @@ impl Scene {
                 &self.last_report,
             )
             .expect("the fingers are kinematic and the tool pose is finite");
-        self.last_report = self
-            .simulator
-            .step(&self.body, &mut self.state, &mut self.world);
+        self.last_report = simulator.step(&self.body, &mut self.state, &mut self.world);
         Ok(&self.last_report)
     }
 }

@@ -27,6 +27,23 @@ pub enum WriteError {
     },
 }
 
+/// The suffix of the temporary files, named `.<destination name>.<random><suffix>`:
+/// a killed run leaves at most these behind, never a half-written destination.
+pub const TEMP_SUFFIX: &str = ".partial";
+
+/// Removes temporaries a killed run left in `folder` for files whose names start with `prefix`.
+pub fn remove_leftovers(folder: &Path, prefix: &str) -> std::io::Result<usize> {
+    let mut removed = 0;
+    for entry in std::fs::read_dir(folder)? {
+        let name = entry?.file_name().to_string_lossy().into_owned();
+        if name.starts_with(&format!(".{prefix}")) && name.ends_with(TEMP_SUFFIX) {
+            std::fs::remove_file(folder.join(&name))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
 /// Writes `path` atomically with `fill`, which gets a buffered writer.
 pub fn write_atomically<F>(path: &Path, fill: F) -> Result<(), WriteError>
 where
@@ -40,7 +57,14 @@ where
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut temp = tempfile::NamedTempFile::new_in(folder).map_err(io)?;
+    let name = path
+        .file_name()
+        .map_or("file".into(), |n| n.to_string_lossy().into_owned());
+    let mut temp = tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(TEMP_SUFFIX)
+        .tempfile_in(folder)
+        .map_err(io)?;
     {
         let mut writer = BufWriter::new(temp.as_file_mut());
         fill(&mut writer).map_err(io)?;

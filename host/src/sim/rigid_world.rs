@@ -88,6 +88,7 @@ struct ContactCollider {
 }
 
 /// The rigid side of a scene.
+#[derive(Clone)]
 pub struct RigidWorld {
     bodies: RigidBodySet,
     colliders: ColliderSet,

@@ -234,10 +234,26 @@ pub struct TaskSpec {
     pub cameras: Cameras,
     /// State perturbation.
     pub augmentation: Augmentation,
+    /// Each perturbation strategy's own parameters, by plugin name, passed to it as JSON.
+    #[serde(default)]
+    pub strategies: std::collections::BTreeMap<String, toml::Table>,
     /// Trajectory synthesis.
     pub warping: Warping,
     /// The success criterion.
     pub success: SuccessSpec,
+}
+
+impl TaskSpec {
+    /// The parameters plugin `name` is given: `{"augmentation": ..., "strategy": ...}`
+    /// with the task's augmentation table and the plugin's own (empty if absent).
+    pub fn strategy_params(&self, name: &str) -> String {
+        let strategy = self.strategies.get(name).cloned().unwrap_or_default();
+        serde_json::json!({
+            "augmentation": self.augmentation,
+            "strategy": strategy,
+        })
+        .to_string()
+    }
 }
 
 fn default_integrator() -> IntegratorKind {

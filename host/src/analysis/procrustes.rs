@@ -1,0 +1,93 @@
+//! A state against the source, split into a rigid part and the rest: the
+//! least-squares rotation and translation (Kabsch) that best carry the
+//! source onto the state, and the RMS of what they leave.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// The rigid part of a state's change and its non-rigid residual.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RigidSplit {
+    /// Angle of the best rotation (degrees).
+    pub rotation_deg: f64,
+    /// Length of the best translation, centroid to centroid (metres).
+    pub translation: f64,
+    /// RMS distance between the state and the rigidly moved source (metres).
+    pub residual_rms: f64,
+}
+
+fn centroid(points: &[[f32; 3]]) -> Vector3<f64> {
+    let sum = points.iter().fold(Vector3::zeros(), |s: Vector3<f64>, p| {
+        s + Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+    });
+    sum / points.len().max(1) as f64
+}
+
+fn vector(p: &[f32; 3]) -> Vector3<f64> {
+    Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+}
+
+/// Splits the change from `source` to `state` (same particles, same order).
+pub fn split(source: &[[f32; 3]], state: &[[f32; 3]]) -> RigidSplit {
+    let (cs, ct) = (centroid(source), centroid(state));
+    let mut h = Matrix3::zeros();
+    for (s, t) in source.iter().zip(state) {
+        h += (vector(s) - cs) * (vector(t) - ct).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (u, v_t) = (svd.u.expect("asked for U"), svd.v_t.expect("asked for V^T"));
+    let mut d = Matrix3::identity();
+    if (v_t.transpose() * u.transpose()).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    let rotation = v_t.transpose() * d * u.transpose();
+    let cos = ((rotation.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+    let squared: f64 = source
+        .iter()
+        .zip(state)
+        .map(|(s, t)| (rotation * (vector(s) - cs) + ct - vector(t)).norm_squared())
+        .sum();
+    RigidSplit {
+        rotation_deg: cos.acos().to_degrees(),
+        translation: (ct - cs).norm(),
+        residual_rms: (squared / source.len().max(1) as f64).sqrt(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cloud() -> Vec<[f32; 3]> {
+        (0..50)
+            .map(|k| {
+                let t = k as f32 * 0.37;
+                [t.sin() * 0.1, (t * 1.3).cos() * 0.05, (k % 7) as f32 * 0.01]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_rigid_move_has_no_residual_and_its_angle_and_shift_are_recovered() {
+        let source = cloud();
+        let (sin, cos) = 30f32.to_radians().sin_cos();
+        let moved: Vec<[f32; 3]> = source
+            .iter()
+            .map(|p| {
+                [
+                    cos * p[0] - sin * p[1] + 0.1,
+                    sin * p[0] + cos * p[1],
+                    p[2] + 0.05,
+                ]
+            })
+            .collect();
+        let split = split(&source, &moved);
+        assert!((split.rotation_deg - 30.0).abs() < 1e-3, "{split:?}");
+        assert!(split.residual_rms < 1e-6, "{split:?}");
+        let bent: Vec<[f32; 3]> = moved
+            .iter()
+            .map(|p| [p[0], p[1], p[2] + 0.02 * p[0] * p[0] * 100.0])
+            .collect();
+        assert!(super::split(&source, &bent).residual_rms > 1e-3);
+    }
+}

@@ -1,0 +1,123 @@
+//! `deformgen perturb`: new object states from a perturbation plugin.
+
+use clap::Args;
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
+use std::path::{Path, PathBuf};
+
+use super::{default_threads, demo_path, task_path};
+use crate::episode::demo::Demo;
+use crate::pipeline::perturb::Source;
+use crate::pipeline::perturb_run::{RunConfig, Shard, run};
+use crate::plugin::hot_swap::HotPlugin;
+use crate::plugin::{default_dir, resolve};
+use crate::sim::integrator::IntegratorKind;
+use crate::sim::simulator::{Simulator, SimulatorConfig};
+use crate::task::spec::Task;
+
+/// Options of `perturb`.
+#[derive(Debug, Args)]
+pub struct PerturbArgs {
+    /// Task name (a file in `<assets>/tasks/`) or a task file's path.
+    #[arg(long)]
+    task: String,
+    /// Plugin name (`dynamics`, `rigid-grid`, `particle-noise`, `kinematic-field`) or a library's path.
+    #[arg(long)]
+    strategy: String,
+    /// Make states 0 to N-1 (this shard's share of them).
+    #[arg(long)]
+    count: u64,
+    /// Folder for `state_NNNNNN.npy` and `index.jsonl`.
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed of state 0 (default: the task's `augmentation.seed_base`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Only indices equal to i modulo n.
+    #[arg(long, default_value = "0/1")]
+    shard: Shard,
+    /// Parallel jobs (default: all cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Source demonstration (default: `<assets>/demos/<task>.json`).
+    #[arg(long)]
+    demo: Option<PathBuf>,
+    /// Integrator (default: the task's).
+    #[arg(long)]
+    integrator: Option<IntegratorKind>,
+    /// Folder of plugin libraries (default: the one holding this executable).
+    #[arg(long, env = "DEFORMGEN_PLUGINS")]
+    plugins: Option<PathBuf>,
+    /// Sets a parameter of the strategy's table, as `key=value` (a TOML value), over the task file's.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+/// Reads `key=value` pairs (values in TOML syntax) into a table.
+fn overrides(pairs: &[String]) -> Result<toml::Table, String> {
+    let mut table = toml::Table::new();
+    for pair in pairs {
+        let Some((key, value)) = pair.split_once('=') else {
+            return Err(format!("--set {pair}: write it as key=value"));
+        };
+        let parsed: toml::Table = toml::from_str(&format!("v = {value}"))
+            .map_err(|e| format!("--set {pair}: `{value}` is not a TOML value: {e}"))?;
+        table.insert(key.trim().to_string(), parsed["v"].clone());
+    }
+    Ok(table)
+}
+
+/// Runs `perturb`.
+pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
+    let mut task = Task::from_file(&task_path(assets, &args.task)).map_err(|e| e.to_string())?;
+    let set = overrides(&args.set)?;
+    let demo_file = args
+        .demo
+        .clone()
+        .unwrap_or_else(|| demo_path(assets, &task.spec.name));
+    let demo = Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
+    let initial = demo
+        .initial_state_for(&demo_file, &task.spec.name, &task.body)
+        .map_err(|e| e.to_string())?;
+    let dir = args.plugins.clone().unwrap_or_else(default_dir);
+    let library = resolve(&args.strategy, &dir);
+    let plugin = HotPlugin::load(&library, PluginKind::Perturb).map_err(|e| {
+        format!("{e} (strategy `{}`; build the plugins with `cargo build --release --workspace`, or point --plugins at their folder)", args.strategy)
+    })?;
+    let name = plugin.for_next_job().0.name().to_string();
+    task.spec.strategies.entry(name).or_default().extend(set);
+    let integrator = args.integrator.unwrap_or(task.spec.integrator);
+    let simulator = SimulatorConfig::new(integrator, 1);
+    let mut prepare = Simulator::new(simulator).map_err(|e| e.to_string())?;
+    let source = Source::prepare(&task, &demo, initial, &mut prepare).map_err(|e| e.to_string())?;
+    let config = RunConfig {
+        strategy: args.strategy.clone(),
+        count: args.count,
+        out: args.out.clone(),
+        seed_base: args.seed,
+        shard: args.shard,
+        workers: args.workers.unwrap_or_else(default_threads),
+        simulator,
+        progress: true,
+    };
+    println!(
+        "perturbing task {} with {} (plugin {} {} from {}), states 0..{} shard {}/{}, {} workers",
+        task.spec.name,
+        args.strategy,
+        plugin.for_next_job().0.name(),
+        plugin.for_next_job().0.version(),
+        library.display(),
+        args.count,
+        args.shard.index,
+        args.shard.count,
+        config.workers
+    );
+    let summary = run(&source, &plugin, &config).map_err(|e| e.to_string())?;
+    println!(
+        "written: {}, already there: {}, failed: {} (retried by a rerun), plugin swaps: {}",
+        summary.written,
+        summary.skipped,
+        summary.failed,
+        summary.swaps.len()
+    );
+    Ok(())
+}

@@ -1,0 +1,306 @@
+//! A perturbation run: states `0..count` of one strategy (this shard's
+//! share), made by parallel workers, each written atomically with its line
+//! in `index.jsonl`. States already written are skipped, so a killed run
+//! resumes; the plugin is refreshed before every job, so a rebuilt library
+//! takes over between two jobs.
+
+use std::path::PathBuf;
+use std::str::FromStr;
+use std::sync::Mutex;
+use std::sync::mpsc;
+use std::time::Instant;
+use thiserror::Error;
+
+use super::perturb::{JobError, Made, PrepareError, Source};
+use super::state_index::{Entry, PluginId, StateIndex, state_file};
+use crate::analysis::plausibility::Bounds;
+use crate::io::atomic::WriteError;
+use crate::io::npy::write_f32;
+use crate::plugin::hot_swap::{HotPlugin, Refresh};
+use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
+
+/// This run's share of the indices: those equal to `index` modulo `count`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// Which share (from 0).
+    pub index: u64,
+    /// How many shares.
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole run.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Whether state `i` belongs to this shard.
+    pub fn owns(&self, i: u64) -> bool {
+        i % self.count == self.index
+    }
+}
+
+impl FromStr for Shard {
+    type Err = String;
+
+    /// Reads `i/n`, with `0 <= i < n`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let parsed = s
+            .split_once('/')
+            .and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)));
+        match parsed {
+            Some((index, count)) if index < count => Ok(Shard { index, count }),
+            _ => Err(format!(
+                "shard `{s}` is not i/n with 0 <= i < n (for example 0/4)"
+            )),
+        }
+    }
+}
+
+/// How to run.
+#[derive(Clone, Debug)]
+pub struct RunConfig {
+    /// The strategy as named on the command line (recorded).
+    pub strategy: String,
+    /// States `0..count` (before sharding).
+    pub count: u64,
+    /// The output folder.
+    pub out: PathBuf,
+    /// Seed of state 0; the task's `seed_base` when `None`.
+    pub seed_base: Option<u64>,
+    /// This run's share.
+    pub shard: Shard,
+    /// Parallel jobs, each with a one-thread simulator.
+    pub workers: usize,
+    /// The simulator of every job (its thread count is ignored).
+    pub simulator: SimulatorConfig,
+    /// Show a progress bar on standard error.
+    pub progress: bool,
+}
+
+/// Why a run could not go on.
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// The output folder or its index could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// The source could not be prepared.
+    #[error(transparent)]
+    Prepare(#[from] PrepareError),
+    /// The simulator configuration is invalid.
+    #[error(transparent)]
+    Simulator(#[from] SimulatorError),
+    /// Zero workers.
+    #[error("workers must be at least 1")]
+    NoWorkers,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunSummary {
+    /// States written by this run.
+    pub written: usize,
+    /// States found written already.
+    pub skipped: usize,
+    /// Jobs that failed (recorded in the index, retried by a rerun).
+    pub failed: usize,
+    /// Plugin versions swapped in, as (previous, new).
+    pub swaps: Vec<(String, String)>,
+    /// New builds that did not load, with why.
+    pub refused: Vec<String>,
+}
+
+/// What a worker sends back.
+enum Report {
+    Done {
+        index: u64,
+        seed: u64,
+        plugin: PluginId,
+        result: Result<Made, JobError>,
+        wall_time_s: f64,
+    },
+    Swapped(String, String),
+    Refused(String),
+}
+
+/// Runs the perturbation: `source` prepared from the task and demonstration, `plugin` followed.
+pub fn run(
+    source: &Source,
+    plugin: &HotPlugin,
+    config: &RunConfig,
+) -> Result<RunSummary, RunError> {
+    if config.workers == 0 {
+        return Err(RunError::NoWorkers);
+    }
+    let mut index = StateIndex::open(&config.out)?;
+    let a = &source.task.spec.augmentation;
+    let seed_base = config.seed_base.unwrap_or(a.seed_base);
+    let seed_of = |i: u64| seed_base.wrapping_add(i.wrapping_mul(a.seed_stride));
+    let owned: Vec<u64> = (0..config.count)
+        .filter(|&i| config.shard.owns(i))
+        .collect();
+    let todo: Vec<u64> = owned
+        .iter()
+        .copied()
+        .filter(|&i| !index.is_done(i))
+        .collect();
+    let mut summary = RunSummary {
+        skipped: owned.len() - todo.len(),
+        ..RunSummary::default()
+    };
+    let bar = progress_bar(config, todo.len() as u64);
+    let queue = Mutex::new(todo.into_iter());
+    let bounds = Bounds::default();
+    let sim_config = SimulatorConfig {
+        threads: 1,
+        ..config.simulator
+    };
+    let (sender, receiver) = mpsc::channel::<Report>();
+    std::thread::scope(|scope| -> Result<(), RunError> {
+        let mut handles = Vec::new();
+        for _ in 0..config.workers {
+            let sender = sender.clone();
+            let queue = &queue;
+            let mut simulator = Simulator::new(sim_config)?;
+            handles.push(scope.spawn(move || {
+                loop {
+                    let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);
+                    let Some(i) = next else { break };
+                    let (current, refresh) = plugin.for_next_job();
+                    match refresh {
+                        Refresh::Unchanged => {}
+                        Refresh::Swapped { previous } => {
+                            let _ = sender
+                                .send(Report::Swapped(previous, current.version().to_string()));
+                        }
+                        Refresh::Kept(e) => {
+                            let _ = sender.send(Report::Refused(e.to_string()));
+                        }
+                    }
+                    let params = source.task.spec.strategy_params(current.name());
+                    let started = Instant::now();
+                    let result = source.make(&current, &params, i, seed_of(i), &mut simulator);
+                    let report = Report::Done {
+                        index: i,
+                        seed: seed_of(i),
+                        plugin: PluginId {
+                            name: current.name().to_string(),
+                            version: current.version().to_string(),
+                        },
+                        result,
+                        wall_time_s: started.elapsed().as_secs_f64(),
+                    };
+                    if sender.send(report).is_err() {
+                        break;
+                    }
+                }
+            }));
+        }
+        drop(sender);
+        for report in receiver {
+            match report {
+                Report::Swapped(from, to) => {
+                    bar.suspend(|| eprintln!("plugin swapped: version {from} -> {to}"));
+                    summary.swaps.push((from, to));
+                }
+                Report::Refused(why) => {
+                    bar.suspend(|| {
+                        eprintln!("new plugin build not loaded, keeping the old: {why}")
+                    });
+                    summary.refused.push(why);
+                }
+                Report::Done {
+                    index: i,
+                    seed,
+                    plugin: id,
+                    result,
+                    wall_time_s,
+                } => {
+                    let parameters: serde_json::Value =
+                        serde_json::from_str(&source.task.spec.strategy_params(&id.name))
+                            .unwrap_or_default();
+                    let mut entry = Entry {
+                        index: i,
+                        seed,
+                        strategy: config.strategy.clone(),
+                        plugin: id,
+                        parameters,
+                        file: None,
+                        plausibility: None,
+                        plausible: None,
+                        answer: None,
+                        frames: 0,
+                        dropped_steps: 0,
+                        wall_time_s,
+                        error: None,
+                    };
+                    match result {
+                        Ok(made) => {
+                            let file = state_file(i);
+                            let flat: Vec<f32> = made.positions.iter().flatten().copied().collect();
+                            write_f32(
+                                &config.out.join(&file),
+                                &[made.positions.len() as u64, 3],
+                                &flat,
+                            )?;
+                            entry.plausible =
+                                Some(made.plausibility.within(&bounds, made.positions.len()));
+                            entry.file = Some(file);
+                            entry.plausibility = Some(made.plausibility);
+                            entry.answer = Some(made.answer.to_string());
+                            entry.frames = made.frames;
+                            entry.dropped_steps = made.dropped_steps;
+                            summary.written += 1;
+                        }
+                        Err(e) => {
+                            bar.suspend(|| eprintln!("state {i} failed: {e}"));
+                            entry.error = Some(e.to_string());
+                            summary.failed += 1;
+                        }
+                    }
+                    index.append(entry)?;
+                    bar.inc(1);
+                }
+            }
+        }
+        for handle in handles {
+            handle.join().expect("a worker panicked outside the plugin");
+        }
+        Ok(())
+    })?;
+    bar.finish_and_clear();
+    Ok(summary)
+}
+
+fn progress_bar(config: &RunConfig, jobs: u64) -> indicatif::ProgressBar {
+    if !config.progress {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(jobs);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {pos}/{len} states, {elapsed} elapsed, ETA {eta}",
+        )
+        .expect("the template is valid")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(config.strategy.clone());
+    bar
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_split_the_indices_and_bad_ones_are_refused() {
+        let shard: Shard = "1/3".parse().unwrap();
+        assert_eq!(
+            (0..9).filter(|&i| shard.owns(i)).collect::<Vec<_>>(),
+            [1, 4, 7]
+        );
+        assert!(Shard::ALL.owns(5));
+        for bad in ["3/3", "1", "a/b", "-1/2"] {
+            let err = bad.parse::<Shard>().unwrap_err();
+            assert!(err.contains(bad) && err.contains("i/n"), "{err}");
+        }
+    }
+}

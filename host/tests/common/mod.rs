@@ -1,0 +1,75 @@
+//! Building plugin libraries for the tests: cargo, run from the test, into
+//! `target/plugin-tests` (apart from the build that runs the tests).
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// The workspace root.
+pub const WORKSPACE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+/// The file name of package `package`'s library on this platform.
+pub fn library_name(package: &str) -> String {
+    format!(
+        "{}{}{}",
+        std::env::consts::DLL_PREFIX,
+        package.replace('-', "_"),
+        std::env::consts::DLL_SUFFIX
+    )
+}
+
+/// Builds `packages` with `env` set and copies their libraries into `into`.
+pub fn cargo_build(packages: &[&str], env: &[(&str, &str)], into: &Path) {
+    let target = Path::new(WORKSPACE).join("target/plugin-tests");
+    let mut command = Command::new(env!("CARGO"));
+    command
+        .current_dir(WORKSPACE)
+        .args(["build", "--quiet", "--target-dir"])
+        .arg(&target);
+    for p in packages {
+        command.args(["-p", p]);
+    }
+    for var in [
+        "DEFORMGEN_PROBE_VERSION",
+        "DEFORMGEN_PROBE_ABI",
+        "DEFORMGEN_PROBE_KIND",
+    ] {
+        command.env_remove(var);
+    }
+    command.envs(env.iter().copied());
+    let status = command.status().expect("run cargo");
+    assert!(status.success(), "cargo build {packages:?} failed");
+    std::fs::create_dir_all(into).unwrap();
+    for p in packages {
+        let name = library_name(p);
+        std::fs::copy(target.join("debug").join(&name), into.join(&name)).unwrap();
+    }
+}
+
+/// A folder holding the four strategy plugins, built once per test binary.
+pub fn strategy_plugins() -> &'static Path {
+    static FOLDER: OnceLock<PathBuf> = OnceLock::new();
+    FOLDER.get_or_init(|| {
+        let folder = Path::new(WORKSPACE).join("target/plugin-tests/out/strategies");
+        cargo_build(
+            &STRATEGIES
+                .map(|s| format!("deformgen-plugin-{s}"))
+                .iter()
+                .map(String::as_str)
+                .collect::<Vec<_>>(),
+            &[],
+            &folder,
+        );
+        folder
+    })
+}
+
+/// The four strategies.
+pub const STRATEGIES: [&str; 4] = [
+    "dynamics",
+    "rigid-grid",
+    "particle-noise",
+    "kinematic-field",
+];

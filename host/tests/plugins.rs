@@ -1,0 +1,376 @@
+//! Plugins as a user meets them: libraries built by cargo, loaded by path,
+//! checked for ABI version and kind, failing or panicking in one job only,
+//! swapped while `deformgen perturb` runs, and runs killed and resumed.
+//!
+//! The probe plugin is built here, once per test binary, into
+//! `target/plugin-tests`, in variants set by environment variables at build
+//! time (see `common`).
+
+mod common;
+
+use common::{WORKSPACE, cargo_build, library_name};
+use deformgen::plugin::hot_swap::{HotPlugin, Refresh};
+use deformgen::plugin::library::{CallError, LoadError, PerturbAnswer, PerturbCall, Plugin};
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+/// The built libraries, by variant.
+struct Builds {
+    /// The folder of probe version 1.
+    folder: PathBuf,
+    /// Probe version 2.
+    probe_v2: PathBuf,
+    /// Probe built for ABI version 99.
+    probe_abi: PathBuf,
+    /// Probe claiming to be a warp plugin.
+    probe_warp: PathBuf,
+}
+
+fn builds() -> &'static Builds {
+    static BUILDS: OnceLock<Builds> = OnceLock::new();
+    BUILDS.get_or_init(|| {
+        let root = Path::new(WORKSPACE).join("target/plugin-tests/out");
+        let folder = root.join("probe");
+        cargo_build(&["deformgen-plugin-probe"], &[], &folder);
+        let probe = library_name("deformgen-plugin-probe");
+        let variant = |name: &str, env: &[(&str, &str)]| {
+            let dir = root.join(name);
+            cargo_build(&["deformgen-plugin-probe"], env, &dir);
+            dir.join(&probe)
+        };
+        Builds {
+            probe_v2: variant("v2", &[("DEFORMGEN_PROBE_VERSION", "2")]),
+            probe_abi: variant("abi", &[("DEFORMGEN_PROBE_ABI", "99")]),
+            probe_warp: variant("warp", &[("DEFORMGEN_PROBE_KIND", "warp")]),
+            folder,
+        }
+    })
+}
+
+fn probe_v1() -> PathBuf {
+    builds().folder.join(library_name("deformgen-plugin-probe"))
+}
+
+/// Replaces `path` by a copy of `with` in one rename, as a build tool would.
+fn replace(path: &Path, with: &Path) {
+    let staged = path.with_extension("staged");
+    std::fs::copy(with, &staged).unwrap();
+    std::fs::rename(&staged, path).unwrap();
+}
+
+/// Calls a probe plugin on three particles.
+fn call(plugin: &Plugin, index: u64, params: &str) -> Result<Vec<[f32; 3]>, CallError> {
+    let positions = [[0.0f32, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]];
+    let call = PerturbCall {
+        positions: &positions,
+        rest: &positions,
+        params,
+        seed: 1,
+        index,
+        grasp: [0.0; 3],
+        table_height: 0.0,
+    };
+    let mut out = positions.to_vec();
+    assert_eq!(plugin.perturb(&call, &mut out)?, PerturbAnswer::Edited);
+    Ok(out)
+}
+
+#[test]
+fn abi_version_and_kind_are_checked_with_both_named() {
+    let scratch = tempfile::tempdir().unwrap();
+    let err = Plugin::load(&builds().probe_abi, PluginKind::Perturb, scratch.path())
+        .err()
+        .unwrap();
+    assert!(matches!(
+        err,
+        LoadError::AbiVersion {
+            found: 99,
+            expected: 1,
+            ..
+        }
+    ));
+    let message = err.to_string();
+    assert!(
+        message.contains("built for plugin ABI version 99, but this host speaks version 1"),
+        "{message}"
+    );
+    let err = Plugin::load(&builds().probe_warp, PluginKind::Perturb, scratch.path())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("is a `warp` plugin, but a `perturb` plugin was asked for"),
+        "{err}"
+    );
+    let not_a_library = scratch.path().join("libfake.so");
+    std::fs::write(&not_a_library, "not a library").unwrap();
+    let err = Plugin::load(&not_a_library, PluginKind::Perturb, scratch.path())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("cannot load plugin") && err.contains("libfake.so"),
+        "{err}"
+    );
+    let missing = Plugin::load(
+        Path::new("/nonexistent.so"),
+        PluginKind::Perturb,
+        scratch.path(),
+    );
+    assert!(matches!(missing, Err(LoadError::NotFound { .. })));
+    // No copies are left behind in the scratch folder.
+    let left: Vec<_> = std::fs::read_dir(scratch.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .filter(|n| n.to_string_lossy().contains("probe"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn errors_and_panics_come_back_as_messages_and_the_plugin_stays_usable() {
+    let scratch = tempfile::tempdir().unwrap();
+    let plugin = Plugin::load(&probe_v1(), PluginKind::Perturb, scratch.path()).unwrap();
+    assert_eq!((plugin.name(), plugin.version()), ("probe", "1"));
+    let params = r#"{"strategy": {"fail_index": 1, "panic_index": 2}}"#;
+    let failed = call(&plugin, 1, params).unwrap_err();
+    assert_eq!(
+        failed,
+        CallError::Failed {
+            plugin: "probe 1".into(),
+            message: "asked to fail on index 1".into()
+        }
+    );
+    let panicked = call(&plugin, 2, params).unwrap_err().to_string();
+    assert_eq!(
+        panicked,
+        "plugin probe 1 panicked: asked to panic on index 2"
+    );
+    let shifted = call(&plugin, 3, params).unwrap();
+    assert!((shifted[1][0] - 0.103).abs() < 1e-6, "{shifted:?}");
+    let bad = call(&plugin, 0, "{not json").unwrap_err().to_string();
+    assert!(bad.contains("bad parameters"), "{bad}");
+}
+
+#[test]
+fn a_plugin_with_thread_local_destructors_is_swapped_and_unloaded_safely() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(library_name("deformgen-plugin-probe"));
+    std::fs::copy(probe_v1(), &path).unwrap();
+    let hot = HotPlugin::load(&path, PluginKind::Perturb).unwrap();
+    let (v1, refresh) = hot.for_next_job();
+    assert!(matches!(refresh, Refresh::Unchanged));
+    // A thread that keeps a thread-local of version 1 alive past its unloading.
+    let (go, wait) = std::sync::mpsc::channel::<()>();
+    let keeper = {
+        let v1 = v1.clone();
+        std::thread::spawn(move || {
+            call(&v1, 1, "{}").unwrap();
+            drop(v1);
+            wait.recv().unwrap();
+        })
+    };
+    call(&v1, 0, "{}").unwrap();
+    replace(&path, &builds().probe_v2);
+    let (v2, refresh) = hot.for_next_job();
+    assert!(
+        matches!(&refresh, Refresh::Swapped { previous } if previous == "1"),
+        "{refresh:?}"
+    );
+    assert_eq!(
+        v2.version(),
+        "2",
+        "the new code runs, not the old one still mapped"
+    );
+    call(&v2, 4, "{}").unwrap();
+    drop(v1);
+    // Version 1 is released; its thread-local destructor runs when the keeper exits.
+    go.send(()).unwrap();
+    keeper.join().unwrap();
+    // A build that does not load leaves the running one in place.
+    std::fs::write(dir.path().join("broken.so"), "broken").unwrap();
+    replace(&path, &dir.path().join("broken.so"));
+    let (still, refresh) = hot.for_next_job();
+    assert!(matches!(refresh, Refresh::Kept(_)), "{refresh:?}");
+    assert_eq!(still.version(), "2");
+}
+
+/// The rope task with `extra` appended, in a temporary folder.
+fn rope_task_with(dir: &Path, extra: &str) -> PathBuf {
+    let assets = Path::new(WORKSPACE).join("assets");
+    let text = std::fs::read_to_string(assets.join("tasks/rope.toml"))
+        .unwrap()
+        .replace("../objects/", &format!("{}/objects/", assets.display()));
+    let path = dir.join("rope.toml");
+    std::fs::write(&path, format!("{text}\n{extra}\n")).unwrap();
+    path
+}
+
+/// The lines of an index.jsonl.
+fn index_lines(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("index.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn perturb(task: &Path, strategy: &Path, count: u64, out: &Path) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
+    command
+        .args(["perturb", "--task"])
+        .arg(task)
+        .arg("--strategy")
+        .arg(strategy)
+        .args(["--count", &count.to_string(), "--workers", "1", "--out"])
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    command
+}
+
+#[test]
+fn a_failing_or_panicking_job_is_recorded_and_the_run_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = rope_task_with(
+        dir.path(),
+        "[strategies.probe]\nfail_index = 1\npanic_index = 2",
+    );
+    let out = dir.path().join("states");
+    let run = perturb(&task, &probe_v1(), 4, &out).output().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("state 1 failed: plugin probe 1 failed: asked to fail"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("state 2 failed: plugin probe 1 panicked"),
+        "{stderr}"
+    );
+    let lines = index_lines(&out);
+    assert_eq!(lines.len(), 4);
+    let failed: Vec<u64> = lines
+        .iter()
+        .filter(|l| l.get("error").is_some())
+        .map(|l| l["index"].as_u64().unwrap())
+        .collect();
+    assert_eq!(failed.len(), 2);
+    assert!(failed.contains(&1) && failed.contains(&2));
+    assert!(out.join("state_000000.npy").is_file() && out.join("state_000003.npy").is_file());
+    assert!(!out.join("state_000001.npy").exists());
+    for line in lines.iter().filter(|l| l.get("error").is_none()) {
+        for field in [
+            "seed",
+            "strategy",
+            "plugin",
+            "parameters",
+            "plausibility",
+            "wall_time_s",
+        ] {
+            assert!(line.get(field).is_some(), "{field} missing from {line}");
+        }
+        assert_eq!(line["plugin"]["name"], "probe");
+        assert_eq!(line["parameters"]["strategy"]["fail_index"], 1);
+    }
+}
+
+/// Waits until `dir`'s index has at least `n` lines.
+fn wait_for_lines(dir: &Path, n: usize) {
+    let started = Instant::now();
+    while index_lines(dir).len() < n {
+        assert!(started.elapsed() < Duration::from_secs(300), "no progress");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_plugin_rebuilt_during_a_run_takes_over_between_two_states() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = rope_task_with(dir.path(), "");
+    let library = dir.path().join(library_name("deformgen-plugin-probe"));
+    std::fs::copy(probe_v1(), &library).unwrap();
+    let out = dir.path().join("states");
+    let child = perturb(&task, &library, 10, &out).spawn().unwrap();
+    wait_for_lines(&out, 2);
+    replace(&library, &builds().probe_v2);
+    let run = child.wait_with_output().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let mut lines = index_lines(&out);
+    lines.sort_by_key(|l| l["index"].as_u64().unwrap());
+    let indices: Vec<u64> = lines.iter().map(|l| l["index"].as_u64().unwrap()).collect();
+    assert_eq!(indices, (0..10).collect::<Vec<_>>(), "every state once");
+    let versions: Vec<&str> = lines
+        .iter()
+        .map(|l| l["plugin"]["version"].as_str().unwrap())
+        .collect();
+    println!("versions by index: {versions:?}");
+    let first_new = versions
+        .iter()
+        .position(|v| *v == "2")
+        .expect("version 2 ran");
+    assert!(
+        first_new >= 2,
+        "the first two states were made by version 1"
+    );
+    assert!(
+        versions[first_new..].iter().all(|v| *v == "2"),
+        "{versions:?}"
+    );
+    assert!(String::from_utf8_lossy(&run.stderr).contains("plugin swapped: version 1 -> 2"));
+}
+
+#[test]
+fn a_killed_run_resumes_to_exactly_the_states_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = rope_task_with(dir.path(), "");
+    let out = dir.path().join("states");
+    let mut child = perturb(&task, &probe_v1(), 6, &out).spawn().unwrap();
+    wait_for_lines(&out, 2);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = index_lines(&out).len();
+    assert!(before < 6, "the run finished before it was killed");
+    let run = perturb(&task, &probe_v1(), 6, &out).output().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = String::from_utf8_lossy(&run.stdout);
+    assert!(text.contains(&format!("already there: {before}")), "{text}");
+    let lines = index_lines(&out);
+    let mut indices: Vec<u64> = lines.iter().map(|l| l["index"].as_u64().unwrap()).collect();
+    indices.sort_unstable();
+    assert_eq!(indices, (0..6).collect::<Vec<_>>());
+    let files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    let states = files.iter().filter(|f| f.starts_with("state_")).count();
+    assert_eq!(states, 6, "{files:?}");
+    assert_eq!(files.len(), 7, "only the states and the index: {files:?}");
+    for i in 0..6 {
+        let bytes = std::fs::read(out.join(format!("state_{i:06}.npy"))).unwrap();
+        let array = npyz::NpyFile::new(&bytes[..]).unwrap();
+        assert_eq!(array.shape()[1], 3);
+        assert!(
+            array
+                .into_vec::<f32>()
+                .unwrap()
+                .iter()
+                .all(|v| v.is_finite())
+        );
+    }
+}

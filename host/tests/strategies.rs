@@ -1,0 +1,174 @@
+//! The four perturbation strategies, as built plugins, on the three bundled
+//! tasks: their states are finite, of the object's size and the same for a
+//! seed whatever the worker count; `dynamics` deforms the object far more
+//! than `rigid-grid` and stays within the plausibility bounds, while large
+//! per-particle noise does not.
+
+mod common;
+
+use common::{STRATEGIES, WORKSPACE, strategy_plugins};
+use deformgen::analysis::plausibility::Bounds;
+use deformgen::analysis::procrustes::split;
+use deformgen::episode::demo::Demo;
+use deformgen::pipeline::perturb::{Made, Source};
+use deformgen::pipeline::perturb_run::{RunConfig, Shard, run};
+use deformgen::plugin::hot_swap::HotPlugin;
+use deformgen::plugin::library::Plugin;
+use deformgen::plugin::resolve;
+use deformgen::sim::simulator::{Simulator, SimulatorConfig};
+use deformgen::task::spec::Task;
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
+use std::path::Path;
+
+/// Task `name` with its source prepared; `short` cuts the random walk and settling.
+fn source(name: &str, short: bool) -> Source {
+    let assets = Path::new(WORKSPACE).join("assets");
+    let mut task = Task::from_file(&assets.join(format!("tasks/{name}.toml"))).unwrap();
+    if short {
+        let a = &mut task.spec.augmentation;
+        (a.steps, a.settle_before, a.settle_after, a.hold_frames) = (30, 5, 10, 5);
+    }
+    let demo_path = assets.join(format!("demos/{name}.json"));
+    let demo = Demo::from_file(&demo_path).unwrap();
+    let initial = demo
+        .initial_state_for(&demo_path, name, &task.body)
+        .unwrap();
+    let mut simulator = simulator(&task);
+    Source::prepare(&task, &demo, initial, &mut simulator).unwrap()
+}
+
+fn simulator(task: &Task) -> Simulator {
+    Simulator::new(SimulatorConfig::new(task.spec.integrator, 1)).unwrap()
+}
+
+fn plugin(strategy: &str) -> Plugin {
+    let scratch = std::env::temp_dir();
+    Plugin::load(
+        &resolve(strategy, strategy_plugins()),
+        PluginKind::Perturb,
+        &scratch,
+    )
+    .unwrap()
+}
+
+fn make(source: &Source, plugin: &Plugin, index: u64, params: &str) -> Made {
+    let seed = 1000 + index;
+    source
+        .make(plugin, params, index, seed, &mut simulator(&source.task))
+        .unwrap()
+}
+
+#[test]
+fn every_strategy_on_every_task_makes_finite_states_of_the_object_deterministically() {
+    for task in ["rope", "toy", "cloth"] {
+        let source = source(task, true);
+        for strategy in STRATEGIES {
+            let plugin = plugin(strategy);
+            let params = source.task.spec.strategy_params(plugin.name());
+            let first = make(&source, &plugin, 3, &params);
+            let again = make(&source, &plugin, 3, &params);
+            assert_eq!(
+                first.positions.len(),
+                source.task.body.len(),
+                "{task} {strategy}"
+            );
+            assert!(
+                first.positions.iter().flatten().all(|v| v.is_finite()),
+                "{task} {strategy}"
+            );
+            assert_eq!(
+                first.positions, again.positions,
+                "{task} {strategy}: not deterministic"
+            );
+            let other = make(&source, &plugin, 4, &params);
+            assert_ne!(
+                first.positions, other.positions,
+                "{task} {strategy}: index ignored"
+            );
+            println!(
+                "{task} {strategy}: {} {:?}",
+                first.answer, first.plausibility
+            );
+        }
+    }
+}
+
+#[test]
+fn a_run_writes_the_same_states_with_one_worker_or_two() {
+    let source = source("rope", true);
+    let hot = HotPlugin::load(
+        &resolve("particle-noise", strategy_plugins()),
+        PluginKind::Perturb,
+    )
+    .unwrap();
+    let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
+    for (workers, dir) in [1, 2].into_iter().zip(&dirs) {
+        let config = RunConfig {
+            strategy: "particle-noise".into(),
+            count: 4,
+            out: dir.path().to_path_buf(),
+            seed_base: Some(7),
+            shard: Shard::ALL,
+            workers,
+            simulator: SimulatorConfig::new(source.task.spec.integrator, 1),
+            progress: false,
+        };
+        let summary = run(&source, &hot, &config).unwrap();
+        assert_eq!(summary.written, 4);
+    }
+    for i in 0..4 {
+        let file = format!("state_{i:06}.npy");
+        let [a, b] = [0, 1].map(|k| std::fs::read(dirs[k].path().join(&file)).unwrap());
+        assert_eq!(a, b, "{file} differs between 1 and 2 workers");
+    }
+}
+
+#[test]
+fn dynamics_deforms_far_more_than_the_rigid_grid_and_stays_plausible_unlike_heavy_noise() {
+    let source = source("rope", false);
+    let body = &source.task.body;
+    let initial: Vec<[f32; 3]> = body
+        .positions_in_original_order(&source.initial)
+        .iter()
+        .map(|p| p.to_array())
+        .collect();
+    let bounds = Bounds::default();
+    let residual = |strategy: &str, params: &str| -> (f64, Vec<Made>) {
+        let plugin = plugin(strategy);
+        let made: Vec<Made> = (0..2).map(|i| make(&source, &plugin, i, params)).collect();
+        let mean = made
+            .iter()
+            .map(|m| split(&initial, &m.positions).residual_rms)
+            .sum::<f64>()
+            / made.len() as f64;
+        (mean, made)
+    };
+    let (dynamics, dynamic_states) =
+        residual("dynamics", &source.task.spec.strategy_params("dynamics"));
+    let (rigid, rigid_states) = residual(
+        "rigid-grid",
+        &source.task.spec.strategy_params("rigid-grid"),
+    );
+    println!(
+        "residual RMS: dynamics {dynamics:.4} m, rigid-grid {rigid:.5} m, ratio {:.0}",
+        dynamics / rigid
+    );
+    assert!(
+        dynamics > 10.0 * rigid,
+        "dynamics {dynamics} vs rigid-grid {rigid}"
+    );
+    for made in dynamic_states.iter().chain(&rigid_states) {
+        println!("{:?}", made.plausibility);
+        assert!(
+            made.plausibility.within(&bounds, body.len()),
+            "{:?}",
+            made.plausibility
+        );
+    }
+    let noisy = r#"{"strategy": {"sigma": 0.02}}"#;
+    let (_, noise_states) = residual("particle-noise", noisy);
+    for made in &noise_states {
+        println!("noise 2 cm: {:?}", made.plausibility);
+        assert!(!made.plausibility.within(&bounds, body.len()));
+    }
+}
