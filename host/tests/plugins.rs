@@ -360,7 +360,11 @@ fn a_killed_run_resumes_to_exactly_the_states_asked_for() {
         .collect();
     let states = files.iter().filter(|f| f.starts_with("state_")).count();
     assert_eq!(states, 6, "{files:?}");
-    assert_eq!(files.len(), 7, "only the states and the index: {files:?}");
+    assert_eq!(
+        files.len(),
+        8,
+        "only the states, the source and the index: {files:?}"
+    );
     for i in 0..6 {
         let bytes = std::fs::read(out.join(format!("state_{i:06}.npy"))).unwrap();
         let array = npyz::NpyFile::new(&bytes[..]).unwrap();

@@ -172,3 +172,70 @@ fn dynamics_deforms_far_more_than_the_rigid_grid_and_stays_plausible_unlike_heav
         assert!(!made.plausibility.within(&bounds, body.len()));
     }
 }
+
+#[test]
+fn analyze_compares_runs_in_a_table_json_and_two_plots() {
+    let source = source("rope", true);
+    let root = tempfile::tempdir().unwrap();
+    let mut args = vec!["analyze".to_string()];
+    for strategy in ["rigid-grid", "particle-noise"] {
+        let hot =
+            HotPlugin::load(&resolve(strategy, strategy_plugins()), PluginKind::Perturb).unwrap();
+        let out = root.path().join(strategy);
+        let config = RunConfig {
+            strategy: strategy.into(),
+            count: 3,
+            out: out.clone(),
+            seed_base: None,
+            shard: Shard::ALL,
+            workers: 2,
+            simulator: SimulatorConfig::new(source.task.spec.integrator, 1),
+            progress: false,
+        };
+        run(&source, &hot, &config).unwrap();
+        args.extend(["--states".into(), out.display().to_string()]);
+    }
+    let report = root.path().join("report");
+    args.extend(["--out".into(), report.display().to_string()]);
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let table = std::fs::read_to_string(report.join("coverage.md")).unwrap();
+    assert!(
+        table.contains("| rigid-grid | 3 |") && table.contains("| particle-noise | 3 |"),
+        "{table}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("coverage.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["states"].as_array().unwrap().len(), 6);
+    let rigid = &json["strategies"][0];
+    assert!(
+        rigid["median_residual_rms"].as_f64().unwrap() < 1e-3,
+        "{rigid}"
+    );
+    assert!(
+        rigid["median_translation"].as_f64().unwrap() > 0.05,
+        "{rigid}"
+    );
+    for png in ["pca.png", "rigid_vs_residual.png"] {
+        let bytes = std::fs::read(report.join(png)).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG", "{png}");
+    }
+    let missing = std::process::Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args(["analyze", "--states", "/nonexistent", "--out"])
+        .arg(&report)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert!(
+        err.contains("cannot read /nonexistent/index.jsonl"),
+        "{err}"
+    );
+}

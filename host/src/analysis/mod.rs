@@ -1,5 +1,7 @@
 //! Measures over particle states.
 
 pub mod chamfer;
+pub mod coverage;
 pub mod plausibility;
+pub mod plots;
 pub mod procrustes;

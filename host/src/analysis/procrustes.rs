@@ -12,6 +12,9 @@ pub struct RigidSplit {
     pub rotation_deg: f64,
     /// Length of the best translation, centroid to centroid (metres).
     pub translation: f64,
+    /// RMS distance the rigid part carries each particle (metres): unlike the
+    /// angle, small for a turn about the long axis of a thin rope.
+    pub rigid_rms: f64,
     /// RMS distance between the state and the rigidly moved source (metres).
     pub residual_rms: f64,
 }
@@ -42,14 +45,16 @@ pub fn split(source: &[[f32; 3]], state: &[[f32; 3]]) -> RigidSplit {
     }
     let rotation = v_t.transpose() * d * u.transpose();
     let cos = ((rotation.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
-    let squared: f64 = source
-        .iter()
-        .zip(state)
-        .map(|(s, t)| (rotation * (vector(s) - cs) + ct - vector(t)).norm_squared())
-        .sum();
+    let (mut squared, mut carried) = (0.0, 0.0);
+    for (s, t) in source.iter().zip(state) {
+        let moved = rotation * (vector(s) - cs) + ct;
+        squared += (moved - vector(t)).norm_squared();
+        carried += (moved - vector(s)).norm_squared();
+    }
     RigidSplit {
         rotation_deg: cos.acos().to_degrees(),
         translation: (ct - cs).norm(),
+        rigid_rms: (carried / source.len().max(1) as f64).sqrt(),
         residual_rms: (squared / source.len().max(1) as f64).sqrt(),
     }
 }
@@ -84,6 +89,11 @@ mod tests {
         let split = split(&source, &moved);
         assert!((split.rotation_deg - 30.0).abs() < 1e-3, "{split:?}");
         assert!(split.residual_rms < 1e-6, "{split:?}");
+        let carried = (source.iter().zip(&moved))
+            .map(|(a, b)| (0..3).map(|k| ((a[k] - b[k]) as f64).powi(2)).sum::<f64>())
+            .sum::<f64>()
+            / source.len() as f64;
+        assert!((split.rigid_rms - carried.sqrt()).abs() < 1e-6, "{split:?}");
         let bent: Vec<[f32; 3]> = moved
             .iter()
             .map(|p| [p[0], p[1], p[2] + 0.02 * p[0] * p[0] * 100.0])

@@ -3,7 +3,8 @@
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::Path;
 
-use crate::bench::physics;
+use super::perturb::{load_plugin, load_source};
+use crate::bench::{perturb, physics};
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::object::ObjectSpec;
 use crate::sim::simulator::SimulatorConfig;
@@ -13,6 +14,31 @@ use crate::sim::simulator::SimulatorConfig;
 pub enum BenchCommand {
     /// Simulated frames per second of the push scene, per object, integrator and thread count.
     Physics(PhysicsArgs),
+    /// States per minute of a perturbation strategy, per task.
+    Perturb(PerturbBenchArgs),
+}
+
+/// Options of `bench perturb`.
+#[derive(Debug, Args)]
+pub struct PerturbBenchArgs {
+    /// Task; all three when absent.
+    #[arg(long)]
+    task: Option<ObjectName>,
+    /// The strategy plugin.
+    #[arg(long, default_value = "dynamics")]
+    strategy: String,
+    /// States per task.
+    #[arg(long, default_value_t = 6)]
+    count: u64,
+    /// Parallel workers.
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// Folder of plugin libraries (default: the one holding this executable).
+    #[arg(long, env = "DEFORMGEN_PLUGINS")]
+    plugins: Option<std::path::PathBuf>,
+    /// Print one JSON object per task instead of a table row.
+    #[arg(long)]
+    json: bool,
 }
 
 /// The bundled objects.
@@ -27,6 +53,14 @@ pub enum ObjectName {
 }
 
 impl ObjectName {
+    fn name(self) -> &'static str {
+        match self {
+            ObjectName::Rope => "rope",
+            ObjectName::Toy => "toy",
+            ObjectName::Cloth => "cloth",
+        }
+    }
+
     fn file(self) -> &'static str {
         match self {
             ObjectName::Rope => "rope.toml",
@@ -66,6 +100,7 @@ pub struct PhysicsArgs {
 pub fn run(assets: &Path, command: BenchCommand) -> Result<(), String> {
     match command {
         BenchCommand::Physics(args) => physics_bench(assets, &args),
+        BenchCommand::Perturb(args) => perturb_bench(assets, &args),
     }
 }
 
@@ -128,6 +163,50 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                     );
                 }
             }
+        }
+    }
+    Ok(())
+}
+
+fn perturb_bench(assets: &Path, args: &PerturbBenchArgs) -> Result<(), String> {
+    let tasks = args.task.map_or(
+        vec![ObjectName::Rope, ObjectName::Toy, ObjectName::Cloth],
+        |t| vec![t],
+    );
+    let plugin = load_plugin(&args.strategy, args.plugins.as_deref())?;
+    let name = plugin.for_next_job().0.name().to_string();
+    if !args.json {
+        println!(
+            "{:<6} {:<16} {:>7} {:>6} {:>9} {:>12}",
+            "task", "strategy", "workers", "states", "seconds", "states/min"
+        );
+    }
+    for task in tasks {
+        let (source, simulator) =
+            load_source(assets, task.name(), None, None, &name, toml::Table::new())?;
+        let result = perturb::bench(
+            &source,
+            &plugin,
+            &args.strategy,
+            args.count,
+            args.workers,
+            simulator,
+        )?;
+        if args.json {
+            println!(
+                "{}",
+                serde_json::to_string(&result).map_err(|e| e.to_string())?
+            );
+        } else {
+            println!(
+                "{:<6} {:<16} {:>7} {:>6} {:>9.1} {:>12.1}",
+                result.task,
+                result.strategy,
+                result.workers,
+                result.states,
+                result.seconds,
+                result.states_per_minute
+            );
         }
     }
     Ok(())

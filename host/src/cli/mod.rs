@@ -1,5 +1,6 @@
 //! The `deformgen` command line.
 
+mod analyze;
 mod bench;
 mod demo;
 mod perturb;
@@ -37,6 +38,8 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Make new object states with a perturbation plugin.
     Perturb(perturb::PerturbArgs),
+    /// Compare perturbation runs: rigid part and residual against the source, PCA, plots.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 /// The task file a `--task` argument names: a path when it has a folder or
@@ -70,6 +73,7 @@ pub fn main() -> ExitCode {
         Command::Replay(args) => replay::run(&assets, &args),
         Command::Demo(args) => demo::run(&assets, &args),
         Command::Perturb(args) => perturb::run_command(&assets, &args),
+        Command::Analyze(args) => analyze::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -66,29 +66,58 @@ fn overrides(pairs: &[String]) -> Result<toml::Table, String> {
     Ok(table)
 }
 
-/// Runs `perturb`.
-pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
-    let mut task = Task::from_file(&task_path(assets, &args.task)).map_err(|e| e.to_string())?;
-    let set = overrides(&args.set)?;
-    let demo_file = args
-        .demo
-        .clone()
-        .unwrap_or_else(|| demo_path(assets, &task.spec.name));
+/// Loads plugin `strategy` (a name in `plugins`, default the executable's folder, or a path).
+pub fn load_plugin(strategy: &str, plugins: Option<&Path>) -> Result<HotPlugin, String> {
+    let dir = plugins.map_or_else(default_dir, Path::to_path_buf);
+    let library = resolve(strategy, &dir);
+    HotPlugin::load(&library, PluginKind::Perturb).map_err(|e| {
+        format!("{e} (strategy `{strategy}`; build the plugins with `cargo build --release --workspace`, or point --plugins at their folder)")
+    })
+}
+
+/// Loads a task (with `set` merged into plugin `plugin`'s strategy table) and
+/// its demonstration, and prepares the source every state starts from.
+pub fn load_source(
+    assets: &Path,
+    task: &str,
+    demo: Option<&Path>,
+    integrator: Option<IntegratorKind>,
+    plugin: &str,
+    set: toml::Table,
+) -> Result<(Source, SimulatorConfig), String> {
+    let mut task = Task::from_file(&task_path(assets, task)).map_err(|e| e.to_string())?;
+    task.spec
+        .strategies
+        .entry(plugin.to_string())
+        .or_default()
+        .extend(set);
+    let demo_file = demo.map_or_else(|| demo_path(assets, &task.spec.name), Path::to_path_buf);
     let demo = Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
     let initial = demo
         .initial_state_for(&demo_file, &task.spec.name, &task.body)
         .map_err(|e| e.to_string())?;
-    let dir = args.plugins.clone().unwrap_or_else(default_dir);
-    let library = resolve(&args.strategy, &dir);
-    let plugin = HotPlugin::load(&library, PluginKind::Perturb).map_err(|e| {
-        format!("{e} (strategy `{}`; build the plugins with `cargo build --release --workspace`, or point --plugins at their folder)", args.strategy)
-    })?;
-    let name = plugin.for_next_job().0.name().to_string();
-    task.spec.strategies.entry(name).or_default().extend(set);
-    let integrator = args.integrator.unwrap_or(task.spec.integrator);
-    let simulator = SimulatorConfig::new(integrator, 1);
+    let simulator = SimulatorConfig::new(integrator.unwrap_or(task.spec.integrator), 1);
     let mut prepare = Simulator::new(simulator).map_err(|e| e.to_string())?;
-    let source = Source::prepare(&task, &demo, initial, &mut prepare).map_err(|e| e.to_string())?;
+    let source =
+        Source::prepare(&task, &demo, initial, &mut prepare).map_err(|e| e.to_string())?;
+    Ok((source, simulator))
+}
+
+/// Runs `perturb`.
+pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
+    let plugin = load_plugin(&args.strategy, args.plugins.as_deref())?;
+    let (name, version) = {
+        let (current, _) = plugin.for_next_job();
+        (current.name().to_string(), current.version().to_string())
+    };
+    let (source, simulator) = load_source(
+        assets,
+        &args.task,
+        args.demo.as_deref(),
+        args.integrator,
+        &name,
+        overrides(&args.set)?,
+    )?;
     let config = RunConfig {
         strategy: args.strategy.clone(),
         count: args.count,
@@ -100,12 +129,10 @@ pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
         progress: true,
     };
     println!(
-        "perturbing task {} with {} (plugin {} {} from {}), states 0..{} shard {}/{}, {} workers",
-        task.spec.name,
+        "perturbing task {} with {} (plugin {name} {version} from {}), states 0..{} shard {}/{}, {} workers",
+        source.task.spec.name,
         args.strategy,
-        plugin.for_next_job().0.name(),
-        plugin.for_next_job().0.version(),
-        library.display(),
+        plugin.path().display(),
         args.count,
         args.shard.index,
         args.shard.count,

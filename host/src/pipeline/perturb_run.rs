@@ -1,6 +1,6 @@
 //! A perturbation run: states `0..count` of one strategy (this shard's
 //! share), made by parallel workers, each written atomically with its line
-//! in `index.jsonl`. States already written are skipped, so a killed run
+//! in `index.jsonl`, beside the source state (`source.npy`). States already written are skipped, so a killed run
 //! resumes; the plugin is refreshed before every job, so a rebuilt library
 //! takes over between two jobs.
 
@@ -12,7 +12,7 @@ use std::time::Instant;
 use thiserror::Error;
 
 use super::perturb::{JobError, Made, PrepareError, Source};
-use super::state_index::{Entry, PluginId, StateIndex, state_file};
+use super::state_index::{Entry, PluginId, SOURCE_FILE, StateIndex, state_file};
 use crate::analysis::plausibility::Bounds;
 use crate::io::atomic::WriteError;
 use crate::io::npy::write_f32;
@@ -131,6 +131,17 @@ pub fn run(
         return Err(RunError::NoWorkers);
     }
     let mut index = StateIndex::open(&config.out)?;
+    let body = &source.task.body;
+    let initial: Vec<f32> = body
+        .positions_in_original_order(&source.initial)
+        .iter()
+        .flat_map(|p| p.to_array())
+        .collect();
+    write_f32(
+        &config.out.join(SOURCE_FILE),
+        &[body.len() as u64, 3],
+        &initial,
+    )?;
     let a = &source.task.spec.augmentation;
     let seed_base = config.seed_base.unwrap_or(a.seed_base);
     let seed_of = |i: u64| seed_base.wrapping_add(i.wrapping_mul(a.seed_stride));

@@ -63,6 +63,29 @@ pub fn state_file(index: u64) -> String {
     format!("state_{index:06}.npy")
 }
 
+/// The entries of `dir/index.jsonl` whose state file exists, by index
+/// (failed, torn and dangling lines left out). Reads only.
+pub fn read_written(dir: &Path) -> std::io::Result<BTreeMap<u64, Entry>> {
+    let text = std::fs::read_to_string(dir.join("index.jsonl"))?;
+    let mut done = BTreeMap::new();
+    for line in text.lines() {
+        let Ok(entry) = serde_json::from_str::<Entry>(line) else {
+            continue;
+        };
+        let written = entry
+            .file
+            .as_ref()
+            .is_some_and(|f| entry.error.is_none() && dir.join(f).is_file());
+        if written {
+            done.insert(entry.index, entry);
+        }
+    }
+    Ok(done)
+}
+
+/// The source state a run started from, written beside its states.
+pub const SOURCE_FILE: &str = "source.npy";
+
 /// An open `index.jsonl`, appended to as jobs finish.
 pub struct StateIndex {
     path: PathBuf,
@@ -82,24 +105,11 @@ impl StateIndex {
         remove_leftovers(dir, "state_").map_err(io(dir))?;
         remove_leftovers(dir, "index.jsonl").map_err(io(dir))?;
         let path = dir.join("index.jsonl");
-        let text = match std::fs::read_to_string(&path) {
-            Ok(text) => text,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        let done = match read_written(dir) {
+            Ok(done) => done,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => BTreeMap::new(),
             Err(e) => return Err(io(&path)(e)),
         };
-        let mut done = BTreeMap::new();
-        for line in text.lines() {
-            let Ok(entry) = serde_json::from_str::<Entry>(line) else {
-                continue;
-            };
-            let written = entry
-                .file
-                .as_ref()
-                .is_some_and(|f| entry.error.is_none() && dir.join(f).is_file());
-            if written {
-                done.insert(entry.index, entry);
-            }
-        }
         let kept: Vec<String> = done
             .values()
             .map(|e| serde_json::to_string(e).expect("entries serialise"))

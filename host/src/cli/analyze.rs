@@ -1,0 +1,159 @@
+//! `deformgen analyze`: the state-coverage figure of the paper for one or
+//! more perturbation runs: each state split into a rigid part and a
+//! non-rigid residual against the source, PCA of all states, PNG plots and
+//! a JSON and Markdown table per strategy.
+
+use clap::Args;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::analysis::coverage::{Coverage, Group, analyse};
+use crate::analysis::plots::{Series, scatter};
+use crate::io::atomic::{write_atomically, write_json};
+use crate::pipeline::state_index::{SOURCE_FILE, read_written};
+use crate::sim::particle_file::read_particles;
+
+/// Options of `analyze`.
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// A folder written by `deformgen perturb` (repeat for several strategies).
+    #[arg(long = "states", required = true)]
+    states: Vec<PathBuf>,
+    /// Folder for `coverage.json`, `coverage.md`, `pca.png` and `rigid_vs_residual.png`.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn points(path: &Path) -> Result<Vec<[f32; 3]>, String> {
+    Ok(read_particles(path)
+        .map_err(|e| e.to_string())?
+        .iter()
+        .map(|p| p.to_array())
+        .collect())
+}
+
+/// Reads one run: its source and its written states, grouped under its strategy.
+fn read_run(dir: &Path) -> Result<(Vec<[f32; 3]>, Group), String> {
+    let entries = read_written(dir).map_err(|e| {
+        format!(
+            "cannot read {}: {e} (is it a `deformgen perturb` folder?)",
+            dir.join("index.jsonl").display()
+        )
+    })?;
+    let source = points(&dir.join(SOURCE_FILE))?;
+    let strategy = entries
+        .values()
+        .next()
+        .map_or_else(|| dir.display().to_string(), |e| e.strategy.clone());
+    let mut states = Vec::with_capacity(entries.len());
+    for (index, entry) in &entries {
+        let file = dir.join(entry.file.as_deref().unwrap_or_default());
+        let x = points(&file)?;
+        if x.len() != source.len() {
+            return Err(format!(
+                "{} has {} particles but the source has {}",
+                file.display(),
+                x.len(),
+                source.len()
+            ));
+        }
+        states.push((*index, x));
+    }
+    Ok((source, Group { strategy, states }))
+}
+
+/// Runs `analyze`.
+pub fn run(args: &AnalyzeArgs) -> Result<(), String> {
+    let mut source: Option<(PathBuf, Vec<[f32; 3]>)> = None;
+    let mut groups: Vec<Group> = Vec::new();
+    for dir in &args.states {
+        let (run_source, mut group) = read_run(dir)?;
+        match &source {
+            None => source = Some((dir.clone(), run_source)),
+            Some((first, s)) if *s != run_source => {
+                return Err(format!(
+                    "{} and {} start from different source states; analyse runs of one task and demonstration together",
+                    first.display(),
+                    dir.display()
+                ));
+            }
+            Some(_) => {}
+        }
+        if groups.iter().any(|g| g.strategy == group.strategy) {
+            group.strategy = format!("{} ({})", group.strategy, dir.display());
+        }
+        groups.push(group);
+    }
+    let (_, source) = source.ok_or("give at least one --states folder")?;
+    let coverage = analyse(&source, &groups);
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    write_json(&args.out.join("coverage.json"), &coverage).map_err(|e| e.to_string())?;
+    let table = markdown(&coverage);
+    write_atomically(&args.out.join("coverage.md"), |w| {
+        w.write_all(table.as_bytes())
+    })
+    .map_err(|e| e.to_string())?;
+    let series = |f: fn(&crate::analysis::coverage::StatePoint) -> (f64, f64)| {
+        groups
+            .iter()
+            .map(|g| Series {
+                name: &g.strategy,
+                points: coverage
+                    .states
+                    .iter()
+                    .filter(|s| s.strategy == g.strategy)
+                    .map(f)
+                    .collect(),
+            })
+            .collect::<Vec<_>>()
+    };
+    let [e1, e2] = coverage.explained.map(|e| 100.0 * e);
+    scatter(
+        &args.out.join("pca.png"),
+        "States on the first two principal components",
+        (
+            &format!("PC1 ({e1:.0} % of variance), m"),
+            &format!("PC2 ({e2:.0} %), m"),
+        ),
+        &series(|s| (s.pc[0], s.pc[1])),
+    )?;
+    scatter(
+        &args.out.join("rigid_vs_residual.png"),
+        "Rigid motion against non-rigid residual",
+        (
+            "rigid part: RMS particle motion (cm)",
+            "non-rigid residual RMS (cm)",
+        ),
+        &series(|s| (100.0 * s.split.rigid_rms, 100.0 * s.split.residual_rms)),
+    )?;
+    print!("{table}");
+    println!(
+        "wrote coverage.json, coverage.md, pca.png and rigid_vs_residual.png to {}",
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// The per-strategy table.
+fn markdown(coverage: &Coverage) -> String {
+    let mut text = String::from(
+        "| strategy | states | median rotation (deg) | median translation (cm) | median rigid RMS motion (cm) | median residual RMS (cm) | max residual RMS (cm) | PC spread (cm) |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for s in &coverage.strategies {
+        let _ = writeln!(
+            text,
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} |",
+            s.strategy,
+            s.states,
+            s.median_rotation_deg,
+            100.0 * s.median_translation,
+            100.0 * s.median_rigid_rms,
+            100.0 * s.median_residual_rms,
+            100.0 * s.max_residual_rms,
+            100.0 * s.pc_spread
+        );
+    }
+    text
+}
