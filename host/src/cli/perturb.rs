@@ -98,8 +98,7 @@ pub fn load_source(
         .map_err(|e| e.to_string())?;
     let simulator = SimulatorConfig::new(integrator.unwrap_or(task.spec.integrator), 1);
     let mut prepare = Simulator::new(simulator).map_err(|e| e.to_string())?;
-    let source =
-        Source::prepare(&task, &demo, initial, &mut prepare).map_err(|e| e.to_string())?;
+    let source = Source::prepare(&task, &demo, initial, &mut prepare).map_err(|e| e.to_string())?;
     Ok((source, simulator))
 }
 
