@@ -10,8 +10,9 @@ mod common;
 
 use common::{WORKSPACE, cargo_build, library_name};
 use deformgen::plugin::hot_swap::{HotPlugin, Refresh};
-use deformgen::plugin::library::{CallError, LoadError, PerturbAnswer, PerturbCall, Plugin};
+use deformgen::plugin::library::{CallError, LoadError, PerturbAnswer, Plugin};
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
+use deformgen_ipc_schemas::plugin::author::PerturbInput;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
@@ -64,7 +65,7 @@ fn replace(path: &Path, with: &Path) {
 /// Calls a probe plugin on three particles.
 fn call(plugin: &Plugin, index: u64, params: &str) -> Result<Vec<[f32; 3]>, CallError> {
     let positions = [[0.0f32, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]];
-    let call = PerturbCall {
+    let call = PerturbInput {
         positions: &positions,
         rest: &positions,
         params,

@@ -53,6 +53,14 @@ pub enum ObjectName {
 }
 
 impl ObjectName {
+    /// `task`, or all three when `None`.
+    fn selected(task: Option<ObjectName>) -> Vec<ObjectName> {
+        task.map_or(
+            vec![ObjectName::Rope, ObjectName::Toy, ObjectName::Cloth],
+            |t| vec![t],
+        )
+    }
+
     fn name(self) -> &'static str {
         match self {
             ObjectName::Rope => "rope",
@@ -105,10 +113,7 @@ pub fn run(assets: &Path, command: BenchCommand) -> Result<(), String> {
 }
 
 fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
-    let objects = args.task.map_or(
-        vec![ObjectName::Rope, ObjectName::Toy, ObjectName::Cloth],
-        |t| vec![t],
-    );
+    let objects = ObjectName::selected(args.task);
     let integrators = args
         .integrator
         .map_or(vec![IntegratorKind::Xpbd, IntegratorKind::Phystwin], |i| {
@@ -144,13 +149,8 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                 });
                 let result =
                     physics::run(&spec, config, args.warmup, frames).map_err(|e| e.to_string())?;
-                if args.json {
-                    println!(
-                        "{}",
-                        serde_json::to_string(&result).map_err(|e| e.to_string())?
-                    );
-                } else {
-                    println!(
+                print_result(args.json, &result, || {
+                    format!(
                         "{:<6} {:<9} {:>7} {:>9} {:>8} {:>8} {:>10.1} {:>12.2}",
                         result.task,
                         result.integrator.name(),
@@ -160,8 +160,8 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                         result.substeps,
                         result.frames_per_s,
                         result.ns_per_spring_substep
-                    );
-                }
+                    )
+                })?;
             }
         }
     }
@@ -169,10 +169,7 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
 }
 
 fn perturb_bench(assets: &Path, args: &PerturbBenchArgs) -> Result<(), String> {
-    let tasks = args.task.map_or(
-        vec![ObjectName::Rope, ObjectName::Toy, ObjectName::Cloth],
-        |t| vec![t],
-    );
+    let tasks = ObjectName::selected(args.task);
     let plugin = load_plugin(&args.strategy, args.plugins.as_deref())?;
     let name = plugin.for_next_job().0.name().to_string();
     if !args.json {
@@ -192,13 +189,8 @@ fn perturb_bench(assets: &Path, args: &PerturbBenchArgs) -> Result<(), String> {
             args.workers,
             simulator,
         )?;
-        if args.json {
-            println!(
-                "{}",
-                serde_json::to_string(&result).map_err(|e| e.to_string())?
-            );
-        } else {
-            println!(
+        print_result(args.json, &result, || {
+            format!(
                 "{:<6} {:<16} {:>7} {:>6} {:>9.1} {:>12.1}",
                 result.task,
                 result.strategy,
@@ -206,8 +198,25 @@ fn perturb_bench(assets: &Path, args: &PerturbBenchArgs) -> Result<(), String> {
                 result.states,
                 result.seconds,
                 result.states_per_minute
-            );
-        }
+            )
+        })?;
+    }
+    Ok(())
+}
+
+/// Prints `result` as one JSON line, or as the table row `row` makes.
+fn print_result<T: serde::Serialize>(
+    json: bool,
+    result: &T,
+    row: impl FnOnce() -> String,
+) -> Result<(), String> {
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string(result).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!("{}", row());
     }
     Ok(())
 }

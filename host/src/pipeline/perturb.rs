@@ -10,12 +10,13 @@ use thiserror::Error;
 use crate::analysis::plausibility::Plausibility;
 use crate::episode::demo::{Demo, grasp_frame};
 use crate::episode::scene::{Scene, SceneError};
-use crate::plugin::library::{CallError, PerturbAnswer, PerturbCall, Plugin};
+use crate::plugin::library::{CallError, PerturbAnswer, Plugin};
 use crate::robot::controller::{CommandError, parse_command, start_pose, to_command};
 use crate::sim::body::{BodyError, ParticleState};
 use crate::sim::simulator::Simulator;
 use crate::task::spec::Task;
 use deformgen_ipc_schemas::plugin::abi::PlanStep;
+use deformgen_ipc_schemas::plugin::author::PerturbInput;
 
 /// Why the source of a perturbation run could not be prepared.
 #[derive(Debug, Error)]
@@ -172,7 +173,7 @@ impl Source {
             .map(|p| p.to_array())
             .collect();
         let tool = self.at_grasp.robot.tool_pose().translation.vector;
-        let call = PerturbCall {
+        let call = PerturbInput {
             positions: &positions,
             rest: &rest,
             params,

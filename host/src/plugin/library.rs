@@ -5,6 +5,7 @@ use deformgen_ipc_schemas::plugin::abi::{
     ABI_VERSION, CallStatus, ENTRY_SYMBOL, EntryFn, PerturbRequest, PerturbResponse, PlanStep,
     PluginKind, PluginVTable, RawStr, RawVec, response, status,
 };
+use deformgen_ipc_schemas::plugin::author::PerturbInput;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use thiserror::Error;
@@ -103,25 +104,6 @@ pub enum CallError {
         /// What was wrong.
         problem: String,
     },
-}
-
-/// What a perturbation plugin is asked for one state.
-#[derive(Clone, Copy, Debug)]
-pub struct PerturbCall<'a> {
-    /// The source state, in the object's own order.
-    pub positions: &'a [[f32; 3]],
-    /// The rest shape, same order.
-    pub rest: &'a [[f32; 3]],
-    /// The parameters (a JSON object).
-    pub params: &'a str,
-    /// The state's seed.
-    pub seed: u64,
-    /// The state's index.
-    pub index: u64,
-    /// Tool centre point at the grasp.
-    pub grasp: [f32; 3],
-    /// Table height.
-    pub table_height: f32,
 }
 
 /// What a perturbation plugin returned.
@@ -281,7 +263,7 @@ impl Plugin {
     /// positions on entry and the edited ones after an `Edited` answer.
     pub fn perturb(
         &self,
-        call: &PerturbCall<'_>,
+        call: &PerturbInput<'_>,
         out: &mut [[f32; 3]],
     ) -> Result<PerturbAnswer, CallError> {
         let bad = |problem: String| CallError::BadAnswer {

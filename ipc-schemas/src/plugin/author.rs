@@ -35,6 +35,27 @@ impl PerturbInput<'_> {
     pub fn params<T: serde::de::DeserializeOwned>(&self) -> Result<T, String> {
         serde_json::from_str(self.params).map_err(|e| format!("bad parameters: {e}"))
     }
+
+    /// The `key` table of the parameters read into `T` (its default when absent).
+    fn table<T: serde::de::DeserializeOwned + Default>(&self, key: &str) -> Result<T, String> {
+        let mut all: serde_json::Map<String, serde_json::Value> = self.params()?;
+        match all.remove(key) {
+            None => Ok(T::default()),
+            Some(table) => {
+                serde_json::from_value(table).map_err(|e| format!("bad parameters: {key}: {e}"))
+            }
+        }
+    }
+
+    /// The strategy's own table (`[strategies.<name>]` of the task), read into `T`.
+    pub fn strategy<T: serde::de::DeserializeOwned + Default>(&self) -> Result<T, String> {
+        self.table("strategy")
+    }
+
+    /// The task's `[augmentation]` table, read into `T`.
+    pub fn augmentation<T: serde::de::DeserializeOwned + Default>(&self) -> Result<T, String> {
+        self.table("augmentation")
+    }
 }
 
 /// What a perturbation produced.

@@ -14,7 +14,7 @@ use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
 
 /// The task's augmentation parameters this plugin reads.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Default, Deserialize)]
 struct Walk {
     steps: usize,
     sizes: Vec<f32>,
@@ -23,11 +23,6 @@ struct Walk {
     release_frames: usize,
     settle_after: usize,
     hold_frames: usize,
-}
-
-#[derive(Debug, Deserialize)]
-struct Params {
-    augmentation: Walk,
 }
 
 /// The plugin.
@@ -79,11 +74,8 @@ impl Perturb for Dynamics {
         input: &PerturbInput<'_>,
         _out: &mut [[f32; 3]],
     ) -> Result<Perturbation, String> {
-        let params: Params = input.params()?;
-        Ok(Perturbation::Plan(Self::plan(
-            &params.augmentation,
-            input.seed,
-        )?))
+        let walk = input.augmentation::<Walk>()?;
+        Ok(Perturbation::Plan(Self::plan(&walk, input.seed)?))
     }
 }
 

@@ -33,12 +33,6 @@ impl Default for Field {
     }
 }
 
-#[derive(Debug, Default, Deserialize)]
-struct Params {
-    #[serde(default)]
-    strategy: Field,
-}
-
 /// The plugin.
 #[derive(Default)]
 pub struct KinematicField;
@@ -52,7 +46,7 @@ impl Perturb for KinematicField {
         input: &PerturbInput<'_>,
         out: &mut [[f32; 3]],
     ) -> Result<Perturbation, String> {
-        let field = input.params::<Params>()?.strategy;
+        let field = input.strategy::<Field>()?;
         if input.positions.is_empty() || field.length_scale <= 0.0 {
             return Err("needs particles and a positive strategy.length_scale".into());
         }

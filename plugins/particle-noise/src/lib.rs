@@ -23,12 +23,6 @@ impl Default for Noise {
     }
 }
 
-#[derive(Debug, Default, Deserialize)]
-struct Params {
-    #[serde(default)]
-    strategy: Noise,
-}
-
 /// The plugin.
 #[derive(Default)]
 pub struct ParticleNoise;
@@ -42,9 +36,8 @@ impl Perturb for ParticleNoise {
         input: &PerturbInput<'_>,
         out: &mut [[f32; 3]],
     ) -> Result<Perturbation, String> {
-        let params: Params = input.params()?;
-        let normal = Normal::new(0.0, params.strategy.sigma)
-            .map_err(|e| format!("strategy.sigma {}: {e}", params.strategy.sigma))?;
+        let sigma = input.strategy::<Noise>()?.sigma;
+        let normal = Normal::new(0.0, sigma).map_err(|e| format!("strategy.sigma {sigma}: {e}"))?;
         let mut rng = StdRng::seed_from_u64(input.seed);
         for (o, p) in out.iter_mut().zip(input.positions) {
             *o = std::array::from_fn(|k| p[k] + normal.sample(&mut rng));

@@ -19,12 +19,6 @@ struct Faults {
     panic_index: Option<u64>,
 }
 
-#[derive(Debug, Default, Deserialize)]
-struct Params {
-    #[serde(default)]
-    strategy: Faults,
-}
-
 /// Has a destructor, so keeping one in a thread-local registers it with the C library.
 struct Calls(Cell<u64>);
 
@@ -55,7 +49,7 @@ impl Perturb for Probe {
         out: &mut [[f32; 3]],
     ) -> Result<Perturbation, String> {
         CALLS.with(|c| c.0.set(c.0.get() + 1));
-        let faults = input.params::<Params>()?.strategy;
+        let faults = input.strategy::<Faults>()?;
         if faults.fail_index == Some(input.index) {
             return Err(format!("asked to fail on index {}", input.index));
         }

@@ -32,12 +32,6 @@ impl Default for Grid {
     }
 }
 
-#[derive(Debug, Default, Deserialize)]
-struct Params {
-    #[serde(default)]
-    strategy: Grid,
-}
-
 /// Value `k` of `n` spread evenly over [-range, range] (0 when n is 1).
 fn spread(k: usize, n: usize, range: f32) -> f32 {
     if n < 2 {
@@ -77,8 +71,7 @@ impl Perturb for RigidGrid {
         input: &PerturbInput<'_>,
         out: &mut [[f32; 3]],
     ) -> Result<Perturbation, String> {
-        let params: Params = input.params()?;
-        let (dx, dy, yaw) = params.strategy.point(input.index)?;
+        let (dx, dy, yaw) = input.strategy::<Grid>()?.point(input.index)?;
         let n = input.positions.len().max(1) as f32;
         let (cx, cy) = input
             .positions
