@@ -314,6 +314,7 @@ mod tests {
         assert!(
             message("\"task\": \"rope\"", "\"tusk\": \"rope\"").contains("unknown field `tusk`")
         );
+        assert!(message("\"fps\": 30.0,", "").contains("missing field `fps`"));
         let mut nan = demo.clone();
         nan.commands[2][1] = f32::NAN;
         let dir = tempfile::tempdir().unwrap();
