@@ -89,13 +89,13 @@ fn abi_version_and_kind_are_checked_with_both_named() {
         err,
         LoadError::AbiVersion {
             found: 99,
-            expected: 1,
+            expected: 2,
             ..
         }
     ));
     let message = err.to_string();
     assert!(
-        message.contains("built for plugin ABI version 99, but this host speaks version 1"),
+        message.contains("built for plugin ABI version 99, but this host speaks version 2"),
         "{message}"
     );
     let err = Plugin::load(&builds().probe_warp, PluginKind::Perturb, scratch.path())

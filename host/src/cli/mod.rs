@@ -6,6 +6,7 @@ mod demo;
 mod perturb;
 mod replay;
 mod tasks;
+mod warp;
 
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -40,6 +41,8 @@ enum Command {
     Perturb(perturb::PerturbArgs),
     /// Compare perturbation runs: rigid part and residual against the source, PCA, plots.
     Analyze(analyze::AnalyzeArgs),
+    /// Warp a trajectory from a source state to a target state with a warp plugin.
+    Warp(warp::WarpArgs),
 }
 
 /// The task file a `--task` argument names: a path when it has a folder or
@@ -74,6 +77,7 @@ pub fn main() -> ExitCode {
         Command::Demo(args) => demo::run(&assets, &args),
         Command::Perturb(args) => perturb::run_command(&assets, &args),
         Command::Analyze(args) => analyze::run(&args),
+        Command::Warp(args) => warp::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,9 +3,9 @@
 
 use deformgen_ipc_schemas::plugin::abi::{
     ABI_VERSION, CallStatus, ENTRY_SYMBOL, EntryFn, PerturbRequest, PerturbResponse, PlanStep,
-    PluginKind, PluginVTable, RawStr, RawVec, response, status,
+    PluginKind, PluginVTable, RawStr, RawVec, WarpRequest, response, status,
 };
-use deformgen_ipc_schemas::plugin::author::PerturbInput;
+use deformgen_ipc_schemas::plugin::author::{PerturbInput, WarpInput};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use thiserror::Error;
@@ -302,5 +302,40 @@ impl Plugin {
             response::PLAN => Ok(PerturbAnswer::Plan(plan)),
             kind => Err(bad(format!("unknown response kind {kind}"))),
         }
+    }
+
+    /// Asks a warp plugin to transfer `input.trajectory`; `out` receives it
+    /// (as many frames, holding the input trajectory on entry).
+    pub fn warp(&self, input: &WarpInput<'_>, out: &mut [[f32; 8]]) -> Result<(), CallError> {
+        let bad = |problem: String| CallError::BadAnswer {
+            plugin: self.label(),
+            problem,
+        };
+        let Some(warp) = self.vtable().warp else {
+            return Err(bad("it has no warp function".into()));
+        };
+        if input.source.len() != input.target.len() {
+            return Err(bad(format!(
+                "not called: the source state has {} particles and the target {}",
+                input.source.len(),
+                input.target.len()
+            )));
+        }
+        if out.len() != input.trajectory.len() {
+            return Err(bad(
+                "not called: the output and the trajectory differ in length".into(),
+            ));
+        }
+        let request = WarpRequest {
+            source: input.source.as_ptr(),
+            target: input.target.as_ptr(),
+            particles: input.source.len(),
+            trajectory: input.trajectory.as_ptr(),
+            frames: input.trajectory.len(),
+            params: RawStr::new(input.params),
+        };
+        // SAFETY: the request's slices and `out` hold their lengths and outlive the call.
+        let status = unsafe { warp(&request, out.as_mut_ptr()) };
+        self.check(status)
     }
 }

@@ -76,6 +76,23 @@ fn read_npy<T: npyz::Deserialize>(
     Ok((shape, data))
 }
 
+/// A trajectory from a `.npy` file: T x 8 float32, one 8-D pose per frame.
+pub fn read_trajectory(path: &Path) -> Result<Vec<[f32; 8]>, ParticleFileError> {
+    const EXPECTED: &str = "a T x 8 float32 array (x, y, z, qw, qx, qy, qz, gripper per frame)";
+    let (shape, data) = read_npy::<f32>(path, EXPECTED)?;
+    if shape.len() != 2 || shape[1] != 8 || shape[0] == 0 {
+        return Err(ParticleFileError::Shape {
+            path: path.into(),
+            found: format!("{shape:?}"),
+            expected: EXPECTED,
+        });
+    }
+    Ok(data
+        .chunks_exact(8)
+        .map(|c| std::array::from_fn(|k| c[k]))
+        .collect())
+}
+
 /// Particle positions from a `.npy` (N x 3 float32) or `.ply` file.
 pub fn read_particles(path: &Path) -> Result<Vec<Vec3>, ParticleFileError> {
     match path.extension().and_then(|e| e.to_str()) {

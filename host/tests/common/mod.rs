@@ -48,28 +48,39 @@ pub fn cargo_build(packages: &[&str], env: &[(&str, &str)], into: &Path) {
     }
 }
 
-/// A folder holding the four strategy plugins, built once per test binary.
-pub fn strategy_plugins() -> &'static Path {
-    static FOLDER: OnceLock<PathBuf> = OnceLock::new();
-    FOLDER.get_or_init(|| {
-        let folder = Path::new(WORKSPACE).join("target/plugin-tests/out/strategies");
-        cargo_build(
-            &STRATEGIES
-                .map(|s| format!("deformgen-plugin-{s}"))
-                .iter()
-                .map(String::as_str)
-                .collect::<Vec<_>>(),
-            &[],
-            &folder,
-        );
-        folder
-    })
+/// Builds the plugins `names` (without the `deformgen-plugin-` prefix) into `folder`.
+fn build_named(names: &[&str], folder: &str) -> PathBuf {
+    let into = Path::new(WORKSPACE)
+        .join("target/plugin-tests/out")
+        .join(folder);
+    let packages: Vec<String> = names
+        .iter()
+        .map(|s| format!("deformgen-plugin-{s}"))
+        .collect();
+    let packages: Vec<&str> = packages.iter().map(String::as_str).collect();
+    cargo_build(&packages, &[], &into);
+    into
 }
 
-/// The four strategies.
+/// The four perturbation strategies.
 pub const STRATEGIES: [&str; 4] = [
     "dynamics",
     "rigid-grid",
     "particle-noise",
     "kinematic-field",
 ];
+
+/// The four warp methods.
+pub const METHODS: [&str; 4] = ["field", "local-rigid", "tps", "identity"];
+
+/// A folder holding the strategy plugins, built once per test binary.
+pub fn strategy_plugins() -> &'static Path {
+    static FOLDER: OnceLock<PathBuf> = OnceLock::new();
+    FOLDER.get_or_init(|| build_named(&STRATEGIES, "strategies"))
+}
+
+/// A folder holding the warp plugins, built once per test binary.
+pub fn warp_plugins() -> &'static Path {
+    static FOLDER: OnceLock<PathBuf> = OnceLock::new();
+    FOLDER.get_or_init(|| build_named(&METHODS, "warps"))
+}

@@ -7,8 +7,9 @@
 //! Strings and buffers a plugin returns are owned by the plugin and handed
 //! back to it to free; slices the host passes are borrowed for the call.
 
-/// The ABI version this crate describes. A plugin built against another is refused.
-pub const ABI_VERSION: u32 = 1;
+/// The ABI version this crate describes. A plugin built against another is
+/// refused. Version 2 added the warp function.
+pub const ABI_VERSION: u32 = 2;
 
 /// The symbol every plugin library exports (NUL-terminated for the loader).
 pub const ENTRY_SYMBOL: &[u8] = b"deformgen_plugin_entry\0";
@@ -225,6 +226,30 @@ pub type PerturbFn = unsafe extern "C" fn(
     response: *mut PerturbResponse,
 ) -> CallStatus;
 
+/// What a warp plugin is given: the source and target states (same
+/// particles, same order), a trajectory of 8-D poses, and its parameters.
+#[repr(C)]
+#[derive(Debug)]
+pub struct WarpRequest {
+    /// The state the trajectory was recorded on.
+    pub source: *const [f32; 3],
+    /// The state to transfer it to.
+    pub target: *const [f32; 3],
+    /// Number of particles in each.
+    pub particles: usize,
+    /// The trajectory: per frame [x, y, z, qw, qx, qy, qz, gripper].
+    pub trajectory: *const [f32; 8],
+    /// Number of frames.
+    pub frames: usize,
+    /// The method's parameters as a JSON object.
+    pub params: RawStr,
+}
+
+/// A warp function: reads `request` and writes `request.frames` warped
+/// poses to `out` (the trajectory on entry).
+pub type WarpFn =
+    unsafe extern "C" fn(request: *const WarpRequest, out: *mut [f32; 8]) -> CallStatus;
+
 /// The table a plugin exports. Field order is part of the ABI.
 #[repr(C)]
 #[derive(Debug)]
@@ -239,6 +264,8 @@ pub struct PluginVTable {
     pub version: RawStr,
     /// The perturbation function, for `perturb` plugins.
     pub perturb: Option<PerturbFn>,
+    /// The warp function, for `warp` plugins.
+    pub warp: Option<WarpFn>,
     /// Frees a plan the plugin returned.
     pub free_plan: unsafe extern "C" fn(RawVec<PlanStep>),
     /// Frees a message the plugin returned.

@@ -1,5 +1,6 @@
 //! Writing a plugin in plain Rust: implement [`Perturb`] and call
-//! [`export_perturb_plugin!`](crate::export_perturb_plugin). The shims here
+//! [`export_perturb_plugin!`](crate::export_perturb_plugin), or implement
+//! [`Warp`] and call [`export_warp_plugin!`](crate::export_warp_plugin). The shims here
 //! turn the ABI's raw records into slices, catch every panic and return it
 //! as an error with its message.
 
@@ -7,7 +8,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use super::abi::{
     ABI_VERSION, CallStatus, PerturbRequest, PerturbResponse, PlanStep, PluginKind, PluginVTable,
-    RawStr, RawVec, response, status,
+    RawStr, RawVec, WarpRequest, response, status,
 };
 
 /// What a perturbation plugin sees of one job. The slices are the host's
@@ -90,6 +91,7 @@ pub const fn perturb_vtable<T: Perturb>() -> PluginVTable {
         name: RawStr::new(T::NAME),
         version: RawStr::new(T::VERSION),
         perturb: Some(perturb_shim::<T>),
+        warp: None,
         free_plan,
         free_message,
     }
@@ -176,6 +178,85 @@ unsafe extern "C" fn perturb_shim<T: Perturb>(
     })
 }
 
+/// What a warp plugin sees of one job: the host's memory, borrowed.
+#[derive(Clone, Copy, Debug)]
+pub struct WarpInput<'a> {
+    /// The state the trajectory was recorded on.
+    pub source: &'a [[f32; 3]],
+    /// The state to transfer it to.
+    pub target: &'a [[f32; 3]],
+    /// The trajectory, per frame [x, y, z, qw, qx, qy, qz, gripper].
+    pub trajectory: &'a [[f32; 8]],
+    /// The method's parameters, a JSON object.
+    pub params: &'a str,
+}
+
+impl WarpInput<'_> {
+    /// The parameters read into `T` (its default for an empty string).
+    pub fn params<T: serde::de::DeserializeOwned + Default>(&self) -> Result<T, String> {
+        if self.params.trim().is_empty() {
+            return Ok(T::default());
+        }
+        serde_json::from_str(self.params).map_err(|e| format!("bad parameters: {e}"))
+    }
+}
+
+/// A warping method: a pure function of the two states and the trajectory.
+pub trait Warp: Default {
+    /// The plugin's name.
+    const NAME: &'static str;
+    /// The plugin's version.
+    const VERSION: &'static str;
+
+    /// Writes the warped trajectory to `out` (the input trajectory on entry).
+    fn warp(&self, input: &WarpInput<'_>, out: &mut [[f32; 8]]) -> Result<(), String>;
+}
+
+/// The vtable of warp plugin `T`, for the export macro.
+pub const fn warp_vtable<T: Warp>() -> PluginVTable {
+    PluginVTable {
+        abi_version: ABI_VERSION,
+        kind: PluginKind::Warp.code(),
+        name: RawStr::new(T::NAME),
+        version: RawStr::new(T::VERSION),
+        perturb: None,
+        warp: Some(warp_shim::<T>),
+        free_plan,
+        free_message,
+    }
+}
+
+/// The `extern "C"` face of [`Warp::warp`].
+///
+/// # Safety
+/// The host passes a valid request whose slices hold `particles` and
+/// `frames` entries, and an output of `frames` poses.
+unsafe extern "C" fn warp_shim<T: Warp>(
+    request: *const WarpRequest,
+    out: *mut [f32; 8],
+) -> CallStatus {
+    guarded(|| {
+        // SAFETY: the host guarantees the pointers and lengths (see above).
+        let (input, out) = unsafe {
+            let r = &*request;
+            (
+                WarpInput {
+                    source: std::slice::from_raw_parts(r.source, r.particles),
+                    target: std::slice::from_raw_parts(r.target, r.particles),
+                    trajectory: std::slice::from_raw_parts(r.trajectory, r.frames),
+                    params: std::str::from_utf8(std::slice::from_raw_parts(
+                        r.params.ptr,
+                        r.params.len,
+                    ))
+                    .map_err(|e| format!("parameters are not UTF-8: {e}"))?,
+                },
+                std::slice::from_raw_parts_mut(out, r.frames),
+            )
+        };
+        T::default().warp(&input, out)
+    })
+}
+
 unsafe extern "C" fn free_plan(plan: RawVec<PlanStep>) {
     // SAFETY: the host hands back a plan this library made, once.
     drop(unsafe { plan.into_vec() });
@@ -196,6 +277,20 @@ macro_rules! export_perturb_plugin {
         pub extern "C" fn deformgen_plugin_entry() -> *const $crate::plugin::abi::PluginVTable {
             static VTABLE: $crate::plugin::abi::PluginVTable =
                 $crate::plugin::author::perturb_vtable::<$plugin>();
+            &VTABLE
+        }
+    };
+}
+
+/// Exports `$plugin` (a type implementing [`Warp`]) as this library's plugin.
+#[macro_export]
+macro_rules! export_warp_plugin {
+    ($plugin:ty) => {
+        /// The plugin's entry point: its vtable.
+        #[unsafe(no_mangle)]
+        pub extern "C" fn deformgen_plugin_entry() -> *const $crate::plugin::abi::PluginVTable {
+            static VTABLE: $crate::plugin::abi::PluginVTable =
+                $crate::plugin::author::warp_vtable::<$plugin>();
             &VTABLE
         }
     };

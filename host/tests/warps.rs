@@ -1,0 +1,310 @@
+//! The warp plugins, built as users build them, on constructed states: no
+//! displacement, a pure translation, a rigid turn and shift, and degenerate
+//! input; and the bare `deformgen warp` command.
+
+mod common;
+
+use common::{METHODS, warp_plugins};
+use deformgen::plugin::library::{CallError, Plugin};
+use deformgen::plugin::resolve;
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
+use deformgen_ipc_schemas::plugin::author::WarpInput;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+fn plugin(method: &str) -> Plugin {
+    Plugin::load(
+        &resolve(method, warp_plugins()),
+        PluginKind::Warp,
+        &std::env::temp_dir(),
+    )
+    .unwrap()
+}
+
+/// A 20 x 20 cm sheet of 400 particles with a 4 cm bump, on the table at (0.45, 0).
+fn state() -> Vec<[f32; 3]> {
+    (0..400)
+        .map(|k| {
+            let (i, j) = ((k % 20) as f32, (k / 20) as f32);
+            let (x, y) = (0.35 + 0.01 * i, -0.1 + 0.01 * j);
+            let bump = 0.04 * (-((x - 0.45).powi(2) + y.powi(2)) / 0.003).exp();
+            [x, y, 0.005 + bump]
+        })
+        .collect()
+}
+
+/// A 60-frame trajectory over the sheet: down, across, up, the tool pointing down and turning.
+fn trajectory() -> Vec<[f32; 8]> {
+    (0..60)
+        .map(|t| {
+            let s = t as f64 / 59.0;
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5 * s)
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+            let q = q.quaternion();
+            [
+                (0.38 + 0.15 * s) as f32,
+                (0.05 - 0.1 * s) as f32,
+                (0.12 - 0.08 * (std::f64::consts::PI * s).sin()) as f32,
+                q.w as f32,
+                q.i as f32,
+                q.j as f32,
+                q.k as f32,
+                if s > 0.3 { 1.0 } else { 0.0 },
+            ]
+        })
+        .collect()
+}
+
+fn warp(method: &str, target: &[[f32; 3]], params: &str) -> Result<Vec<[f32; 8]>, CallError> {
+    let (source, trajectory) = (state(), trajectory());
+    let mut out = trajectory.clone();
+    let input = WarpInput {
+        source: &source,
+        target,
+        trajectory: &trajectory,
+        params,
+    };
+    plugin(method).warp(&input, &mut out)?;
+    Ok(out)
+}
+
+fn rotation(c: &[f32; 8]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(
+        c[3] as f64,
+        c[4] as f64,
+        c[5] as f64,
+        c[6] as f64,
+    ))
+}
+
+/// Largest position error (m) and rotation error (rad) of `out` against `expected`.
+fn errors(out: &[[f32; 8]], expected: &[[f32; 8]]) -> (f64, f64) {
+    out.iter()
+        .zip(expected)
+        .fold((0.0f64, 0.0f64), |(p, r), (a, b)| {
+            let dp = (0..3)
+                .map(|k| ((a[k] - b[k]) as f64).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            (p.max(dp), r.max(rotation(a).angle_to(&rotation(b))))
+        })
+}
+
+/// `trajectory()` moved by the turn `yaw` about world z at the origin and the shift `d`.
+fn moved(yaw: f64, d: [f32; 3]) -> (Vec<[f32; 3]>, Vec<[f32; 8]>) {
+    let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+    let apply = |p: Vector3<f64>| turn * p + Vector3::new(d[0] as f64, d[1] as f64, d[2] as f64);
+    let target = state()
+        .iter()
+        .map(|p| {
+            let m = apply(Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+            [m.x as f32, m.y as f32, m.z as f32]
+        })
+        .collect();
+    let expected = trajectory()
+        .iter()
+        .map(|c| {
+            let p = apply(Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64));
+            let mut q = *(turn * rotation(c)).quaternion();
+            if q.dot(rotation(c).quaternion()) < 0.0 {
+                q = -q;
+            }
+            [
+                p.x as f32, p.y as f32, p.z as f32, q.w as f32, q.i as f32, q.j as f32, q.k as f32,
+                c[7],
+            ]
+        })
+        .collect();
+    (target, expected)
+}
+
+#[test]
+fn no_displacement_gives_the_trajectory_back() {
+    for method in METHODS {
+        let out = warp(method, &state(), "{}").unwrap();
+        let (p, r) = errors(&out, &trajectory());
+        println!("{method}: zero displacement, position error {p:.2e} m, rotation {r:.2e} rad");
+        assert!(p < 1e-5 && r < 1e-4, "{method}: {p} m, {r} rad");
+    }
+}
+
+#[test]
+fn a_translation_translates_and_leaves_rotations_alone() {
+    let (target, expected) = moved(0.0, [0.05, -0.02, 0.0]);
+    for (method, params) in [
+        ("field", r#"{"jacobian": "affine"}"#),
+        ("local-rigid", "{}"),
+        ("tps", "{}"),
+    ] {
+        let (p, r) = errors(&warp(method, &target, params).unwrap(), &expected);
+        println!("{method}: translation, position error {p:.2e} m, rotation {r:.2e} rad");
+        assert!(p < 1e-4 && r < 1e-3, "{method}: {p} m, {r} rad");
+    }
+    let paper = warp("field", &target, r#"{"jacobian": "paper"}"#).unwrap();
+    let (p, r) = errors(&paper, &expected);
+    println!(
+        "field, paper Jacobian: translation, position error {p:.2e} m, induced rotation {:.1} degrees",
+        r.to_degrees()
+    );
+    let identity = warp("identity", &target, "{}").unwrap();
+    assert_eq!(identity, trajectory());
+}
+
+#[test]
+fn a_rigid_turn_and_shift_moves_the_trajectory_rigidly() {
+    let (target, expected) = moved(0.3, [0.04, 0.03, 0.0]);
+    for method in ["local-rigid", "tps"] {
+        let (p, r) = errors(&warp(method, &target, "{}").unwrap(), &expected);
+        println!("{method}: rigid move, position error {p:.2e} m, rotation {r:.2e} rad");
+        assert!(p < 1e-4 && r < 1e-3, "{method}: {p} m, {r} rad");
+    }
+    let field = warp("field", &target, r#"{"jacobian": "affine"}"#).unwrap();
+    let (p, r) = errors(&field, &expected);
+    println!("field (affine): rigid move, IDW position error {p:.3} m, rotation {r:.2e} rad");
+    assert!(
+        r < 1e-4,
+        "the affine Jacobian of a rigid field is its rotation: {r}"
+    );
+    for out in [&field] {
+        for c in out.iter() {
+            let norm = c[3..7].iter().map(|v| v * v).sum::<f32>().sqrt();
+            assert!((norm - 1.0).abs() < 1e-5, "unit quaternions, wxyz");
+        }
+    }
+}
+
+/// A target state, a trajectory and what the error must say.
+type Case<'a> = (&'a [[f32; 3]], &'a [[f32; 8]], &'static str);
+
+#[test]
+fn degenerate_input_is_refused_or_handled_and_never_gives_nan() {
+    // Fewer particles than K, coincident and collinear neighbours.
+    let line: Vec<[f32; 3]> = (0..3).map(|k| [0.4 + 0.01 * k as f32, 0.0, 0.0]).collect();
+    let same = vec![[0.4f32, 0.0, 0.0]; 3];
+    let trajectory = trajectory();
+    for (name, source) in [("collinear", &line), ("coincident", &same)] {
+        let target: Vec<[f32; 3]> = source.iter().map(|p| [p[0] + 0.01, p[1], p[2]]).collect();
+        for method in ["field", "local-rigid"] {
+            let mut out = trajectory.clone();
+            let input = WarpInput {
+                source,
+                target: &target,
+                trajectory: &trajectory,
+                params: r#"{"k": 50}"#,
+            };
+            match plugin(method).warp(&input, &mut out) {
+                Ok(()) => {
+                    assert!(
+                        out.iter().flatten().all(|v| v.is_finite()),
+                        "{method} {name}"
+                    );
+                    let (p, _) = errors(&out[..1], &trajectory[..1]);
+                    assert!((p - 0.01).abs() < 1e-5, "{method} {name}: shifted by {p}");
+                }
+                Err(e) => panic!("{method} on {name} neighbours: {e}"),
+            }
+        }
+    }
+    // One frame.
+    let one = &trajectory[..1];
+    for method in METHODS {
+        let mut out = one.to_vec();
+        let (source, target) = (state(), moved(0.1, [0.01, 0.0, 0.0]).0);
+        let input = WarpInput {
+            source: &source,
+            target: &target,
+            trajectory: one,
+            params: r#"{"decay": {"kind": "linear"}}"#,
+        };
+        plugin(method).warp(&input, &mut out).unwrap();
+        assert!(out[0].iter().all(|v| v.is_finite()), "{method}");
+    }
+    // NaN anywhere, and mismatched states.
+    let mut nan_state = state();
+    nan_state[7][1] = f32::NAN;
+    let mut nan_pose = trajectory.clone();
+    nan_pose[3][4] = f32::NAN;
+    for method in METHODS {
+        let source = state();
+        let cases: [Case; 3] = [
+            (&nan_state, &trajectory, "not finite"),
+            (&source[..399], &trajectory, "particles"),
+            (&source, &nan_pose, "not finite"),
+        ];
+        for (target, poses, expected) in cases {
+            let mut out = poses.to_vec();
+            let input = WarpInput {
+                source: &source,
+                target,
+                trajectory: poses,
+                params: "{}",
+            };
+            let err = plugin(method)
+                .warp(&input, &mut out)
+                .map(|_| "no error".to_string())
+                .unwrap_or_else(|e| e.to_string());
+            assert!(err.contains(expected), "{method}: {err}");
+        }
+    }
+}
+
+#[test]
+fn bare_warp_writes_the_warped_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, shape: &[u64], data: Vec<f32>| {
+        let path = dir.path().join(name);
+        deformgen::io::npy::write_f32(&path, shape, &data).unwrap();
+        path
+    };
+    let (target, expected) = moved(0.0, [0.05, -0.02, 0.0]);
+    let a = write("a.npy", &[400, 3], state().into_iter().flatten().collect());
+    let b = write("b.npy", &[400, 3], target.into_iter().flatten().collect());
+    let c = write(
+        "c.npy",
+        &[60, 8],
+        trajectory().into_iter().flatten().collect(),
+    );
+    let out = dir.path().join("d.npy");
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_deformgen"))
+            .arg("warp")
+            .args(["--source-state", a.to_str().unwrap()])
+            .args(["--target-state", b.to_str().unwrap()])
+            .args(["--trajectory", c.to_str().unwrap()])
+            .args(["--plugins", warp_plugins().to_str().unwrap()])
+            .args(["--phases", "none", "--out", out.to_str().unwrap()])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let ok = run(&[
+        "--method",
+        "field",
+        "--jacobian",
+        "affine",
+        "--decay",
+        "exp:0.0",
+        "--rotation",
+        "full",
+    ]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let bytes = std::fs::read(&out).unwrap();
+    let array = npyz::NpyFile::new(&bytes[..]).unwrap();
+    assert_eq!(array.shape(), &[60, 8]);
+    let values = array.into_vec::<f32>().unwrap();
+    let warped: Vec<[f32; 8]> = values
+        .chunks_exact(8)
+        .map(|c| std::array::from_fn(|k| c[k]))
+        .collect();
+    let (p, r) = errors(&warped, &expected);
+    assert!(p < 1e-4 && r < 1e-3, "{p} {r}");
+    let bad = run(&["--method", "field", "--decay", "exp:fast"]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--decay exp:fast"));
+    let wrong = run(&["--method", "local-rigid", "--rotation", "yaw"]);
+    assert!(String::from_utf8_lossy(&wrong.stderr).contains("unknown field `rotation`"));
+    let perturb = run(&["--method", "nonexistent"]);
+    assert!(String::from_utf8_lossy(&perturb.stderr).contains("no plugin library at"));
+}

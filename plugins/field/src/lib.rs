@@ -1,0 +1,110 @@
+//! The paper's deformation-field warp (DG). For each frame's tool position
+//! q: the inverse-distance-weighted displacement of its K nearest source
+//! particles, the local Jacobian of the deformation from max(4, K) of them,
+//! the tool's rotation times that Jacobian projected back onto SO(3), and
+//! both applied with the decay's alpha (positions scaled, rotations by
+//! SLERP), the rotation change restricted as asked.
+//!
+//! Presets: `default` (affine Jacobian), `paper` (the paper's Jacobian),
+//! `yawonly` (the released code: the paper's Jacobian, z displacement
+//! zeroed, the rotation change reduced to a turn about the tool's own z).
+//! Where the neighbours span less than a plane, the rotation is left as it
+//! is (documented fallback); the displacement still applies.
+
+use deformgen_ipc_schemas::export_warp_plugin;
+use deformgen_ipc_schemas::plugin::author::{Warp, WarpInput};
+use deformgen_warp_math::{
+    Decay, Jacobian, Neighbours, Pose, RotationMode, check_states, displacements, idw, jacobian,
+    own_yaw, project_rotation, restrict, slerp,
+};
+use nalgebra::UnitQuaternion;
+use serde::Deserialize;
+
+/// A named set of choices.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Preset {
+    /// The paper's method with the affine Jacobian.
+    #[default]
+    Default,
+    /// The paper's equations.
+    Paper,
+    /// The released code.
+    Yawonly,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Params {
+    /// Nearest particles for the displacement; all when absent.
+    k: Option<usize>,
+    decay: Decay,
+    rotation: RotationMode,
+    /// Overrides the preset's Jacobian.
+    jacobian: Option<Jacobian>,
+    preset: Preset,
+}
+
+/// The plugin.
+#[derive(Default)]
+pub struct Field;
+
+impl Warp for Field {
+    const NAME: &'static str = "field";
+    const VERSION: &'static str = env!("CARGO_PKG_VERSION");
+
+    fn warp(&self, input: &WarpInput<'_>, out: &mut [[f32; 8]]) -> Result<(), String> {
+        let params: Params = input.params()?;
+        check_states(input.source, input.target)?;
+        let n = input.source.len();
+        let k = params.k.unwrap_or(n).clamp(1, n);
+        let fit = k.max(4).min(n);
+        let kind = params.jacobian.unwrap_or(match params.preset {
+            Preset::Default => Jacobian::Affine,
+            Preset::Paper | Preset::Yawonly => Jacobian::Paper,
+        });
+        let yawonly = params.preset == Preset::Yawonly;
+        let (source, displacement) = displacements(input.source, input.target);
+        let neighbours = Neighbours::new(input.source, fit);
+        let frames = input.trajectory.len();
+        // With every particle in the fit, the affine Jacobian is one global fit.
+        let global = (kind == Jacobian::Affine && fit == n).then(|| {
+            let all: Vec<(usize, f64)> = (0..n).map(|i| (i, 0.0)).collect();
+            jacobian(kind, &source[0], &all, &source, &displacement)
+        });
+        for (t, (command, o)) in input.trajectory.iter().zip(out.iter_mut()).enumerate() {
+            let pose = Pose::from_command(command)?;
+            let mut near = neighbours.nearest(&pose.position, fit);
+            let mut delta = if k < near.len() {
+                near.sort_unstable_by(|a, b| a.1.total_cmp(&b.1));
+                idw(&near[..k], &displacement)
+            } else {
+                idw(&near, &displacement)
+            };
+            if yawonly {
+                delta.z = 0.0;
+            }
+            let j = match &global {
+                Some(j) => *j,
+                None => jacobian(kind, &pose.position, &near, &source, &displacement),
+            };
+            let rotated = j
+                .and_then(|j| project_rotation(&(j * pose.rotation.to_rotation_matrix().matrix())))
+                .map_or(pose.rotation, |r| UnitQuaternion::from_rotation_matrix(&r));
+            let alpha = params.decay.alpha(t, frames);
+            let goal = if yawonly {
+                own_yaw(&pose.rotation, &rotated)
+            } else {
+                restrict(params.rotation, &pose.rotation, &rotated)
+            };
+            let warped = Pose {
+                position: pose.position + delta * alpha,
+                rotation: slerp(&pose.rotation, &goal, alpha),
+            };
+            *o = warped.to_command(command[7], &pose.rotation);
+        }
+        Ok(())
+    }
+}
+
+export_warp_plugin!(Field);
