@@ -308,3 +308,65 @@ fn bare_warp_writes_the_warped_trajectory() {
     let perturb = run(&["--method", "nonexistent"]);
     assert!(String::from_utf8_lossy(&perturb.stderr).contains("no plugin library at"));
 }
+
+#[test]
+fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
+    use deformgen::episode::demo::{Demo, grasp_frame};
+    use deformgen::pipeline::synthesis::{Method, synthesise};
+    use deformgen::task::spec::Task;
+    let assets = std::path::Path::new(common::WORKSPACE).join("assets");
+    let task = Task::from_file(&assets.join("tasks/rope.toml")).unwrap();
+    let demo = Demo::from_file(&assets.join("demos/rope.json")).unwrap();
+    let source: Vec<[f32; 3]> = demo.initial_state.clone();
+    let shift = [0.03f32, -0.02, 0.0];
+    let target: Vec<[f32; 3]> = source
+        .iter()
+        .map(|p| [p[0] + shift[0], p[1] + shift[1], p[2]])
+        .collect();
+    let w = &task.spec.warping;
+    let grasp = grasp_frame(&demo.commands).unwrap();
+    for name in METHODS {
+        let method = Method {
+            name: name.into(),
+            preset: None,
+        };
+        let made = synthesise(&plugin(name), &method, w, &source, &target, &demo.commands).unwrap();
+        let p = made.phases;
+        assert_eq!(
+            (p.grasp, p.rotate, p.manipulation, p.end),
+            (120, 150, 180, 480),
+            "{name}"
+        );
+        assert_eq!(made.commands.len(), 480);
+        let c = &made.commands;
+        assert!(
+            c[..120].iter().all(|f| f[7] == 0.0),
+            "{name}: open while approaching"
+        );
+        assert!(
+            c[121][7] > c[120][7] && c[149][7] == demo.commands[grasp][7],
+            "{name}: ramp"
+        );
+        assert_eq!(&c[120][..3], &c[149][..3], "{name}: still while grasping");
+        let expected = if name == "identity" {
+            [0.0, 0.0]
+        } else {
+            [shift[0], shift[1]]
+        };
+        for k in 0..2 {
+            let moved = c[120][k] - demo.commands[grasp][k];
+            assert!(
+                (moved - expected[k]).abs() < 2e-3,
+                "{name}: grasp moved {moved} along {k}"
+            );
+        }
+        // The last manipulation frame is the demo's last, warped.
+        let last = demo.commands.last().unwrap();
+        let end_shift = c[479][0] - last[0];
+        println!(
+            "{name}: grasp at {:?}, end moved {end_shift:.4} m in x",
+            &c[120][..3]
+        );
+        assert!(c.iter().flatten().all(|v| v.is_finite()));
+    }
+}

@@ -1,5 +1,5 @@
-//! PNG scatter plots (plotters, with an embedded DejaVu font so no system
-//! font is needed): one colour per named series, with a legend.
+//! PNG plots (plotters, with an embedded DejaVu font so no system font is
+//! needed): named series of points or lines, one colour each, with a legend.
 
 use plotters::prelude::*;
 use std::path::Path;
@@ -17,12 +17,25 @@ fn register_font() {
     });
 }
 
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Style {
+    /// A dot per point.
+    Points,
+    /// Small dots, for dense point clouds.
+    Cloud,
+    /// A line through the points in order.
+    Line,
+}
+
 /// One named set of points.
 pub struct Series<'a> {
     /// Its legend.
     pub name: &'a str,
     /// Its points.
     pub points: Vec<(f64, f64)>,
+    /// How it is drawn.
+    pub style: Style,
 }
 
 /// Distinct colours for up to eight series, then repeating.
@@ -47,8 +60,8 @@ fn range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     (lo - pad)..(hi + pad)
 }
 
-/// Draws `series` as a scatter plot into the PNG file `path`.
-pub fn scatter(
+/// Draws `series` into the PNG file `path`.
+pub fn plot(
     path: &Path,
     title: &str,
     axes: (&str, &str),
@@ -76,18 +89,32 @@ pub fn scatter(
         .map_err(|e| fail(&e))?;
     for (k, s) in series.iter().enumerate() {
         let colour = COLOURS[k % COLOURS.len()];
-        chart
-            .draw_series(
-                s.points
-                    .iter()
-                    .map(|&p| Circle::new(p, 4, colour.mix(0.8).filled())),
-            )
+        let drawn = match s.style {
+            Style::Points | Style::Cloud => {
+                let (size, alpha) = if s.style == Style::Points {
+                    (4, 0.8)
+                } else {
+                    (1, 0.4)
+                };
+                chart.draw_series(
+                    s.points
+                        .iter()
+                        .map(move |&p| Circle::new(p, size, colour.mix(alpha).filled())),
+                )
+            }
+            Style::Line => chart.draw_series(LineSeries::new(
+                s.points.iter().copied(),
+                colour.stroke_width(2),
+            )),
+        };
+        drawn
             .map_err(|e| fail(&e))?
             .label(s.name)
             .legend(move |(x, y)| Circle::new((x, y), 5, colour.filled()));
     }
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
         .label_font((FONT, 18))
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
@@ -109,13 +136,15 @@ mod tests {
             Series {
                 name: "a",
                 points: vec![(0.0, 1.0), (1.0, 2.0)],
+                style: Style::Line,
             },
             Series {
                 name: "b",
                 points: vec![(0.5, 0.5)],
+                style: Style::Points,
             },
         ];
-        scatter(&path, "test", ("x", "y"), &series).unwrap();
+        plot(&path, "test", ("x", "y"), &series).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         let width = u32::from_be_bytes(bytes[16..20].try_into().unwrap());

@@ -1,6 +1,8 @@
 //! The benchmark harness behind `deformgen bench`: `physics` (frames per
-//! second of the push scene) and `perturb` (states per minute of a strategy).
+//! second of the push scene), `perturb` (states per minute of a strategy)
+//! and `warp` (microseconds per trajectory of a warp method).
 
 pub mod perturb;
 pub mod physics;
 pub mod push_scene;
+pub mod warp;

@@ -9,7 +9,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::analysis::coverage::{Coverage, Group, analyse};
-use crate::analysis::plots::{Series, scatter};
+use crate::analysis::plots::{Series, Style, plot};
 use crate::io::atomic::{write_atomically, write_json};
 use crate::pipeline::state_index::{SOURCE_FILE, read_written};
 use crate::sim::particle_file::read_particles;
@@ -18,8 +18,14 @@ use crate::sim::particle_file::read_particles;
 #[derive(Debug, Args)]
 pub struct AnalyzeArgs {
     /// A folder written by `deformgen perturb` (repeat for several strategies).
-    #[arg(long = "states", required = true)]
+    #[arg(long = "states", required_unless_present = "trajectories")]
     states: Vec<PathBuf>,
+    /// A folder written by `deformgen warp --task`: draws its first trajectories over their states.
+    #[arg(long)]
+    trajectories: Option<PathBuf>,
+    /// How many trajectories to draw.
+    #[arg(long, default_value_t = 4)]
+    count: usize,
     /// Folder for `coverage.json`, `coverage.md`, `pca.png` and `rigid_vs_residual.png`.
     #[arg(long)]
     out: PathBuf,
@@ -65,6 +71,85 @@ fn read_run(dir: &Path) -> Result<(Vec<[f32; 3]>, Group), String> {
 
 /// Runs `analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<(), String> {
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    if let Some(dir) = &args.trajectories {
+        draw_trajectories(dir, args.count, &args.out)?;
+    }
+    if args.states.is_empty() {
+        return Ok(());
+    }
+    coverage(args)
+}
+
+/// The paths a synthesis folder's index gives for one trajectory.
+#[derive(serde::Deserialize)]
+struct TrajectoryLine {
+    state: u64,
+    file: String,
+    method: String,
+    source_state: PathBuf,
+    target_state: PathBuf,
+    demo: PathBuf,
+}
+
+/// Top views of the first `count` trajectories of `dir` over their source and target states.
+fn draw_trajectories(dir: &Path, count: usize, out: &Path) -> Result<(), String> {
+    let index = dir.join("index.jsonl");
+    let text = std::fs::read_to_string(&index).map_err(|e| {
+        format!(
+            "cannot read {}: {e} (is it a `deformgen warp --task` folder?)",
+            index.display()
+        )
+    })?;
+    for (n, line) in text.lines().take(count).enumerate() {
+        let entry: TrajectoryLine = serde_json::from_str(line)
+            .map_err(|e| format!("{} line {}: {e}", index.display(), n + 1))?;
+        let warped = crate::sim::particle_file::read_trajectory(&dir.join(&entry.file))
+            .map_err(|e| e.to_string())?;
+        let demo = crate::episode::demo::Demo::from_file(&entry.demo).map_err(|e| e.to_string())?;
+        let top =
+            |points: Vec<[f32; 3]>| points.iter().map(|p| (p[0] as f64, p[1] as f64)).collect();
+        let path = |poses: &[[f32; 8]]| poses.iter().map(|p| (p[0] as f64, p[1] as f64)).collect();
+        let series = [
+            Series {
+                name: "source state",
+                points: top(points(&entry.source_state)?),
+                style: Style::Cloud,
+            },
+            Series {
+                name: "target state",
+                points: top(points(&entry.target_state)?),
+                style: Style::Cloud,
+            },
+            Series {
+                name: "source trajectory",
+                points: path(&demo.commands),
+                style: Style::Line,
+            },
+            Series {
+                name: "warped trajectory",
+                points: path(&warped),
+                style: Style::Line,
+            },
+        ];
+        let file = out.join(format!("warp_{:06}.png", entry.state));
+        plot(
+            &file,
+            &format!(
+                "State {}, {} warp, seen from above",
+                entry.state, entry.method
+            ),
+            ("x (m)", "y (m)"),
+            &series,
+        )?;
+        println!("wrote {}", file.display());
+    }
+    Ok(())
+}
+
+/// The coverage analysis of the `--states` folders.
+fn coverage(args: &AnalyzeArgs) -> Result<(), String> {
     let mut source: Option<(PathBuf, Vec<[f32; 3]>)> = None;
     let mut groups: Vec<Group> = Vec::new();
     for dir in &args.states {
@@ -87,8 +172,6 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), String> {
     }
     let (_, source) = source.ok_or("give at least one --states folder")?;
     let coverage = analyse(&source, &groups);
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     write_json(&args.out.join("coverage.json"), &coverage).map_err(|e| e.to_string())?;
     let table = markdown(&coverage);
     write_atomically(&args.out.join("coverage.md"), |w| {
@@ -100,6 +183,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), String> {
             .iter()
             .map(|g| Series {
                 name: &g.strategy,
+                style: Style::Points,
                 points: coverage
                     .states
                     .iter()
@@ -110,7 +194,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), String> {
             .collect::<Vec<_>>()
     };
     let [e1, e2] = coverage.explained.map(|e| 100.0 * e);
-    scatter(
+    plot(
         &args.out.join("pca.png"),
         "States on the first two principal components",
         (
@@ -119,7 +203,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), String> {
         ),
         &series(|s| (s.pc[0], s.pc[1])),
     )?;
-    scatter(
+    plot(
         &args.out.join("rigid_vs_residual.png"),
         "Rigid motion against non-rigid residual",
         (

@@ -4,7 +4,7 @@ use clap::{Args, Subcommand, ValueEnum};
 use std::path::Path;
 
 use super::perturb::{load_plugin, load_source};
-use crate::bench::{perturb, physics};
+use crate::bench::{perturb, physics, warp};
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::object::ObjectSpec;
 use crate::sim::simulator::SimulatorConfig;
@@ -16,6 +16,31 @@ pub enum BenchCommand {
     Physics(PhysicsArgs),
     /// States per minute of a perturbation strategy, per task.
     Perturb(PerturbBenchArgs),
+    /// Microseconds per trajectory of each warp method, for K = 5 and K = N.
+    Warp(WarpBenchArgs),
+}
+
+/// Options of `bench warp`.
+#[derive(Debug, Args)]
+pub struct WarpBenchArgs {
+    /// Particles of the constructed state.
+    #[arg(long, default_value_t = 5000)]
+    particles: usize,
+    /// Frames of the trajectory.
+    #[arg(long, default_value_t = 480)]
+    frames: usize,
+    /// Timed warps per method; the median is reported.
+    #[arg(long, default_value_t = 15)]
+    repeats: usize,
+    /// Methods (default: field, local-rigid, tps, identity).
+    #[arg(long = "method")]
+    methods: Vec<String>,
+    /// Folder of plugin libraries (default: the one holding this executable).
+    #[arg(long, env = "DEFORMGEN_PLUGINS")]
+    plugins: Option<std::path::PathBuf>,
+    /// Print one JSON object per run instead of a table row.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Options of `bench perturb`.
@@ -109,6 +134,7 @@ pub fn run(assets: &Path, command: BenchCommand) -> Result<(), String> {
     match command {
         BenchCommand::Physics(args) => physics_bench(assets, &args),
         BenchCommand::Perturb(args) => perturb_bench(assets, &args),
+        BenchCommand::Warp(args) => warp_bench(&args),
     }
 }
 
@@ -200,6 +226,35 @@ fn perturb_bench(assets: &Path, args: &PerturbBenchArgs) -> Result<(), String> {
                 result.states_per_minute
             )
         })?;
+    }
+    Ok(())
+}
+
+fn warp_bench(args: &WarpBenchArgs) -> Result<(), String> {
+    let methods = if args.methods.is_empty() {
+        ["field", "local-rigid", "tps", "identity"]
+            .map(String::from)
+            .to_vec()
+    } else {
+        args.methods.clone()
+    };
+    if !args.json {
+        println!(
+            "{:<12} {:>5} {:>9} {:>6} {:>12}",
+            "method", "K", "particles", "frames", "median us"
+        );
+    }
+    for name in &methods {
+        let plugin = super::warp::load_warp_plugin(name, args.plugins.as_deref())?;
+        for k in [Some(5), None] {
+            let result = warp::bench(&plugin, k, args.particles, args.frames, args.repeats)?;
+            print_result(args.json, &result, || {
+                format!(
+                    "{:<12} {:>5} {:>9} {:>6} {:>12.0}",
+                    result.method, result.k, result.particles, result.frames, result.median_us
+                )
+            })?;
+        }
     }
     Ok(())
 }

@@ -77,7 +77,7 @@ pub fn main() -> ExitCode {
         Command::Demo(args) => demo::run(&assets, &args),
         Command::Perturb(args) => perturb::run_command(&assets, &args),
         Command::Analyze(args) => analyze::run(&args),
-        Command::Warp(args) => warp::run(&args),
+        Command::Warp(args) => warp::run(&assets, &args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

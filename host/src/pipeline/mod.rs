@@ -1,7 +1,9 @@
 //! The pipeline's stages: `perturb` (one new object state from a plugin),
-//! `perturb_run` (many, in parallel, resumable, sharded) and `state_index`
-//! (the record of a run).
+//! `perturb_run` (many, in parallel, resumable, sharded), `state_index`
+//! (the record of a run) and `synthesis` (a demonstration transferred to a
+//! new state by a warp plugin, in phases).
 
 pub mod perturb;
 pub mod perturb_run;
 pub mod state_index;
+pub mod synthesis;

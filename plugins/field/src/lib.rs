@@ -14,8 +14,8 @@
 use deformgen_ipc_schemas::export_warp_plugin;
 use deformgen_ipc_schemas::plugin::author::{Warp, WarpInput};
 use deformgen_warp_math::{
-    Decay, Jacobian, Neighbours, Pose, RotationMode, check_states, displacements, idw, jacobian,
-    own_yaw, project_rotation, restrict, slerp,
+    AllParticles, Decay, Jacobian, Neighbours, Pose, RotationMode, check_states, displacements,
+    idw, jacobian, own_yaw, project_rotation, restrict, slerp,
 };
 use nalgebra::UnitQuaternion;
 use serde::Deserialize;
@@ -66,6 +66,7 @@ impl Warp for Field {
         let yawonly = params.preset == Preset::Yawonly;
         let (source, displacement) = displacements(input.source, input.target);
         let neighbours = Neighbours::new(input.source, fit);
+        let everything = (k == n).then(|| AllParticles::new(input.source, input.target));
         let frames = input.trajectory.len();
         // With every particle in the fit, the affine Jacobian is one global fit.
         let global = (kind == Jacobian::Affine && fit == n).then(|| {
@@ -74,12 +75,17 @@ impl Warp for Field {
         });
         for (t, (command, o)) in input.trajectory.iter().zip(out.iter_mut()).enumerate() {
             let pose = Pose::from_command(command)?;
-            let mut near = neighbours.nearest(&pose.position, fit);
-            let mut delta = if k < near.len() {
-                near.sort_unstable_by(|a, b| a.1.total_cmp(&b.1));
-                idw(&near[..k], &displacement)
-            } else {
-                idw(&near, &displacement)
+            // With every particle and one global Jacobian, no neighbour list is needed.
+            let mut near = match (&everything, &global) {
+                (Some(_), Some(_)) => Vec::new(),
+                _ => neighbours.nearest(&pose.position, fit),
+            };
+            let mut delta = match &everything {
+                Some(all) => all.idw(&pose.position),
+                None => {
+                    near.sort_unstable_by(|a, b| a.1.total_cmp(&b.1));
+                    idw(&near[..k.min(near.len())], &displacement)
+                }
             };
             if yawonly {
                 delta.z = 0.0;

@@ -8,6 +8,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 use std::num::NonZeroUsize;
+use wide::f32x8;
 
 /// A tool pose: position and orientation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -193,6 +194,79 @@ pub fn idw(nearest: &[(usize, f64)], displacement: &[Vector3<f64>]) -> Vector3<f
     if total > 0.0 { sum / total } else { sum }
 }
 
+/// Inverse-distance weighting over every particle (K = N), laid out for
+/// the vector units: coordinates and displacements as separate f32 arrays,
+/// eight lanes of partial sums per pass, lanes summed in f64.
+pub struct AllParticles {
+    x: [Vec<f32>; 3],
+    d: [Vec<f32>; 3],
+}
+
+/// Lanes per pass.
+const LANES: usize = 8;
+
+impl AllParticles {
+    /// The particles `source` with displacements `target - source`.
+    pub fn new(source: &[[f32; 3]], target: &[[f32; 3]]) -> Self {
+        let column = |points: &[[f32; 3]], k: usize| points.iter().map(|p| p[k]).collect();
+        let moved: Vec<[f32; 3]> = source
+            .iter()
+            .zip(target)
+            .map(|(s, t)| [t[0] - s[0], t[1] - s[1], t[2] - s[2]])
+            .collect();
+        Self {
+            x: std::array::from_fn(|k| column(source, k)),
+            d: std::array::from_fn(|k| column(&moved, k)),
+        }
+    }
+
+    /// The IDW displacement at `q` (weights 1 / (d + 1e-6)), as [`idw`] over all particles.
+    pub fn idw(&self, q: &Vector3<f64>) -> Vector3<f64> {
+        let q = [q.x as f32, q.y as f32, q.z as f32];
+        let (qx, qy, qz) = (f32x8::splat(q[0]), f32x8::splat(q[1]), f32x8::splat(q[2]));
+        let (mut sx, mut sy, mut sz, mut sw) = (f32x8::ZERO, f32x8::ZERO, f32x8::ZERO, f32x8::ZERO);
+        let n = self.x[0].len();
+        let whole = n - n % LANES;
+        let eps = f32x8::splat(1e-6);
+        for start in (0..whole).step_by(LANES) {
+            let chunk = |v: &[f32]| -> f32x8 {
+                let lanes: [f32; LANES] =
+                    v[start..start + LANES].try_into().expect("a whole chunk");
+                f32x8::from(lanes)
+            };
+            let (a, b, c) = (
+                chunk(&self.x[0]) - qx,
+                chunk(&self.x[1]) - qy,
+                chunk(&self.x[2]) - qz,
+            );
+            let w = f32x8::ONE / ((a * a + b * b + c * c).sqrt() + eps);
+            sx += w * chunk(&self.d[0]);
+            sy += w * chunk(&self.d[1]);
+            sz += w * chunk(&self.d[2]);
+            sw += w;
+        }
+        let mut lanes = [sx, sy, sz, sw].map(|v| v.to_array());
+        for i in whole..n {
+            let (a, b, c) = (
+                self.x[0][i] - q[0],
+                self.x[1][i] - q[1],
+                self.x[2][i] - q[2],
+            );
+            let w = 1.0 / ((a * a + b * b + c * c).sqrt() + 1e-6);
+            lanes[0][0] += w * self.d[0][i];
+            lanes[1][0] += w * self.d[1][i];
+            lanes[2][0] += w * self.d[2][i];
+            lanes[3][0] += w;
+        }
+        let sum = lanes.map(|lane| lane.iter().map(|v| *v as f64).sum::<f64>());
+        if sum[3] > 0.0 {
+            Vector3::new(sum[0], sum[1], sum[2]) / sum[3]
+        } else {
+            Vector3::zeros()
+        }
+    }
+}
+
 /// How the local Jacobian of the deformation is fitted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -374,6 +448,24 @@ mod tests {
         let kept = yawed * a.inverse();
         assert!((kept.scaled_axis().z - 0.5).abs() < 0.1 && kept.scaled_axis().xy().norm() < 1e-9);
         assert_eq!(restrict(RotationMode::None, &a, &b), a);
+    }
+
+    #[test]
+    fn the_fast_all_particle_weighting_matches_the_plain_one() {
+        let source: Vec<[f32; 3]> = cloud().iter().map(|p| p.map(|v| v as f32).into()).collect();
+        let target: Vec<[f32; 3]> = source
+            .iter()
+            .map(|p| [p[0] + 0.01 * p[1], p[1] - 0.02, p[2] + 0.03 * p[0]])
+            .collect();
+        let (_, displacement) = displacements(&source, &target);
+        let q = Vector3::new(0.02, -0.01, 0.05);
+        let all = Neighbours::new(&source, source.len()).nearest(&q, source.len());
+        let plain = idw(&all, &displacement);
+        let fast = AllParticles::new(&source, &target).idw(&q);
+        assert!(
+            (plain - fast).norm() < 1e-6 * (1.0 + plain.norm()),
+            "{plain} {fast}"
+        );
     }
 
     #[test]

@@ -1,0 +1,292 @@
+//! Trajectory synthesis (pipeline.md, stage 2): the source demonstration
+//! transferred to a new state by a warp plugin, in four phases: approach
+//! from the demonstration's first pose to the warped grasp pose (position
+//! interpolated, rotation by SLERP, gripper open), grasp (gripper closing on
+//! a ramp), rotate back (SLERP to the warped manipulation's first rotation)
+//! and manipulation (the demonstration from its grasp frame on, warped and
+//! resampled: positions and gripper linearly, rotations nearest-lower).
+
+use deformgen_ipc_schemas::plugin::author::WarpInput;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::plugin::library::{CallError, Plugin};
+use crate::task::spec::{Decay, RotationMode, Warping};
+
+/// Why a trajectory could not be synthesised.
+#[derive(Debug, Error)]
+pub enum SynthesisError {
+    /// The demonstration never closes the gripper.
+    #[error(
+        "the demonstration has no grasp frame (its gripper command never rises by more than 0.01 per frame)"
+    )]
+    NoGrasp,
+    /// A phase has no frames.
+    #[error("warping.{phase} must be at least 1")]
+    EmptyPhase {
+        /// The phase's field.
+        phase: &'static str,
+    },
+    /// The plugin failed.
+    #[error(transparent)]
+    Plugin(#[from] CallError),
+}
+
+/// Where each phase starts, in frames: approach, grasp, rotate back, manipulation, end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Phases {
+    /// First frame of the approach (0).
+    pub approach: usize,
+    /// First frame of the grasp.
+    pub grasp: usize,
+    /// First frame of the rotation back.
+    pub rotate: usize,
+    /// First frame of the manipulation.
+    pub manipulation: usize,
+    /// Frames in all.
+    pub end: usize,
+}
+
+/// A synthesised trajectory.
+#[derive(Clone, Debug)]
+pub struct Synthesised {
+    /// One 8-D command per frame.
+    pub commands: Vec<[f32; 8]>,
+    /// The phase boundaries.
+    pub phases: Phases,
+}
+
+/// Which preset and method parameters a warp gets (by plugin name).
+#[derive(Clone, Debug)]
+pub struct Method {
+    /// The plugin's name (`field`, `local-rigid`, `tps`, `identity`, or another).
+    pub name: String,
+    /// The `field` preset, when one was asked for.
+    pub preset: Option<String>,
+}
+
+fn decay_json(decay: &Decay) -> serde_json::Value {
+    match decay {
+        Decay::None => serde_json::json!({"kind": "none"}),
+        Decay::Linear => serde_json::json!({"kind": "linear"}),
+        Decay::Exponential { rate } => serde_json::json!({"kind": "exponential", "rate": rate}),
+    }
+}
+
+fn rotation_json(mode: RotationMode) -> &'static str {
+    match mode {
+        RotationMode::Full => "full",
+        RotationMode::Yaw => "yaw",
+        RotationMode::None => "none",
+    }
+}
+
+impl Method {
+    /// The parameters for one call: `k` nearest particles (all when `None`) and `decay`.
+    pub fn params(&self, k: Option<usize>, decay: &Decay, rotation: RotationMode) -> String {
+        let mut map = serde_json::Map::new();
+        match self.name.as_str() {
+            "identity" => {}
+            "tps" => {
+                map.insert("decay".into(), decay_json(decay));
+            }
+            "local-rigid" => {
+                map.insert("decay".into(), decay_json(decay));
+                map.insert("k".into(), k.unwrap_or(5).into());
+            }
+            _ => {
+                map.insert("decay".into(), decay_json(decay));
+                if let Some(k) = k {
+                    map.insert("k".into(), k.into());
+                }
+                if self.name == "field" {
+                    map.insert("rotation".into(), rotation_json(rotation).into());
+                    if let Some(p) = &self.preset {
+                        map.insert("preset".into(), p.clone().into());
+                    }
+                }
+            }
+        }
+        serde_json::Value::Object(map).to_string()
+    }
+}
+
+fn rotation_of(c: &[f32; 8]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(
+        c[3] as f64,
+        c[4] as f64,
+        c[5] as f64,
+        c[6] as f64,
+    ))
+}
+
+fn position_of(c: &[f32; 8]) -> Vector3<f64> {
+    Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64)
+}
+
+/// The command at `position`, `rotation` (on the side of `like`) and `gripper`.
+fn command(
+    position: &Vector3<f64>,
+    rotation: &UnitQuaternion<f64>,
+    like: &UnitQuaternion<f64>,
+    gripper: f32,
+) -> [f32; 8] {
+    let mut q = *rotation.quaternion();
+    if q.dot(like.quaternion()) < 0.0 {
+        q = -q;
+    }
+    [
+        position.x as f32,
+        position.y as f32,
+        position.z as f32,
+        q.w as f32,
+        q.i as f32,
+        q.j as f32,
+        q.k as f32,
+        gripper,
+    ]
+}
+
+fn slerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, t: f64) -> UnitQuaternion<f64> {
+    let b = if a.quaternion().dot(b.quaternion()) < 0.0 {
+        UnitQuaternion::new_unchecked(-b.into_inner())
+    } else {
+        *b
+    };
+    a.try_slerp(&b, t, 1e-12).unwrap_or(b)
+}
+
+/// `frames` resampled to `count`: positions and gripper linearly, rotations nearest-lower.
+pub fn resample(frames: &[[f32; 8]], count: usize) -> Vec<[f32; 8]> {
+    let last = frames.len().saturating_sub(1);
+    (0..count)
+        .map(|i| {
+            let s = if count > 1 {
+                i as f64 * last as f64 / (count - 1) as f64
+            } else {
+                0.0
+            };
+            let (lo, hi) = (s.floor() as usize, (s.ceil() as usize).min(last));
+            let f = (s - lo as f64) as f32;
+            let mut out = frames[lo];
+            for k in [0, 1, 2, 7] {
+                out[k] = frames[lo][k] + (frames[hi][k] - frames[lo][k]) * f;
+            }
+            out
+        })
+        .collect()
+}
+
+/// Synthesises the trajectory for `target` from the demonstration `demo`
+/// recorded on `source`, warped by `plugin` as `method`, with the task's `warping`.
+pub fn synthesise(
+    plugin: &Plugin,
+    method: &Method,
+    warping: &Warping,
+    source: &[[f32; 3]],
+    target: &[[f32; 3]],
+    demo: &[[f32; 8]],
+) -> Result<Synthesised, SynthesisError> {
+    let grasp = crate::episode::demo::grasp_frame(demo).ok_or(SynthesisError::NoGrasp)?;
+    for (phase, n) in [
+        ("approach_frames", warping.approach_frames),
+        ("grasp_frames", warping.grasp_frames),
+        ("rotate_frames", warping.rotate_frames),
+        ("manipulation_frames", warping.manipulation_frames),
+    ] {
+        if n == 0 {
+            return Err(SynthesisError::EmptyPhase { phase });
+        }
+    }
+    let warp = |trajectory: &[[f32; 8]], params: &str| -> Result<Vec<[f32; 8]>, CallError> {
+        let mut out = trajectory.to_vec();
+        let input = WarpInput {
+            source,
+            target,
+            trajectory,
+            params,
+        };
+        plugin.warp(&input, &mut out)?;
+        Ok(out)
+    };
+    let grasp_params = method.params(Some(warping.grasp_k), &Decay::None, warping.rotation);
+    let grasp_pose = warp(&demo[grasp..=grasp], &grasp_params)?[0];
+    let manipulation_params =
+        method.params(warping.manipulation_k, &warping.decay, warping.rotation);
+    let manipulation = resample(
+        &warp(&demo[grasp..], &manipulation_params)?,
+        warping.manipulation_frames,
+    );
+    let (start, start_rotation) = (position_of(&demo[0]), rotation_of(&demo[0]));
+    let (at_grasp, grasp_rotation) = (position_of(&grasp_pose), rotation_of(&grasp_pose));
+    let back_rotation = rotation_of(&manipulation[0]);
+    let mut commands = Vec::new();
+    let n = warping.approach_frames;
+    for i in 0..n {
+        let t = (i + 1) as f64 / n as f64;
+        let p = start + (at_grasp - start) * t;
+        let r = slerp(&start_rotation, &grasp_rotation, t);
+        commands.push(command(&p, &r, &start_rotation, 0.0));
+    }
+    let n = warping.grasp_frames;
+    for i in 0..n {
+        let closure = demo[grasp][7] * (i + 1) as f32 / n as f32;
+        commands.push(command(
+            &at_grasp,
+            &grasp_rotation,
+            &start_rotation,
+            closure,
+        ));
+    }
+    let n = warping.rotate_frames;
+    for i in 0..n {
+        let t = (i + 1) as f64 / n as f64;
+        let r = slerp(&grasp_rotation, &back_rotation, t);
+        commands.push(command(&at_grasp, &r, &start_rotation, demo[grasp][7]));
+    }
+    let approach = 0;
+    let grasp_start = warping.approach_frames;
+    let rotate = grasp_start + warping.grasp_frames;
+    let manipulation_start = rotate + warping.rotate_frames;
+    commands.extend(manipulation);
+    Ok(Synthesised {
+        phases: Phases {
+            approach,
+            grasp: grasp_start,
+            rotate,
+            manipulation: manipulation_start,
+            end: commands.len(),
+        },
+        commands,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resampling_keeps_the_ends_interpolates_positions_and_takes_lower_rotations() {
+        let frames: Vec<[f32; 8]> = (0..5)
+            .map(|k| {
+                [
+                    k as f32,
+                    0.0,
+                    0.0,
+                    1.0,
+                    0.0,
+                    0.0,
+                    k as f32 * 0.0,
+                    k as f32 * 0.25,
+                ]
+            })
+            .collect();
+        let out = resample(&frames, 9);
+        assert_eq!(out.len(), 9);
+        assert_eq!(out[0], frames[0]);
+        assert_eq!(out[8], frames[4]);
+        assert!((out[1][0] - 0.5).abs() < 1e-6 && (out[1][7] - 0.125).abs() < 1e-6);
+        assert_eq!(resample(&frames[..1], 3), vec![frames[0]; 3]);
+    }
+}
