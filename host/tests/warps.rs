@@ -226,7 +226,11 @@ fn degenerate_input_is_refused_or_handled_and_never_gives_nan() {
     for method in METHODS {
         let source = state();
         let cases: [Case; 3] = [
-            (&nan_state, &trajectory, "not finite"),
+            (
+                &nan_state,
+                &trajectory,
+                "target state's particle 7 is not finite",
+            ),
             (&source[..399], &trajectory, "particles"),
             (&source, &nan_pose, "not finite"),
         ];
@@ -244,6 +248,21 @@ fn degenerate_input_is_refused_or_handled_and_never_gives_nan() {
                 .unwrap_or_else(|e| e.to_string());
             assert!(err.contains(expected), "{method}: {err}");
         }
+        let mut out = trajectory.clone();
+        let input = WarpInput {
+            source: &nan_state,
+            target: &source,
+            trajectory: &trajectory,
+            params: "{}",
+        };
+        let err = plugin(method)
+            .warp(&input, &mut out)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("source state's particle 7 is not finite"),
+            "{method}: {err}"
+        );
     }
 }
 
@@ -369,4 +388,95 @@ fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
         );
         assert!(c.iter().flatten().all(|v| v.is_finite()));
     }
+}
+
+#[test]
+fn warp_over_a_perturb_folder_writes_trajectories_an_index_and_figures() {
+    use deformgen::episode::demo::Demo;
+    use deformgen::io::npy::write_f32;
+    let assets = std::path::Path::new(common::WORKSPACE).join("assets");
+    let demo = Demo::from_file(&assets.join("demos/rope.json")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let states = dir.path().join("states");
+    std::fs::create_dir_all(&states).unwrap();
+    let flat = |points: &[[f32; 3]]| points.iter().flatten().copied().collect::<Vec<f32>>();
+    let n = demo.initial_state.len() as u64;
+    write_f32(
+        &states.join("source.npy"),
+        &[n, 3],
+        &flat(&demo.initial_state),
+    )
+    .unwrap();
+    let mut index = String::new();
+    for i in 0..2u64 {
+        let moved: Vec<[f32; 3]> = demo
+            .initial_state
+            .iter()
+            .map(|p| [p[0] + 0.01 * i as f32, p[1] - 0.02, p[2]])
+            .collect();
+        let file = format!("state_{i:06}.npy");
+        write_f32(&states.join(&file), &[n, 3], &flat(&moved)).unwrap();
+        let line = serde_json::json!({
+            "index": i, "seed": i, "strategy": "rigid-grid",
+            "plugin": {"name": "rigid-grid", "version": "0.1.0"},
+            "parameters": {}, "file": file, "wall_time_s": 0.1
+        });
+        index.push_str(&format!("{line}\n"));
+    }
+    std::fs::write(states.join("index.jsonl"), index).unwrap();
+    let out = dir.path().join("warped");
+    let deformgen = env!("CARGO_BIN_EXE_deformgen");
+    let run = std::process::Command::new(deformgen)
+        .args([
+            "warp", "--task", "rope", "--method", "field", "--preset", "paper",
+        ])
+        .args(["--plugins", warp_plugins().to_str().unwrap()])
+        .arg("--states")
+        .arg(&states)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(out.join("index.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    assert_eq!(lines[1]["state"], 1);
+    assert_eq!(lines[1]["preset"], "paper");
+    assert_eq!(lines[1]["phases"]["manipulation"], 180);
+    assert_eq!(lines[1]["plugin"]["name"], "field");
+    let bytes = std::fs::read(out.join("traj_000001.npy")).unwrap();
+    assert_eq!(npyz::NpyFile::new(&bytes[..]).unwrap().shape(), &[480, 8]);
+    let figures = dir.path().join("figures");
+    let drawn = std::process::Command::new(deformgen)
+        .args(["analyze", "--count", "1", "--trajectories"])
+        .arg(&out)
+        .arg("--out")
+        .arg(&figures)
+        .output()
+        .unwrap();
+    assert!(
+        drawn.status.success(),
+        "{}",
+        String::from_utf8_lossy(&drawn.stderr)
+    );
+    let png = std::fs::read(figures.join("warp_000000.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(
+        !figures.join("warp_000001.png").exists(),
+        "--count 1 draws one"
+    );
+    let neither = std::process::Command::new(deformgen)
+        .args(["warp", "--method", "field", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&neither.stderr).contains("give --task and --states"));
 }

@@ -212,8 +212,16 @@ pub fn synthesise(
     };
     let grasp_params = method.params(Some(warping.grasp_k), &Decay::None, warping.rotation);
     let grasp_pose = warp(&demo[grasp..=grasp], &grasp_params)?[0];
-    let manipulation_params =
-        method.params(warping.manipulation_k, &warping.decay, warping.rotation);
+    // The released `yawonly` adapts only the grasp rotation; manipulation rotations stay.
+    let manipulation_rotation = match method.preset.as_deref() {
+        Some("yawonly") => RotationMode::None,
+        _ => warping.rotation,
+    };
+    let manipulation_params = method.params(
+        warping.manipulation_k,
+        &warping.decay,
+        manipulation_rotation,
+    );
     let manipulation = resample(
         &warp(&demo[grasp..], &manipulation_params)?,
         warping.manipulation_frames,

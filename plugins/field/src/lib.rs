@@ -7,7 +7,9 @@
 //!
 //! Presets: `default` (affine Jacobian), `paper` (the paper's Jacobian),
 //! `yawonly` (the released code: the paper's Jacobian, z displacement
-//! zeroed, the rotation change reduced to a turn about the tool's own z).
+//! zeroed, the rotation change reduced to a turn about the tool's own z;
+//! with `rotation = "none"`, as synthesis asks for the manipulation, the
+//! rotations stay as in the demonstration).
 //! Where the neighbours span less than a plane, the rotation is left as it
 //! is (documented fallback); the displacement still applies.
 
@@ -98,10 +100,10 @@ impl Warp for Field {
                 .and_then(|j| project_rotation(&(j * pose.rotation.to_rotation_matrix().matrix())))
                 .map_or(pose.rotation, |r| UnitQuaternion::from_rotation_matrix(&r));
             let alpha = params.decay.alpha(t, frames);
-            let goal = if yawonly {
-                own_yaw(&pose.rotation, &rotated)
-            } else {
-                restrict(params.rotation, &pose.rotation, &rotated)
+            let goal = match params.rotation {
+                RotationMode::None => pose.rotation,
+                _ if yawonly => own_yaw(&pose.rotation, &rotated),
+                mode => restrict(mode, &pose.rotation, &rotated),
             };
             let warped = Pose {
                 position: pose.position + delta * alpha,
