@@ -8,11 +8,11 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use super::read_points;
 use crate::analysis::coverage::{Coverage, Group, analyse};
 use crate::analysis::plots::{Series, Style, plot};
 use crate::io::atomic::{write_atomically, write_json};
 use crate::pipeline::state_index::{SOURCE_FILE, read_written};
-use crate::sim::particle_file::read_particles;
 
 /// Options of `analyze`.
 #[derive(Debug, Args)]
@@ -31,14 +31,6 @@ pub struct AnalyzeArgs {
     out: PathBuf,
 }
 
-fn points(path: &Path) -> Result<Vec<[f32; 3]>, String> {
-    Ok(read_particles(path)
-        .map_err(|e| e.to_string())?
-        .iter()
-        .map(|p| p.to_array())
-        .collect())
-}
-
 /// Reads one run: its source and its written states, grouped under its strategy.
 fn read_run(dir: &Path) -> Result<(Vec<[f32; 3]>, Group), String> {
     let entries = read_written(dir).map_err(|e| {
@@ -47,7 +39,7 @@ fn read_run(dir: &Path) -> Result<(Vec<[f32; 3]>, Group), String> {
             dir.join("index.jsonl").display()
         )
     })?;
-    let source = points(&dir.join(SOURCE_FILE))?;
+    let source = read_points(&dir.join(SOURCE_FILE))?;
     let strategy = entries
         .values()
         .next()
@@ -55,7 +47,7 @@ fn read_run(dir: &Path) -> Result<(Vec<[f32; 3]>, Group), String> {
     let mut states = Vec::with_capacity(entries.len());
     for (index, entry) in &entries {
         let file = dir.join(entry.file.as_deref().unwrap_or_default());
-        let x = points(&file)?;
+        let x = read_points(&file)?;
         if x.len() != source.len() {
             return Err(format!(
                 "{} has {} particles but the source has {}",
@@ -114,12 +106,12 @@ fn draw_trajectories(dir: &Path, count: usize, out: &Path) -> Result<(), String>
         let series = [
             Series {
                 name: "source state",
-                points: top(points(&entry.source_state)?),
+                points: top(read_points(&entry.source_state)?),
                 style: Style::Cloud,
             },
             Series {
                 name: "target state",
-                points: top(points(&entry.target_state)?),
+                points: top(read_points(&entry.target_state)?),
                 style: Style::Cloud,
             },
             Series {

@@ -61,6 +61,15 @@ fn demo_path(assets: &Path, task: &str) -> PathBuf {
     assets.join("demos").join(format!("{task}.json"))
 }
 
+/// An N x 3 state file (`.npy` or `.ply`) as arrays, or the reader's message.
+fn read_points(path: &Path) -> Result<Vec<[f32; 3]>, String> {
+    Ok(crate::sim::particle_file::read_particles(path)
+        .map_err(|e| e.to_string())?
+        .iter()
+        .map(|p| p.to_array())
+        .collect())
+}
+
 /// All cores.
 fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())

@@ -9,10 +9,11 @@ use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use deformgen_ipc_schemas::plugin::author::WarpInput;
 use std::path::{Path, PathBuf};
 
+use super::read_points;
 use crate::io::npy::write_f32;
 use crate::plugin::library::Plugin;
 use crate::plugin::{default_dir, resolve};
-use crate::sim::particle_file::{read_particles, read_trajectory};
+use crate::sim::particle_file::read_trajectory;
 
 /// Phase handling; only `none` (every frame alike) in the bare form.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -164,14 +165,7 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
         .clone()
         .unwrap_or_else(|| super::demo_path(assets, &task.spec.name));
     let demo = crate::episode::demo::Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
-    let to_arrays = |path: &Path| -> Result<Vec<[f32; 3]>, String> {
-        Ok(read_particles(path)
-            .map_err(|e| e.to_string())?
-            .iter()
-            .map(|p| p.to_array())
-            .collect())
-    };
-    let source = to_arrays(&states.join(SOURCE_FILE))?;
+    let source = read_points(&states.join(SOURCE_FILE))?;
     let entries = read_written(states).map_err(|e| {
         format!(
             "cannot read {}: {e} (is it a `deformgen perturb` folder?)",
@@ -188,7 +182,7 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
     let mut lines = Vec::new();
     for (index, entry) in &entries {
         let file = states.join(entry.file.as_deref().unwrap_or_default());
-        let target = to_arrays(&file)?;
+        let target = read_points(&file)?;
         let made = synthesise(
             &plugin,
             &method,
@@ -239,19 +233,12 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
 
 /// Runs the bare `warp`.
 fn bare(args: &WarpArgs) -> Result<(), String> {
-    let to_arrays = |path: &Path| -> Result<Vec<[f32; 3]>, String> {
-        Ok(read_particles(path)
-            .map_err(|e| e.to_string())?
-            .iter()
-            .map(|p| p.to_array())
-            .collect())
-    };
     let required = |p: &Option<PathBuf>, name: &str| {
         p.clone()
             .ok_or_else(|| format!("the bare warp needs --{name}"))
     };
-    let source = to_arrays(&required(&args.source_state, "source-state")?)?;
-    let target = to_arrays(&required(&args.target_state, "target-state")?)?;
+    let source = read_points(&required(&args.source_state, "source-state")?)?;
+    let target = read_points(&required(&args.target_state, "target-state")?)?;
     let trajectory =
         read_trajectory(&required(&args.trajectory, "trajectory")?).map_err(|e| e.to_string())?;
     let params = params(args)?;

@@ -7,6 +7,7 @@
 //! resampled: positions and gripper linearly, rotations nearest-lower).
 
 use deformgen_ipc_schemas::plugin::author::WarpInput;
+use deformgen_warp_math::{Pose, slerp};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Serialize;
 use thiserror::Error;
@@ -125,38 +126,6 @@ fn position_of(c: &[f32; 8]) -> Vector3<f64> {
     Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64)
 }
 
-/// The command at `position`, `rotation` (on the side of `like`) and `gripper`.
-fn command(
-    position: &Vector3<f64>,
-    rotation: &UnitQuaternion<f64>,
-    like: &UnitQuaternion<f64>,
-    gripper: f32,
-) -> [f32; 8] {
-    let mut q = *rotation.quaternion();
-    if q.dot(like.quaternion()) < 0.0 {
-        q = -q;
-    }
-    [
-        position.x as f32,
-        position.y as f32,
-        position.z as f32,
-        q.w as f32,
-        q.i as f32,
-        q.j as f32,
-        q.k as f32,
-        gripper,
-    ]
-}
-
-fn slerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, t: f64) -> UnitQuaternion<f64> {
-    let b = if a.quaternion().dot(b.quaternion()) < 0.0 {
-        UnitQuaternion::new_unchecked(-b.into_inner())
-    } else {
-        *b
-    };
-    a.try_slerp(&b, t, 1e-12).unwrap_or(b)
-}
-
 /// `frames` resampled to `count`: positions and gripper linearly, rotations nearest-lower.
 pub fn resample(frames: &[[f32; 8]], count: usize) -> Vec<[f32; 8]> {
     let last = frames.len().saturating_sub(1);
@@ -235,23 +204,34 @@ pub fn synthesise(
         let t = (i + 1) as f64 / n as f64;
         let p = start + (at_grasp - start) * t;
         let r = slerp(&start_rotation, &grasp_rotation, t);
-        commands.push(command(&p, &r, &start_rotation, 0.0));
+        commands.push(
+            Pose {
+                position: p,
+                rotation: r,
+            }
+            .to_command(0.0, &start_rotation),
+        );
     }
     let n = warping.grasp_frames;
     for i in 0..n {
         let closure = demo[grasp][7] * (i + 1) as f32 / n as f32;
-        commands.push(command(
-            &at_grasp,
-            &grasp_rotation,
-            &start_rotation,
-            closure,
-        ));
+        let pose = Pose {
+            position: at_grasp,
+            rotation: grasp_rotation,
+        };
+        commands.push(pose.to_command(closure, &start_rotation));
     }
     let n = warping.rotate_frames;
     for i in 0..n {
         let t = (i + 1) as f64 / n as f64;
         let r = slerp(&grasp_rotation, &back_rotation, t);
-        commands.push(command(&at_grasp, &r, &start_rotation, demo[grasp][7]));
+        commands.push(
+            Pose {
+                position: at_grasp,
+                rotation: r,
+            }
+            .to_command(demo[grasp][7], &start_rotation),
+        );
     }
     let approach = 0;
     let grasp_start = warping.approach_frames;
