@@ -147,6 +147,30 @@ fn a_translation_translates_and_leaves_rotations_alone() {
     );
     let identity = warp("identity", &target, "{}").unwrap();
     assert_eq!(identity, trajectory());
+    // The issue's scene: a flat sheet moved 5 cm, the gripper 10 cm above it.
+    let flat: Vec<[f32; 3]> = state().iter().map(|p| [p[0], p[1], 0.005]).collect();
+    let shifted: Vec<[f32; 3]> = flat.iter().map(|p| [p[0] + 0.05, p[1], p[2]]).collect();
+    let above = [[0.45f32, 0.0, 0.105, 0.0, 1.0, 0.0, 0.0, 0.0]];
+    for jacobian in ["paper", "affine"] {
+        let mut out = above.to_vec();
+        let params = format!(r#"{{"jacobian": "{jacobian}"}}"#);
+        let input = WarpInput {
+            source: &flat,
+            target: &shifted,
+            trajectory: &above,
+            params: &params,
+        };
+        plugin("field").warp(&input, &mut out).unwrap();
+        let turned = rotation(&out[0])
+            .angle_to(&rotation(&above[0]))
+            .to_degrees();
+        println!(
+            "field, {jacobian} Jacobian: flat sheet moved 5 cm, gripper 10 cm above turns {turned:.1} degrees"
+        );
+        if jacobian == "affine" {
+            assert!(turned < 1e-3, "{turned}");
+        }
+    }
 }
 
 #[test]
