@@ -16,7 +16,7 @@ use deformgen_ipc_schemas::plugin::author::PerturbInput;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The built libraries, by variant.
 struct Builds {
@@ -283,11 +283,15 @@ fn a_failing_or_panicking_job_is_recorded_and_the_run_goes_on() {
     }
 }
 
-/// Waits until `dir`'s index has at least `n` lines.
-fn wait_for_lines(dir: &Path, n: usize) {
-    let started = Instant::now();
+/// Waits until `dir`'s index has at least `n` lines, while `run` is still going.
+fn wait_for_lines(dir: &Path, n: usize, run: &mut std::process::Child) {
     while index_lines(dir).len() < n {
-        assert!(started.elapsed() < Duration::from_secs(300), "no progress");
+        if let Some(status) = run.try_wait().unwrap() {
+            assert!(
+                index_lines(dir).len() >= n,
+                "the run ended ({status}) before {n} states"
+            );
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -299,8 +303,8 @@ fn a_plugin_rebuilt_during_a_run_takes_over_between_two_states() {
     let library = dir.path().join(library_name("deformgen-plugin-probe"));
     std::fs::copy(probe_v1(), &library).unwrap();
     let out = dir.path().join("states");
-    let child = perturb(&task, &library, 10, &out).spawn().unwrap();
-    wait_for_lines(&out, 2);
+    let mut child = perturb(&task, &library, 10, &out).spawn().unwrap();
+    wait_for_lines(&out, 2, &mut child);
     replace(&library, &builds().probe_v2);
     let run = child.wait_with_output().unwrap();
     assert!(
@@ -338,7 +342,7 @@ fn a_killed_run_resumes_to_exactly_the_states_asked_for() {
     let task = rope_task_with(dir.path(), "");
     let out = dir.path().join("states");
     let mut child = perturb(&task, &probe_v1(), 6, &out).spawn().unwrap();
-    wait_for_lines(&out, 2);
+    wait_for_lines(&out, 2, &mut child);
     child.kill().unwrap();
     child.wait().unwrap();
     let before = index_lines(&out).len();

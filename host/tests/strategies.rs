@@ -127,18 +127,14 @@ fn a_run_writes_the_same_states_with_one_worker_or_two() {
 fn dynamics_deforms_far_more_than_the_rigid_grid_and_stays_plausible_unlike_heavy_noise() {
     let source = source("rope", false);
     let body = &source.task.body;
-    let initial: Vec<[f32; 3]> = body
-        .positions_in_original_order(&source.initial)
-        .iter()
-        .map(|p| p.to_array())
-        .collect();
+    let initial = &source.initial;
     let bounds = Bounds::default();
     let residual = |strategy: &str, params: &str| -> (f64, Vec<Made>) {
         let plugin = plugin(strategy);
         let made: Vec<Made> = (0..2).map(|i| make(&source, &plugin, i, params)).collect();
         let mean = made
             .iter()
-            .map(|m| split(&initial, &m.positions).residual_rms)
+            .map(|m| split(initial, &m.positions).residual_rms)
             .sum::<f64>()
             / made.len() as f64;
         (mean, made)

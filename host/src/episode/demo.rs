@@ -148,11 +148,7 @@ impl Demo {
             task: task.into(),
             fps: FRAME_RATE,
             source,
-            initial_state: body
-                .positions_in_original_order(state)
-                .into_iter()
-                .map(|p| p.to_array())
-                .collect(),
+            initial_state: body.arrays_in_original_order(state),
             commands,
         }
     }

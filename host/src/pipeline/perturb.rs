@@ -85,8 +85,10 @@ pub enum JobError {
 pub struct Source {
     /// The task.
     pub task: Task,
-    /// The source state: the demonstration's first frame.
-    pub initial: ParticleState,
+    /// The source state, the demonstration's first frame, in the object's own order.
+    pub initial: Vec<[f32; 3]>,
+    /// The object's rest positions, in its own order.
+    pub rest: Vec<[f32; 3]>,
     /// The scene at the demonstration's grasp, after the settling of pipeline.md.
     pub at_grasp: Scene,
     /// The command of the grasp frame.
@@ -145,7 +147,8 @@ impl Source {
         }
         Ok(Self {
             task: task.clone(),
-            initial,
+            initial: task.body.arrays_in_original_order(&initial),
+            rest: task.body.arrays_in_original_order(&task.body.rest_state()),
             at_grasp: scene,
             grasp_command: demo.commands[grasp],
             grasp_frame: grasp,
@@ -162,27 +165,17 @@ impl Source {
         simulator: &mut Simulator,
     ) -> Result<Made, JobError> {
         let body = &self.task.body;
-        let positions: Vec<[f32; 3]> = body
-            .positions_in_original_order(&self.initial)
-            .iter()
-            .map(|p| p.to_array())
-            .collect();
-        let rest: Vec<[f32; 3]> = body
-            .positions_in_original_order(&body.rest_state())
-            .iter()
-            .map(|p| p.to_array())
-            .collect();
         let tool = self.at_grasp.robot.tool_pose().translation.vector;
         let call = PerturbInput {
-            positions: &positions,
-            rest: &rest,
+            positions: &self.initial,
+            rest: &self.rest,
             params,
             seed,
             index,
             grasp: [tool.x as f32, tool.y as f32, tool.z as f32],
             table_height: self.at_grasp.world.ground_height(),
         };
-        let mut out = positions.clone();
+        let mut out = self.initial.clone();
         let answer = plugin.perturb(&call, &mut out)?;
         let (scene, frames, kind, dropped_steps) = match answer {
             PerturbAnswer::Edited => {
@@ -201,11 +194,7 @@ impl Source {
             &self.task.spec.fixtures,
         );
         Ok(Made {
-            positions: body
-                .positions_in_original_order(&scene.state)
-                .iter()
-                .map(|p| p.to_array())
-                .collect(),
+            positions: body.arrays_in_original_order(&scene.state),
             plausibility,
             answer: kind,
             dropped_steps,

@@ -132,11 +132,7 @@ pub fn run(
     }
     let mut index = StateIndex::open(&config.out)?;
     let body = &source.task.body;
-    let initial: Vec<f32> = body
-        .positions_in_original_order(&source.initial)
-        .iter()
-        .flat_map(|p| p.to_array())
-        .collect();
+    let initial: Vec<f32> = source.initial.iter().flatten().copied().collect();
     write_f32(
         &config.out.join(SOURCE_FILE),
         &[body.len() as u64, 3],

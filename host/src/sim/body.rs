@@ -533,6 +533,15 @@ impl Body {
         self.inv_mass[i] == 0.0
     }
 
+    /// Positions of `state` in the original particle order, as plain arrays
+    /// (the form files and plugins use).
+    pub fn arrays_in_original_order(&self, state: &ParticleState) -> Vec<[f32; 3]> {
+        self.positions_in_original_order(state)
+            .iter()
+            .map(|p| p.to_array())
+            .collect()
+    }
+
     /// Positions of `state` in the original particle order.
     pub fn positions_in_original_order(&self, state: &ParticleState) -> Vec<Vec3> {
         let mut out = vec![Vec3::ZERO; self.len()];
