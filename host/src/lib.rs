@@ -8,6 +8,8 @@ pub mod episode;
 pub mod io;
 pub mod pipeline;
 pub mod plugin;
+pub mod record;
+pub mod render;
 pub mod robot;
 pub mod sim;
 pub mod task;

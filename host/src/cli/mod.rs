@@ -3,7 +3,9 @@
 mod analyze;
 mod bench;
 mod demo;
+mod generate;
 mod perturb;
+mod render;
 mod replay;
 mod tasks;
 mod warp;
@@ -41,6 +43,12 @@ enum Command {
     Perturb(perturb::PerturbArgs),
     /// Compare perturbation runs: rigid part and residual against the source, PCA, plots.
     Analyze(analyze::AnalyzeArgs),
+    /// From the task's demonstration to training and test datasets: perturb, warp, replay, record.
+    Generate(generate::GenerateArgs),
+    /// Join the shards of one `generate` run into one dataset.
+    Merge(generate::MergeArgs),
+    /// Render both cameras' images of a demonstration's frame to PNG.
+    Render(render::RenderArgs),
     /// Warp a trajectory from a source state to a target state with a warp plugin.
     Warp(warp::WarpArgs),
 }
@@ -70,6 +78,19 @@ fn read_points(path: &Path) -> Result<Vec<[f32; 3]>, String> {
         .collect())
 }
 
+/// Reads an image size written `WIDTHxHEIGHT`.
+fn parse_size(text: &str) -> Result<(usize, usize), String> {
+    let parsed = text
+        .split_once(['x', 'X'])
+        .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)));
+    match parsed {
+        Some((w, h)) if w >= 16 && h >= 16 && w % 2 == 0 && h % 2 == 0 => Ok((w, h)),
+        _ => Err(format!(
+            "size `{text}` is not WIDTHxHEIGHT with even sides of at least 16 (for example 424x240)"
+        )),
+    }
+}
+
 /// All cores.
 fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -87,6 +108,9 @@ pub fn main() -> ExitCode {
         Command::Perturb(args) => perturb::run_command(&assets, &args),
         Command::Analyze(args) => analyze::run(&args),
         Command::Warp(args) => warp::run(&assets, &args),
+        Command::Render(args) => render::run(&assets, &args),
+        Command::Generate(args) => generate::run(&assets, &args),
+        Command::Merge(args) => generate::merge(&assets, &args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -132,32 +132,10 @@ pub fn run(assets: &Path, args: &WarpArgs) -> Result<(), String> {
     }
 }
 
-/// One line of a synthesis folder's `index.jsonl`.
-#[derive(serde::Serialize)]
-struct TrajectoryEntry<'a> {
-    state: u64,
-    file: String,
-    method: &'a str,
-    preset: Option<&'a str>,
-    phases: crate::pipeline::synthesis::Phases,
-    plugin: crate::pipeline::state_index::PluginId,
-    source_state: String,
-    target_state: String,
-    demo: String,
-}
-
-/// `path` made absolute (as given when that fails), for the index.
-fn absolute(path: &Path) -> String {
-    std::path::absolute(path)
-        .unwrap_or_else(|_| path.to_path_buf())
-        .display()
-        .to_string()
-}
-
 /// Synthesises a trajectory for every written state of `states`.
 fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> Result<(), String> {
-    use crate::pipeline::state_index::{PluginId, SOURCE_FILE, read_written};
-    use crate::pipeline::synthesis::{Method, synthesise};
+    use crate::pipeline::synthesis::Method;
+    use crate::pipeline::warp_run::{WarpJob, warp_states};
     let task = crate::task::spec::Task::from_file(&super::task_path(assets, task))
         .map_err(|e| e.to_string())?;
     let demo_file = args
@@ -165,62 +143,20 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
         .clone()
         .unwrap_or_else(|| super::demo_path(assets, &task.spec.name));
     let demo = crate::episode::demo::Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
-    let source = read_points(&states.join(SOURCE_FILE))?;
-    let entries = read_written(states).map_err(|e| {
-        format!(
-            "cannot read {}: {e} (is it a `deformgen perturb` folder?)",
-            states.join("index.jsonl").display()
-        )
-    })?;
     let plugin = load_warp_plugin(&args.method, args.plugins.as_deref())?;
     let method = Method {
         name: plugin.name().to_string(),
         preset: args.preset.clone(),
     };
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
-    let mut lines = Vec::new();
-    for (index, entry) in &entries {
-        let file = states.join(entry.file.as_deref().unwrap_or_default());
-        let target = read_points(&file)?;
-        let made = synthesise(
-            &plugin,
-            &method,
-            &task.spec.warping,
-            &source,
-            &target,
-            &demo.commands,
-        )
-        .map_err(|e| format!("state {index}: {e}"))?;
-        let name = format!("traj_{index:06}.npy");
-        let flat: Vec<f32> = made.commands.iter().flatten().copied().collect();
-        write_f32(
-            &args.out.join(&name),
-            &[made.commands.len() as u64, 8],
-            &flat,
-        )
-        .map_err(|e| e.to_string())?;
-        let line = TrajectoryEntry {
-            state: *index,
-            file: name,
-            method: &args.method,
-            preset: args.preset.as_deref(),
-            phases: made.phases,
-            plugin: PluginId {
-                name: plugin.name().into(),
-                version: plugin.version().into(),
-            },
-            source_state: absolute(&states.join(SOURCE_FILE)),
-            target_state: absolute(&file),
-            demo: absolute(&demo_file),
-        };
-        lines.push(serde_json::to_string(&line).map_err(|e| e.to_string())?);
-    }
-    crate::io::atomic::write_atomically(&args.out.join("index.jsonl"), |w| {
-        use std::io::Write as _;
-        lines.iter().try_for_each(|l| writeln!(w, "{l}"))
-    })
-    .map_err(|e| e.to_string())?;
+    let job = WarpJob {
+        plugin: &plugin,
+        method: &method,
+        label: &args.method,
+        warping: &task.spec.warping,
+        demo: &demo.commands,
+        demo_file: &demo_file,
+    };
+    let lines = warp_states(&job, states, &args.out, || {}).map_err(|e| e.to_string())?;
     println!(
         "synthesised {} trajectories with {} {} into {}",
         lines.len(),

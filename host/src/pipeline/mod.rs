@@ -3,7 +3,12 @@
 //! (the record of a run) and `synthesis` (a demonstration transferred to a
 //! new state by a warp plugin, in phases).
 
+pub mod assemble;
+pub mod generate;
 pub mod perturb;
 pub mod perturb_run;
+pub mod progress;
+pub mod record_episode;
 pub mod state_index;
 pub mod synthesis;
+pub mod warp_run;

@@ -153,7 +153,7 @@ pub fn run(
         skipped: owned.len() - todo.len(),
         ..RunSummary::default()
     };
-    let bar = progress_bar(config, todo.len() as u64);
+    let bar = super::progress::stage_bar(&config.strategy, "states", todo.len() as u64, config.progress);
     let queue = Mutex::new(todo.into_iter());
     let bounds = Bounds::default();
     let sim_config = SimulatorConfig {
@@ -275,22 +275,6 @@ pub fn run(
     })?;
     bar.finish_and_clear();
     Ok(summary)
-}
-
-fn progress_bar(config: &RunConfig, jobs: u64) -> indicatif::ProgressBar {
-    if !config.progress {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(jobs);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{prefix} [{bar:30}] {pos}/{len} states, {elapsed} elapsed, ETA {eta}",
-        )
-        .expect("the template is valid")
-        .progress_chars("=> "),
-    );
-    bar.set_prefix(config.strategy.clone());
-    bar
 }
 
 #[cfg(test)]

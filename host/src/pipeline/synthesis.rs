@@ -35,7 +35,7 @@ pub enum SynthesisError {
 }
 
 /// Where each phase starts, in frames: approach, grasp, rotate back, manipulation, end.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct Phases {
     /// First frame of the approach (0).
     pub approach: usize,

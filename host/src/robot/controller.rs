@@ -133,6 +133,11 @@ impl Robot {
         Self::new(Arm::xarm7(TOOL_OFFSET), &start_pose(), &START_SEED)
     }
 
+    /// The frame of every joint and, last, the tool frame, at the executed joints.
+    pub fn link_frames(&self) -> [Isometry3<f64>; JOINTS + 1] {
+        self.arm.frames(&self.joints)
+    }
+
     /// Executed joint angles.
     pub fn joints(&self) -> &[f64; JOINTS] {
         &self.joints

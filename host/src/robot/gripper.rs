@@ -119,6 +119,11 @@ impl Gripper {
         self.gap
     }
 
+    /// The gripper's settings.
+    pub fn spec(&self) -> &GripperSpec {
+        &self.spec
+    }
+
     /// The two finger colliders.
     pub fn fingers(&self) -> [ColliderId; 2] {
         self.fingers

@@ -107,6 +107,18 @@ impl FixtureSpec {
         }
     }
 
+    /// The fixture's boxes in the world: each pose and its half extents.
+    pub fn boxes(&self) -> Vec<(Pose, Vec3)> {
+        let placed = self.pose();
+        self.parts()
+            .into_iter()
+            .filter_map(|(pose, shape)| {
+                let half = shape.as_cuboid()?.half_extents;
+                Some((placed * pose, half))
+            })
+            .collect()
+    }
+
     /// Where the fixture stands.
     pub fn pose(&self) -> Pose {
         Pose::from_parts(

@@ -90,6 +90,25 @@ pub struct Camera {
     pub mount: Mount,
 }
 
+/// How the object looks in the rendered images.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Look {
+    /// Base colour of the object (linear RGB in [0, 1]).
+    pub colour: [f32; 3],
+    /// Edge of the checker texture laid on the rest shape (metres; 0: plain colour).
+    pub checker: f32,
+}
+
+impl Default for Look {
+    fn default() -> Self {
+        Self {
+            colour: [0.85, 0.45, 0.15],
+            checker: 0.03,
+        }
+    }
+}
+
 /// The two cameras of the paper's policies.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -232,6 +251,9 @@ pub struct TaskSpec {
     pub gripper: GripperSpec,
     /// The cameras.
     pub cameras: Cameras,
+    /// How the renderer draws the object.
+    #[serde(default)]
+    pub look: Look,
     /// State perturbation.
     pub augmentation: Augmentation,
     /// Each perturbation strategy's own parameters, by plugin name, passed to it as JSON.

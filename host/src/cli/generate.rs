@@ -1,0 +1,229 @@
+//! `deformgen generate`: from the task's one demonstration to a training
+//! and a test dataset (perturb, warp, replay with both cameras, split), and
+//! `deformgen merge`: the shards of one run joined into one dataset.
+
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+use super::perturb::{load_plugin, load_source};
+use super::warp::load_warp_plugin;
+use super::{default_threads, demo_path, parse_size, task_path};
+use crate::episode::demo::Demo;
+use crate::pipeline::assemble::{Assembled, Format, assemble};
+use crate::pipeline::generate::{
+    CONFIG_FILE, GenerateConfig, GenerateMethod, Inputs, assemble_config, generate,
+};
+use crate::pipeline::perturb_run::Shard;
+use crate::sim::integrator::IntegratorKind;
+use crate::sim::simulator::SimulatorConfig;
+use crate::task::spec::Task;
+
+/// Options of `generate`.
+#[derive(Debug, Args)]
+pub struct GenerateArgs {
+    /// Task name (a file in `<assets>/tasks/`) or a task file's path.
+    #[arg(long)]
+    task: String,
+    /// The method: dg (DeformGen), dg-star, smg-star, or src (the source demonstration alone).
+    #[arg(long, value_enum, default_value = "dg")]
+    method: GenerateMethod,
+    /// States to perturb (before sharding).
+    #[arg(long, default_value_t = 8)]
+    states: u64,
+    /// Successful episodes for the training split.
+    #[arg(long, default_value_t = 5)]
+    train: usize,
+    /// Successful episodes for the test split, after the training ones.
+    #[arg(long, default_value_t = 2)]
+    test: usize,
+    /// Run folder (default: `runs/<task>-<method>`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Seed of state 0 (default: the task's `augmentation.seed_base`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Parallel jobs (default: all cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Only states equal to i modulo n; join the shards with `deformgen merge`.
+    #[arg(long, default_value = "0/1")]
+    shard: Shard,
+    /// Dataset formats, comma-separated: lerobot-v3, lerobot-v21, mcap.
+    #[arg(long, default_value = "lerobot-v3")]
+    format: String,
+    /// Image size WIDTHxHEIGHT (default: the cameras', 848x480).
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(usize, usize)>,
+    /// Warp preset of the method's plugin (default: the plugin's own).
+    #[arg(long)]
+    preset: Option<String>,
+    /// Source demonstration (default: `<assets>/demos/<task>.json`).
+    #[arg(long)]
+    demo: Option<PathBuf>,
+    /// Integrator (default: the task's).
+    #[arg(long)]
+    integrator: Option<IntegratorKind>,
+    /// Folder of plugin libraries (default: the one holding this executable).
+    #[arg(long, env = "DEFORMGEN_PLUGINS")]
+    plugins: Option<PathBuf>,
+    /// Hide the progress bars.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Options of `merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Folder the joined datasets and stats.json are written to.
+    #[arg(long)]
+    out: PathBuf,
+    /// The shards' run folders (all of one run, each with a different --shard).
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
+}
+
+fn print_assembled(out: &Path, assembled: &Assembled) {
+    println!(
+        "{} of {} episodes succeeded: {} to {}, {} to {}, {} hard samples in {}; figures in {}",
+        assembled.successes,
+        assembled.episodes,
+        assembled.train.len(),
+        out.join("train").display(),
+        assembled.test.len(),
+        out.join("test").display(),
+        assembled.hard.len(),
+        out.join("hard").display(),
+        out.join("stats.json").display(),
+    );
+}
+
+/// Runs `generate`.
+pub fn run(assets: &Path, args: &GenerateArgs) -> Result<(), String> {
+    let task = Task::from_file(&task_path(assets, &args.task)).map_err(|e| e.to_string())?;
+    let demo_file = args
+        .demo
+        .clone()
+        .unwrap_or_else(|| demo_path(assets, &task.spec.name));
+    let demo = Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
+    let method_name = clap::ValueEnum::to_possible_value(&args.method)
+        .map_or_else(String::new, |v| v.get_name().to_string());
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("runs/{}-{method_name}", task.spec.name)));
+    let perturb = match args.method.strategy() {
+        Some(strategy) => Some(load_plugin(strategy, args.plugins.as_deref())?),
+        None => None,
+    };
+    let warp = match args.method.warp() {
+        Some(method) => Some(load_warp_plugin(method, args.plugins.as_deref())?),
+        None => None,
+    };
+    let source = match &perturb {
+        Some(plugin) => {
+            let (current, _) = plugin.for_next_job();
+            Some(load_source(
+                assets,
+                &args.task,
+                args.demo.as_deref(),
+                args.integrator,
+                current.name(),
+                toml::Table::new(),
+            )?)
+        }
+        None => None,
+    };
+    let simulator = source.as_ref().map_or_else(
+        || SimulatorConfig::new(args.integrator.unwrap_or(task.spec.integrator), 1),
+        |(_, s)| *s,
+    );
+    let inputs = Inputs {
+        task: &task,
+        demo: &demo,
+        demo_file: &demo_file,
+        perturb: source.as_ref().map(|(s, _)| s).zip(perturb.as_ref()),
+        warp: warp.as_ref(),
+        simulator,
+    };
+    let config = GenerateConfig {
+        task: task.spec.name.clone(),
+        method: args.method,
+        preset: args.preset.clone(),
+        states: if args.method == GenerateMethod::Src { 1 } else { args.states },
+        train: args.train,
+        test: args.test,
+        seed: args.seed,
+        shard: (args.shard.index, args.shard.count),
+        formats: Format::parse_list(&args.format)?,
+        size: args.size,
+    };
+    let workers = args.workers.unwrap_or_else(default_threads);
+    println!(
+        "generating {} with {method_name}: {} states (shard {}/{}), {} workers, into {}",
+        task.spec.name,
+        config.states,
+        args.shard.index,
+        args.shard.count,
+        workers,
+        out.display()
+    );
+    match generate(&inputs, &config, &out, workers, !args.quiet).map_err(|e| e.to_string())? {
+        Some(assembled) => print_assembled(&out, &assembled),
+        None => println!(
+            "shard {}/{} done in {}; join the shards with `deformgen merge --out DIR SHARD...`",
+            args.shard.index,
+            args.shard.count,
+            out.display()
+        ),
+    }
+    Ok(())
+}
+
+/// Runs `merge`.
+pub fn merge(assets: &Path, args: &MergeArgs) -> Result<(), String> {
+    let mut configs = Vec::new();
+    for shard in &args.shards {
+        let path = shard.join(CONFIG_FILE);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| format!("cannot read {}: {e} (is it a `deformgen generate` folder?)", path.display()))?;
+        let config: GenerateConfig = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        configs.push(config);
+    }
+    let first = configs[0].clone();
+    let count = first.shard.1;
+    let mut seen = vec![false; count as usize];
+    for (config, shard) in configs.iter().zip(&args.shards) {
+        let same = GenerateConfig {
+            shard: first.shard,
+            ..config.clone()
+        };
+        if same != first {
+            return Err(format!(
+                "{} was made with other settings than {}; only shards of one run can be merged",
+                shard.display(),
+                args.shards[0].display()
+            ));
+        }
+        if config.shard.1 != count || std::mem::replace(&mut seen[config.shard.0 as usize], true) {
+            return Err(format!(
+                "{} is shard {}/{}, given twice or from another split of the run",
+                shard.display(),
+                config.shard.0,
+                config.shard.1
+            ));
+        }
+    }
+    if let Some(missing) = seen.iter().position(|s| !s) {
+        return Err(format!("shard {missing}/{count} is missing; give every shard's folder"));
+    }
+    let task = Task::from_file(&task_path(assets, &first.task)).map_err(|e| e.to_string())?;
+    let merged = GenerateConfig {
+        shard: (0, 1),
+        ..first
+    };
+    let assembled = assemble(&args.shards, &args.out, &assemble_config(&task, &merged))
+        .map_err(|e| e.to_string())?;
+    print_assembled(&args.out, &assembled);
+    Ok(())
+}

@@ -1,0 +1,116 @@
+//! `deformgen render`: both cameras' images of one frame of a demonstration
+//! in its task's scene, as `front.png` and `wrist.png`.
+
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+use super::{demo_path, parse_size, task_path};
+use crate::episode::demo::Demo;
+use crate::episode::scene::Scene;
+use crate::render::raster::Image;
+use crate::render::{RenderOptions, Renderer};
+use crate::pipeline::record_episode::settle;
+use crate::sim::particle_file::{read_particles, read_trajectory};
+use crate::sim::simulator::{Simulator, SimulatorConfig};
+use crate::task::spec::Task;
+
+/// Options of `render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Task name (a file in `<assets>/tasks/`) or a task file's path.
+    #[arg(long)]
+    task: String,
+    /// Demonstration file (default: `<assets>/demos/<task>.json`).
+    #[arg(long)]
+    demo: Option<PathBuf>,
+    /// Start from this state file (N x 3, the object's order) instead of the demonstration's first frame.
+    #[arg(long)]
+    state: Option<PathBuf>,
+    /// Execute this trajectory (T x 8 `.npy`) instead of the demonstration's commands.
+    #[arg(long)]
+    trajectory: Option<PathBuf>,
+    /// Frames to settle under the first command before frame 0 (`generate` settles 30).
+    #[arg(long, default_value_t = 0)]
+    settle: usize,
+    /// Frame to show (0: before the first command).
+    #[arg(long, default_value_t = 0)]
+    frame: usize,
+    /// Image size WIDTHxHEIGHT (default: the cameras').
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(usize, usize)>,
+    /// Folder the two PNG files are written to.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Writes `image` as a PNG file at `path`, atomically.
+pub(crate) fn write_png(path: &Path, image: &Image) -> Result<(), String> {
+    let buffer = image::RgbImage::from_raw(image.width as u32, image.height as u32, image.rgb.clone())
+        .ok_or("the image buffer does not match its size")?;
+    crate::io::atomic::write_atomically(path, |w| {
+        buffer
+            .write_to(w, image::ImageOutputFormat::Png)
+            .map_err(std::io::Error::other)
+    })
+    .map_err(|e| e.to_string())
+}
+
+/// Runs `render`.
+pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
+    let task = Task::from_file(&task_path(assets, &args.task)).map_err(|e| e.to_string())?;
+    let demo_file = args
+        .demo
+        .clone()
+        .unwrap_or_else(|| demo_path(assets, &task.spec.name));
+    let demo = Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
+    let commands = match &args.trajectory {
+        Some(path) => read_trajectory(path).map_err(|e| e.to_string())?,
+        None => demo.commands.clone(),
+    };
+    if args.frame > commands.len() {
+        return Err(format!(
+            "--frame {} is past the trajectory's {} frames",
+            args.frame,
+            commands.len()
+        ));
+    }
+    let state = match &args.state {
+        Some(path) => task
+            .body
+            .state_from_original_order(&read_particles(path).map_err(|e| e.to_string())?)
+            .map_err(|e| format!("{}: {e}", path.display()))?,
+        None => demo
+            .initial_state_for(&demo_file, &task.spec.name, &task.body)
+            .map_err(|e| e.to_string())?,
+    };
+    let mut scene = Scene::new(&task, state).map_err(|e| e.to_string())?;
+    let mut simulator = Simulator::new(SimulatorConfig::new(task.spec.integrator, 1))
+        .map_err(|e| e.to_string())?;
+    settle(&mut scene, &mut simulator, &commands[0], args.settle)
+        .map_err(|(frame, e)| format!("settling frame {frame}: {e}"))?;
+    for (frame, command) in commands[..args.frame].iter().enumerate() {
+        scene
+            .step(&mut simulator, command)
+            .map_err(|e| format!("command of frame {frame}: {e}"))?;
+    }
+    let renderer = Renderer::new(
+        &task,
+        RenderOptions {
+            size: args.size,
+            depth: false,
+        },
+    );
+    let images = renderer.render(&scene);
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    for (name, image) in [("front.png", &images.front), ("wrist.png", &images.wrist)] {
+        write_png(&args.out.join(name), image)?;
+    }
+    println!(
+        "rendered frame {} at {}x{} into {}",
+        args.frame,
+        images.front.width,
+        images.front.height,
+        args.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,347 @@
+//! The generate pipeline in one run folder: perturb (the method's
+//! strategy) into `states/`, warp (the method's warp) into `trajectories/`,
+//! replay every trajectory with both cameras into `episodes/`, then, for an
+//! unsharded run, assemble the datasets. Each stage skips what an earlier,
+//! killed run finished; the settings are kept in `generate.json` and a
+//! rerun with other settings is refused.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+use thiserror::Error;
+
+use super::assemble::{
+    AssembleConfig, AssembleError, Assembled, Format, STAGES_FILE, STATES_DIR, TRAJECTORIES_DIR,
+    assemble, read_stage_times,
+};
+use super::perturb::Source;
+use super::perturb_run::{RunConfig, RunError, Shard, run as perturb_run};
+use super::progress::stage_bar;
+use super::record_episode::{EpisodeJob, RecordError, RecordSettings, record_episode};
+use super::synthesis::Method;
+use super::warp_run::{WarpJob, WarpRunError, trajectory_file, warp_states};
+use crate::episode::demo::Demo;
+use crate::io::atomic::{WriteError, write_json};
+use crate::plugin::hot_swap::HotPlugin;
+use crate::plugin::library::Plugin;
+use crate::record::staged::{read_staged, remove_partial};
+use crate::render::{RenderOptions, Renderer};
+use crate::sim::body::ParticleState;
+use crate::sim::particle_file::{read_particles, read_trajectory};
+use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
+use crate::task::spec::Task;
+
+/// A method of the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum GenerateMethod {
+    /// DeformGen: dynamics states, deformation-field warping.
+    Dg,
+    /// DG*: dynamics states, local rigid transfer.
+    DgStar,
+    /// SoftMimicGen*: rigid grid states, deformation-field warping.
+    SmgStar,
+    /// The source demonstration alone.
+    Src,
+}
+
+impl GenerateMethod {
+    /// The perturbation plugin, none for `src`.
+    pub fn strategy(self) -> Option<&'static str> {
+        match self {
+            Self::Dg | Self::DgStar => Some("dynamics"),
+            Self::SmgStar => Some("rigid-grid"),
+            Self::Src => None,
+        }
+    }
+
+    /// The warp plugin, none for `src`.
+    pub fn warp(self) -> Option<&'static str> {
+        match self {
+            Self::Dg | Self::SmgStar => Some("field"),
+            Self::DgStar => Some("local-rigid"),
+            Self::Src => None,
+        }
+    }
+}
+
+/// The settings of a run, kept in `generate.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenerateConfig {
+    /// The task's name.
+    pub task: String,
+    /// The method.
+    pub method: GenerateMethod,
+    /// The warp preset (the plugin's default when `None`).
+    pub preset: Option<String>,
+    /// States `0..states` before sharding.
+    pub states: u64,
+    /// Successes for the training split.
+    pub train: usize,
+    /// Successes for the test split.
+    pub test: usize,
+    /// Seed of state 0 (the task's when `None`).
+    pub seed: Option<u64>,
+    /// This run's share, `(index, count)`.
+    pub shard: (u64, u64),
+    /// Dataset formats.
+    pub formats: Vec<Format>,
+    /// Image size (the cameras' when `None`).
+    pub size: Option<(usize, usize)>,
+}
+
+/// The settings file of a run folder.
+pub const CONFIG_FILE: &str = "generate.json";
+
+/// Why a run stopped.
+#[derive(Debug, Error)]
+pub enum GenerateError {
+    /// The folder holds a run with other settings.
+    #[error("{path} holds a run with other settings ({existing}); use another --out, or the same settings to resume")]
+    OtherRun {
+        /// The settings file.
+        path: PathBuf,
+        /// Its settings.
+        existing: String,
+    },
+    /// The perturbation stage failed.
+    #[error(transparent)]
+    Perturb(#[from] RunError),
+    /// The synthesis stage failed.
+    #[error(transparent)]
+    Warp(#[from] WarpRunError),
+    /// An episode could not be recorded.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// The datasets could not be assembled.
+    #[error(transparent)]
+    Assemble(#[from] AssembleError),
+    /// A file could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// A state or trajectory of this run could not be read.
+    #[error("{0}")]
+    Read(String),
+    /// The simulator configuration is invalid.
+    #[error(transparent)]
+    Simulator(#[from] SimulatorError),
+    /// A method other than `src` without its plugins.
+    #[error("method {0:?} needs its perturbation and warp plugins")]
+    NoPlugins(GenerateMethod),
+}
+
+/// What the run is made from.
+pub struct Inputs<'a> {
+    /// The task.
+    pub task: &'a Task,
+    /// The source demonstration.
+    pub demo: &'a Demo,
+    /// Its file.
+    pub demo_file: &'a Path,
+    /// The prepared source, with the perturbation plugin (not for `src`).
+    pub perturb: Option<(&'a Source, &'a HotPlugin)>,
+    /// The warp plugin (not for `src`).
+    pub warp: Option<&'a Plugin>,
+    /// The simulator (its thread count is ignored: one per worker).
+    pub simulator: SimulatorConfig,
+}
+
+/// Checks `out`'s settings file against `config`, or writes it.
+fn claim(out: &Path, config: &GenerateConfig) -> Result<(), GenerateError> {
+    let path = out.join(CONFIG_FILE);
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        let existing: Option<GenerateConfig> = serde_json::from_str(&text).ok();
+        if existing.as_ref() != Some(config) {
+            return Err(GenerateError::OtherRun {
+                path,
+                existing: text.split_whitespace().collect::<Vec<_>>().join(" "),
+            });
+        }
+        return Ok(());
+    }
+    std::fs::create_dir_all(out).map_err(|source| WriteError::Io {
+        path: out.into(),
+        source,
+    })?;
+    Ok(write_json(&path, config)?)
+}
+
+fn add_stage_times(out: &Path, add: super::assemble::StageWallTimes) -> Result<(), GenerateError> {
+    let mut times = read_stage_times(out);
+    times += add;
+    Ok(write_json(&out.join(STAGES_FILE), &times)?)
+}
+
+/// The episodes still to record: (state, initial state, commands).
+type Todo = Vec<(u64, ParticleState, Vec<[f32; 8]>)>;
+
+fn episodes_to_record(
+    inputs: &Inputs,
+    config: &GenerateConfig,
+    out: &Path,
+) -> Result<Todo, GenerateError> {
+    let staged = read_staged(out).map_err(|e| GenerateError::Read(e.to_string()))?;
+    let body = &inputs.task.body;
+    if config.method == GenerateMethod::Src {
+        if staged.contains_key(&0) {
+            return Ok(Vec::new());
+        }
+        let state = inputs
+            .demo
+            .initial_state_for(inputs.demo_file, &inputs.task.spec.name, body)
+            .map_err(|e| GenerateError::Read(e.to_string()))?;
+        return Ok(vec![(0, state, inputs.demo.commands.clone())]);
+    }
+    let index = super::state_index::read_written(&out.join(STATES_DIR))
+        .map_err(|e| GenerateError::Read(format!("{}: {e}", out.join(STATES_DIR).display())))?;
+    let mut todo = Vec::new();
+    for (&state, entry) in &index {
+        if staged.contains_key(&state) {
+            continue;
+        }
+        let file = out.join(STATES_DIR).join(entry.file.as_deref().unwrap_or_default());
+        let positions = read_particles(&file).map_err(|e| GenerateError::Read(e.to_string()))?;
+        let initial = body
+            .state_from_original_order(&positions)
+            .map_err(|e| GenerateError::Read(format!("{}: {e}", file.display())))?;
+        let trajectory = out.join(TRAJECTORIES_DIR).join(trajectory_file(state));
+        let commands = read_trajectory(&trajectory).map_err(|e| GenerateError::Read(e.to_string()))?;
+        todo.push((state, initial, commands));
+    }
+    Ok(todo)
+}
+
+/// Runs the pipeline into `out` with `workers` parallel jobs; the datasets
+/// are assembled when the run is not sharded (else by `merge`).
+pub fn generate(
+    inputs: &Inputs,
+    config: &GenerateConfig,
+    out: &Path,
+    workers: usize,
+    progress: bool,
+) -> Result<Option<Assembled>, GenerateError> {
+    claim(out, config)?;
+    let shard = Shard {
+        index: config.shard.0,
+        count: config.shard.1,
+    };
+    let mut times = super::assemble::StageWallTimes::default();
+    if config.method != GenerateMethod::Src {
+        let ((source, perturb), warp) = inputs
+            .perturb
+            .zip(inputs.warp)
+            .ok_or(GenerateError::NoPlugins(config.method))?;
+        let started = Instant::now();
+        let run = RunConfig {
+            strategy: config.method.strategy().unwrap_or_default().into(),
+            count: config.states,
+            out: out.join(STATES_DIR),
+            seed_base: config.seed,
+            shard,
+            workers,
+            simulator: inputs.simulator,
+            progress,
+        };
+        perturb_run(source, perturb, &run)?;
+        times.perturb_s = started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        let method = Method {
+            name: warp.name().into(),
+            preset: config.preset.clone(),
+        };
+        let job = WarpJob {
+            plugin: warp,
+            method: &method,
+            label: config.method.warp().unwrap_or_default(),
+            warping: &inputs.task.spec.warping,
+            demo: &inputs.demo.commands,
+            demo_file: inputs.demo_file,
+        };
+        let written = super::state_index::read_written(&out.join(STATES_DIR)).map_or(0, |d| d.len());
+        let bar = stage_bar("warp", "trajectories", written as u64, progress);
+        warp_states(&job, &out.join(STATES_DIR), &out.join(TRAJECTORIES_DIR), || bar.inc(1))?;
+        bar.finish_and_clear();
+        times.warp_s = started.elapsed().as_secs_f64();
+    }
+    let started = Instant::now();
+    remove_partial(out).map_err(|e| GenerateError::Read(e.to_string()))?;
+    let todo = episodes_to_record(inputs, config, out)?;
+    let renderer = Renderer::new(
+        inputs.task,
+        RenderOptions {
+            size: config.size,
+            depth: false,
+        },
+    );
+    let settings = RecordSettings {
+        mcap: config.formats.contains(&Format::Mcap),
+    };
+    let bar = stage_bar("replay", "episodes", todo.len() as u64, progress);
+    let queue = Mutex::new(todo.into_iter());
+    let one_thread = SimulatorConfig {
+        threads: 1,
+        ..inputs.simulator
+    };
+    let failure: Mutex<Option<RecordError>> = Mutex::new(None);
+    std::thread::scope(|scope| -> Result<(), GenerateError> {
+        for _ in 0..workers.max(1) {
+            let mut simulator = Simulator::new(one_thread)?;
+            let (queue, failure, bar, renderer) = (&queue, &failure, &bar, &renderer);
+            scope.spawn(move || {
+                loop {
+                    let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);
+                    let Some((index, state, commands)) = next else { break };
+                    let job = EpisodeJob {
+                        index,
+                        state,
+                        commands: &commands,
+                    };
+                    match record_episode(inputs.task, renderer, &mut simulator, job, settings, out) {
+                        Ok(_) => bar.inc(1),
+                        Err(e) => {
+                            if let Ok(mut slot) = failure.lock() {
+                                slot.get_or_insert(e);
+                            }
+                            if let Ok(mut q) = queue.lock() {
+                                q.by_ref().for_each(drop);
+                            }
+                            break;
+                        }
+                    }
+                }
+            });
+        }
+        Ok(())
+    })?;
+    bar.finish_and_clear();
+    times.episodes_s = started.elapsed().as_secs_f64();
+    add_stage_times(out, times)?;
+    if let Some(e) = failure.into_inner().ok().flatten() {
+        return Err(e.into());
+    }
+    if shard != Shard::ALL {
+        return Ok(None);
+    }
+    let assembled = assemble(&[out.to_path_buf()], out, &assemble_config(inputs.task, config))?;
+    Ok(Some(assembled))
+}
+
+/// The assembly settings of a run (also used by `merge`).
+pub fn assemble_config<'a>(task: &'a Task, config: &'a GenerateConfig) -> AssembleConfig<'a> {
+    AssembleConfig {
+        task: &task.spec.description,
+        train: config.train,
+        test: config.test,
+        formats: &config.formats,
+        run: serde_json::json!({
+            "task": config.task,
+            "method": config.method,
+            "preset": config.preset,
+            "states_asked": config.states,
+            "seed": config.seed,
+            "shards": config.shard.1,
+            "size": config.size,
+        }),
+    }
+}

@@ -1,0 +1,146 @@
+//! Synthesis over a perturbation folder: a trajectory for every written
+//! state, `traj_NNNNNN.npy` (T x 8) with its line in `index.jsonl` (the
+//! phases, the plugin, and the files used).
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+use super::state_index::{PluginId, SOURCE_FILE, read_written};
+use super::synthesis::{Method, Phases, SynthesisError, synthesise};
+use crate::io::atomic::{WriteError, write_atomically};
+use crate::io::npy::write_f32;
+use crate::plugin::library::Plugin;
+use crate::sim::particle_file::{ParticleFileError, read_particles};
+use crate::task::spec::Warping;
+
+/// Why the synthesis of a folder stopped.
+#[derive(Debug, Error)]
+pub enum WarpRunError {
+    /// The folder has no readable index.
+    #[error("cannot read {path}: {source} (is it a `deformgen perturb` folder?)")]
+    Index {
+        /// The index file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A state file could not be read.
+    #[error(transparent)]
+    State(#[from] ParticleFileError),
+    /// A trajectory could not be synthesised.
+    #[error("state {state}: {source}")]
+    Synthesis {
+        /// The state.
+        state: u64,
+        /// Why.
+        source: SynthesisError,
+    },
+    /// A file could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+}
+
+/// One line of a synthesis folder's `index.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryEntry {
+    /// The state.
+    pub state: u64,
+    /// The trajectory file, in the folder.
+    pub file: String,
+    /// The method as asked for.
+    pub method: String,
+    /// The method's preset.
+    pub preset: Option<String>,
+    /// Where each phase begins.
+    pub phases: Phases,
+    /// The plugin that warped.
+    pub plugin: PluginId,
+    /// The source state file.
+    pub source_state: String,
+    /// The target state file.
+    pub target_state: String,
+    /// The demonstration file.
+    pub demo: String,
+}
+
+/// The demonstration and how to warp it.
+pub struct WarpJob<'a> {
+    /// The warp plugin.
+    pub plugin: &'a Plugin,
+    /// The method (plugin name and preset).
+    pub method: &'a Method,
+    /// The method as asked for (recorded).
+    pub label: &'a str,
+    /// The task's synthesis settings.
+    pub warping: &'a Warping,
+    /// The demonstration's commands.
+    pub demo: &'a [[f32; 8]],
+    /// The demonstration's file (recorded).
+    pub demo_file: &'a Path,
+}
+
+/// The trajectory file of state `i`.
+pub fn trajectory_file(state: u64) -> String {
+    format!("traj_{state:06}.npy")
+}
+
+/// `path` made absolute (as given when that fails), for the index.
+fn absolute(path: &Path) -> String {
+    std::path::absolute(path)
+        .unwrap_or_else(|_| path.to_path_buf())
+        .display()
+        .to_string()
+}
+
+/// Synthesises a trajectory for every written state of `states` into `out`;
+/// `on_each` is called after each. Returns the index's entries.
+pub fn warp_states(
+    job: &WarpJob,
+    states: &Path,
+    out: &Path,
+    mut on_each: impl FnMut(),
+) -> Result<Vec<TrajectoryEntry>, WarpRunError> {
+    let source_file = states.join(SOURCE_FILE);
+    let source: Vec<[f32; 3]> = read_particles(&source_file)?.iter().map(|p| p.to_array()).collect();
+    let entries = read_written(states).map_err(|source| WarpRunError::Index {
+        path: states.join("index.jsonl"),
+        source,
+    })?;
+    std::fs::create_dir_all(out).map_err(|source| WriteError::Io {
+        path: out.into(),
+        source,
+    })?;
+    let mut lines = Vec::new();
+    for (&state, entry) in &entries {
+        let target_file = states.join(entry.file.as_deref().unwrap_or_default());
+        let target: Vec<[f32; 3]> = read_particles(&target_file)?.iter().map(|p| p.to_array()).collect();
+        let made = synthesise(job.plugin, job.method, job.warping, &source, &target, job.demo)
+            .map_err(|source| WarpRunError::Synthesis { state, source })?;
+        let file = trajectory_file(state);
+        let flat: Vec<f32> = made.commands.iter().flatten().copied().collect();
+        write_f32(&out.join(&file), &[made.commands.len() as u64, 8], &flat)?;
+        lines.push(TrajectoryEntry {
+            state,
+            file,
+            method: job.label.into(),
+            preset: job.method.preset.clone(),
+            phases: made.phases,
+            plugin: PluginId {
+                name: job.plugin.name().into(),
+                version: job.plugin.version().into(),
+            },
+            source_state: absolute(&source_file),
+            target_state: absolute(&target_file),
+            demo: absolute(job.demo_file),
+        });
+        on_each();
+    }
+    write_atomically(&out.join("index.jsonl"), |w| {
+        use std::io::Write as _;
+        lines.iter().try_for_each(|l| {
+            writeln!(w, "{}", serde_json::to_string(l).map_err(std::io::Error::other)?)
+        })
+    })?;
+    Ok(lines)
+}

@@ -1,0 +1,278 @@
+//! What LeRobot's v3.0 and v2.1 datasets share: the features, the frame
+//! table (state, action, timestamp, indices) with its statistics, and the
+//! episodes a dataset is made from.
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+use super::staged::{EpisodeMeta, StageError};
+use super::stats::FeatureStats;
+use super::table::Table;
+use super::video::VideoError;
+use crate::io::atomic::WriteError;
+
+/// Names of the 8 state and action dimensions.
+pub const VECTOR_NAMES: [&str; 8] = ["x", "y", "z", "qw", "qx", "qy", "qz", "gripper"];
+/// The camera keys of a staged episode and their dataset feature names.
+pub const CAMERAS: [(&str, &str); 2] = [
+    ("front", "observation.images.front"),
+    ("wrist", "observation.images.wrist"),
+];
+/// The robot, as info.json names it.
+pub const ROBOT_TYPE: &str = "xarm7";
+/// Episodes per chunk folder.
+pub const CHUNKS_SIZE: usize = 1000;
+/// The scalar frame columns, with their dtypes.
+const SCALARS: [(&str, &str); 5] = [
+    ("timestamp", "float32"),
+    ("frame_index", "int64"),
+    ("episode_index", "int64"),
+    ("index", "int64"),
+    ("task_index", "int64"),
+];
+
+/// Why a dataset could not be written.
+#[derive(Debug, Error)]
+pub enum DatasetError {
+    /// A file could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// A staged episode could not be read.
+    #[error(transparent)]
+    Stage(#[from] StageError),
+    /// A video could not be written.
+    #[error(transparent)]
+    Video(#[from] VideoError),
+    /// A folder could not be made or replaced.
+    #[error("{path}: {source}")]
+    Io {
+        /// The folder.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Episodes of different sizes or rates in one dataset.
+    #[error("episode of state {state} is {what}, unlike the first episode of the dataset")]
+    Mismatch {
+        /// The state.
+        state: u64,
+        /// What differs.
+        what: String,
+    },
+}
+
+/// One episode of a dataset: where it is staged and what it says.
+#[derive(Clone, Debug)]
+pub struct DatasetEpisode {
+    /// The run folder it is staged in.
+    pub run: PathBuf,
+    /// Its staged description.
+    pub meta: EpisodeMeta,
+}
+
+/// What a dataset is about.
+#[derive(Clone, Debug)]
+pub struct DatasetInfo {
+    /// The task's instruction (the one task of the dataset).
+    pub task: String,
+    /// Frames per second.
+    pub fps: u32,
+    /// Image size (width, height).
+    pub size: (usize, usize),
+}
+
+impl DatasetInfo {
+    /// The common settings of `episodes` (the first's), checked on all.
+    pub fn of(task: &str, episodes: &[DatasetEpisode]) -> Result<Option<Self>, DatasetError> {
+        let Some(first) = episodes.first() else {
+            return Ok(None);
+        };
+        for e in episodes {
+            if (e.meta.fps, e.meta.size) != (first.meta.fps, first.meta.size) {
+                return Err(DatasetError::Mismatch {
+                    state: e.meta.state,
+                    what: format!("{:?} pixels at {} fps", e.meta.size, e.meta.fps),
+                });
+            }
+        }
+        Ok(Some(Self {
+            task: task.into(),
+            fps: first.meta.fps,
+            size: first.meta.size,
+        }))
+    }
+}
+
+/// `features` of info.json.
+pub fn features(info: &DatasetInfo) -> serde_json::Value {
+    let (w, h) = info.size;
+    let mut map = serde_json::Map::new();
+    for key in ["observation.state", "action"] {
+        map.insert(
+            key.into(),
+            serde_json::json!({"dtype": "float32", "shape": [8], "names": VECTOR_NAMES, "fps": info.fps}),
+        );
+    }
+    for (_, key) in CAMERAS {
+        map.insert(
+            key.into(),
+            serde_json::json!({
+                "dtype": "video",
+                "shape": [h, w, 3],
+                "names": ["height", "width", "channels"],
+                "info": {
+                    "video.height": h,
+                    "video.width": w,
+                    "video.codec": "h264",
+                    "video.pix_fmt": "yuv420p",
+                    "video.is_depth_map": false,
+                    "video.fps": info.fps,
+                    "video.channels": 3,
+                    "has_audio": false,
+                },
+            }),
+        );
+    }
+    for (key, dtype) in SCALARS {
+        map.insert(
+            key.into(),
+            serde_json::json!({"dtype": dtype, "shape": [1], "names": null, "fps": info.fps}),
+        );
+    }
+    serde_json::Value::Object(map)
+}
+
+/// Every frame of a dataset, column by column.
+#[derive(Clone, Debug, Default)]
+pub struct FrameTable {
+    /// `observation.state`.
+    pub states: Vec<[f32; 8]>,
+    /// `action`.
+    pub actions: Vec<[f32; 8]>,
+    /// `frame_index`.
+    pub frame_index: Vec<i64>,
+    /// `episode_index`.
+    pub episode_index: Vec<i64>,
+    fps: u32,
+}
+
+impl FrameTable {
+    /// An empty table of frames at `fps`.
+    pub fn new(fps: u32) -> Self {
+        Self {
+            fps,
+            ..Self::default()
+        }
+    }
+
+    /// Appends episode `episode` and returns its rows.
+    pub fn push(&mut self, episode: usize, states: &[[f32; 8]], actions: &[[f32; 8]]) -> Range<usize> {
+        let from = self.states.len();
+        self.states.extend_from_slice(states);
+        self.actions.extend_from_slice(actions);
+        self.frame_index.extend((0..states.len() as i64).collect::<Vec<_>>());
+        self.episode_index
+            .extend(std::iter::repeat_n(episode as i64, states.len()));
+        from..self.states.len()
+    }
+
+    /// Rows in all.
+    pub fn len(&self) -> usize {
+        self.states.len()
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+    }
+
+    /// `timestamp` of row `i`: exactly frame_index / fps in float32.
+    fn timestamp(&self, i: usize) -> f32 {
+        (self.frame_index[i] as f64 / self.fps as f64) as f32
+    }
+
+    /// The scalar columns of `rows` as float64, by name.
+    fn scalar(&self, name: &str, rows: Range<usize>) -> Vec<f64> {
+        rows.map(|i| match name {
+            "timestamp" => self.timestamp(i) as f64,
+            "frame_index" => self.frame_index[i] as f64,
+            "episode_index" => self.episode_index[i] as f64,
+            "index" => i as f64,
+            _ => 0.0,
+        })
+        .collect()
+    }
+
+    /// The statistics of every non-image feature over `rows`.
+    pub fn stats(&self, rows: Range<usize>) -> BTreeMap<String, FeatureStats> {
+        let mut out = BTreeMap::new();
+        out.insert(
+            "observation.state".into(),
+            FeatureStats::of_rows(&self.states[rows.clone()]),
+        );
+        out.insert("action".into(), FeatureStats::of_rows(&self.actions[rows.clone()]));
+        for (name, _) in SCALARS {
+            out.insert(
+                name.into(),
+                FeatureStats::of_columns(vec![self.scalar(name, rows.clone())]),
+            );
+        }
+        out
+    }
+
+    /// Writes `rows` as a frame parquet file.
+    pub fn write(&self, rows: Range<usize>, path: &Path) -> Result<(), WriteError> {
+        let mut table = Table::new();
+        table.float32_rows("observation.state", &self.states[rows.clone()]);
+        table.float32_rows("action", &self.actions[rows.clone()]);
+        table.float32("timestamp", rows.clone().map(|i| self.timestamp(i)).collect());
+        table.int64("frame_index", self.frame_index[rows.clone()].to_vec());
+        table.int64("episode_index", self.episode_index[rows.clone()].to_vec());
+        table.int64("index", rows.clone().map(|i| i as i64).collect());
+        table.int64("task_index", vec![0; rows.len()]);
+        table.write(path)
+    }
+}
+
+/// The statistics of every feature of a dataset: the frames' exactly, the
+/// images' aggregated over the episodes.
+pub fn dataset_stats(frames: &FrameTable, episodes: &[DatasetEpisode]) -> BTreeMap<String, serde_json::Value> {
+    let mut out: BTreeMap<String, serde_json::Value> = frames
+        .stats(0..frames.len())
+        .into_iter()
+        .map(|(k, v)| (k, v.to_json(false)))
+        .collect();
+    for (camera, key) in CAMERAS {
+        let parts: Vec<&FeatureStats> = episodes
+            .iter()
+            .filter_map(|e| e.meta.image_stats.get(camera))
+            .collect();
+        if let Some(stats) = FeatureStats::aggregate(&parts) {
+            out.insert(key.into(), stats.to_json(true));
+        }
+    }
+    out
+}
+
+/// Removes `dir` if it exists and makes it again, empty.
+pub fn fresh_dir(dir: &Path) -> Result<(), DatasetError> {
+    let io = |source| DatasetError::Io {
+        path: dir.into(),
+        source,
+    };
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(io)?;
+    }
+    std::fs::create_dir_all(dir).map_err(io)
+}
+
+/// Makes the folder holding `path`.
+pub fn parent_dir(path: &Path) -> Result<(), DatasetError> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|source| DatasetError::Io {
+        path: dir.into(),
+        source,
+    })
+}

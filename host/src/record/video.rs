@@ -1,0 +1,272 @@
+//! H.264 video: frames encoded by openh264 (every frame kept, a key frame
+//! every second), stored as Annex-B samples, and muxed into MP4 files at a
+//! constant frame rate, one sample per frame, with the parameter sets kept
+//! in band so episodes encoded apart play as one stream.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use openh264::OpenH264API;
+use openh264::encoder::{BitRate, Encoder, EncoderConfig, FrameRate, IntraFramePeriod, RateControlMode};
+use openh264::formats::{RgbSliceU8, YUVBuffer};
+use thiserror::Error;
+
+use crate::render::raster::Image;
+
+/// Ticks per frame in the MP4 time scale.
+const TICKS_PER_FRAME: u32 = 512;
+const NAL_IDR: u8 = 5;
+const NAL_SPS: u8 = 7;
+const NAL_PPS: u8 = 8;
+
+/// Why video could not be encoded or written.
+#[derive(Debug, Error)]
+pub enum VideoError {
+    /// The encoder refused its settings or a frame.
+    #[error("H.264 encoder: {0}")]
+    Encoder(String),
+    /// A frame's size differs from the stream's.
+    #[error("frame of {got:?} pixels in a {want:?} video")]
+    Size {
+        /// The frame's (width, height).
+        got: (usize, usize),
+        /// The stream's.
+        want: (usize, usize),
+    },
+    /// The stream has no parameter sets in its first frame.
+    #[error("the first frame of {0} has no SPS and PPS; was it encoded by this tool?")]
+    NoParameterSets(String),
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The MP4 file could not be written (the muxer's message is in the I/O error).
+    #[error(transparent)]
+    Write(#[from] crate::io::atomic::WriteError),
+}
+
+/// One encoded frame: Annex-B NAL units.
+pub type Sample = Vec<u8>;
+
+/// Encodes frames of one size into H.264 samples.
+pub struct VideoEncoder {
+    encoder: Encoder,
+    size: (usize, usize),
+}
+
+impl VideoEncoder {
+    /// An encoder for `size` (width, height) frames at `fps`.
+    pub fn new(size: (usize, usize), fps: u32) -> Result<Self, VideoError> {
+        let pixels = (size.0 * size.1) as f32;
+        // About 0.2 bits per pixel per frame: little visible loss on rendered scenes.
+        let bitrate = (pixels * fps as f32 * 0.2) as u32;
+        let config = EncoderConfig::new()
+            .bitrate(BitRate::from_bps(bitrate))
+            .max_frame_rate(FrameRate::from_hz(fps as f32))
+            .rate_control_mode(RateControlMode::Off)
+            .skip_frames(false)
+            .intra_frame_period(IntraFramePeriod::from_num_frames(fps))
+            .num_threads(1);
+        let encoder = Encoder::with_api_config(OpenH264API::from_source(), config)
+            .map_err(|e| VideoError::Encoder(e.to_string()))?;
+        Ok(Self { encoder, size })
+    }
+
+    /// The next frame's sample.
+    pub fn encode(&mut self, image: &Image) -> Result<Sample, VideoError> {
+        if (image.width, image.height) != self.size {
+            return Err(VideoError::Size {
+                got: (image.width, image.height),
+                want: self.size,
+            });
+        }
+        let yuv = YUVBuffer::from_rgb8_source(RgbSliceU8::new(&image.rgb, self.size));
+        let stream = self
+            .encoder
+            .encode(&yuv)
+            .map_err(|e| VideoError::Encoder(e.to_string()))?;
+        let sample = stream.to_vec();
+        if sample.is_empty() {
+            return Err(VideoError::Encoder("a frame was skipped".into()));
+        }
+        Ok(sample)
+    }
+}
+
+/// The NAL units of an Annex-B sample, without start codes.
+pub fn nal_units(sample: &[u8]) -> Vec<&[u8]> {
+    let mut starts = Vec::new();
+    let mut i = 0;
+    while i + 3 <= sample.len() {
+        if sample[i] == 0 && sample[i + 1] == 0 && sample[i + 2] == 1 {
+            starts.push(i + 3);
+            i += 3;
+        } else {
+            i += 1;
+        }
+    }
+    let mut units = Vec::with_capacity(starts.len());
+    for (k, &start) in starts.iter().enumerate() {
+        let mut end = starts.get(k + 1).map_or(sample.len(), |&next| next - 3);
+        // A four-byte start code leaves one zero before the next three.
+        while end > start && k + 1 < starts.len() && sample[end - 1] == 0 {
+            end -= 1;
+        }
+        units.push(&sample[start..end]);
+    }
+    units
+}
+
+fn nal_type(unit: &[u8]) -> u8 {
+    unit.first().map_or(0, |b| b & 0x1f)
+}
+
+/// Whether `sample` holds a key (IDR) frame.
+pub fn is_key_frame(sample: &[u8]) -> bool {
+    nal_units(sample).iter().any(|u| nal_type(u) == NAL_IDR)
+}
+
+/// Appends `samples` to a sample file (each: a little-endian u32 length, then the bytes).
+pub fn write_samples(w: &mut impl Write, samples: &[Sample]) -> std::io::Result<()> {
+    for s in samples {
+        w.write_all(&(s.len() as u32).to_le_bytes())?;
+        w.write_all(s)?;
+    }
+    Ok(())
+}
+
+/// Reads a sample file written by [`write_samples`].
+pub fn read_samples(path: &Path) -> Result<Vec<Sample>, VideoError> {
+    let io = |source| VideoError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_to_end(&mut bytes))
+        .map_err(io)?;
+    let mut samples = Vec::new();
+    let mut rest = bytes.as_slice();
+    while !rest.is_empty() {
+        let (len, tail) = rest.split_at_checked(4).ok_or_else(|| {
+            io(std::io::Error::new(std::io::ErrorKind::InvalidData, "truncated sample length"))
+        })?;
+        let len = u32::from_le_bytes(len.try_into().expect("four bytes")) as usize;
+        let (sample, tail) = tail.split_at_checked(len).ok_or_else(|| {
+            io(std::io::Error::new(std::io::ErrorKind::InvalidData, "truncated sample"))
+        })?;
+        samples.push(sample.to_vec());
+        rest = tail;
+    }
+    Ok(samples)
+}
+
+/// Writes `samples` (frames in order, the first a key frame) as an MP4 file
+/// of `size` at `fps`, every frame lasting the same time.
+pub fn write_mp4<'a>(
+    path: &Path,
+    size: (usize, usize),
+    fps: u32,
+    samples: impl IntoIterator<Item = &'a Sample>,
+) -> Result<(), VideoError> {
+    let name = path.display().to_string();
+    let mut samples = samples.into_iter().peekable();
+    let first = samples
+        .peek()
+        .ok_or_else(|| VideoError::NoParameterSets(name.clone()))?;
+    let units = nal_units(first);
+    let find = |kind| units.iter().find(|u| nal_type(u) == kind).map(|u| u.to_vec());
+    let (Some(sps), Some(pps)) = (find(NAL_SPS), find(NAL_PPS)) else {
+        return Err(VideoError::NoParameterSets(name));
+    };
+    crate::io::atomic::write_atomically(path, |w| {
+        let config = mp4::Mp4Config {
+            major_brand: "isom".parse().expect("a four-character code"),
+            minor_version: 512,
+            compatible_brands: ["isom", "iso2", "avc1", "mp41"]
+                .map(|b| b.parse().expect("a four-character code"))
+                .to_vec(),
+            timescale: fps * TICKS_PER_FRAME,
+        };
+        let to_io = |e: mp4::Error| std::io::Error::other(e.to_string());
+        let mut writer = mp4::Mp4Writer::write_start(w, &config).map_err(to_io)?;
+        writer
+            .add_track(&mp4::TrackConfig {
+                track_type: mp4::TrackType::Video,
+                timescale: fps * TICKS_PER_FRAME,
+                language: "und".into(),
+                media_conf: mp4::MediaConfig::AvcConfig(mp4::AvcConfig {
+                    width: size.0 as u16,
+                    height: size.1 as u16,
+                    seq_param_set: sps,
+                    pic_param_set: pps,
+                }),
+            })
+            .map_err(to_io)?;
+        for (frame, sample) in samples.enumerate() {
+            let mut avcc = Vec::with_capacity(sample.len() + 8);
+            let mut key = false;
+            for unit in nal_units(sample) {
+                key |= nal_type(unit) == NAL_IDR;
+                avcc.extend_from_slice(&(unit.len() as u32).to_be_bytes());
+                avcc.extend_from_slice(unit);
+            }
+            writer
+                .write_sample(
+                    1,
+                    &mp4::Mp4Sample {
+                        start_time: frame as u64 * TICKS_PER_FRAME as u64,
+                        duration: TICKS_PER_FRAME,
+                        rendering_offset: 0,
+                        is_sync: key,
+                        bytes: bytes::Bytes::from(avcc),
+                    },
+                )
+                .map_err(to_io)?;
+        }
+        writer.write_end().map_err(to_io)?;
+        Ok(())
+    })
+    .map_err(VideoError::from)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn annex_b_units_split_on_three_and_four_byte_start_codes() {
+        let sample = [0, 0, 0, 1, 0x67, 1, 2, 0, 0, 1, 0x68, 3, 0, 0, 0, 1, 0x65, 4, 5];
+        let units = nal_units(&sample);
+        assert_eq!(units, vec![&[0x67, 1, 2][..], &[0x68, 3][..], &[0x65, 4, 5][..]]);
+        assert!(is_key_frame(&sample));
+    }
+
+    #[test]
+    fn every_frame_is_kept_and_the_first_is_a_key_frame() {
+        let mut encoder = VideoEncoder::new((64, 48), 30).expect("encoder");
+        let mut samples = Vec::new();
+        for k in 0..10u8 {
+            let image = Image {
+                width: 64,
+                height: 48,
+                rgb: vec![k * 20; 64 * 48 * 3],
+                depth: None,
+            };
+            samples.push(encoder.encode(&image).expect("frame"));
+        }
+        assert_eq!(samples.len(), 10);
+        assert!(is_key_frame(&samples[0]));
+        let wrong = Image {
+            width: 32,
+            height: 48,
+            rgb: vec![0; 32 * 48 * 3],
+            depth: None,
+        };
+        assert!(matches!(encoder.encode(&wrong), Err(VideoError::Size { .. })));
+    }
+}

@@ -1,0 +1,109 @@
+//! The CPU renderer: the task's front camera and the wrist camera on the end
+//! effector, drawing the table, fixtures, arm, fingers and the object, at
+//! the cameras' size or a smaller one, with optional depth. Deterministic:
+//! the same scene gives the same bytes on any thread count.
+
+pub mod geometry;
+pub mod raster;
+pub mod view;
+
+use glam::{Affine3A, Quat, Vec3};
+use nalgebra::{Isometry3, Translation3};
+
+use crate::episode::scene::Scene;
+use crate::robot::controller::TOOL_OFFSET;
+use crate::task::spec::{Camera, Mount, Task};
+use geometry::{ObjectLook, robot_triangles, static_triangles};
+use raster::{Frame, Image, Splat, Triangle, rasterise};
+use view::View;
+
+/// The light's direction of travel: from above, a little from the front.
+const LIGHT: Vec3 = Vec3::new(-0.3, 0.2, -1.0);
+const BACKGROUND: [f32; 3] = [0.78, 0.82, 0.86];
+
+/// How to render.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Image size (width, height); the cameras' own when `None`.
+    pub size: Option<(usize, usize)>,
+    /// Keep each image's depth buffer.
+    pub depth: bool,
+}
+
+/// Both cameras' images of one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraImages {
+    /// The fixed front camera.
+    pub front: Image,
+    /// The wrist camera.
+    pub wrist: Image,
+}
+
+/// Renders the scenes of one task.
+#[derive(Clone, Debug)]
+pub struct Renderer {
+    front: Camera,
+    wrist: Camera,
+    options: RenderOptions,
+    statics: Vec<Triangle>,
+    look: ObjectLook,
+}
+
+fn affine(pose: &Isometry3<f64>) -> Affine3A {
+    let t = pose.translation.vector;
+    let q = pose.rotation.quaternion();
+    Affine3A::from_rotation_translation(
+        Quat::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32),
+        Vec3::new(t.x as f32, t.y as f32, t.z as f32),
+    )
+}
+
+impl Renderer {
+    /// A renderer for `task`'s cameras and look.
+    pub fn new(task: &Task, options: RenderOptions) -> Self {
+        Self {
+            front: task.spec.cameras.front.clone(),
+            wrist: task.spec.cameras.wrist.clone(),
+            options,
+            statics: static_triangles(&task.spec),
+            look: ObjectLook::new(&task.body, &task.spec.look),
+        }
+    }
+
+    /// The image size (width, height) of both cameras.
+    pub fn size(&self) -> (usize, usize) {
+        self.options
+            .size
+            .unwrap_or((self.front.width as usize, self.front.height as usize))
+    }
+
+    /// The view of `camera` in `scene`: base-mounted cameras stand still,
+    /// tool-mounted ones ride on the flange.
+    fn view(&self, camera: &Camera, scene: &Scene) -> View {
+        let mount = match camera.mount {
+            Mount::Base => Affine3A::IDENTITY,
+            Mount::Tool => {
+                let flange = scene.robot.tool_pose() * Translation3::new(0.0, 0.0, -TOOL_OFFSET);
+                affine(&flange)
+            }
+        };
+        View::new(camera, mount, Some(self.size()))
+    }
+
+    /// Both cameras' images of `scene` as it is now.
+    pub fn render(&self, scene: &Scene) -> CameraImages {
+        let mut triangles = self.statics.clone();
+        robot_triangles(scene, &mut triangles);
+        let mut splats: Vec<Splat> = Vec::with_capacity(scene.state.len());
+        self.look.splats(&scene.state.x, &mut splats);
+        let frame = Frame {
+            triangles: &triangles,
+            splats: &splats,
+            light: LIGHT,
+            background: BACKGROUND,
+        };
+        let draw = |camera: &Camera| rasterise(&self.view(camera, scene), &frame, self.options.depth);
+        let (front, wrist) = rayon::join(|| draw(&self.front), || draw(&self.wrist));
+        CameraImages { front, wrist }
+    }
+}
