@@ -84,3 +84,35 @@ pub fn warp_plugins() -> &'static Path {
     static FOLDER: OnceLock<PathBuf> = OnceLock::new();
     FOLDER.get_or_init(|| build_named(&METHODS, "warps"))
 }
+
+/// A folder holding every strategy and warp plugin, built once per test binary.
+pub fn all_plugins() -> &'static Path {
+    static FOLDER: OnceLock<PathBuf> = OnceLock::new();
+    FOLDER.get_or_init(|| {
+        let names: Vec<&str> = STRATEGIES.iter().chain(&METHODS).copied().collect();
+        build_named(&names, "all")
+    })
+}
+
+/// The Python that has the packages of `tests/python/requirements.txt`
+/// (`DEFORMGEN_PYTHON`, else `python3`).
+pub fn python() -> String {
+    std::env::var("DEFORMGEN_PYTHON").unwrap_or_else(|_| "python3".into())
+}
+
+/// Runs `tests/python/<script>` with `args` and fails with its output when it fails.
+pub fn run_python(script: &str, args: &[&str]) -> String {
+    let path = Path::new(WORKSPACE).join("tests/python").join(script);
+    let out = Command::new(python())
+        .arg(&path)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}; set DEFORMGEN_PYTHON", python()));
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{script} {args:?} failed (Python packages: pip install -r tests/python/requirements.txt, then set DEFORMGEN_PYTHON):\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}

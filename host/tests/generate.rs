@@ -1,0 +1,239 @@
+//! `deformgen generate` and `merge` end to end on the rope task, at a small
+//! image size and few states, read back with pyarrow, pandas, PyAV and mcap.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use common::{all_plugins, run_python};
+
+const SIZE: &str = "212x120";
+
+fn deformgen(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args(args)
+        .arg("--plugins")
+        .arg(all_plugins())
+        .output()
+        .expect("run deformgen")
+}
+
+fn ok(args: &[&str]) -> String {
+    checked(args, deformgen(args))
+}
+
+/// Runs a command that loads no plugin.
+fn plain(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args(args)
+        .output()
+        .expect("run deformgen");
+    checked(args, out)
+}
+
+fn checked(args: &[&str], out: Output) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "deformgen {args:?} failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+/// The arguments of a small rope run into `out`.
+fn generate_args<'a>(out: &'a Path, states: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "generate", "--task", "rope", "--states", states, "--train", "1", "--test", "1",
+        "--size", SIZE, "--quiet", "--workers", "2", "--out",
+    ];
+    args.push(out.to_str().unwrap());
+    args.extend_from_slice(extra);
+    args
+}
+
+fn generate(out: &Path, states: &str, extra: &[&str]) -> String {
+    ok(&generate_args(out, states, extra))
+}
+
+fn stats(run: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(run.join("stats.json")).unwrap()).unwrap()
+}
+
+/// Every file under `dir`, relative, sorted.
+fn files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap().flatten() {
+            if entry.path().is_dir() {
+                stack.push(entry.path());
+            } else {
+                out.push(entry.path().strip_prefix(dir).unwrap().to_path_buf());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn same_tree(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    assert_eq!(fa, fb, "{} and {} hold different files", a.display(), b.display());
+    for f in fa {
+        if f.ends_with("index.jsonl") {
+            // The state index records each job's wall time; all else must agree.
+            let entries = |root: &Path| -> Vec<serde_json::Value> {
+                std::fs::read_to_string(root.join(&f))
+                    .unwrap()
+                    .lines()
+                    .map(|l| {
+                        let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+                        v.as_object_mut().unwrap().remove("wall_time_s");
+                        v
+                    })
+                    .collect()
+            };
+            assert_eq!(entries(a), entries(b), "{}", f.display());
+            continue;
+        }
+        assert!(
+            std::fs::read(a.join(&f)).unwrap() == std::fs::read(b.join(&f)).unwrap(),
+            "{} differs between {} and {}",
+            f.display(),
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+#[test]
+fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole");
+    let printed = generate(&whole, "2", &["--format", "lerobot-v3,lerobot-v21,mcap"]);
+    assert!(printed.contains("2 of 2 episodes succeeded"), "{printed}");
+    let figures = stats(&whole);
+    assert_eq!(figures["synthesis_success_rate"], 1.0);
+    assert_eq!((figures["train"].as_u64(), figures["test"].as_u64()), (Some(1), Some(1)));
+    for split in ["train", "test"] {
+        let root = whole.join(split);
+        run_python("check_datasets.py", &["v3", root.join("lerobot-v3").to_str().unwrap()]);
+        run_python("check_datasets.py", &["v21", root.join("lerobot-v21").to_str().unwrap()]);
+        run_python("check_datasets.py", &["mcap", root.join("mcap").to_str().unwrap(), "1"]);
+        let index = std::fs::read_to_string(root.join("states/index.jsonl")).unwrap();
+        assert_eq!(index.lines().count(), 1, "the split's one state is kept beside it");
+        assert_eq!(std::fs::read_dir(root.join("trajectories")).unwrap().count(), 1);
+    }
+
+    // The frame at from_timestamp + timestamp is the one the renderer drew.
+    let render = |frame: &str, out: &Path| {
+        let state = whole.join("train/states/state_000000.npy");
+        let trajectory = whole.join("train/trajectories/traj_000000.npy");
+        plain(&[
+            "render", "--task", "rope", "--settle", "30", "--size", SIZE, "--frame", frame,
+            "--state", state.to_str().unwrap(), "--trajectory", trajectory.to_str().unwrap(),
+            "--out", out.to_str().unwrap(),
+        ]);
+    };
+    let (same, other) = (dir.path().join("f150"), dir.path().join("f300"));
+    render("150", &same);
+    render("300", &other);
+    for camera in ["front", "wrist"] {
+        let printed = run_python(
+            "check_datasets.py",
+            &[
+                "frame",
+                whole.join("train/lerobot-v3").to_str().unwrap(),
+                "0",
+                "150",
+                camera,
+                same.join(format!("{camera}.png")).to_str().unwrap(),
+                other.join(format!("{camera}.png")).to_str().unwrap(),
+            ],
+        );
+        println!("{camera}: {printed}");
+    }
+
+    // Two shards, merged, equal the unsharded run episode for episode.
+    let shards: Vec<PathBuf> = (0..2).map(|i| dir.path().join(format!("shard{i}"))).collect();
+    for (i, shard) in shards.iter().enumerate() {
+        let printed = generate(shard, "2", &["--format", "lerobot-v3,lerobot-v21,mcap", "--shard", &format!("{i}/2")]);
+        assert!(printed.contains("deformgen merge"), "{printed}");
+        assert!(!shard.join("train").exists());
+    }
+    let merged = dir.path().join("merged");
+    let mut args = vec!["merge", "--out", merged.to_str().unwrap()];
+    args.extend(shards.iter().map(|s| s.to_str().unwrap()));
+    plain(&args);
+    for split in ["train", "test"] {
+        same_tree(&whole.join(split), &merged.join(split));
+    }
+
+    // Merging one shard alone, or a shard twice, is refused and writes nothing.
+    let lonely = dir.path().join("lonely");
+    let out = Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args(["merge", "--out", lonely.to_str().unwrap(), shards[0].to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("shard 1/2 is missing"));
+    assert!(!lonely.exists());
+}
+
+#[test]
+fn a_killed_run_resumes_with_no_episode_lost_or_doubled() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args(generate_args(&run, "3", &[]))
+        .arg("--plugins")
+        .arg(all_plugins())
+        .spawn()
+        .unwrap();
+    // Kill it once the first episode is staged (fails if the run ends first).
+    let first = run.join("episodes/state_000000/episode.json");
+    while !first.exists() {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        std::thread::yield_now();
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!run.join("train").exists(), "no dataset before the run is done");
+    generate(&run, "3", &[]);
+    let figures = stats(&run);
+    let states = &figures["states"];
+    assert_eq!(figures["episodes"], 3, "{figures}");
+    let count = |k: &str| figures[k].as_u64().unwrap();
+    assert_eq!(count("successes") + count("failures"), 3, "every state once: {figures}");
+    assert_eq!(states["train"], serde_json::json!([0]), "{figures}");
+    run_python("check_datasets.py", &["v3", run.join("train/lerobot-v3").to_str().unwrap()]);
+    let staged = std::fs::read_dir(run.join("episodes")).unwrap().count();
+    assert_eq!(staged, 3, "no partial episode left");
+}
+
+#[test]
+fn bad_settings_are_refused_and_change_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let out = deformgen(&["generate", "--task", "rope", "--format", "hdf5", "--out", run.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let message = String::from_utf8_lossy(&out.stderr);
+    assert!(message.contains("unknown format `hdf5`"), "{message}");
+    let out = deformgen(&["generate", "--task", "rope", "--size", "100", "--out", run.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("WIDTHxHEIGHT"));
+    assert!(!run.exists());
+
+    generate(&run, "1", &["--method", "src"]);
+    let before = std::fs::read(run.join("generate.json")).unwrap();
+    let out = deformgen(&[
+        "generate", "--task", "rope", "--method", "src", "--train", "3", "--out", run.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("holds a run with other settings"));
+    assert_eq!(std::fs::read(run.join("generate.json")).unwrap(), before);
+    // `src` is the source demonstration alone, a one-episode dataset.
+    assert_eq!(stats(&run)["train"], 1);
+    run_python("check_datasets.py", &["v3", run.join("train/lerobot-v3").to_str().unwrap()]);
+}
