@@ -45,7 +45,7 @@ fn checked(args: &[&str], out: Output) -> String {
 /// The arguments of a small rope run into `out`.
 fn generate_args<'a>(out: &'a Path, states: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec![
-        "generate", "--task", "rope", "--states", states, "--train", "1", "--test", "1",
+        "generate", "--task", "rope", "--states", states, "--train", "2", "--test", "1",
         "--size", SIZE, "--quiet", "--workers", "2", "--out",
     ];
     args.push(out.to_str().unwrap());
@@ -112,25 +112,27 @@ fn same_tree(a: &Path, b: &Path) {
 fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
-    let printed = generate(&whole, "2", &["--format", "lerobot-v3,lerobot-v21,mcap"]);
-    assert!(printed.contains("2 of 2 episodes succeeded"), "{printed}");
+    let printed = generate(&whole, "3", &["--format", "lerobot-v3,lerobot-v21,mcap"]);
+    assert!(printed.contains("3 of 3 episodes succeeded"), "{printed}");
     let figures = stats(&whole);
     assert_eq!(figures["synthesis_success_rate"], 1.0);
-    assert_eq!((figures["train"].as_u64(), figures["test"].as_u64()), (Some(1), Some(1)));
-    for split in ["train", "test"] {
+    assert_eq!((figures["train"].as_u64(), figures["test"].as_u64()), (Some(2), Some(1)));
+    for (split, episodes) in [("train", 2), ("test", 1)] {
         let root = whole.join(split);
         run_python("check_datasets.py", &["v3", root.join("lerobot-v3").to_str().unwrap()]);
         run_python("check_datasets.py", &["v21", root.join("lerobot-v21").to_str().unwrap()]);
-        run_python("check_datasets.py", &["mcap", root.join("mcap").to_str().unwrap(), "1"]);
+        let count = episodes.to_string();
+        run_python("check_datasets.py", &["mcap", root.join("mcap").to_str().unwrap(), &count]);
         let index = std::fs::read_to_string(root.join("states/index.jsonl")).unwrap();
-        assert_eq!(index.lines().count(), 1, "the split's one state is kept beside it");
-        assert_eq!(std::fs::read_dir(root.join("trajectories")).unwrap().count(), 1);
+        assert_eq!(index.lines().count(), episodes, "the split's states are kept beside it");
+        assert_eq!(std::fs::read_dir(root.join("trajectories")).unwrap().count(), episodes);
     }
 
-    // The frame at from_timestamp + timestamp is the one the renderer drew.
+    // The frame at from_timestamp + timestamp is the one the renderer drew
+    // (episode 1: the second in the shared video file).
     let render = |frame: &str, out: &Path| {
-        let state = whole.join("train/states/state_000000.npy");
-        let trajectory = whole.join("train/trajectories/traj_000000.npy");
+        let state = whole.join("train/states/state_000001.npy");
+        let trajectory = whole.join("train/trajectories/traj_000001.npy");
         plain(&[
             "render", "--task", "rope", "--settle", "30", "--size", SIZE, "--frame", frame,
             "--state", state.to_str().unwrap(), "--trajectory", trajectory.to_str().unwrap(),
@@ -146,7 +148,7 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
             &[
                 "frame",
                 whole.join("train/lerobot-v3").to_str().unwrap(),
-                "0",
+                "1",
                 "150",
                 camera,
                 same.join(format!("{camera}.png")).to_str().unwrap(),
@@ -159,7 +161,7 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
     // Two shards, merged, equal the unsharded run episode for episode.
     let shards: Vec<PathBuf> = (0..2).map(|i| dir.path().join(format!("shard{i}"))).collect();
     for (i, shard) in shards.iter().enumerate() {
-        let printed = generate(shard, "2", &["--format", "lerobot-v3,lerobot-v21,mcap", "--shard", &format!("{i}/2")]);
+        let printed = generate(shard, "3", &["--format", "lerobot-v3,lerobot-v21,mcap", "--shard", &format!("{i}/2")]);
         assert!(printed.contains("deformgen merge"), "{printed}");
         assert!(!shard.join("train").exists());
     }
@@ -205,9 +207,12 @@ fn a_killed_run_resumes_with_no_episode_lost_or_doubled() {
     let figures = stats(&run);
     let states = &figures["states"];
     assert_eq!(figures["episodes"], 3, "{figures}");
-    let count = |k: &str| figures[k].as_u64().unwrap();
-    assert_eq!(count("successes") + count("failures"), 3, "every state once: {figures}");
-    assert_eq!(states["train"], serde_json::json!([0]), "{figures}");
+    let mut all: Vec<u64> = ["train", "test", "hard"]
+        .iter()
+        .flat_map(|k| states[*k].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()))
+        .collect();
+    all.sort();
+    assert_eq!(all, vec![0, 1, 2], "every state once: {figures}");
     run_python("check_datasets.py", &["v3", run.join("train/lerobot-v3").to_str().unwrap()]);
     let staged = std::fs::read_dir(run.join("episodes")).unwrap().count();
     assert_eq!(staged, 3, "no partial episode left");
@@ -236,4 +241,17 @@ fn bad_settings_are_refused_and_change_nothing() {
     // `src` is the source demonstration alone, a one-episode dataset.
     assert_eq!(stats(&run)["train"], 1);
     run_python("check_datasets.py", &["v3", run.join("train/lerobot-v3").to_str().unwrap()]);
+}
+
+/// LeRobot's own reader on a two-episode dataset. It needs `lerobot` 0.4.4
+/// (which pulls torch): `pip install -r tests/python/lerobot-requirements.txt`,
+/// then `DEFORMGEN_PYTHON=<that python> cargo test -p deformgen --test generate -- --ignored`.
+#[test]
+#[ignore = "needs lerobot 0.4.4 and torch; see the README"]
+fn lerobot_dataset_loads_the_v3_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    generate(&run, "3", &[]);
+    let printed = run_python("check_lerobot.py", &[run.join("train/lerobot-v3").to_str().unwrap()]);
+    assert!(printed.contains("LeRobotDataset ok: 2 episodes"), "{printed}");
 }
