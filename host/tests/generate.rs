@@ -45,8 +45,21 @@ fn checked(args: &[&str], out: Output) -> String {
 /// The arguments of a small rope run into `out`.
 fn generate_args<'a>(out: &'a Path, states: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec![
-        "generate", "--task", "rope", "--states", states, "--train", "2", "--test", "1",
-        "--size", SIZE, "--quiet", "--workers", "2", "--out",
+        "generate",
+        "--task",
+        "rope",
+        "--states",
+        states,
+        "--train",
+        "2",
+        "--test",
+        "1",
+        "--size",
+        SIZE,
+        "--quiet",
+        "--workers",
+        "2",
+        "--out",
     ];
     args.push(out.to_str().unwrap());
     args.extend_from_slice(extra);
@@ -80,7 +93,13 @@ fn files(dir: &Path) -> Vec<PathBuf> {
 
 fn same_tree(a: &Path, b: &Path) {
     let (fa, fb) = (files(a), files(b));
-    assert_eq!(fa, fb, "{} and {} hold different files", a.display(), b.display());
+    assert_eq!(
+        fa,
+        fb,
+        "{} and {} hold different files",
+        a.display(),
+        b.display()
+    );
     for f in fa {
         if f.ends_with("index.jsonl") {
             // The state index records each job's wall time; all else must agree.
@@ -116,16 +135,37 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
     assert!(printed.contains("3 of 3 episodes succeeded"), "{printed}");
     let figures = stats(&whole);
     assert_eq!(figures["synthesis_success_rate"], 1.0);
-    assert_eq!((figures["train"].as_u64(), figures["test"].as_u64()), (Some(2), Some(1)));
+    assert_eq!(
+        (figures["train"].as_u64(), figures["test"].as_u64()),
+        (Some(2), Some(1))
+    );
     for (split, episodes) in [("train", 2), ("test", 1)] {
         let root = whole.join(split);
-        run_python("check_datasets.py", &["v3", root.join("lerobot-v3").to_str().unwrap()]);
-        run_python("check_datasets.py", &["v21", root.join("lerobot-v21").to_str().unwrap()]);
+        run_python(
+            "check_datasets.py",
+            &["v3", root.join("lerobot-v3").to_str().unwrap()],
+        );
+        run_python(
+            "check_datasets.py",
+            &["v21", root.join("lerobot-v21").to_str().unwrap()],
+        );
         let count = episodes.to_string();
-        run_python("check_datasets.py", &["mcap", root.join("mcap").to_str().unwrap(), &count]);
+        run_python(
+            "check_datasets.py",
+            &["mcap", root.join("mcap").to_str().unwrap(), &count],
+        );
         let index = std::fs::read_to_string(root.join("states/index.jsonl")).unwrap();
-        assert_eq!(index.lines().count(), episodes, "the split's states are kept beside it");
-        assert_eq!(std::fs::read_dir(root.join("trajectories")).unwrap().count(), episodes);
+        assert_eq!(
+            index.lines().count(),
+            episodes,
+            "the split's states are kept beside it"
+        );
+        assert_eq!(
+            std::fs::read_dir(root.join("trajectories"))
+                .unwrap()
+                .count(),
+            episodes
+        );
     }
 
     // The frame at from_timestamp + timestamp is the one the renderer drew
@@ -134,9 +174,21 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
         let state = whole.join("train/states/state_000001.npy");
         let trajectory = whole.join("train/trajectories/traj_000001.npy");
         plain(&[
-            "render", "--task", "rope", "--settle", "30", "--size", SIZE, "--frame", frame,
-            "--state", state.to_str().unwrap(), "--trajectory", trajectory.to_str().unwrap(),
-            "--out", out.to_str().unwrap(),
+            "render",
+            "--task",
+            "rope",
+            "--settle",
+            "30",
+            "--size",
+            SIZE,
+            "--frame",
+            frame,
+            "--state",
+            state.to_str().unwrap(),
+            "--trajectory",
+            trajectory.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
         ]);
     };
     let (same, other) = (dir.path().join("f150"), dir.path().join("f300"));
@@ -159,9 +211,20 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
     }
 
     // Two shards, merged, equal the unsharded run episode for episode.
-    let shards: Vec<PathBuf> = (0..2).map(|i| dir.path().join(format!("shard{i}"))).collect();
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|i| dir.path().join(format!("shard{i}")))
+        .collect();
     for (i, shard) in shards.iter().enumerate() {
-        let printed = generate(shard, "3", &["--format", "lerobot-v3,lerobot-v21,mcap", "--shard", &format!("{i}/2")]);
+        let printed = generate(
+            shard,
+            "3",
+            &[
+                "--format",
+                "lerobot-v3,lerobot-v21,mcap",
+                "--shard",
+                &format!("{i}/2"),
+            ],
+        );
         assert!(printed.contains("deformgen merge"), "{printed}");
         assert!(!shard.join("train").exists());
     }
@@ -176,7 +239,12 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
     // Merging one shard alone, or a shard twice, is refused and writes nothing.
     let lonely = dir.path().join("lonely");
     let out = Command::new(env!("CARGO_BIN_EXE_deformgen"))
-        .args(["merge", "--out", lonely.to_str().unwrap(), shards[0].to_str().unwrap()])
+        .args([
+            "merge",
+            "--out",
+            lonely.to_str().unwrap(),
+            shards[0].to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(!out.status.success());
@@ -197,23 +265,38 @@ fn a_killed_run_resumes_with_no_episode_lost_or_doubled() {
     // Kill it once the first episode is staged (fails if the run ends first).
     let first = run.join("episodes/state_000000/episode.json");
     while !first.exists() {
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it could be killed"
+        );
         std::thread::yield_now();
     }
     child.kill().unwrap();
     child.wait().unwrap();
-    assert!(!run.join("train").exists(), "no dataset before the run is done");
+    assert!(
+        !run.join("train").exists(),
+        "no dataset before the run is done"
+    );
     generate(&run, "3", &[]);
     let figures = stats(&run);
     let states = &figures["states"];
     assert_eq!(figures["episodes"], 3, "{figures}");
     let mut all: Vec<u64> = ["train", "test", "hard"]
         .iter()
-        .flat_map(|k| states[*k].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()))
+        .flat_map(|k| {
+            states[*k]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_u64().unwrap())
+        })
         .collect();
     all.sort();
     assert_eq!(all, vec![0, 1, 2], "every state once: {figures}");
-    run_python("check_datasets.py", &["v3", run.join("train/lerobot-v3").to_str().unwrap()]);
+    run_python(
+        "check_datasets.py",
+        &["v3", run.join("train/lerobot-v3").to_str().unwrap()],
+    );
     let staged = std::fs::read_dir(run.join("episodes")).unwrap().count();
     assert_eq!(staged, 3, "no partial episode left");
 }
@@ -222,25 +305,52 @@ fn a_killed_run_resumes_with_no_episode_lost_or_doubled() {
 fn bad_settings_are_refused_and_change_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
-    let out = deformgen(&["generate", "--task", "rope", "--format", "hdf5", "--out", run.to_str().unwrap()]);
+    let out = deformgen(&[
+        "generate",
+        "--task",
+        "rope",
+        "--format",
+        "hdf5",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
     assert!(!out.status.success());
     let message = String::from_utf8_lossy(&out.stderr);
     assert!(message.contains("unknown format `hdf5`"), "{message}");
-    let out = deformgen(&["generate", "--task", "rope", "--size", "100", "--out", run.to_str().unwrap()]);
+    let out = deformgen(&[
+        "generate",
+        "--task",
+        "rope",
+        "--size",
+        "100",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("WIDTHxHEIGHT"));
     assert!(!run.exists());
 
     generate(&run, "1", &["--method", "src"]);
     let before = std::fs::read(run.join("generate.json")).unwrap();
     let out = deformgen(&[
-        "generate", "--task", "rope", "--method", "src", "--train", "3", "--out", run.to_str().unwrap(),
+        "generate",
+        "--task",
+        "rope",
+        "--method",
+        "src",
+        "--train",
+        "3",
+        "--out",
+        run.to_str().unwrap(),
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("holds a run with other settings"));
     assert_eq!(std::fs::read(run.join("generate.json")).unwrap(), before);
     // `src` is the source demonstration alone, a one-episode dataset.
     assert_eq!(stats(&run)["train"], 1);
-    run_python("check_datasets.py", &["v3", run.join("train/lerobot-v3").to_str().unwrap()]);
+    run_python(
+        "check_datasets.py",
+        &["v3", run.join("train/lerobot-v3").to_str().unwrap()],
+    );
 }
 
 /// LeRobot's own reader on a two-episode dataset. It needs `lerobot` 0.4.4
@@ -252,6 +362,12 @@ fn lerobot_dataset_loads_the_v3_dataset() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     generate(&run, "3", &[]);
-    let printed = run_python("check_lerobot.py", &[run.join("train/lerobot-v3").to_str().unwrap()]);
-    assert!(printed.contains("LeRobotDataset ok: 2 episodes"), "{printed}");
+    let printed = run_python(
+        "check_lerobot.py",
+        &[run.join("train/lerobot-v3").to_str().unwrap()],
+    );
+    assert!(
+        printed.contains("LeRobotDataset ok: 2 episodes"),
+        "{printed}"
+    );
 }

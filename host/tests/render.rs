@@ -51,15 +51,28 @@ fn a_scene_renders_the_same_on_any_thread_count_with_depth_when_asked() {
     let one = render(&task, Vec3::ZERO, 1, options);
     let two = render(&task, Vec3::ZERO, 2, options);
     let four = render(&task, Vec3::ZERO, 4, options);
-    assert!(one == two && two == four, "the images depend on the thread count");
+    assert!(
+        one == two && two == four,
+        "the images depend on the thread count"
+    );
     let (front, _) = &one;
-    assert_eq!((front.width, front.height, front.rgb.len()), (424, 240, 424 * 240 * 3));
+    assert_eq!(
+        (front.width, front.height, front.rgb.len()),
+        (424, 240, 424 * 240 * 3)
+    );
     let depth = front.depth.as_ref().expect("depth was asked for");
     // The table fills the lower image: finite depths, a few tenths of a metre to a metre and a half away.
     let bottom = depth[239 * 424 + 212];
-    assert!(bottom.is_finite() && (0.2..1.5).contains(&bottom), "{bottom}");
+    assert!(
+        bottom.is_finite() && (0.2..1.5).contains(&bottom),
+        "{bottom}"
+    );
     let full = render(&task, Vec3::ZERO, 2, RenderOptions::default()).0;
-    assert_eq!((full.width, full.height), (848, 480), "the cameras' own size by default");
+    assert_eq!(
+        (full.width, full.height),
+        (848, 480),
+        "the cameras' own size by default"
+    );
 }
 
 #[test]
@@ -74,7 +87,13 @@ fn the_object_moved_one_way_moves_the_same_way_in_the_front_image() {
     // The front camera faces the robot from +x: world +y is image right,
     // and moving towards the camera (+x) moves the object down the image.
     let (u_y, v_y) = at(Vec3::new(0.0, 0.05, 0.0));
-    assert!(u_y > u0 + 5.0 && (v_y - v0).abs() < 3.0, "+y: ({u0}, {v0}) -> ({u_y}, {v_y})");
+    assert!(
+        u_y > u0 + 5.0 && (v_y - v0).abs() < 3.0,
+        "+y: ({u0}, {v0}) -> ({u_y}, {v_y})"
+    );
     let (u_x, v_x) = at(Vec3::new(0.05, 0.0, 0.0));
-    assert!(v_x > v0 + 5.0 && (u_x - u0).abs() < 3.0, "+x: ({u0}, {v0}) -> ({u_x}, {v_x})");
+    assert!(
+        v_x > v0 + 5.0 && (u_x - u0).abs() < 3.0,
+        "+x: ({u0}, {v0}) -> ({u_x}, {v_x})"
+    );
 }

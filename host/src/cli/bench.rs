@@ -18,6 +18,31 @@ pub enum BenchCommand {
     Perturb(PerturbBenchArgs),
     /// Microseconds per trajectory of each warp method, for K = 5 and K = N.
     Warp(WarpBenchArgs),
+    /// Successful demonstrations per hour of `generate`, end to end, per task.
+    Generate(GenerateBenchArgs),
+}
+
+/// Options of `bench generate`.
+#[derive(Debug, Args)]
+pub struct GenerateBenchArgs {
+    /// Task; all three when absent.
+    #[arg(long)]
+    task: Option<ObjectName>,
+    /// States per task.
+    #[arg(long, default_value_t = 6)]
+    states: u64,
+    /// Parallel workers.
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// Image size WIDTHxHEIGHT (default: the cameras', 848x480).
+    #[arg(long)]
+    size: Option<String>,
+    /// Folder of plugin libraries (default: the one holding this executable).
+    #[arg(long, env = "DEFORMGEN_PLUGINS")]
+    plugins: Option<std::path::PathBuf>,
+    /// Print one JSON object per task instead of a table row.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Options of `bench warp`.
@@ -135,6 +160,7 @@ pub fn run(assets: &Path, command: BenchCommand) -> Result<(), String> {
         BenchCommand::Physics(args) => physics_bench(assets, &args),
         BenchCommand::Perturb(args) => perturb_bench(assets, &args),
         BenchCommand::Warp(args) => warp_bench(&args),
+        BenchCommand::Generate(args) => generate_bench(assets, &args),
     }
 }
 
@@ -272,6 +298,89 @@ fn print_result<T: serde::Serialize>(
         );
     } else {
         println!("{}", row());
+    }
+    Ok(())
+}
+
+/// `generate` as the command line would run it, from its words.
+#[derive(clap::Parser)]
+struct GenerateWords {
+    #[command(flatten)]
+    args: super::generate::GenerateArgs,
+}
+
+fn generate_bench(assets: &Path, args: &GenerateBenchArgs) -> Result<(), String> {
+    use clap::Parser as _;
+    if !args.json {
+        println!(
+            "task   states  successes  demos/hour  physics  render  encode  write  (share of episode time)"
+        );
+    }
+    for task in ObjectName::selected(args.task) {
+        let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+        let out = dir.path().join("run");
+        let states = args.states.to_string();
+        let workers = args.workers.to_string();
+        let mut words = vec![
+            "generate",
+            "--task",
+            task.name(),
+            "--states",
+            &states,
+            "--train",
+            &states,
+            "--test",
+            "0",
+            "--workers",
+            &workers,
+            "--quiet",
+            "--out",
+        ];
+        let out_text = out.display().to_string();
+        words.push(&out_text);
+        if let Some(size) = &args.size {
+            words.extend(["--size", size]);
+        }
+        let plugins = args.plugins.as_ref().map(|p| p.display().to_string());
+        if let Some(p) = &plugins {
+            words.extend(["--plugins", p]);
+        }
+        let parsed = GenerateWords::try_parse_from(words).map_err(|e| e.to_string())?;
+        super::generate::execute(assets, &parsed.args, false)?;
+        let text = std::fs::read_to_string(out.join("stats.json")).map_err(|e| e.to_string())?;
+        let stats: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+        let wall: f64 = ["perturb", "warp", "episodes", "assemble"]
+            .iter()
+            .map(|k| stats["stage_wall_time_s"][k].as_f64().unwrap_or(0.0))
+            .sum();
+        let successes = stats["successes"].as_u64().unwrap_or(0);
+        let parts = ["physics_s", "render_s", "encode_s", "write_s"]
+            .map(|k| stats["episode_time_s"][k].as_f64().unwrap_or(0.0));
+        let total: f64 = parts.iter().sum::<f64>().max(1e-9);
+        let per_hour = successes as f64 * 3600.0 / wall.max(1e-9);
+        if args.json {
+            println!(
+                "{}",
+                serde_json::json!({
+                    "task": task.name(), "states": args.states, "successes": successes,
+                    "wall_s": wall, "demos_per_hour": per_hour,
+                    "stage_wall_time_s": stats["stage_wall_time_s"],
+                    "episode_time_s": stats["episode_time_s"],
+                })
+            );
+        } else {
+            println!(
+                "{:<6} {:>6}  {:>9}  {:>10.0}  {:>6.0}%  {:>5.0}%  {:>5.0}%  {:>4.0}%",
+                task.name(),
+                args.states,
+                successes,
+                per_hour,
+                100.0 * parts[0] / total,
+                100.0 * parts[1] / total,
+                100.0 * parts[2] / total,
+                100.0 * parts[3] / total,
+            );
+        }
     }
     Ok(())
 }

@@ -7,14 +7,12 @@ use std::path::{Path, PathBuf};
 
 use super::perturb::{load_plugin, load_source};
 use super::warp::load_warp_plugin;
-use super::{default_threads, demo_path, parse_size, task_path};
-use crate::episode::demo::Demo;
+use super::{default_threads, parse_size, task_path};
 use crate::pipeline::assemble::{Assembled, Format, assemble};
 use crate::pipeline::generate::{
     CONFIG_FILE, GenerateConfig, GenerateMethod, Inputs, assemble_config, generate,
 };
 use crate::pipeline::perturb_run::Shard;
-use crate::sim::integrator::IntegratorKind;
 use crate::sim::simulator::SimulatorConfig;
 use crate::task::spec::Task;
 
@@ -57,15 +55,8 @@ pub struct GenerateArgs {
     /// Warp preset of the method's plugin (default: the plugin's own).
     #[arg(long)]
     preset: Option<String>,
-    /// Source demonstration (default: `<assets>/demos/<task>.json`).
-    #[arg(long)]
-    demo: Option<PathBuf>,
-    /// Integrator (default: the task's).
-    #[arg(long)]
-    integrator: Option<IntegratorKind>,
-    /// Folder of plugin libraries (default: the one holding this executable).
-    #[arg(long, env = "DEFORMGEN_PLUGINS")]
-    plugins: Option<PathBuf>,
+    #[command(flatten)]
+    source: super::perturb::SourceOptions,
     /// Hide the progress bars.
     #[arg(long)]
     quiet: bool,
@@ -99,12 +90,28 @@ fn print_assembled(out: &Path, assembled: &Assembled) {
 
 /// Runs `generate`.
 pub fn run(assets: &Path, args: &GenerateArgs) -> Result<(), String> {
-    let task = Task::from_file(&task_path(assets, &args.task)).map_err(|e| e.to_string())?;
-    let demo_file = args
-        .demo
-        .clone()
-        .unwrap_or_else(|| demo_path(assets, &task.spec.name));
-    let demo = Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
+    let (out, assembled) = execute(assets, args, true)?;
+    match assembled {
+        Some(assembled) => print_assembled(&out, &assembled),
+        None => println!(
+            "shard {}/{} done in {}; join the shards with `deformgen merge --out DIR SHARD...`",
+            args.shard.index,
+            args.shard.count,
+            out.display()
+        ),
+    }
+    Ok(())
+}
+
+/// Runs `generate`, announcing it on standard output when `announce`; the
+/// run folder and, unless sharded, what was assembled.
+pub(super) fn execute(
+    assets: &Path,
+    args: &GenerateArgs,
+    announce: bool,
+) -> Result<(PathBuf, Option<Assembled>), String> {
+    let (task, demo, demo_file) =
+        super::load_task_and_demo(assets, &args.task, args.source.demo.as_deref())?;
     let method_name = clap::ValueEnum::to_possible_value(&args.method)
         .map_or_else(String::new, |v| v.get_name().to_string());
     let out = args
@@ -112,11 +119,11 @@ pub fn run(assets: &Path, args: &GenerateArgs) -> Result<(), String> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/{}-{method_name}", task.spec.name)));
     let perturb = match args.method.strategy() {
-        Some(strategy) => Some(load_plugin(strategy, args.plugins.as_deref())?),
+        Some(strategy) => Some(load_plugin(strategy, args.source.plugins.as_deref())?),
         None => None,
     };
     let warp = match args.method.warp() {
-        Some(method) => Some(load_warp_plugin(method, args.plugins.as_deref())?),
+        Some(method) => Some(load_warp_plugin(method, args.source.plugins.as_deref())?),
         None => None,
     };
     let source = match &perturb {
@@ -125,8 +132,8 @@ pub fn run(assets: &Path, args: &GenerateArgs) -> Result<(), String> {
             Some(load_source(
                 assets,
                 &args.task,
-                args.demo.as_deref(),
-                args.integrator,
+                args.source.demo.as_deref(),
+                args.source.integrator,
                 current.name(),
                 toml::Table::new(),
             )?)
@@ -134,7 +141,7 @@ pub fn run(assets: &Path, args: &GenerateArgs) -> Result<(), String> {
         None => None,
     };
     let simulator = source.as_ref().map_or_else(
-        || SimulatorConfig::new(args.integrator.unwrap_or(task.spec.integrator), 1),
+        || SimulatorConfig::new(args.source.integrator.unwrap_or(task.spec.integrator), 1),
         |(_, s)| *s,
     );
     let inputs = Inputs {
@@ -149,7 +156,11 @@ pub fn run(assets: &Path, args: &GenerateArgs) -> Result<(), String> {
         task: task.spec.name.clone(),
         method: args.method,
         preset: args.preset.clone(),
-        states: if args.method == GenerateMethod::Src { 1 } else { args.states },
+        states: if args.method == GenerateMethod::Src {
+            1
+        } else {
+            args.states
+        },
         train: args.train,
         test: args.test,
         seed: args.seed,
@@ -158,25 +169,20 @@ pub fn run(assets: &Path, args: &GenerateArgs) -> Result<(), String> {
         size: args.size,
     };
     let workers = args.workers.unwrap_or_else(default_threads);
-    println!(
-        "generating {} with {method_name}: {} states (shard {}/{}), {} workers, into {}",
-        task.spec.name,
-        config.states,
-        args.shard.index,
-        args.shard.count,
-        workers,
-        out.display()
-    );
-    match generate(&inputs, &config, &out, workers, !args.quiet).map_err(|e| e.to_string())? {
-        Some(assembled) => print_assembled(&out, &assembled),
-        None => println!(
-            "shard {}/{} done in {}; join the shards with `deformgen merge --out DIR SHARD...`",
+    if announce {
+        println!(
+            "generating {} with {method_name}: {} states (shard {}/{}), {} workers, into {}",
+            task.spec.name,
+            config.states,
             args.shard.index,
             args.shard.count,
+            workers,
             out.display()
-        ),
+        );
     }
-    Ok(())
+    let assembled =
+        generate(&inputs, &config, &out, workers, !args.quiet).map_err(|e| e.to_string())?;
+    Ok((out, assembled))
 }
 
 /// Runs `merge`.
@@ -184,10 +190,14 @@ pub fn merge(assets: &Path, args: &MergeArgs) -> Result<(), String> {
     let mut configs = Vec::new();
     for shard in &args.shards {
         let path = shard.join(CONFIG_FILE);
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| format!("cannot read {}: {e} (is it a `deformgen generate` folder?)", path.display()))?;
-        let config: GenerateConfig = serde_json::from_str(&text)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            format!(
+                "cannot read {}: {e} (is it a `deformgen generate` folder?)",
+                path.display()
+            )
+        })?;
+        let config: GenerateConfig =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         configs.push(config);
     }
     let first = configs[0].clone();
@@ -215,7 +225,9 @@ pub fn merge(assets: &Path, args: &MergeArgs) -> Result<(), String> {
         }
     }
     if let Some(missing) = seen.iter().position(|s| !s) {
-        return Err(format!("shard {missing}/{count} is missing; give every shard's folder"));
+        return Err(format!(
+            "shard {missing}/{count} is missing; give every shard's folder"
+        ));
     }
     let task = Task::from_file(&task_path(assets, &first.task)).map_err(|e| e.to_string())?;
     let merged = GenerateConfig {

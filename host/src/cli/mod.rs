@@ -69,6 +69,19 @@ fn demo_path(assets: &Path, task: &str) -> PathBuf {
     assets.join("demos").join(format!("{task}.json"))
 }
 
+/// Task `task` and its demonstration (`demo`, or the bundled one), with the demonstration's path.
+fn load_task_and_demo(
+    assets: &Path,
+    task: &str,
+    demo: Option<&Path>,
+) -> Result<(crate::task::spec::Task, crate::episode::demo::Demo, PathBuf), String> {
+    let task =
+        crate::task::spec::Task::from_file(&task_path(assets, task)).map_err(|e| e.to_string())?;
+    let demo_file = demo.map_or_else(|| demo_path(assets, &task.spec.name), Path::to_path_buf);
+    let demo = crate::episode::demo::Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
+    Ok((task, demo, demo_file))
+}
+
 /// An N x 3 state file (`.npy` or `.ply`) as arrays, or the reader's message.
 fn read_points(path: &Path) -> Result<Vec<[f32; 3]>, String> {
     Ok(crate::sim::particle_file::read_particles(path)

@@ -14,6 +14,20 @@ use crate::sim::integrator::IntegratorKind;
 use crate::sim::simulator::{Simulator, SimulatorConfig};
 use crate::task::spec::Task;
 
+/// Where a run's source and plugins come from (`perturb`, `generate`).
+#[derive(Debug, Args)]
+pub struct SourceOptions {
+    /// Source demonstration (default: `<assets>/demos/<task>.json`).
+    #[arg(long)]
+    pub demo: Option<PathBuf>,
+    /// Integrator (default: the task's).
+    #[arg(long)]
+    pub integrator: Option<IntegratorKind>,
+    /// Folder of plugin libraries (default: the one holding this executable).
+    #[arg(long, env = "DEFORMGEN_PLUGINS")]
+    pub plugins: Option<PathBuf>,
+}
+
 /// Options of `perturb`.
 #[derive(Debug, Args)]
 pub struct PerturbArgs {
@@ -38,15 +52,8 @@ pub struct PerturbArgs {
     /// Parallel jobs (default: all cores).
     #[arg(long)]
     workers: Option<usize>,
-    /// Source demonstration (default: `<assets>/demos/<task>.json`).
-    #[arg(long)]
-    demo: Option<PathBuf>,
-    /// Integrator (default: the task's).
-    #[arg(long)]
-    integrator: Option<IntegratorKind>,
-    /// Folder of plugin libraries (default: the one holding this executable).
-    #[arg(long, env = "DEFORMGEN_PLUGINS")]
-    plugins: Option<PathBuf>,
+    #[command(flatten)]
+    source: SourceOptions,
     /// Sets a parameter of the strategy's table, as `key=value` (a TOML value), over the task file's.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
@@ -104,7 +111,7 @@ pub fn load_source(
 
 /// Runs `perturb`.
 pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
-    let plugin = load_plugin(&args.strategy, args.plugins.as_deref())?;
+    let plugin = load_plugin(&args.strategy, args.source.plugins.as_deref())?;
     let (name, version) = {
         let (current, _) = plugin.for_next_job();
         (current.name().to_string(), current.version().to_string())
@@ -112,8 +119,8 @@ pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
     let (source, simulator) = load_source(
         assets,
         &args.task,
-        args.demo.as_deref(),
-        args.integrator,
+        args.source.demo.as_deref(),
+        args.source.integrator,
         &name,
         overrides(&args.set)?,
     )?;

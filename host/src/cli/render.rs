@@ -4,15 +4,13 @@
 use clap::Args;
 use std::path::{Path, PathBuf};
 
-use super::{demo_path, parse_size, task_path};
-use crate::episode::demo::Demo;
+use super::parse_size;
 use crate::episode::scene::Scene;
+use crate::pipeline::record_episode::settle;
 use crate::render::raster::Image;
 use crate::render::{RenderOptions, Renderer};
-use crate::pipeline::record_episode::settle;
 use crate::sim::particle_file::{read_particles, read_trajectory};
 use crate::sim::simulator::{Simulator, SimulatorConfig};
-use crate::task::spec::Task;
 
 /// Options of `render`.
 #[derive(Debug, Args)]
@@ -45,8 +43,9 @@ pub struct RenderArgs {
 
 /// Writes `image` as a PNG file at `path`, atomically.
 pub(crate) fn write_png(path: &Path, image: &Image) -> Result<(), String> {
-    let buffer = image::RgbImage::from_raw(image.width as u32, image.height as u32, image.rgb.clone())
-        .ok_or("the image buffer does not match its size")?;
+    let buffer =
+        image::RgbImage::from_raw(image.width as u32, image.height as u32, image.rgb.clone())
+            .ok_or("the image buffer does not match its size")?;
     crate::io::atomic::write_atomically(path, |w| {
         buffer
             .write_to(w, image::ImageOutputFormat::Png)
@@ -57,12 +56,8 @@ pub(crate) fn write_png(path: &Path, image: &Image) -> Result<(), String> {
 
 /// Runs `render`.
 pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
-    let task = Task::from_file(&task_path(assets, &args.task)).map_err(|e| e.to_string())?;
-    let demo_file = args
-        .demo
-        .clone()
-        .unwrap_or_else(|| demo_path(assets, &task.spec.name));
-    let demo = Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
+    let (task, demo, demo_file) =
+        super::load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
     let commands = match &args.trajectory {
         Some(path) => read_trajectory(path).map_err(|e| e.to_string())?,
         None => demo.commands.clone(),
@@ -84,8 +79,8 @@ pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
             .map_err(|e| e.to_string())?,
     };
     let mut scene = Scene::new(&task, state).map_err(|e| e.to_string())?;
-    let mut simulator = Simulator::new(SimulatorConfig::new(task.spec.integrator, 1))
-        .map_err(|e| e.to_string())?;
+    let mut simulator =
+        Simulator::new(SimulatorConfig::new(task.spec.integrator, 1)).map_err(|e| e.to_string())?;
     settle(&mut scene, &mut simulator, &commands[0], args.settle)
         .map_err(|(frame, e)| format!("settling frame {frame}: {e}"))?;
     for (frame, command) in commands[..args.frame].iter().enumerate() {
@@ -101,7 +96,8 @@ pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
         },
     );
     let images = renderer.render(&scene);
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     for (name, image) in [("front.png", &images.front), ("wrist.png", &images.wrist)] {
         write_png(&args.out.join(name), image)?;
     }

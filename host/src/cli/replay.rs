@@ -5,15 +5,13 @@
 use clap::Args;
 use std::path::{Path, PathBuf};
 
-use super::{default_threads, demo_path, task_path};
-use crate::episode::demo::Demo;
+use super::default_threads;
 use crate::episode::replay::{Episode, replay};
 use crate::io::atomic::write_json;
 use crate::io::npy::write_f32;
 use crate::sim::body::Body;
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::simulator::SimulatorConfig;
-use crate::task::spec::Task;
 
 /// Options of `replay`.
 #[derive(Debug, Args)]
@@ -48,13 +46,8 @@ const OUTPUTS: [&str; 4] = [
 
 /// Runs `replay`.
 pub fn run(assets: &Path, args: &ReplayArgs) -> Result<(), String> {
-    let task_file = task_path(assets, &args.task);
-    let task = Task::from_file(&task_file).map_err(|e| e.to_string())?;
-    let demo_file = args
-        .demo
-        .clone()
-        .unwrap_or_else(|| demo_path(assets, &task.spec.name));
-    let demo = Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
+    let (task, demo, demo_file) =
+        super::load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
     let state = demo
         .initial_state_for(&demo_file, &task.spec.name, &task.body)
         .map_err(|e| e.to_string())?;

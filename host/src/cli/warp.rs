@@ -136,13 +136,7 @@ pub fn run(assets: &Path, args: &WarpArgs) -> Result<(), String> {
 fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> Result<(), String> {
     use crate::pipeline::synthesis::Method;
     use crate::pipeline::warp_run::{WarpJob, warp_states};
-    let task = crate::task::spec::Task::from_file(&super::task_path(assets, task))
-        .map_err(|e| e.to_string())?;
-    let demo_file = args
-        .demo
-        .clone()
-        .unwrap_or_else(|| super::demo_path(assets, &task.spec.name));
-    let demo = crate::episode::demo::Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
+    let (task, demo, demo_file) = super::load_task_and_demo(assets, task, args.demo.as_deref())?;
     let plugin = load_warp_plugin(&args.method, args.plugins.as_deref())?;
     let method = Method {
         name: plugin.name().to_string(),

@@ -16,7 +16,9 @@ use crate::io::atomic::{WriteError, write_atomically, write_json};
 use crate::record::lerobot::{DatasetEpisode, DatasetError, DatasetInfo, fresh_dir};
 use crate::record::lerobot_v3::write_v3;
 use crate::record::lerobot_v21::write_v21;
-use crate::record::staged::{EpisodeMeta, MCAP_FILE, StageError, StageTimes, read_staged, staged_dir};
+use crate::record::staged::{
+    EpisodeMeta, MCAP_FILE, StageError, StageTimes, read_staged, staged_dir,
+};
 
 /// Hard samples kept at most (pipeline.md).
 pub const MAX_HARD_SAMPLES: usize = 200;
@@ -62,7 +64,9 @@ impl Format {
             }
         }
         if out.is_empty() {
-            return Err("no format given: use lerobot-v3, lerobot-v21 or mcap, comma-separated".into());
+            return Err(
+                "no format given: use lerobot-v3, lerobot-v21 or mcap, comma-separated".into(),
+            );
         }
         out.sort();
         Ok(out)
@@ -221,14 +225,19 @@ fn copy_states(chosen: &[(PathBuf, u64)], dest: &Path) -> Result<(), AssembleErr
         if trajectory.is_file() {
             let to = dest.join(TRAJECTORIES_DIR);
             std::fs::create_dir_all(&to).map_err(io(&to))?;
-            std::fs::copy(&trajectory, to.join(trajectory_file(*state))).map_err(io(&trajectory))?;
+            std::fs::copy(&trajectory, to.join(trajectory_file(*state)))
+                .map_err(io(&trajectory))?;
         }
         lines.push(entry.clone());
     }
     write_atomically(&states_dir.join("index.jsonl"), |w| {
         use std::io::Write as _;
         lines.iter().try_for_each(|l| {
-            writeln!(w, "{}", serde_json::to_string(l).map_err(std::io::Error::other)?)
+            writeln!(
+                w,
+                "{}",
+                serde_json::to_string(l).map_err(std::io::Error::other)?
+            )
         })
     })?;
     Ok(())
@@ -253,7 +262,9 @@ fn write_split(
                     std::fs::create_dir_all(&root).map_err(io(&root))?;
                     for (k, e) in episodes.iter().enumerate() {
                         if !e.meta.mcap {
-                            return Err(AssembleError::NoMcap { state: e.meta.state });
+                            return Err(AssembleError::NoMcap {
+                                state: e.meta.state,
+                            });
                         }
                         let from = staged_dir(&e.run, e.meta.state).join(MCAP_FILE);
                         std::fs::copy(&from, root.join(format!("episode_{k:06}.mcap")))
@@ -263,13 +274,20 @@ fn write_split(
             }
         }
     }
-    let chosen: Vec<(PathBuf, u64)> = episodes.iter().map(|e| (e.run.clone(), e.meta.state)).collect();
+    let chosen: Vec<(PathBuf, u64)> = episodes
+        .iter()
+        .map(|e| (e.run.clone(), e.meta.state))
+        .collect();
     copy_states(&chosen, &partial)?;
     swap_in(&partial, &out.join(name))
 }
 
 /// Assembles the staged episodes of `runs` into `out`.
-pub fn assemble(runs: &[PathBuf], out: &Path, config: &AssembleConfig) -> Result<Assembled, AssembleError> {
+pub fn assemble(
+    runs: &[PathBuf],
+    out: &Path,
+    config: &AssembleConfig,
+) -> Result<Assembled, AssembleError> {
     let started = std::time::Instant::now();
     let all = gather(runs)?;
     let (successes, failures): (Vec<_>, Vec<_>) = all.iter().partition(|(_, (_, m))| m.success);
@@ -287,12 +305,17 @@ pub fn assemble(runs: &[PathBuf], out: &Path, config: &AssembleConfig) -> Result
     std::fs::create_dir_all(out).map_err(io(out))?;
     write_split(out, "train", config, &train)?;
     write_split(out, "test", config, &test)?;
-    let hard: Vec<&(&u64, &(PathBuf, EpisodeMeta))> = failures.iter().take(MAX_HARD_SAMPLES).collect();
+    let hard: Vec<&(&u64, &(PathBuf, EpisodeMeta))> =
+        failures.iter().take(MAX_HARD_SAMPLES).collect();
     let partial = out.join(".hard.partial");
     fresh_dir(&partial)?;
-    let chosen: Vec<(PathBuf, u64)> = hard.iter().map(|(s, (run, _))| (run.clone(), **s)).collect();
+    let chosen: Vec<(PathBuf, u64)> = hard
+        .iter()
+        .map(|(s, (run, _))| (run.clone(), **s))
+        .collect();
     copy_states(&chosen, &partial)?;
-    let reasons: BTreeMap<u64, &serde_json::Value> = hard.iter().map(|(s, (_, m))| (**s, &m.outcome)).collect();
+    let reasons: BTreeMap<u64, &serde_json::Value> =
+        hard.iter().map(|(s, (_, m))| (**s, &m.outcome)).collect();
     write_json(&partial.join("outcomes.json"), &reasons)?;
     swap_in(&partial, &out.join("hard"))?;
     let assembled = Assembled {
@@ -312,7 +335,13 @@ pub fn assemble(runs: &[PathBuf], out: &Path, config: &AssembleConfig) -> Result
         stage_times += read_stage_times(run);
         perturbed += read_written(&run.join(STATES_DIR)).map_or(0, |d| d.len());
     }
-    let rate = |n: usize| if all.is_empty() { 0.0 } else { n as f64 / all.len() as f64 };
+    let rate = |n: usize| {
+        if all.is_empty() {
+            0.0
+        } else {
+            n as f64 / all.len() as f64
+        }
+    };
     let stats = serde_json::json!({
         "run": config.run,
         "states_perturbed": perturbed,

@@ -98,7 +98,9 @@ pub const CONFIG_FILE: &str = "generate.json";
 #[derive(Debug, Error)]
 pub enum GenerateError {
     /// The folder holds a run with other settings.
-    #[error("{path} holds a run with other settings ({existing}); use another --out, or the same settings to resume")]
+    #[error(
+        "{path} holds a run with other settings ({existing}); use another --out, or the same settings to resume"
+    )]
     OtherRun {
         /// The settings file.
         path: PathBuf,
@@ -200,13 +202,16 @@ fn episodes_to_record(
         if staged.contains_key(&state) {
             continue;
         }
-        let file = out.join(STATES_DIR).join(entry.file.as_deref().unwrap_or_default());
+        let file = out
+            .join(STATES_DIR)
+            .join(entry.file.as_deref().unwrap_or_default());
         let positions = read_particles(&file).map_err(|e| GenerateError::Read(e.to_string()))?;
         let initial = body
             .state_from_original_order(&positions)
             .map_err(|e| GenerateError::Read(format!("{}: {e}", file.display())))?;
         let trajectory = out.join(TRAJECTORIES_DIR).join(trajectory_file(state));
-        let commands = read_trajectory(&trajectory).map_err(|e| GenerateError::Read(e.to_string()))?;
+        let commands =
+            read_trajectory(&trajectory).map_err(|e| GenerateError::Read(e.to_string()))?;
         todo.push((state, initial, commands));
     }
     Ok(todo)
@@ -258,9 +263,15 @@ pub fn generate(
             demo: &inputs.demo.commands,
             demo_file: inputs.demo_file,
         };
-        let written = super::state_index::read_written(&out.join(STATES_DIR)).map_or(0, |d| d.len());
+        let written =
+            super::state_index::read_written(&out.join(STATES_DIR)).map_or(0, |d| d.len());
         let bar = stage_bar("warp", "trajectories", written as u64, progress);
-        warp_states(&job, &out.join(STATES_DIR), &out.join(TRAJECTORIES_DIR), || bar.inc(1))?;
+        warp_states(
+            &job,
+            &out.join(STATES_DIR),
+            &out.join(TRAJECTORIES_DIR),
+            || bar.inc(1),
+        )?;
         bar.finish_and_clear();
         times.warp_s = started.elapsed().as_secs_f64();
     }
@@ -291,13 +302,16 @@ pub fn generate(
             scope.spawn(move || {
                 loop {
                     let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);
-                    let Some((index, state, commands)) = next else { break };
+                    let Some((index, state, commands)) = next else {
+                        break;
+                    };
                     let job = EpisodeJob {
                         index,
                         state,
                         commands: &commands,
                     };
-                    match record_episode(inputs.task, renderer, &mut simulator, job, settings, out) {
+                    match record_episode(inputs.task, renderer, &mut simulator, job, settings, out)
+                    {
                         Ok(_) => bar.inc(1),
                         Err(e) => {
                             if let Ok(mut slot) = failure.lock() {
@@ -323,7 +337,11 @@ pub fn generate(
     if shard != Shard::ALL {
         return Ok(None);
     }
-    let assembled = assemble(&[out.to_path_buf()], out, &assemble_config(inputs.task, config))?;
+    let assembled = assemble(
+        &[out.to_path_buf()],
+        out,
+        &assemble_config(inputs.task, config),
+    )?;
     Ok(Some(assembled))
 }
 

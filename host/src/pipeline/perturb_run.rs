@@ -153,7 +153,12 @@ pub fn run(
         skipped: owned.len() - todo.len(),
         ..RunSummary::default()
     };
-    let bar = super::progress::stage_bar(&config.strategy, "states", todo.len() as u64, config.progress);
+    let bar = super::progress::stage_bar(
+        &config.strategy,
+        "states",
+        todo.len() as u64,
+        config.progress,
+    );
     let queue = Mutex::new(todo.into_iter());
     let bounds = Bounds::default();
     let sim_config = SimulatorConfig {

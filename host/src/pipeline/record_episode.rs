@@ -168,7 +168,10 @@ pub fn record_episode(
             break;
         }
         if !scene.state.is_finite() {
-            failed(&mut meta, format!("the simulation diverged at frame {frame}"));
+            failed(
+                &mut meta,
+                format!("the simulation diverged at frame {frame}"),
+            );
             break;
         }
         history.push(scene.state.x.clone());

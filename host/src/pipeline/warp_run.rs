@@ -102,7 +102,10 @@ pub fn warp_states(
     mut on_each: impl FnMut(),
 ) -> Result<Vec<TrajectoryEntry>, WarpRunError> {
     let source_file = states.join(SOURCE_FILE);
-    let source: Vec<[f32; 3]> = read_particles(&source_file)?.iter().map(|p| p.to_array()).collect();
+    let source: Vec<[f32; 3]> = read_particles(&source_file)?
+        .iter()
+        .map(|p| p.to_array())
+        .collect();
     let entries = read_written(states).map_err(|source| WarpRunError::Index {
         path: states.join("index.jsonl"),
         source,
@@ -114,9 +117,19 @@ pub fn warp_states(
     let mut lines = Vec::new();
     for (&state, entry) in &entries {
         let target_file = states.join(entry.file.as_deref().unwrap_or_default());
-        let target: Vec<[f32; 3]> = read_particles(&target_file)?.iter().map(|p| p.to_array()).collect();
-        let made = synthesise(job.plugin, job.method, job.warping, &source, &target, job.demo)
-            .map_err(|source| WarpRunError::Synthesis { state, source })?;
+        let target: Vec<[f32; 3]> = read_particles(&target_file)?
+            .iter()
+            .map(|p| p.to_array())
+            .collect();
+        let made = synthesise(
+            job.plugin,
+            job.method,
+            job.warping,
+            &source,
+            &target,
+            job.demo,
+        )
+        .map_err(|source| WarpRunError::Synthesis { state, source })?;
         let file = trajectory_file(state);
         let flat: Vec<f32> = made.commands.iter().flatten().copied().collect();
         write_f32(&out.join(&file), &[made.commands.len() as u64, 8], &flat)?;
@@ -139,7 +152,11 @@ pub fn warp_states(
     write_atomically(&out.join("index.jsonl"), |w| {
         use std::io::Write as _;
         lines.iter().try_for_each(|l| {
-            writeln!(w, "{}", serde_json::to_string(l).map_err(std::io::Error::other)?)
+            writeln!(
+                w,
+                "{}",
+                serde_json::to_string(l).map_err(std::io::Error::other)?
+            )
         })
     })?;
     Ok(lines)

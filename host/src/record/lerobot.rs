@@ -168,11 +168,17 @@ impl FrameTable {
     }
 
     /// Appends episode `episode` and returns its rows.
-    pub fn push(&mut self, episode: usize, states: &[[f32; 8]], actions: &[[f32; 8]]) -> Range<usize> {
+    pub fn push(
+        &mut self,
+        episode: usize,
+        states: &[[f32; 8]],
+        actions: &[[f32; 8]],
+    ) -> Range<usize> {
         let from = self.states.len();
         self.states.extend_from_slice(states);
         self.actions.extend_from_slice(actions);
-        self.frame_index.extend((0..states.len() as i64).collect::<Vec<_>>());
+        self.frame_index
+            .extend((0..states.len() as i64).collect::<Vec<_>>());
         self.episode_index
             .extend(std::iter::repeat_n(episode as i64, states.len()));
         from..self.states.len()
@@ -212,7 +218,10 @@ impl FrameTable {
             "observation.state".into(),
             FeatureStats::of_rows(&self.states[rows.clone()]),
         );
-        out.insert("action".into(), FeatureStats::of_rows(&self.actions[rows.clone()]));
+        out.insert(
+            "action".into(),
+            FeatureStats::of_rows(&self.actions[rows.clone()]),
+        );
         for (name, _) in SCALARS {
             out.insert(
                 name.into(),
@@ -227,7 +236,10 @@ impl FrameTable {
         let mut table = Table::new();
         table.float32_rows("observation.state", &self.states[rows.clone()]);
         table.float32_rows("action", &self.actions[rows.clone()]);
-        table.float32("timestamp", rows.clone().map(|i| self.timestamp(i)).collect());
+        table.float32(
+            "timestamp",
+            rows.clone().map(|i| self.timestamp(i)).collect(),
+        );
         table.int64("frame_index", self.frame_index[rows.clone()].to_vec());
         table.int64("episode_index", self.episode_index[rows.clone()].to_vec());
         table.int64("index", rows.clone().map(|i| i as i64).collect());
@@ -238,7 +250,10 @@ impl FrameTable {
 
 /// The statistics of every feature of a dataset: the frames' exactly, the
 /// images' aggregated over the episodes.
-pub fn dataset_stats(frames: &FrameTable, episodes: &[DatasetEpisode]) -> BTreeMap<String, serde_json::Value> {
+pub fn dataset_stats(
+    frames: &FrameTable,
+    episodes: &[DatasetEpisode],
+) -> BTreeMap<String, serde_json::Value> {
     let mut out: BTreeMap<String, serde_json::Value> = frames
         .stats(0..frames.len())
         .into_iter()

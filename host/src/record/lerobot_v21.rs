@@ -22,7 +22,11 @@ fn write_lines(path: &Path, lines: &[serde_json::Value]) -> Result<(), DatasetEr
 }
 
 /// Writes `episodes` (in order, indexed from 0) as a v2.1 dataset into `root` (made if missing).
-pub fn write_v21(root: &Path, info: &DatasetInfo, episodes: &[DatasetEpisode]) -> Result<(), DatasetError> {
+pub fn write_v21(
+    root: &Path,
+    info: &DatasetInfo,
+    episodes: &[DatasetEpisode],
+) -> Result<(), DatasetError> {
     let mut frames = FrameTable::new(info.fps);
     let mut episode_lines = Vec::new();
     let mut stats_lines = Vec::new();
@@ -61,7 +65,10 @@ pub fn write_v21(root: &Path, info: &DatasetInfo, episodes: &[DatasetEpisode]) -
         &root.join("meta/tasks.jsonl"),
         &[serde_json::json!({"task_index": 0, "task": info.task})],
     )?;
-    write_json(&root.join("meta/stats.json"), &dataset_stats(&frames, episodes))?;
+    write_json(
+        &root.join("meta/stats.json"),
+        &dataset_stats(&frames, episodes),
+    )?;
     let info_json = serde_json::json!({
         "codebase_version": "v2.1",
         "robot_type": ROBOT_TYPE,

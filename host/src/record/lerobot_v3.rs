@@ -65,7 +65,11 @@ impl VideoFiles<'_> {
 }
 
 /// Writes `episodes` (in order, indexed from 0) as a v3.0 dataset into `root` (made if missing).
-pub fn write_v3(root: &Path, info: &DatasetInfo, episodes: &[DatasetEpisode]) -> Result<(), DatasetError> {
+pub fn write_v3(
+    root: &Path,
+    info: &DatasetInfo,
+    episodes: &[DatasetEpisode],
+) -> Result<(), DatasetError> {
     let mut frames = FrameTable::new(info.fps);
     let mut rows = Vec::with_capacity(episodes.len());
     let mut placements = Vec::with_capacity(episodes.len());
@@ -173,8 +177,14 @@ fn write_episodes(
     table.int64("episode_index", int(&|k| k as i64));
     table.string_lists("tasks", &vec![vec![info.task.clone()]; n]);
     table.int64("length", int(&|k| rows[k].len() as i64));
-    table.int64("data/chunk_index", int(&|k| chunk_file(placements[k].data_file).0 as i64));
-    table.int64("data/file_index", int(&|k| chunk_file(placements[k].data_file).1 as i64));
+    table.int64(
+        "data/chunk_index",
+        int(&|k| chunk_file(placements[k].data_file).0 as i64),
+    );
+    table.int64(
+        "data/file_index",
+        int(&|k| chunk_file(placements[k].data_file).1 as i64),
+    );
     table.int64("dataset_from_index", int(&|k| rows[k].start as i64));
     table.int64("dataset_to_index", int(&|k| rows[k].end as i64));
     for (_, key) in CAMERAS {
@@ -196,9 +206,16 @@ fn write_episodes(
     table.int64("meta/episodes/chunk_index", vec![0; n]);
     table.int64("meta/episodes/file_index", vec![0; n]);
     let numeric: Vec<_> = rows.iter().map(|r| frames.stats(r.clone())).collect();
-    let features: Vec<String> = numeric.first().map_or_else(Vec::new, |s| s.keys().cloned().collect());
+    let features: Vec<String> = numeric
+        .first()
+        .map_or_else(Vec::new, |s| s.keys().cloned().collect());
     for feature in &features {
-        add_stats(&mut table, feature, &numeric.iter().map(|s| &s[feature]).collect::<Vec<_>>(), false);
+        add_stats(
+            &mut table,
+            feature,
+            &numeric.iter().map(|s| &s[feature]).collect::<Vec<_>>(),
+            false,
+        );
     }
     for (camera, key) in CAMERAS {
         let images: Option<Vec<&FeatureStats>> = episodes
@@ -221,7 +238,10 @@ fn add_stats(table: &mut Table, feature: &str, per_episode: &[&FeatureStats], im
     };
     for (k, (stat, _)) in first.named().into_iter().enumerate() {
         let name = format!("stats/{feature}/{stat}");
-        let values: Vec<Vec<f64>> = per_episode.iter().map(|s| s.named()[k].1.to_vec()).collect();
+        let values: Vec<Vec<f64>> = per_episode
+            .iter()
+            .map(|s| s.named()[k].1.to_vec())
+            .collect();
         if image {
             table.channel_lists(&name, &values);
         } else {

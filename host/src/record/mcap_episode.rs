@@ -11,8 +11,8 @@ use std::path::Path;
 
 use foxglove::Encode;
 use foxglove::schemas::{
-    CompressedVideo, FrameTransform, PackedElementField, PointCloud, Quaternion, Timestamp, Vector3,
-    packed_element_field::NumericType,
+    CompressedVideo, FrameTransform, PackedElementField, PointCloud, Quaternion, Timestamp,
+    Vector3, packed_element_field::NumericType,
 };
 use glam::Vec3;
 use thiserror::Error;
@@ -106,7 +106,8 @@ impl McapEpisode {
         let cloud = schema_of::<PointCloud>(&mut writer)?;
         let video = schema_of::<CompressedVideo>(&mut writer)?;
         let transform = schema_of::<FrameTransform>(&mut writer)?;
-        let vector = writer.add_schema("deformgen.Vector8", "jsonschema", VECTOR_SCHEMA.as_bytes())?;
+        let vector =
+            writer.add_schema("deformgen.Vector8", "jsonschema", VECTOR_SCHEMA.as_bytes())?;
         let schemas = [cloud, video, video, transform, vector, vector];
         let mut channels = BTreeMap::new();
         for (topic, schema) in TOPICS.iter().zip(schemas) {
@@ -188,7 +189,10 @@ impl McapEpisode {
             }),
         };
         self.write("/tf", nanos, &encode(&tf, "foxglove.FrameTransform")?)?;
-        for (topic, value) in [("/action", record.action), ("/observation/state", record.state)] {
+        for (topic, value) in [
+            ("/action", record.action),
+            ("/observation/state", record.state),
+        ] {
             let json = serde_json::json!({"frame": self.frame, "value": value}).to_string();
             self.write(topic, nanos, json.as_bytes())?;
         }

@@ -142,7 +142,10 @@ pub fn read_staged(run: &Path) -> Result<BTreeMap<u64, EpisodeMeta>, StageError>
     };
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().to_string();
-        let Some(state) = name.strip_prefix("state_").and_then(|n| n.parse::<u64>().ok()) else {
+        let Some(state) = name
+            .strip_prefix("state_")
+            .and_then(|n| n.parse::<u64>().ok())
+        else {
             continue;
         };
         let path = entry.path().join(META);
@@ -169,9 +172,18 @@ pub fn stage(
         let rows = |v: &[[f32; 8]]| v.iter().flatten().copied().collect::<Vec<f32>>();
         let t = frames.states.len() as u64;
         write_f32(&partial.join("states.npy"), &[t, 8], &rows(&frames.states))?;
-        write_f32(&partial.join("actions.npy"), &[t, 8], &rows(&frames.actions))?;
-        for (name, samples) in [("front.h264s", &frames.front), ("wrist.h264s", &frames.wrist)] {
-            crate::io::atomic::write_atomically(&partial.join(name), |w| write_samples(w, samples))?;
+        write_f32(
+            &partial.join("actions.npy"),
+            &[t, 8],
+            &rows(&frames.actions),
+        )?;
+        for (name, samples) in [
+            ("front.h264s", &frames.front),
+            ("wrist.h264s", &frames.wrist),
+        ] {
+            crate::io::atomic::write_atomically(&partial.join(name), |w| {
+                write_samples(w, samples)
+            })?;
         }
     }
     write_json(&partial.join(META), meta)?;
@@ -184,7 +196,8 @@ pub fn stage(
 
 /// The folder an episode is written in before it is staged (made empty).
 pub fn partial_dir(run: &Path, state: u64) -> PathBuf {
-    run.join(EPISODES_DIR).join(format!(".state_{state:06}.partial"))
+    run.join(EPISODES_DIR)
+        .join(format!(".state_{state:06}.partial"))
 }
 
 /// Makes the empty partial folder of `state`.

@@ -120,7 +120,12 @@ impl FeatureStats {
             ("mean", &self.mean),
             ("std", &self.std),
         ];
-        out.extend(QUANTILES.iter().zip(&self.quantiles).map(|((n, _), q)| (*n, q.as_slice())));
+        out.extend(
+            QUANTILES
+                .iter()
+                .zip(&self.quantiles)
+                .map(|((n, _), q)| (*n, q.as_slice())),
+        );
         out
     }
 
@@ -166,7 +171,7 @@ impl ImageSampler {
 
     /// Looks at the next frame (`width` x `height` RGB bytes).
     pub fn add(&mut self, rgb: &[u8], width: usize, height: usize) {
-        let take = self.frames_seen % self.frame_stride == 0;
+        let take = self.frames_seen.is_multiple_of(self.frame_stride);
         self.frames_seen += 1;
         if !take {
             return;
@@ -200,7 +205,18 @@ mod tests {
         assert!((a.quantiles[0][0] - 0.04).abs() < 1e-12);
         let b = FeatureStats::of_rows(&[[10.0f32]; 5]);
         let both = FeatureStats::aggregate(&[&a, &b]).expect("two parts");
-        let exact = FeatureStats::of_rows(&[[0.0f32], [1.0], [2.0], [3.0], [4.0], [10.0], [10.0], [10.0], [10.0], [10.0]]);
+        let exact = FeatureStats::of_rows(&[
+            [0.0f32],
+            [1.0],
+            [2.0],
+            [3.0],
+            [4.0],
+            [10.0],
+            [10.0],
+            [10.0],
+            [10.0],
+            [10.0],
+        ]);
         assert_eq!(both.count, 10);
         assert!((both.mean[0] - exact.mean[0]).abs() < 1e-12);
         assert!((both.std[0] - exact.std[0]).abs() < 1e-12);

@@ -99,7 +99,8 @@ impl Table {
 
     /// A list<list<list<float64>>> column of `(C, 1, 1)` values, one list of C per row.
     pub fn channel_lists(&mut self, name: &str, rows: &[Vec<f64>]) {
-        let mut builder = ListBuilder::new(ListBuilder::new(ListBuilder::new(Float64Builder::new())));
+        let mut builder =
+            ListBuilder::new(ListBuilder::new(ListBuilder::new(Float64Builder::new())));
         for row in rows {
             for &v in row {
                 let middle = builder.values();
@@ -120,10 +121,11 @@ impl Table {
     /// Writes the table to `path`.
     pub fn write(self, path: &Path) -> Result<(), WriteError> {
         let schema = Arc::new(Schema::new_with_metadata(self.fields, self.metadata));
-        let batch = RecordBatch::try_new(schema.clone(), self.columns).map_err(|e| WriteError::Encode {
-            path: path.into(),
-            reason: e.to_string(),
-        })?;
+        let batch =
+            RecordBatch::try_new(schema.clone(), self.columns).map_err(|e| WriteError::Encode {
+                path: path.into(),
+                reason: e.to_string(),
+            })?;
         let properties = WriterProperties::builder()
             .set_compression(Compression::SNAPPY)
             .build();

@@ -7,7 +7,9 @@ use std::io::{Read, Write};
 use std::path::Path;
 
 use openh264::OpenH264API;
-use openh264::encoder::{BitRate, Encoder, EncoderConfig, FrameRate, IntraFramePeriod, RateControlMode};
+use openh264::encoder::{
+    BitRate, Encoder, EncoderConfig, FrameRate, IntraFramePeriod, RateControlMode,
+};
 use openh264::formats::{RgbSliceU8, YUVBuffer};
 use thiserror::Error;
 
@@ -153,11 +155,17 @@ pub fn read_samples(path: &Path) -> Result<Vec<Sample>, VideoError> {
     let mut rest = bytes.as_slice();
     while !rest.is_empty() {
         let (len, tail) = rest.split_at_checked(4).ok_or_else(|| {
-            io(std::io::Error::new(std::io::ErrorKind::InvalidData, "truncated sample length"))
+            io(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                "truncated sample length",
+            ))
         })?;
         let len = u32::from_le_bytes(len.try_into().expect("four bytes")) as usize;
         let (sample, tail) = tail.split_at_checked(len).ok_or_else(|| {
-            io(std::io::Error::new(std::io::ErrorKind::InvalidData, "truncated sample"))
+            io(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                "truncated sample",
+            ))
         })?;
         samples.push(sample.to_vec());
         rest = tail;
@@ -179,7 +187,12 @@ pub fn write_mp4<'a>(
         .peek()
         .ok_or_else(|| VideoError::NoParameterSets(name.clone()))?;
     let units = nal_units(first);
-    let find = |kind| units.iter().find(|u| nal_type(u) == kind).map(|u| u.to_vec());
+    let find = |kind| {
+        units
+            .iter()
+            .find(|u| nal_type(u) == kind)
+            .map(|u| u.to_vec())
+    };
     let (Some(sps), Some(pps)) = (find(NAL_SPS), find(NAL_PPS)) else {
         return Err(VideoError::NoParameterSets(name));
     };
@@ -240,9 +253,14 @@ mod tests {
 
     #[test]
     fn annex_b_units_split_on_three_and_four_byte_start_codes() {
-        let sample = [0, 0, 0, 1, 0x67, 1, 2, 0, 0, 1, 0x68, 3, 0, 0, 0, 1, 0x65, 4, 5];
+        let sample = [
+            0, 0, 0, 1, 0x67, 1, 2, 0, 0, 1, 0x68, 3, 0, 0, 0, 1, 0x65, 4, 5,
+        ];
         let units = nal_units(&sample);
-        assert_eq!(units, vec![&[0x67, 1, 2][..], &[0x68, 3][..], &[0x65, 4, 5][..]]);
+        assert_eq!(
+            units,
+            vec![&[0x67, 1, 2][..], &[0x68, 3][..], &[0x65, 4, 5][..]]
+        );
         assert!(is_key_frame(&sample));
     }
 
@@ -267,6 +285,9 @@ mod tests {
             rgb: vec![0; 32 * 48 * 3],
             depth: None,
         };
-        assert!(matches!(encoder.encode(&wrong), Err(VideoError::Size { .. })));
+        assert!(matches!(
+            encoder.encode(&wrong),
+            Err(VideoError::Size { .. })
+        ));
     }
 }

@@ -17,18 +17,29 @@ const ARM_COLOUR: [f32; 3] = [0.88, 0.88, 0.86];
 const FINGER_COLOUR: [f32; 3] = [0.2, 0.2, 0.22];
 /// Half thickness of a drawn arm link (metres).
 const LINK_HALF_WIDTH: f32 = 0.035;
-/// Length of the hand between the flange and the fingers (metres).
-const HAND_LENGTH: f32 = 0.09;
+/// Half thickness of the palm (metres).
+const PALM_HALF_THICKNESS: f32 = 0.01;
 
 /// The twelve triangles of a box: centre, unit axes (right-handed) and half extents.
-pub fn box_triangles(centre: Vec3, axes: [Vec3; 3], half: Vec3, colour: [f32; 3], out: &mut Vec<Triangle>) {
+pub fn box_triangles(
+    centre: Vec3,
+    axes: [Vec3; 3],
+    half: Vec3,
+    colour: [f32; 3],
+    out: &mut Vec<Triangle>,
+) {
     let h = half.to_array();
     for k in 0..3 {
         let (i, j) = ((k + 1) % 3, (k + 2) % 3);
         for sign in [1.0f32, -1.0] {
             let face = centre + axes[k] * (sign * h[k]);
             let corner = |a: f32, b: f32| face + axes[i] * (a * h[i]) + axes[j] * (b * h[j]);
-            let mut quad = [corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)];
+            let mut quad = [
+                corner(-1.0, -1.0),
+                corner(1.0, -1.0),
+                corner(1.0, 1.0),
+                corner(-1.0, 1.0),
+            ];
             if sign < 0.0 {
                 quad.reverse();
             }
@@ -44,7 +55,13 @@ pub fn box_triangles(centre: Vec3, axes: [Vec3; 3], half: Vec3, colour: [f32; 3]
     }
 }
 
-fn rotated_box(translation: Vec3, rotation: Quat, half: Vec3, colour: [f32; 3], out: &mut Vec<Triangle>) {
+fn rotated_box(
+    translation: Vec3,
+    rotation: Quat,
+    half: Vec3,
+    colour: [f32; 3],
+    out: &mut Vec<Triangle>,
+) {
     let axes = [rotation * Vec3::X, rotation * Vec3::Y, rotation * Vec3::Z];
     box_triangles(translation, axes, half, colour, out);
 }
@@ -80,7 +97,13 @@ pub fn static_triangles(spec: &TaskSpec) -> Vec<Triangle> {
     );
     for fixture in &spec.fixtures {
         for (pose, half) in fixture.boxes() {
-            rotated_box(pose.translation, pose.rotation, half, FIXTURE_COLOUR, &mut out);
+            rotated_box(
+                pose.translation,
+                pose.rotation,
+                half,
+                FIXTURE_COLOUR,
+                &mut out,
+            );
         }
     }
     out
@@ -102,9 +125,19 @@ pub fn robot_triangles(scene: &Scene, out: &mut Vec<Triangle>) {
         segment_box(origin(k), origin(k + 1), LINK_HALF_WIDTH, ARM_COLOUR, out);
     }
     segment_box(origin(last - 1), flange, LINK_HALF_WIDTH, ARM_COLOUR, out);
-    let hand_end = flange + down * HAND_LENGTH;
-    segment_box(flange, hand_end, 0.6 * LINK_HALF_WIDTH, ARM_COLOUR, out);
-    let half = Vec3::from(scene.gripper.spec().finger_half_extents);
+    // The hand down to the palm the fingers slide on, across the tool's y axis.
+    let spec = scene.gripper.spec();
+    let half = Vec3::from(spec.finger_half_extents);
+    let palm_centre = origin(last) - down * (2.0 * half.z + PALM_HALF_THICKNESS);
+    segment_box(flange, palm_centre, 0.6 * LINK_HALF_WIDTH, ARM_COLOUR, out);
+    let q = tool.rotation.quaternion();
+    let rotation = Quat::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32);
+    let palm = Vec3::new(
+        1.5 * half.x,
+        0.5 * spec.max_gap + 2.0 * half.y,
+        PALM_HALF_THICKNESS,
+    );
+    rotated_box(palm_centre, rotation, palm, FINGER_COLOUR, out);
     for finger in scene.gripper.fingers() {
         let pose = scene.world.pose(finger);
         rotated_box(pose.translation, pose.rotation, half, FINGER_COLOUR, out);
@@ -143,11 +176,16 @@ impl ObjectLook {
     /// The splats of the object at `positions` (storage order).
     pub fn splats(&self, positions: &[Vec3], out: &mut Vec<Splat>) {
         out.clear();
-        out.extend(positions.iter().zip(&self.colours).map(|(&centre, &colour)| Splat {
-            centre,
-            radius: self.radius,
-            colour,
-        }));
+        out.extend(
+            positions
+                .iter()
+                .zip(&self.colours)
+                .map(|(&centre, &colour)| Splat {
+                    centre,
+                    radius: self.radius,
+                    colour,
+                }),
+        );
     }
 }
 
@@ -175,7 +213,13 @@ mod tests {
     fn every_box_face_points_outwards() {
         let mut out = Vec::new();
         let axes = [Vec3::X, Vec3::Y, Vec3::Z];
-        box_triangles(Vec3::ONE, axes, Vec3::new(0.1, 0.2, 0.3), [1.0; 3], &mut out);
+        box_triangles(
+            Vec3::ONE,
+            axes,
+            Vec3::new(0.1, 0.2, 0.3),
+            [1.0; 3],
+            &mut out,
+        );
         assert_eq!(out.len(), 12);
         for t in out {
             let [a, b, c] = t.corners;

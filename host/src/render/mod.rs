@@ -102,7 +102,8 @@ impl Renderer {
             light: LIGHT,
             background: BACKGROUND,
         };
-        let draw = |camera: &Camera| rasterise(&self.view(camera, scene), &frame, self.options.depth);
+        let draw =
+            |camera: &Camera| rasterise(&self.view(camera, scene), &frame, self.options.depth);
         let (front, wrist) = rayon::join(|| draw(&self.front), || draw(&self.wrist));
         CameraImages { front, wrist }
     }

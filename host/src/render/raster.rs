@@ -129,9 +129,9 @@ fn screen_triangles(view: &View, frame: &Frame) -> Vec<ScreenTriangle> {
             let corners = [polygon[0], polygon[k], polygon[k + 1]];
             let projected = corners.map(|p| view.project(p));
             let p = projected.map(|(u, v, _)| (u, v));
-            let (v_min, v_max) = p
-                .iter()
-                .fold((f32::MAX, f32::MIN), |(lo, hi), &(_, v)| (lo.min(v), hi.max(v)));
+            let (v_min, v_max) = p.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &(_, v)| {
+                (lo.min(v), hi.max(v))
+            });
             if let Some(rows) = row_span(view, v_min, v_max) {
                 out.push(ScreenTriangle {
                     p,
@@ -181,10 +181,9 @@ fn draw_triangle(t: &ScreenTriangle, width: usize, top: usize, rgb: &mut [u8], d
     if r0 >= r1 || area.abs() < 1e-12 {
         return;
     }
-    let (u_min, u_max) = t
-        .p
-        .iter()
-        .fold((f32::MAX, f32::MIN), |(lo, hi), &(u, _)| (lo.min(u), hi.max(u)));
+    let (u_min, u_max) = t.p.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &(u, _)| {
+        (lo.min(u), hi.max(u))
+    });
     let c0 = u_min.floor().max(0.0) as usize;
     let c1 = ((u_max.ceil() + 1.0).min(width as f32)).max(0.0) as usize;
     for row in r0..r1 {

@@ -89,7 +89,10 @@ mod tests {
         assert!((u - 424.0).abs() < 1e-4 && (v - 240.0).abs() < 1e-4 && (z - 1.0).abs() < 1e-6);
         let half = View::new(&camera, Affine3A::IDENTITY, Some((424, 240)));
         let (u, v, _) = half.project(Vec3::new(0.0, 0.0, 1.0));
-        assert!((u - 211.75).abs() < 1e-4 && (v - 119.75).abs() < 1e-4, "{u} {v}");
+        assert!(
+            (u - 211.75).abs() < 1e-4 && (v - 119.75).abs() < 1e-4,
+            "{u} {v}"
+        );
         assert!((view.eye() - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);
     }
 }
