@@ -135,6 +135,14 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
     assert!(printed.contains("3 of 3 episodes succeeded"), "{printed}");
     let figures = stats(&whole);
     assert_eq!(figures["synthesis_success_rate"], 1.0);
+    let index = std::fs::read_to_string(whole.join("trajectories/index.jsonl")).unwrap();
+    for line in index.lines() {
+        let entry: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!(
+            entry["settled"], true,
+            "warped onto the settled state: {entry}"
+        );
+    }
     assert_eq!(
         (figures["train"].as_u64(), figures["test"].as_u64()),
         (Some(2), Some(1))

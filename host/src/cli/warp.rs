@@ -149,6 +149,7 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
         warping: &task.spec.warping,
         demo: &demo.commands,
         demo_file: &demo_file,
+        settle: None,
     };
     let lines = warp_states(&job, states, &args.out, || {}).map_err(|e| e.to_string())?;
     println!(

@@ -1,5 +1,6 @@
 //! The generate pipeline in one run folder: perturb (the method's
-//! strategy) into `states/`, warp (the method's warp) into `trajectories/`,
+//! strategy) into `states/`, warp (the method's warp, onto each state as
+//! the episode's settling leaves it) into `trajectories/`,
 //! replay every trajectory with both cameras into `episodes/`, then, for an
 //! unsharded run, assemble the datasets. Each stage skips what an earlier,
 //! killed run finished; the settings are kept in `generate.json` and a
@@ -18,7 +19,9 @@ use super::assemble::{
 use super::perturb::Source;
 use super::perturb_run::{RunConfig, RunError, Shard, run as perturb_run};
 use super::progress::stage_bar;
-use super::record_episode::{EpisodeJob, RecordError, RecordSettings, record_episode};
+use super::record_episode::{
+    EpisodeJob, RecordError, RecordSettings, record_episode, settled_state,
+};
 use super::synthesis::Method;
 use super::warp_run::{WarpJob, WarpRunError, trajectory_file, warp_states};
 use crate::episode::demo::Demo;
@@ -255,6 +258,19 @@ pub fn generate(
             name: warp.name().into(),
             preset: config.preset.clone(),
         };
+        let settle_simulator = std::cell::RefCell::new(Simulator::new(SimulatorConfig {
+            threads: 1,
+            ..inputs.simulator
+        })?);
+        let first = inputs.demo.commands.first().copied().unwrap_or_default();
+        let settle = |positions: &[[f32; 3]]| {
+            settled_state(
+                inputs.task,
+                positions,
+                &first,
+                &mut settle_simulator.borrow_mut(),
+            )
+        };
         let job = WarpJob {
             plugin: warp,
             method: &method,
@@ -262,6 +278,7 @@ pub fn generate(
             warping: &inputs.task.spec.warping,
             demo: &inputs.demo.commands,
             demo_file: inputs.demo_file,
+            settle: Some(&settle),
         };
         let written =
             super::state_index::read_written(&out.join(STATES_DIR)).map_or(0, |d| d.len());

@@ -65,6 +65,25 @@ pub fn settle(
     Ok(())
 }
 
+/// The state (object order) `positions` settle into in `task`'s scene over
+/// [`SETTLE_FRAMES`] frames under `command`: where an episode from them starts.
+pub fn settled_state(
+    task: &Task,
+    positions: &[[f32; 3]],
+    command: &[f32; 8],
+    simulator: &mut Simulator,
+) -> Result<Vec<[f32; 3]>, String> {
+    let points: Vec<glam::Vec3> = positions.iter().map(|p| glam::Vec3::from(*p)).collect();
+    let state = task
+        .body
+        .state_from_original_order(&points)
+        .map_err(|e| e.to_string())?;
+    let mut scene = Scene::new(task, state).map_err(|e| e.to_string())?;
+    settle(&mut scene, simulator, command, SETTLE_FRAMES)
+        .map_err(|(frame, e)| format!("settling frame {frame}: {e}"))?;
+    Ok(task.body.arrays_in_original_order(&scene.state))
+}
+
 /// One episode to record.
 pub struct EpisodeJob<'a> {
     /// The state's index (names the staged episode).

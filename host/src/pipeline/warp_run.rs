@@ -39,6 +39,14 @@ pub enum WarpRunError {
     /// A file could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
+    /// A state could not be settled before warping.
+    #[error("state {state}: cannot settle it before warping: {message}")]
+    Settle {
+        /// The state.
+        state: u64,
+        /// Why.
+        message: String,
+    },
 }
 
 /// One line of a synthesis folder's `index.jsonl`.
@@ -60,6 +68,9 @@ pub struct TrajectoryEntry {
     pub source_state: String,
     /// The target state file.
     pub target_state: String,
+    /// Whether the target was settled in the scene before warping.
+    #[serde(default)]
+    pub settled: bool,
     /// The demonstration file.
     pub demo: String,
 }
@@ -78,7 +89,14 @@ pub struct WarpJob<'a> {
     pub demo: &'a [[f32; 8]],
     /// The demonstration's file (recorded).
     pub demo_file: &'a Path,
+    /// Turns each saved state into the one the episode starts from (settled
+    /// in the scene), so the warp targets where the object will be; the
+    /// saved state itself when `None`.
+    pub settle: Option<&'a SettleFn<'a>>,
 }
+
+/// A state (object order) to the state the episode starts from, or why not.
+pub type SettleFn<'a> = dyn Fn(&[[f32; 3]]) -> Result<Vec<[f32; 3]>, String> + 'a;
 
 /// The trajectory file of state `i`.
 pub fn trajectory_file(state: u64) -> String {
@@ -121,6 +139,12 @@ pub fn warp_states(
             .iter()
             .map(|p| p.to_array())
             .collect();
+        let target = match job.settle {
+            Some(settle) => {
+                settle(&target).map_err(|message| WarpRunError::Settle { state, message })?
+            }
+            None => target,
+        };
         let made = synthesise(
             job.plugin,
             job.method,
@@ -145,6 +169,7 @@ pub fn warp_states(
             },
             source_state: absolute(&source_file),
             target_state: absolute(&target_file),
+            settled: job.settle.is_some(),
             demo: absolute(job.demo_file),
         });
         on_each();
