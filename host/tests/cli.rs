@@ -223,3 +223,27 @@ fn bad_replay_arguments_are_reported() {
         "{err}"
     );
 }
+
+#[test]
+fn render_writes_both_cameras_and_their_depth_and_refuses_a_frame_past_the_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    success(&[
+        "render", "--task", "rope", "--size", "106x60", "--depth", "--out", out,
+    ]);
+    for camera in ["front", "wrist"] {
+        let rgb = image::open(dir.path().join(format!("{camera}.png"))).unwrap();
+        assert_eq!((rgb.width(), rgb.height()), (106, 60));
+        let depth = image::open(dir.path().join(format!("{camera}_depth.png"))).unwrap();
+        let depth = depth.as_luma16().expect("16-bit depth");
+        // The table is in front of both cameras: some depths of 0.2 m to 1.5 m.
+        assert!(
+            depth.pixels().any(|p| (200..1500).contains(&p.0[0])),
+            "{camera}: no depth in range"
+        );
+    }
+    let message = failure(&[
+        "render", "--task", "rope", "--frame", "100000", "--out", out,
+    ]);
+    assert!(message.contains("past the trajectory"), "{message}");
+}

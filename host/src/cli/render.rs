@@ -36,7 +36,10 @@ pub struct RenderArgs {
     /// Image size WIDTHxHEIGHT (default: the cameras').
     #[arg(long, value_parser = parse_size)]
     size: Option<(usize, usize)>,
-    /// Folder the two PNG files are written to.
+    /// Also write each camera's depth as a 16-bit PNG in millimetres (0 where nothing is drawn).
+    #[arg(long)]
+    depth: bool,
+    /// Folder the PNG files are written to.
     #[arg(long)]
     out: PathBuf,
 }
@@ -46,6 +49,29 @@ pub(crate) fn write_png(path: &Path, image: &Image) -> Result<(), String> {
     let buffer =
         image::RgbImage::from_raw(image.width as u32, image.height as u32, image.rgb.clone())
             .ok_or("the image buffer does not match its size")?;
+    crate::io::atomic::write_atomically(path, |w| {
+        buffer
+            .write_to(w, image::ImageOutputFormat::Png)
+            .map_err(std::io::Error::other)
+    })
+    .map_err(|e| e.to_string())
+}
+
+/// Writes `depth` (metres) as a 16-bit PNG of millimetres, 0 where infinite.
+fn write_depth_png(path: &Path, image: &Image, depth: &[f32]) -> Result<(), String> {
+    let millimetres: Vec<u16> = depth
+        .iter()
+        .map(|d| {
+            if d.is_finite() {
+                (d * 1000.0).round().clamp(1.0, 65535.0) as u16
+            } else {
+                0
+            }
+        })
+        .collect();
+    let buffer: image::ImageBuffer<image::Luma<u16>, Vec<u16>> =
+        image::ImageBuffer::from_raw(image.width as u32, image.height as u32, millimetres)
+            .ok_or("the depth buffer does not match its size")?;
     crate::io::atomic::write_atomically(path, |w| {
         buffer
             .write_to(w, image::ImageOutputFormat::Png)
@@ -92,14 +118,17 @@ pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
         &task,
         RenderOptions {
             size: args.size,
-            depth: false,
+            depth: args.depth,
         },
     );
     let images = renderer.render(&scene);
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
-    for (name, image) in [("front.png", &images.front), ("wrist.png", &images.wrist)] {
-        write_png(&args.out.join(name), image)?;
+    for (name, image) in [("front", &images.front), ("wrist", &images.wrist)] {
+        write_png(&args.out.join(format!("{name}.png")), image)?;
+        if let Some(depth) = &image.depth {
+            write_depth_png(&args.out.join(format!("{name}_depth.png")), image, depth)?;
+        }
     }
     println!(
         "rendered frame {} at {}x{} into {}",

@@ -19,7 +19,7 @@ use crate::io::atomic::write_json;
 const DATA_FILE_MB: usize = 100;
 /// Budget of one video file (MB), as LeRobot's default.
 const VIDEO_FILE_MB: usize = 200;
-/// Bytes a frame row takes in a data file, for the budget (measured: under 80).
+/// Bytes a frame row takes in a data file, for the budget (measured: 75 in a one-episode file).
 const ROW_BYTES: usize = 100;
 
 /// (chunk, file) of the `n`-th file of a kind.
