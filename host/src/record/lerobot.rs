@@ -11,7 +11,7 @@ use super::staged::{EpisodeMeta, StageError};
 use super::stats::FeatureStats;
 use super::table::Table;
 use super::video::VideoError;
-use crate::io::atomic::WriteError;
+use crate::io::atomic::{WriteError, write_json};
 
 /// Names of the 8 state and action dimensions.
 pub const VECTOR_NAMES: [&str; 8] = ["x", "y", "z", "qw", "qx", "qy", "qz", "gripper"];
@@ -269,6 +269,35 @@ pub fn dataset_stats(
         }
     }
     out
+}
+
+/// Writes the dataset's `meta/stats.json` and `meta/info.json`: the keys
+/// both versions share, and `extra` (the version and its own keys).
+pub fn write_info(
+    root: &Path,
+    info: &DatasetInfo,
+    frames: &FrameTable,
+    episodes: &[DatasetEpisode],
+    extra: serde_json::Value,
+) -> Result<(), DatasetError> {
+    write_json(
+        &root.join("meta/stats.json"),
+        &dataset_stats(frames, episodes),
+    )?;
+    let mut json = serde_json::json!({
+        "robot_type": ROBOT_TYPE,
+        "total_episodes": episodes.len(),
+        "total_frames": frames.len(),
+        "total_tasks": 1,
+        "chunks_size": CHUNKS_SIZE,
+        "fps": info.fps,
+        "splits": {"train": format!("0:{}", episodes.len())},
+        "features": features(info),
+    });
+    if let (Some(map), serde_json::Value::Object(extra)) = (json.as_object_mut(), extra) {
+        map.extend(extra);
+    }
+    Ok(write_json(&root.join("meta/info.json"), &json)?)
 }
 
 /// Removes `dir` if it exists and makes it again, empty.

@@ -6,12 +6,12 @@ use std::io::Write;
 use std::path::Path;
 
 use super::lerobot::{
-    CAMERAS, CHUNKS_SIZE, DatasetEpisode, DatasetError, DatasetInfo, FrameTable, ROBOT_TYPE,
-    dataset_stats, features, parent_dir,
+    CAMERAS, CHUNKS_SIZE, DatasetEpisode, DatasetError, DatasetInfo, FrameTable, parent_dir,
+    write_info,
 };
 use super::staged::read_frames;
 use super::video::write_mp4;
-use crate::io::atomic::{write_atomically, write_json};
+use crate::io::atomic::write_atomically;
 
 /// Writes JSON lines atomically.
 fn write_lines(path: &Path, lines: &[serde_json::Value]) -> Result<(), DatasetError> {
@@ -65,25 +65,13 @@ pub fn write_v21(
         &root.join("meta/tasks.jsonl"),
         &[serde_json::json!({"task_index": 0, "task": info.task})],
     )?;
-    write_json(
-        &root.join("meta/stats.json"),
-        &dataset_stats(&frames, episodes),
-    )?;
-    let info_json = serde_json::json!({
+    let extra = serde_json::json!({
         "codebase_version": "v2.1",
-        "robot_type": ROBOT_TYPE,
-        "total_episodes": episodes.len(),
-        "total_frames": frames.len(),
-        "total_tasks": 1,
         "total_videos": episodes.len() * CAMERAS.len(),
         "total_chunks": episodes.len().div_ceil(CHUNKS_SIZE),
-        "chunks_size": CHUNKS_SIZE,
-        "fps": info.fps,
-        "splits": {"train": format!("0:{}", episodes.len())},
         "data_path": "data/chunk-{episode_chunk:03d}/episode_{episode_index:06d}.parquet",
         "video_path": "videos/chunk-{episode_chunk:03d}/{video_key}/episode_{episode_index:06d}.mp4",
-        "features": features(info),
     });
-    write_json(&root.join("meta/info.json"), &info_json)?;
+    write_info(root, info, &frames, episodes, extra)?;
     Ok(())
 }

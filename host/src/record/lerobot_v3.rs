@@ -6,14 +6,13 @@
 use std::path::Path;
 
 use super::lerobot::{
-    CAMERAS, CHUNKS_SIZE, DatasetEpisode, DatasetError, DatasetInfo, FrameTable, ROBOT_TYPE,
-    dataset_stats, features, parent_dir,
+    CAMERAS, CHUNKS_SIZE, DatasetEpisode, DatasetError, DatasetInfo, FrameTable, parent_dir,
+    write_info,
 };
 use super::staged::read_frames;
 use super::stats::FeatureStats;
 use super::table::Table;
 use super::video::{Sample, write_mp4};
-use crate::io::atomic::write_json;
 
 /// Budget of one data file (MB), as LeRobot's default.
 const DATA_FILE_MB: usize = 100;
@@ -118,26 +117,14 @@ pub fn write_v3(
     }
     write_episodes(root, info, episodes, &frames, &rows, &placements)?;
     write_tasks(root, info)?;
-    write_json(
-        &root.join("meta/stats.json"),
-        &dataset_stats(&frames, episodes),
-    )?;
-    let info_json = serde_json::json!({
+    let extra = serde_json::json!({
         "codebase_version": "v3.0",
-        "robot_type": ROBOT_TYPE,
-        "total_episodes": episodes.len(),
-        "total_frames": frames.len(),
-        "total_tasks": 1,
-        "chunks_size": CHUNKS_SIZE,
         "data_files_size_in_mb": DATA_FILE_MB,
         "video_files_size_in_mb": VIDEO_FILE_MB,
-        "fps": info.fps,
-        "splits": {"train": format!("0:{}", episodes.len())},
         "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
         "video_path": "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4",
-        "features": features(info),
     });
-    write_json(&root.join("meta/info.json"), &info_json)?;
+    write_info(root, info, &frames, episodes, extra)?;
     Ok(())
 }
 
