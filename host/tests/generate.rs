@@ -335,6 +335,16 @@ fn bad_settings_are_refused_and_change_nothing() {
         run.to_str().unwrap(),
     ]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("WIDTHxHEIGHT"));
+    let out = deformgen(&[
+        "generate",
+        "--task",
+        "rope",
+        "--states",
+        "0",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--states must be at least 1"));
     assert!(!run.exists());
 
     generate(&run, "1", &["--method", "src"]);

@@ -110,6 +110,12 @@ pub(super) fn execute(
     args: &GenerateArgs,
     announce: bool,
 ) -> Result<(PathBuf, Option<Assembled>), String> {
+    if args.states == 0 && args.method != GenerateMethod::Src {
+        return Err("--states must be at least 1".into());
+    }
+    if args.workers == Some(0) {
+        return Err("--workers must be at least 1".into());
+    }
     let (task, demo, demo_file) =
         super::load_task_and_demo(assets, &args.task, args.source.demo.as_deref())?;
     let method_name = clap::ValueEnum::to_possible_value(&args.method)
