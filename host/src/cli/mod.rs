@@ -84,11 +84,7 @@ fn load_task_and_demo(
 
 /// An N x 3 state file (`.npy` or `.ply`) as arrays, or the reader's message.
 fn read_points(path: &Path) -> Result<Vec<[f32; 3]>, String> {
-    Ok(crate::sim::particle_file::read_particles(path)
-        .map_err(|e| e.to_string())?
-        .iter()
-        .map(|p| p.to_array())
-        .collect())
+    crate::sim::particle_file::read_particle_arrays(path).map_err(|e| e.to_string())
 }
 
 /// Reads an image size written `WIDTHxHEIGHT`.

@@ -11,7 +11,7 @@ use super::synthesis::{Method, Phases, SynthesisError, synthesise};
 use crate::io::atomic::{WriteError, write_atomically};
 use crate::io::npy::write_f32;
 use crate::plugin::library::Plugin;
-use crate::sim::particle_file::{ParticleFileError, read_particles};
+use crate::sim::particle_file::{ParticleFileError, read_particle_arrays};
 use crate::task::spec::Warping;
 
 /// Why the synthesis of a folder stopped.
@@ -120,10 +120,7 @@ pub fn warp_states(
     mut on_each: impl FnMut(),
 ) -> Result<Vec<TrajectoryEntry>, WarpRunError> {
     let source_file = states.join(SOURCE_FILE);
-    let source: Vec<[f32; 3]> = read_particles(&source_file)?
-        .iter()
-        .map(|p| p.to_array())
-        .collect();
+    let source: Vec<[f32; 3]> = read_particle_arrays(&source_file)?;
     let entries = read_written(states).map_err(|source| WarpRunError::Index {
         path: states.join("index.jsonl"),
         source,
@@ -135,10 +132,7 @@ pub fn warp_states(
     let mut lines = Vec::new();
     for (&state, entry) in &entries {
         let target_file = states.join(entry.file.as_deref().unwrap_or_default());
-        let target: Vec<[f32; 3]> = read_particles(&target_file)?
-            .iter()
-            .map(|p| p.to_array())
-            .collect();
+        let target: Vec<[f32; 3]> = read_particle_arrays(&target_file)?;
         let target = match job.settle {
             Some(settle) => {
                 settle(&target).map_err(|message| WarpRunError::Settle { state, message })?

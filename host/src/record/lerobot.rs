@@ -206,6 +206,7 @@ impl FrameTable {
             "frame_index" => self.frame_index[i] as f64,
             "episode_index" => self.episode_index[i] as f64,
             "index" => i as f64,
+            // One task per dataset: task_index is 0 on every row.
             _ => 0.0,
         })
         .collect()

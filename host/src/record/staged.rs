@@ -160,7 +160,7 @@ pub fn read_staged(run: &Path) -> Result<BTreeMap<u64, EpisodeMeta>, StageError>
 }
 
 /// Stages an episode: `meta`, and `frames` for a success; `mcap` (a finished
-/// recording in the partial folder) is kept. Returns the time spent writing.
+/// recording in the partial folder) is kept.
 pub fn stage(
     run: &Path,
     meta: &EpisodeMeta,

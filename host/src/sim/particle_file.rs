@@ -93,6 +93,11 @@ pub fn read_trajectory(path: &Path) -> Result<Vec<[f32; 8]>, ParticleFileError> 
         .collect())
 }
 
+/// The particles of `path` as plain arrays (the form plugins take).
+pub fn read_particle_arrays(path: &Path) -> Result<Vec<[f32; 3]>, ParticleFileError> {
+    Ok(read_particles(path)?.iter().map(|p| p.to_array()).collect())
+}
+
 /// Particle positions from a `.npy` (N x 3 float32) or `.ply` file.
 pub fn read_particles(path: &Path) -> Result<Vec<Vec3>, ParticleFileError> {
     match path.extension().and_then(|e| e.to_str()) {
