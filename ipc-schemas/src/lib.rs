@@ -4,6 +4,8 @@
 //!
 //! The plugin ABI is in [`plugin::abi`]; a plugin author implements
 //! [`plugin::author::Perturb`] and calls [`export_perturb_plugin!`]. The
-//! iceoryx2 payloads of the policy services land here later.
+//! iceoryx2 services (particle stream, policy, control) and their payloads
+//! are in [`services`].
 
 pub mod plugin;
+pub mod services;

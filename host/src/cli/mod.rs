@@ -3,10 +3,12 @@
 mod analyze;
 mod bench;
 mod demo;
+mod eval;
 mod generate;
-mod perturb;
+pub mod perturb;
 mod render;
 mod replay;
+mod serve;
 mod tasks;
 mod warp;
 
@@ -47,6 +49,30 @@ enum Command {
     Generate(generate::GenerateArgs),
     /// Join the shards of one `generate` run into one dataset.
     Merge(generate::MergeArgs),
+    /// Evaluate a policy server in closed loop on held-out states.
+    Eval(eval::EvalArgs),
+    /// Run a long-lived host: control service, particle stream, plugins swapped at run time.
+    Serve(serve::ServeArgs),
+    /// List, load or swap the plugins of a running host.
+    Plugins {
+        #[command(flatten)]
+        host: serve::HostArgs,
+        #[command(subcommand)]
+        command: serve::PluginsCommand,
+    },
+    /// Start a job on a running host.
+    Job {
+        #[command(flatten)]
+        host: serve::HostArgs,
+        #[command(subcommand)]
+        command: serve::JobCommand,
+    },
+    /// Print a running host's status: plugins and jobs.
+    Status(serve::HostArgs),
+    /// Stop a running host after its current job.
+    Stop(serve::HostArgs),
+    /// Print the layouts of the shared-memory payloads as JSON (for peers' mirrors).
+    Schemas,
     /// Render both cameras' images of a demonstration's frame to PNG.
     Render(render::RenderArgs),
     /// Warp a trajectory from a source state to a target state with a warp plugin.
@@ -55,7 +81,7 @@ enum Command {
 
 /// The task file a `--task` argument names: a path when it has a folder or
 /// ends in `.toml`, else `<assets>/tasks/<name>.toml`.
-fn task_path(assets: &Path, task: &str) -> PathBuf {
+pub fn task_path(assets: &Path, task: &str) -> PathBuf {
     let path = Path::new(task);
     if path.extension().is_some_and(|e| e == "toml") || path.components().count() > 1 {
         path.into()
@@ -65,7 +91,7 @@ fn task_path(assets: &Path, task: &str) -> PathBuf {
 }
 
 /// The bundled demonstration of a task: `<assets>/demos/<task>.json`.
-fn demo_path(assets: &Path, task: &str) -> PathBuf {
+pub fn demo_path(assets: &Path, task: &str) -> PathBuf {
     assets.join("demos").join(format!("{task}.json"))
 }
 
@@ -120,6 +146,13 @@ pub fn main() -> ExitCode {
         Command::Render(args) => render::run(&assets, &args),
         Command::Generate(args) => generate::run(&assets, &args),
         Command::Merge(args) => generate::merge(&assets, &args),
+        Command::Eval(args) => eval::run(&assets, &args),
+        Command::Serve(args) => serve::run_serve(&assets, &args),
+        Command::Plugins { host, command } => serve::run_plugins(&host, &command),
+        Command::Job { host, command } => serve::run_job(&host, &command),
+        Command::Status(host) => serve::run_status(&host),
+        Command::Stop(host) => serve::run_stop(&host),
+        Command::Schemas => serve::run_schemas(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -56,6 +56,17 @@ pub fn replay(
     commands: &[[f32; 8]],
     config: SimulatorConfig,
 ) -> Result<Episode, ReplayError> {
+    replay_watched(task, state, commands, config, |_, _| {})
+}
+
+/// [`replay`], calling `on_frame(frame, scene)` after every frame is stepped.
+pub fn replay_watched(
+    task: &Task,
+    state: ParticleState,
+    commands: &[[f32; 8]],
+    config: SimulatorConfig,
+    mut on_frame: impl FnMut(usize, &Scene),
+) -> Result<Episode, ReplayError> {
     let mut simulator = Simulator::new(config)?;
     let mut scene = Scene::new(task, state)?;
     let mut history = Vec::with_capacity(commands.len());
@@ -69,6 +80,7 @@ pub fn replay(
         }
         history.push(scene.state.x.clone());
         executed.push(scene.robot.state());
+        on_frame(frame, &scene);
     }
     let outcome = task.success.evaluate(&scene.body, &history);
     Ok(Episode {

@@ -14,7 +14,7 @@ use crate::episode::scene::Scene;
 use crate::robot::controller::TOOL_OFFSET;
 use crate::task::spec::{Camera, Mount, Task};
 use geometry::{ObjectLook, robot_triangles, static_triangles};
-use raster::{Frame, Image, Splat, Triangle, rasterise};
+use raster::{Frame, Image, Splat, Triangle, rasterise, rasterise_into};
 use view::View;
 
 /// The light's direction of travel: from above, a little from the front.
@@ -92,19 +92,53 @@ impl Renderer {
 
     /// Both cameras' images of `scene` as it is now.
     pub fn render(&self, scene: &Scene) -> CameraImages {
-        let mut triangles = self.statics.clone();
-        robot_triangles(scene, &mut triangles);
-        let mut splats: Vec<Splat> = Vec::with_capacity(scene.state.len());
-        self.look.splats(&scene.state.x, &mut splats);
-        let frame = Frame {
-            triangles: &triangles,
-            splats: &splats,
-            light: LIGHT,
-            background: BACKGROUND,
-        };
+        let frame_parts = self.frame_parts(scene);
+        let frame = frame_parts.frame();
         let draw =
             |camera: &Camera| rasterise(&self.view(camera, scene), &frame, self.options.depth);
         let (front, wrist) = rayon::join(|| draw(&self.front), || draw(&self.wrist));
         CameraImages { front, wrist }
+    }
+
+    /// Draws `scene` into `front` and `wrist` (each width x height x 3 RGB
+    /// at [`Self::size`]), the same pixels [`Self::render`] gives.
+    ///
+    /// # Panics
+    /// If a buffer's length is not that of one image.
+    pub fn render_into(&self, scene: &Scene, front: &mut [u8], wrist: &mut [u8]) {
+        let frame_parts = self.frame_parts(scene);
+        let frame = frame_parts.frame();
+        let (width, height) = self.size();
+        let draw = |camera: &Camera, rgb: &mut [u8]| {
+            let mut depth = vec![f32::INFINITY; width * height];
+            rasterise_into(&self.view(camera, scene), &frame, rgb, &mut depth);
+        };
+        rayon::join(|| draw(&self.front, front), || draw(&self.wrist, wrist));
+    }
+
+    /// The primitives of `scene`: the static ones, the robot's and the object's.
+    fn frame_parts(&self, scene: &Scene) -> FrameParts {
+        let mut triangles = self.statics.clone();
+        robot_triangles(scene, &mut triangles);
+        let mut splats: Vec<Splat> = Vec::with_capacity(scene.state.len());
+        self.look.splats(&scene.state.x, &mut splats);
+        FrameParts { triangles, splats }
+    }
+}
+
+/// What one frame draws.
+struct FrameParts {
+    triangles: Vec<Triangle>,
+    splats: Vec<Splat>,
+}
+
+impl FrameParts {
+    fn frame(&self) -> Frame<'_> {
+        Frame {
+            triangles: &self.triangles,
+            splats: &self.splats,
+            light: LIGHT,
+            background: BACKGROUND,
+        }
     }
 }

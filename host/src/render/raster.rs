@@ -244,14 +244,32 @@ fn draw_splat(
 /// Renders `frame` as seen by `view`; the depth buffer is kept when `with_depth`.
 pub fn rasterise(view: &View, frame: &Frame, with_depth: bool) -> Image {
     let (width, height) = (view.width, view.height);
+    let mut rgb = vec![0u8; width * height * 3];
+    let mut depth = vec![f32::INFINITY; width * height];
+    rasterise_into(view, frame, &mut rgb, &mut depth);
+    Image {
+        width,
+        height,
+        rgb,
+        depth: with_depth.then_some(depth),
+    }
+}
+
+/// Renders `frame` as seen by `view` into `rgb` (width x height x 3) and
+/// `depth` (width x height), overwriting every pixel of both.
+///
+/// # Panics
+/// If a buffer's length does not match the view.
+pub fn rasterise_into(view: &View, frame: &Frame, rgb: &mut [u8], depth: &mut [f32]) {
+    let width = view.width;
+    assert_eq!(rgb.len(), width * view.height * 3, "rgb buffer size");
+    assert_eq!(depth.len(), width * view.height, "depth buffer size");
     let triangles = screen_triangles(view, frame);
     let splats = screen_splats(view, frame.splats);
     let light = view
         .world_to_camera
         .transform_vector3(-frame.light.normalize());
     let background = frame.background.map(to_byte);
-    let mut rgb = vec![0u8; width * height * 3];
-    let mut depth = vec![f32::INFINITY; width * height];
     rgb.par_chunks_mut(BAND_ROWS * width * 3)
         .zip(depth.par_chunks_mut(BAND_ROWS * width))
         .enumerate()
@@ -260,6 +278,7 @@ pub fn rasterise(view: &View, frame: &Frame, with_depth: bool) -> Image {
             for px in rgb.chunks_exact_mut(3) {
                 px.copy_from_slice(&background);
             }
+            depth.fill(f32::INFINITY);
             for t in &triangles {
                 if t.rows.0 < top + BAND_ROWS && t.rows.1 > top {
                     draw_triangle(t, width, top, rgb, depth);
@@ -271,12 +290,6 @@ pub fn rasterise(view: &View, frame: &Frame, with_depth: bool) -> Image {
                 }
             }
         });
-    Image {
-        width,
-        height,
-        rgb,
-        depth: with_depth.then_some(depth),
-    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,125 @@
+//! `deformgen eval`: closed-loop evaluation of a policy server on held-out states.
+
+use clap::Args;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use super::{default_threads, load_task_and_demo, parse_size};
+use crate::eval::policy::PolicyError;
+use crate::eval::states::load_states;
+use crate::eval::{EvalConfig, EvalError, PolicyAddress, evaluate};
+use crate::render::{RenderOptions, Renderer};
+use crate::sim::integrator::IntegratorKind;
+use crate::sim::simulator::SimulatorConfig;
+
+/// Options of `eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Task name (a file in `<assets>/tasks/`) or a task file's path.
+    #[arg(long)]
+    task: String,
+    /// Start states: a `perturb` folder, a dataset split (its `states/`), or `source` for the demo's own.
+    #[arg(long)]
+    states: String,
+    /// The policy: `iox2:SERVICE` (shared memory) or `ws://HOST:PORT` (OpenPI websocket).
+    #[arg(long)]
+    policy: String,
+    /// Episodes to run; episode e starts from state e modulo the number of states.
+    #[arg(long)]
+    episodes: u64,
+    /// Folder for `episodes.jsonl`, `summary.json` and the recordings.
+    #[arg(long)]
+    out: PathBuf,
+    /// Actions executed from each chunk before the next observation.
+    #[arg(long, default_value_t = 10)]
+    replan: usize,
+    /// Milliseconds to wait for each answer.
+    #[arg(long, default_value_t = 5000)]
+    timeout_ms: u64,
+    /// Frames per episode before it is judged.
+    #[arg(long, default_value_t = 480)]
+    max_frames: usize,
+    /// Parallel episodes, each with its own connection (default: all cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Stop the run at the first episode the policy fails.
+    #[arg(long)]
+    fail_fast: bool,
+    /// Record every rollout as MCAP in `OUT/rollouts/`.
+    #[arg(long)]
+    mcap: bool,
+    /// Image size WIDTHxHEIGHT (default: the cameras').
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(usize, usize)>,
+    /// Source demonstration, for `--states source` (default: the bundled one).
+    #[arg(long)]
+    demo: Option<PathBuf>,
+    /// Integrator (default: the task's).
+    #[arg(long)]
+    integrator: Option<IntegratorKind>,
+}
+
+/// Runs `eval`.
+pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
+    let policy: PolicyAddress = args.policy.parse()?;
+    let (task, _, demo_file) = load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
+    let states = load_states(&task, &args.states, &demo_file)?;
+    let renderer = Renderer::new(
+        &task,
+        RenderOptions {
+            size: args.size,
+            depth: false,
+        },
+    );
+    let config = EvalConfig {
+        policy,
+        episodes: args.episodes,
+        out: args.out.clone(),
+        replan: args.replan,
+        max_frames: args.max_frames,
+        record: args.mcap,
+        timeout: Duration::from_millis(args.timeout_ms),
+        workers: args.workers.unwrap_or_else(default_threads),
+        fail_fast: args.fail_fast,
+        simulator: SimulatorConfig::new(args.integrator.unwrap_or(task.spec.integrator), 1),
+    };
+    let (w, h) = renderer.size();
+    println!(
+        "evaluating {} on task {}: {} episodes over {} states, {w}x{h} images, replan {}, {} workers",
+        config.policy,
+        task.spec.name,
+        config.episodes,
+        states.len(),
+        config.replan,
+        config.workers
+    );
+    let summary = evaluate(&task, &renderer, &states, &config, |r| {
+        let verdict = match (r.success, &r.reason) {
+            (true, _) => "success".to_string(),
+            (false, Some(reason)) => format!("failed: {reason}"),
+            (false, None) => "failed".to_string(),
+        };
+        println!(
+            "episode {} (state {}): {verdict}, {} frames, {} requests",
+            r.episode, r.state, r.frames, r.requests
+        );
+    })
+    .map_err(|e| match e {
+        EvalError::Policy(p @ PolicyError::Missing { .. }) => p.to_string(),
+        other => other.to_string(),
+    })?;
+    println!(
+        "{} of {} episodes succeeded: {:.1} % (95% Wilson interval {:.1}-{:.1} %), {:.1} frames/s; results in {}",
+        summary.successes,
+        summary.episodes,
+        100.0 * summary.success_rate,
+        100.0 * summary.wilson_95[0],
+        100.0 * summary.wilson_95[1],
+        summary.frames_per_second,
+        args.out.display()
+    );
+    if let Some(reason) = &summary.stopped {
+        return Err(format!("the run stopped early: {reason}"));
+    }
+    Ok(())
+}

@@ -1,0 +1,268 @@
+//! A client of the OpenPI websocket policy protocol (formats.md): the
+//! server sends one msgpack metadata message, then answers each msgpack
+//! observation with a dict whose "actions" is an (horizon x 8) array.
+//! Arrays travel as `{b"__ndarray__": True, b"data", b"dtype", b"shape"}`
+//! with bin keys; an error arrives as a text frame. An empty (0 x 8) chunk
+//! ends the episode.
+
+use std::io::ErrorKind;
+use std::net::{TcpStream, ToSocketAddrs};
+use std::time::Duration;
+
+use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
+use rmpv::Value;
+use tungstenite::{Message, WebSocket};
+
+use super::policy::{PolicyAnswer, PolicyClient, PolicyError, check_chunk};
+
+/// The observation keys, as OpenPI's LIBERO example names them.
+pub const IMAGE_KEY: &str = "observation/image";
+/// The wrist camera's key.
+pub const WRIST_IMAGE_KEY: &str = "observation/wrist_image";
+/// The robot state's key.
+pub const STATE_KEY: &str = "observation/state";
+/// The instruction's key.
+pub const PROMPT_KEY: &str = "prompt";
+
+/// A connection to one OpenPI policy server.
+pub struct OpenPiPolicy {
+    url: String,
+    socket: WebSocket<TcpStream>,
+    metadata: Value,
+    timeout: Duration,
+    front: Vec<u8>,
+    wrist: Vec<u8>,
+}
+
+impl OpenPiPolicy {
+    /// Connects to `url` (`ws://host:port[/path]`) and reads the server's
+    /// metadata; every later answer is waited for at most `timeout`.
+    pub fn connect(url: &str, timeout: Duration) -> Result<Self, PolicyError> {
+        let failed = |detail: String| PolicyError::Connect {
+            target: url.into(),
+            detail,
+        };
+        let rest = url
+            .strip_prefix("ws://")
+            .ok_or_else(|| failed("only ws:// addresses are supported".into()))?;
+        let authority = rest.split('/').next().unwrap_or_default();
+        let address = authority
+            .to_socket_addrs()
+            .map_err(|e| failed(format!("'{authority}' is not host:port ({e})")))?
+            .next()
+            .ok_or_else(|| failed(format!("'{authority}' resolves to no address")))?;
+        let stream = TcpStream::connect_timeout(&address, timeout)
+            .map_err(|e| failed(format!("{e} (is the server running?)")))?;
+        stream
+            .set_read_timeout(Some(timeout))
+            .and_then(|_| stream.set_nodelay(true))
+            .map_err(|e| failed(e.to_string()))?;
+        let (mut socket, _) =
+            tungstenite::client(url, stream).map_err(|e| failed(format!("handshake: {e}")))?;
+        let metadata = match socket
+            .read()
+            .map_err(|e| failed(format!("metadata: {e}")))?
+        {
+            Message::Binary(bytes) => {
+                decode(&bytes).map_err(|e| failed(format!("metadata: {e}")))?
+            }
+            other => {
+                return Err(failed(format!(
+                    "expected a msgpack metadata message, got {other:?}"
+                )));
+            }
+        };
+        Ok(Self {
+            url: url.into(),
+            socket,
+            metadata,
+            timeout,
+            front: Vec::new(),
+            wrist: Vec::new(),
+        })
+    }
+
+    /// The metadata the server sent when the connection opened.
+    pub fn metadata(&self) -> &Value {
+        &self.metadata
+    }
+
+    fn transport(&self, e: tungstenite::Error) -> PolicyError {
+        match e {
+            tungstenite::Error::Io(io)
+                if matches!(io.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) =>
+            {
+                PolicyError::Timeout {
+                    ms: self.timeout.as_millis() as u64,
+                }
+            }
+            other => PolicyError::Gone(format!("{}: {other}", self.url)),
+        }
+    }
+}
+
+impl PolicyClient for OpenPiPolicy {
+    fn act(
+        &mut self,
+        header: &PolicyRequestHeader,
+        draw: &mut dyn FnMut(&mut [u8], &mut [u8]),
+    ) -> Result<PolicyAnswer, PolicyError> {
+        let bytes = header.image_bytes();
+        self.front.resize(bytes, 0);
+        self.wrist.resize(bytes, 0);
+        draw(&mut self.front, &mut self.wrist);
+        let (h, w) = (header.image_height as u64, header.image_width as u64);
+        let observation = Value::Map(vec![
+            (IMAGE_KEY.into(), ndarray(&self.front, "|u1", &[h, w, 3])),
+            (
+                WRIST_IMAGE_KEY.into(),
+                ndarray(&self.wrist, "|u1", &[h, w, 3]),
+            ),
+            (
+                STATE_KEY.into(),
+                ndarray(
+                    &f32_bytes(&header.state),
+                    "<f4",
+                    &[header.state.len() as u64],
+                ),
+            ),
+            (PROMPT_KEY.into(), header.task().into()),
+            ("episode".into(), header.episode.into()),
+            ("frame".into(), header.frame.into()),
+        ]);
+        let mut packed = Vec::with_capacity(2 * bytes + 1024);
+        rmpv::encode::write_value(&mut packed, &observation)
+            .map_err(|e| PolicyError::Malformed(e.to_string()))?;
+        self.socket
+            .send(Message::Binary(packed.into()))
+            .map_err(|e| self.transport(e))?;
+        loop {
+            match self.socket.read().map_err(|e| self.transport(e))? {
+                Message::Binary(reply) => return answer(&reply),
+                Message::Text(text) => return Err(PolicyError::Server(text.to_string())),
+                Message::Close(frame) => {
+                    return Err(PolicyError::Gone(format!(
+                        "the server closed the connection ({frame:?})"
+                    )));
+                }
+                Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => {}
+            }
+        }
+    }
+}
+
+/// A numpy array in openpi-client's msgpack form (bin marker keys).
+fn ndarray(data: &[u8], dtype: &str, shape: &[u64]) -> Value {
+    Value::Map(vec![
+        (Value::Binary(b"__ndarray__".to_vec()), Value::Boolean(true)),
+        (
+            Value::Binary(b"data".to_vec()),
+            Value::Binary(data.to_vec()),
+        ),
+        (Value::Binary(b"dtype".to_vec()), dtype.into()),
+        (
+            Value::Binary(b"shape".to_vec()),
+            Value::Array(shape.iter().map(|&d| d.into()).collect()),
+        ),
+    ])
+}
+
+fn f32_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+fn decode(bytes: &[u8]) -> Result<Value, String> {
+    rmpv::decode::read_value(&mut &bytes[..]).map_err(|e| format!("not msgpack: {e}"))
+}
+
+/// The value under `key` (a str or bin key) of a msgpack map.
+fn get<'a>(map: &'a Value, key: &str) -> Option<&'a Value> {
+    map.as_map()?.iter().find_map(|(k, v)| {
+        let matches = k.as_str() == Some(key) || k.as_slice() == Some(key.as_bytes());
+        matches.then_some(v)
+    })
+}
+
+/// The action chunk of a reply.
+fn answer(reply: &[u8]) -> Result<PolicyAnswer, PolicyError> {
+    let malformed = PolicyError::Malformed;
+    let value = decode(reply).map_err(malformed)?;
+    let actions =
+        get(&value, "actions").ok_or_else(|| malformed("the reply has no \"actions\"".into()))?;
+    if get(actions, "__ndarray__").is_none() {
+        return Err(malformed("\"actions\" is not a numpy array".into()));
+    }
+    let field = |name: &str| {
+        get(actions, name).ok_or_else(|| malformed(format!("the actions array has no {name}")))
+    };
+    let data = field("data")?
+        .as_slice()
+        .ok_or_else(|| malformed("the actions' data is not bytes".into()))?;
+    let dtype = field("dtype")?.as_str().unwrap_or_default();
+    let shape: Vec<usize> = field("shape")?
+        .as_array()
+        .map(|dims| {
+            dims.iter()
+                .filter_map(|d| d.as_u64())
+                .map(|d| d as usize)
+                .collect()
+        })
+        .unwrap_or_default();
+    let values: Vec<f32> = match dtype {
+        "<f4" => data
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect(),
+        "<f8" => data
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")) as f32)
+            .collect(),
+        other => {
+            return Err(malformed(format!(
+                "actions of dtype '{other}'; send float32 or float64"
+            )));
+        }
+    };
+    match shape[..] {
+        // OpenPI has no end-of-episode message; an empty chunk is one.
+        [0, _] => Ok(PolicyAnswer::Done),
+        [horizon, dim] => check_chunk(&values, horizon, dim).map(PolicyAnswer::Actions),
+        _ => Err(malformed(format!(
+            "actions of shape {shape:?}; send (horizon, 8)"
+        ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reply(actions: Value) -> Vec<u8> {
+        let mut out = Vec::new();
+        let map = Value::Map(vec![("actions".into(), actions)]);
+        rmpv::encode::write_value(&mut out, &map).unwrap();
+        out
+    }
+
+    #[test]
+    fn replies_decode_into_checked_chunks() {
+        let action = [0.4f32, 0.0, 0.2, 0.0, 1.0, 0.0, 0.0, 0.5];
+        let good = reply(ndarray(&f32_bytes(&action), "<f4", &[1, 8]));
+        assert_eq!(answer(&good).unwrap(), PolicyAnswer::Actions(vec![action]));
+        let wrong = reply(ndarray(&f32_bytes(&action[..7]), "<f4", &[1, 7]));
+        assert!(
+            answer(&wrong)
+                .unwrap_err()
+                .to_string()
+                .contains("7 components")
+        );
+        let ints = reply(ndarray(&[0; 8], "|u1", &[1, 8]));
+        assert!(
+            answer(&ints)
+                .unwrap_err()
+                .to_string()
+                .contains("dtype '|u1'")
+        );
+        assert!(answer(b"\xc1").is_err());
+    }
+}

@@ -1,0 +1,98 @@
+//! What an evaluation writes: one JSON line per episode as it ends, and a
+//! summary with the success rate and its 95% Wilson interval.
+
+use serde::{Deserialize, Serialize};
+
+/// One episode's result (a line of `episodes.jsonl`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeResult {
+    /// The episode (from 0).
+    pub episode: u64,
+    /// The index of the start state in the states folder.
+    pub state: u64,
+    /// Whether the task's criterion holds.
+    pub success: bool,
+    /// Frames executed.
+    pub frames: usize,
+    /// Observations sent.
+    pub requests: usize,
+    /// Why it failed, when it did not run to its end (policy fault, bad
+    /// action, refused command, divergence).
+    pub reason: Option<String>,
+    /// Whether the policy or its server caused the failure (no answer, an
+    /// error, a malformed chunk or an invalid action).
+    pub policy_fault: bool,
+    /// The task's verdict (null when the episode was cut short).
+    pub outcome: serde_json::Value,
+    /// Seconds of wall time.
+    pub wall_s: f64,
+    /// Seconds waiting for the policy.
+    pub policy_s: f64,
+}
+
+/// The run's summary (`summary.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// The task.
+    pub task: String,
+    /// The policy address.
+    pub policy: String,
+    /// Episodes asked for.
+    pub episodes_requested: u64,
+    /// Episodes that ended (the rest were not run: `stopped`).
+    pub episodes: u64,
+    /// Successful episodes.
+    pub successes: u64,
+    /// successes / episodes.
+    pub success_rate: f64,
+    /// The 95% Wilson score interval of the success rate.
+    pub wilson_95: [f64; 2],
+    /// Episodes that failed because of the policy or its server.
+    pub policy_failures: u64,
+    /// Actions executed per observation.
+    pub replan: usize,
+    /// The frame limit of an episode.
+    pub max_frames: usize,
+    /// Frames executed in all.
+    pub frames: u64,
+    /// Wall time of the run in seconds.
+    pub wall_s: f64,
+    /// Executed frames per wall-clock second.
+    pub frames_per_second: f64,
+    /// Why the run stopped before all episodes, if it did.
+    pub stopped: Option<String>,
+}
+
+/// The 95% Wilson score interval for `successes` of `n` trials ([0, 1] for none).
+pub fn wilson_95(successes: u64, n: u64) -> [f64; 2] {
+    if n == 0 {
+        return [0.0, 1.0];
+    }
+    const Z: f64 = 1.959_963_984_540_054;
+    let n_f = n as f64;
+    let p = successes as f64 / n_f;
+    let z2 = Z * Z;
+    let denominator = 1.0 + z2 / n_f;
+    let centre = (p + z2 / (2.0 * n_f)) / denominator;
+    let half = Z * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt() / denominator;
+    [(centre - half).max(0.0), (centre + half).min(1.0)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wilson_95;
+
+    #[test]
+    fn wilson_matches_known_values() {
+        // 8 of 10: the textbook interval is [0.490, 0.943].
+        let [lo, hi] = wilson_95(8, 10);
+        assert!(
+            (lo - 0.4902).abs() < 1e-3 && (hi - 0.9433).abs() < 1e-3,
+            "{lo} {hi}"
+        );
+        // All of 5: the upper end is 1, the lower 0.566.
+        let [lo, hi] = wilson_95(5, 5);
+        assert!((lo - 0.5655).abs() < 1e-3 && hi == 1.0, "{lo} {hi}");
+        assert_eq!(wilson_95(0, 0), [0.0, 1.0]);
+    }
+}

@@ -1,0 +1,222 @@
+//! One closed-loop episode: the scene settles holding the robot's start
+//! pose, then, until the frame limit or the policy's end, the observation
+//! goes out, a checked action chunk comes back, and its first K actions are
+//! executed at 30 Hz. The task's criterion judges the frames.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
+
+use super::policy::{PolicyAnswer, PolicyClient, PolicyError};
+use super::results::EpisodeResult;
+use crate::episode::scene::Scene;
+use crate::pipeline::record_episode::{FPS, SETTLE_FRAMES, settle};
+use crate::record::mcap_episode::{FrameRecord, McapEpisode};
+use crate::record::video::VideoEncoder;
+use crate::render::Renderer;
+use crate::sim::body::ParticleState;
+use crate::sim::simulator::Simulator;
+use crate::task::spec::Task;
+
+/// How each episode runs.
+#[derive(Clone, Debug)]
+pub struct RolloutSettings {
+    /// Actions executed per observation (the rest of a chunk is dropped).
+    pub replan: usize,
+    /// Frames after which the episode is judged.
+    pub max_frames: usize,
+    /// Record the rollout as MCAP here.
+    pub mcap: Option<PathBuf>,
+}
+
+/// One episode to run.
+pub struct RolloutJob {
+    /// The episode.
+    pub episode: u64,
+    /// The start state's index.
+    pub state_index: u64,
+    /// The start state.
+    pub state: ParticleState,
+}
+
+/// An episode's result, and the policy error that cut it short, if one did.
+pub struct Rollout {
+    /// What is recorded.
+    pub result: EpisodeResult,
+    /// The policy's fault.
+    pub policy_error: Option<PolicyError>,
+}
+
+/// Runs `job` against `policy`.
+pub fn rollout(
+    task: &Task,
+    renderer: &Renderer,
+    simulator: &mut Simulator,
+    policy: &mut dyn PolicyClient,
+    job: RolloutJob,
+    settings: &RolloutSettings,
+) -> Rollout {
+    let started = Instant::now();
+    let mut result = EpisodeResult {
+        episode: job.episode,
+        state: job.state_index,
+        success: false,
+        frames: 0,
+        requests: 0,
+        reason: None,
+        policy_fault: false,
+        outcome: serde_json::Value::Null,
+        wall_s: 0.0,
+        policy_s: 0.0,
+    };
+    let mut policy_error = None;
+    let mut policy_time = Duration::ZERO;
+    match run_frames(
+        task,
+        renderer,
+        simulator,
+        policy,
+        job,
+        settings,
+        &mut result,
+        &mut policy_time,
+    ) {
+        Ok(()) => {}
+        Err(Stop::Policy(e)) => {
+            result.reason = Some(e.to_string());
+            result.policy_fault = true;
+            policy_error = Some(e);
+        }
+        Err(Stop::Other(reason)) => result.reason = Some(reason),
+    }
+    result.policy_s = policy_time.as_secs_f64();
+    result.wall_s = started.elapsed().as_secs_f64();
+    Rollout {
+        result,
+        policy_error,
+    }
+}
+
+/// Why an episode ended early.
+enum Stop {
+    Policy(PolicyError),
+    Other(String),
+}
+
+/// The episode's loop; on success `result` holds the verdict.
+#[allow(clippy::too_many_arguments)]
+fn run_frames(
+    task: &Task,
+    renderer: &Renderer,
+    simulator: &mut Simulator,
+    policy: &mut dyn PolicyClient,
+    job: RolloutJob,
+    settings: &RolloutSettings,
+    result: &mut EpisodeResult,
+    policy_time: &mut Duration,
+) -> Result<(), Stop> {
+    let mut scene = Scene::new(task, job.state).map_err(|e| Stop::Other(e.to_string()))?;
+    let hold = scene.robot.state();
+    settle(&mut scene, simulator, &hold, SETTLE_FRAMES)
+        .map_err(|(frame, e)| Stop::Other(format!("settling frame {frame}: {e}")))?;
+    let mut recorder = match &settings.mcap {
+        Some(path) => Some(Recorder::new(path, renderer.size())?),
+        None => None,
+    };
+    let size = renderer.size();
+    let mut history = Vec::with_capacity(settings.max_frames);
+    let mut frame = 0usize;
+    'episode: while frame < settings.max_frames {
+        let header = PolicyRequestHeader::new(
+            job.episode,
+            frame as u64,
+            frame as f64 / FPS as f64,
+            scene.robot.state(),
+            size,
+            &task.spec.description,
+        );
+        let asked = Instant::now();
+        let answer = policy.act(&header, &mut |front, wrist| {
+            renderer.render_into(&scene, front, wrist)
+        });
+        *policy_time += asked.elapsed();
+        result.requests += 1;
+        let chunk = match answer.map_err(Stop::Policy)? {
+            PolicyAnswer::Done => break,
+            PolicyAnswer::Actions(chunk) => chunk,
+        };
+        for action in chunk.iter().take(settings.replan.max(1)) {
+            if let Some(recorder) = recorder.as_mut() {
+                recorder.frame(renderer, &scene, action)?;
+            }
+            scene
+                .step(simulator, action)
+                .map_err(|e| Stop::Other(format!("action of frame {frame} refused: {e}")))?;
+            if !scene.state.is_finite() {
+                return Err(Stop::Other(format!(
+                    "the simulation diverged at frame {frame}"
+                )));
+            }
+            history.push(scene.state.x.clone());
+            frame += 1;
+            result.frames = frame;
+            if frame >= settings.max_frames {
+                break 'episode;
+            }
+        }
+    }
+    if let Some(recorder) = recorder {
+        recorder.finish()?;
+    }
+    let outcome = task.success.evaluate(&scene.body, &history);
+    result.success = outcome.success();
+    result.outcome = serde_json::to_value(&outcome).unwrap_or_default();
+    Ok(())
+}
+
+/// An MCAP recording of a rollout: both cameras encoded every frame.
+struct Recorder {
+    mcap: McapEpisode,
+    encoders: [VideoEncoder; 2],
+}
+
+impl Recorder {
+    fn new(path: &std::path::Path, size: (usize, usize)) -> Result<Self, Stop> {
+        let other =
+            |e: &dyn std::fmt::Display| Stop::Other(format!("recording {}: {e}", path.display()));
+        Ok(Self {
+            mcap: McapEpisode::create(path, FPS).map_err(|e| other(&e))?,
+            encoders: [
+                VideoEncoder::new(size, FPS).map_err(|e| other(&e))?,
+                VideoEncoder::new(size, FPS).map_err(|e| other(&e))?,
+            ],
+        })
+    }
+
+    fn frame(&mut self, renderer: &Renderer, scene: &Scene, action: &[f32; 8]) -> Result<(), Stop> {
+        let other = |e: &dyn std::fmt::Display| Stop::Other(format!("recording: {e}"));
+        let images = renderer.render(scene);
+        let front = self.encoders[0]
+            .encode(&images.front)
+            .map_err(|e| other(&e))?;
+        let wrist = self.encoders[1]
+            .encode(&images.wrist)
+            .map_err(|e| other(&e))?;
+        self.mcap
+            .frame(&FrameRecord {
+                particles: &scene.state.x,
+                state: &scene.robot.state(),
+                action,
+                front: &front,
+                wrist: &wrist,
+            })
+            .map_err(|e| other(&e))
+    }
+
+    fn finish(self) -> Result<(), Stop> {
+        self.mcap
+            .finish()
+            .map_err(|e| Stop::Other(format!("recording: {e}")))
+    }
+}

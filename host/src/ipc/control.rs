@@ -1,0 +1,158 @@
+//! Both ends of `deformgen/<run>/control`: the running host answers JSON
+//! requests; `deformgen plugins` and `deformgen job` send them.
+
+use std::time::{Duration, Instant};
+
+use deformgen_ipc_schemas::services::control::{ControlReply, ControlRequest, MAX_REQUEST_BYTES};
+use iceoryx2::port::server::Server;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::request_response::RequestResponseOpenError;
+use thiserror::Error;
+
+/// Bytes a reply may start with; larger ones grow the server's memory.
+const INITIAL_REPLY_BYTES: usize = 64 * 1024;
+
+/// Why a control request failed.
+#[derive(Debug, Error)]
+pub enum ControlError {
+    /// No host offers the service.
+    #[error("no deformgen host serves '{service}': start one with `deformgen serve --run {run}`")]
+    NoHost {
+        /// The service name.
+        service: String,
+        /// The run name.
+        run: String,
+    },
+    /// iceoryx2 refused.
+    #[error("control service '{service}': {detail}")]
+    Service {
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// The host did not answer in time.
+    #[error("the host did not answer within {0:?}")]
+    Timeout(Duration),
+    /// The reply is not a control reply.
+    #[error("the host's reply is not a control reply: {0}")]
+    BadReply(String),
+}
+
+type ControlServerPort = Server<ipc::Service, [u8], (), [u8], ()>;
+
+/// The host's end.
+pub struct ControlServer {
+    server: ControlServerPort,
+}
+
+impl ControlServer {
+    /// Offers `service` from `node`.
+    pub fn create(node: &Node<ipc::Service>, service: &str) -> Result<Self, ControlError> {
+        let failed = |detail: String| ControlError::Service {
+            service: service.into(),
+            detail,
+        };
+        let name = super::service_name(service).map_err(failed)?;
+        let server = node
+            .service_builder(&name)
+            .request_response::<[u8], [u8]>()
+            .open_or_create()
+            .map_err(|e| failed(format!("{e:?}")))?
+            .server_builder()
+            .initial_max_slice_len(INITIAL_REPLY_BYTES)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| failed(format!("{e:?} (is another host serving this run?)")))?;
+        Ok(Self { server })
+    }
+
+    /// Answers every waiting request with `answer`; gives how many. A
+    /// request that is not JSON of a [`ControlRequest`] gets an error reply.
+    pub fn answer_waiting(
+        &self,
+        mut answer: impl FnMut(ControlRequest) -> ControlReply,
+    ) -> Result<usize, String> {
+        let mut answered = 0;
+        while let Some(request) = self.server.receive().map_err(|e| format!("{e:?}"))? {
+            let reply = match serde_json::from_slice::<ControlRequest>(request.payload()) {
+                Ok(parsed) => answer(parsed),
+                Err(e) => ControlReply::Error {
+                    message: format!("not a control request: {e}"),
+                },
+            };
+            let bytes = serde_json::to_vec(&reply).map_err(|e| e.to_string())?;
+            let response = request
+                .loan_slice_uninit(bytes.len())
+                .map_err(|e| format!("{e:?}"))?;
+            response
+                .write_from_slice(&bytes)
+                .send()
+                .map_err(|e| format!("{e:?}"))?;
+            answered += 1;
+        }
+        Ok(answered)
+    }
+}
+
+/// Sends `request` to the host of run `run` and waits up to `timeout` for the reply.
+pub fn send(
+    run: &str,
+    request: &ControlRequest,
+    timeout: Duration,
+) -> Result<ControlReply, ControlError> {
+    let service = deformgen_ipc_schemas::services::service_name(run, "control");
+    let failed = |detail: String| ControlError::Service {
+        service: service.clone(),
+        detail,
+    };
+    let node = super::node("deformgen-control").map_err(|e| failed(e.to_string()))?;
+    let name = super::service_name(&service).map_err(failed)?;
+    let no_host = || ControlError::NoHost {
+        service: service.clone(),
+        run: run.into(),
+    };
+    let port_factory = match node
+        .service_builder(&name)
+        .request_response::<[u8], [u8]>()
+        .open()
+    {
+        Ok(f) => f,
+        Err(RequestResponseOpenError::DoesNotExist) => return Err(no_host()),
+        Err(e) => return Err(failed(format!("{e:?}"))),
+    };
+    if port_factory.dynamic_config().number_of_servers() == 0 {
+        super::clean_dead_nodes(&node);
+        return Err(no_host());
+    }
+    let bytes = serde_json::to_vec(request).map_err(|e| failed(e.to_string()))?;
+    if bytes.len() > MAX_REQUEST_BYTES {
+        return Err(failed(format!(
+            "the request is {} bytes; at most {MAX_REQUEST_BYTES}",
+            bytes.len()
+        )));
+    }
+    let client = port_factory
+        .client_builder()
+        .initial_max_slice_len(bytes.len())
+        .create()
+        .map_err(|e| failed(format!("{e:?}")))?;
+    let loaned = client
+        .loan_slice_uninit(bytes.len())
+        .map_err(|e| failed(format!("{e:?}")))?;
+    let pending = loaned
+        .write_from_slice(&bytes)
+        .send()
+        .map_err(|e| failed(format!("{e:?}")))?;
+    let started = Instant::now();
+    loop {
+        if let Some(reply) = pending.receive().map_err(|e| failed(format!("{e:?}")))? {
+            return serde_json::from_slice(reply.payload())
+                .map_err(|e| ControlError::BadReply(e.to_string()));
+        }
+        if started.elapsed() > timeout {
+            return Err(ControlError::Timeout(timeout));
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}

@@ -1,0 +1,54 @@
+//! The host's side of the iceoryx2 services: the node every port hangs
+//! from, the policy client and a Rust echo server, the particle stream and
+//! the control service.
+
+pub mod control;
+pub mod echo_server;
+pub mod particle_stream;
+pub mod policy_client;
+
+use iceoryx2::prelude::*;
+use thiserror::Error;
+
+/// Why the host could not join iceoryx2.
+#[derive(Debug, Error)]
+pub enum NodeError {
+    /// The node name is not a valid iceoryx2 name.
+    #[error("'{0}' is not a valid iceoryx2 node name")]
+    Name(String),
+    /// The node could not be created (shared memory unavailable or full).
+    #[error("could not create the iceoryx2 node '{name}': {detail} (is /dev/shm writable?)")]
+    Create {
+        /// The node's name.
+        name: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+}
+
+/// A node named `name` for this process's ports. iceoryx2 logs only errors,
+/// and does not take over Ctrl-C.
+pub fn node(name: &str) -> Result<Node<ipc::Service>, NodeError> {
+    set_log_level_from_env_or(LogLevel::Error);
+    let node_name = NodeName::new(name).map_err(|_| NodeError::Name(name.into()))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| NodeError::Create {
+            name: name.into(),
+            detail: format!("{e:?}"),
+        })
+}
+
+/// Removes what processes that died left in shared memory, from `node`;
+/// gives how many dead nodes were cleaned.
+pub fn clean_dead_nodes(node: &Node<ipc::Service>) -> u64 {
+    node.try_cleanup_dead_nodes().cleanups
+}
+
+/// A service name from text, or why it is not one.
+pub fn service_name(name: &str) -> Result<ServiceName, String> {
+    ServiceName::new(name)
+        .map_err(|e| format!("'{name}' is not a valid iceoryx2 service name: {e:?}"))
+}

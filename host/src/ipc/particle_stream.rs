@@ -1,0 +1,99 @@
+//! The host's publisher on `deformgen/<run>/particles`: each frame's
+//! positions are written once, in the task's original particle order,
+//! into a loaned sample that every subscriber then reads in place.
+
+use deformgen_ipc_schemas::services::particles::ParticleFrameHeader;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::prelude::*;
+use thiserror::Error;
+
+use crate::sim::body::{Body, ParticleState};
+
+/// Frames a subscriber can fall behind before the oldest are dropped.
+pub const SUBSCRIBER_BUFFER: usize = 512;
+/// Subscribers the stream serves at once.
+pub const MAX_SUBSCRIBERS: usize = 8;
+
+/// Why the particle stream failed.
+#[derive(Debug, Error)]
+pub enum StreamError {
+    /// The service could not be created or opened.
+    #[error("particle stream '{service}': {detail}")]
+    Service {
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// A frame could not be sent.
+    #[error("particle stream: could not publish a frame: {0}")]
+    Publish(String),
+}
+
+/// The publisher of one host's particle frames.
+pub struct ParticleStream {
+    publisher: Publisher<ipc::Service, [f32], ParticleFrameHeader>,
+}
+
+impl ParticleStream {
+    /// Offers `service` from `node` for frames of `particles` particles.
+    pub fn create(
+        node: &Node<ipc::Service>,
+        service: &str,
+        particles: usize,
+    ) -> Result<Self, StreamError> {
+        let failed = |detail: String| StreamError::Service {
+            service: service.into(),
+            detail,
+        };
+        let name = super::service_name(service).map_err(failed)?;
+        let port_factory = node
+            .service_builder(&name)
+            .publish_subscribe::<[f32]>()
+            .user_header::<ParticleFrameHeader>()
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| failed(format!("{e:?}")))?;
+        let publisher = port_factory
+            .publisher_builder()
+            .initial_max_slice_len(3 * particles.max(1))
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| failed(format!("{e:?}")))?;
+        Ok(Self { publisher })
+    }
+
+    /// Publishes `state` of `body` as frame `header.frame` (its particle
+    /// count is set here).
+    pub fn publish(
+        &self,
+        mut header: ParticleFrameHeader,
+        body: &Body,
+        state: &ParticleState,
+    ) -> Result<(), StreamError> {
+        let failed = |e: &dyn std::fmt::Debug| StreamError::Publish(format!("{e:?}"));
+        let n = body.len();
+        header.particle_count = n as u64;
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(3 * n)
+            .map_err(|e| failed(&e))?;
+        *sample.user_header_mut() = header;
+        let out = sample.payload_mut();
+        for (slot, &original) in body.original_index().iter().enumerate() {
+            let p = state.x[slot];
+            let at = 3 * original as usize;
+            out[at].write(p.x);
+            out[at + 1].write(p.y);
+            out[at + 2].write(p.z);
+        }
+        // SAFETY: `original_index` is a permutation of 0..n, so the loop
+        // above wrote all 3n elements.
+        let sample = unsafe { sample.assume_init() };
+        sample.send().map_err(|e| failed(&e))?;
+        Ok(())
+    }
+}

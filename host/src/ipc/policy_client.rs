@@ -1,0 +1,157 @@
+//! The host's client of a policy server over `deformgen/<run>/policy`:
+//! both images are drawn straight into one loaned request, and the action
+//! chunk is read from the response in place.
+
+use std::time::{Duration, Instant};
+
+use deformgen_ipc_schemas::services::policy::{
+    PolicyRequestHeader, PolicyResponseHeader, PolicyStatus,
+};
+use iceoryx2::port::client::Client;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::request_response::RequestResponseOpenError;
+
+use crate::eval::policy::{PolicyAnswer, PolicyClient, PolicyError, check_chunk};
+
+type PolicyPort = Client<ipc::Service, [u8], PolicyRequestHeader, [f32], PolicyResponseHeader>;
+
+/// How long to spin before sleeping between polls for the answer.
+const SPIN: Duration = Duration::from_millis(2);
+
+/// A connection to one policy service.
+pub struct Iox2Policy {
+    node: Node<ipc::Service>,
+    service: String,
+    client: PolicyPort,
+    timeout: Duration,
+}
+
+impl Iox2Policy {
+    /// Opens the service `service` for observations of two `size` images,
+    /// waiting at most `timeout` for each answer. A missing service, one
+    /// without a server, and one of another layout are refused here.
+    pub fn connect(
+        service: &str,
+        size: (usize, usize),
+        timeout: Duration,
+    ) -> Result<Self, PolicyError> {
+        let connect_error = |detail: String| PolicyError::Connect {
+            target: service.into(),
+            detail,
+        };
+        let node = super::node("deformgen-eval").map_err(|e| connect_error(e.to_string()))?;
+        let name = super::service_name(service).map_err(connect_error)?;
+        let opened = node
+            .service_builder(&name)
+            .request_response::<[u8], [f32]>()
+            .request_user_header::<PolicyRequestHeader>()
+            .response_user_header::<PolicyResponseHeader>()
+            .open();
+        let port_factory = match opened {
+            Ok(f) => f,
+            Err(RequestResponseOpenError::DoesNotExist) => {
+                return Err(PolicyError::Missing {
+                    service: service.into(),
+                });
+            }
+            Err(RequestResponseOpenError::IncompatibleRequestOrResponseType) => {
+                return Err(PolicyError::Incompatible {
+                    service: service.into(),
+                    detail: "the request or response type names, sizes or alignments differ".into(),
+                });
+            }
+            Err(e) => return Err(connect_error(format!("{e:?}"))),
+        };
+        if port_factory.dynamic_config().number_of_servers() == 0 {
+            super::clean_dead_nodes(&node);
+            if port_factory.dynamic_config().number_of_servers() == 0 {
+                return Err(PolicyError::Missing {
+                    service: service.into(),
+                });
+            }
+        }
+        let client = port_factory
+            .client_builder()
+            .initial_max_slice_len(2 * size.0 * size.1 * 3)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| connect_error(format!("{e:?}")))?;
+        Ok(Self {
+            node,
+            service: service.into(),
+            client,
+            timeout,
+        })
+    }
+
+    /// Why no answer came in time: the server died (its node is dead) or it hangs.
+    fn no_answer(&self) -> PolicyError {
+        if super::clean_dead_nodes(&self.node) > 0 {
+            PolicyError::Gone(format!(
+                "the process serving '{}' died (its iceoryx2 node is dead)",
+                self.service
+            ))
+        } else {
+            PolicyError::Timeout {
+                ms: self.timeout.as_millis() as u64,
+            }
+        }
+    }
+}
+
+impl PolicyClient for Iox2Policy {
+    fn act(
+        &mut self,
+        header: &PolicyRequestHeader,
+        draw: &mut dyn FnMut(&mut [u8], &mut [u8]),
+    ) -> Result<PolicyAnswer, PolicyError> {
+        let transport = |e: &dyn std::fmt::Debug| PolicyError::Gone(format!("{e:?}"));
+        let mut request = self
+            .client
+            .loan_slice(header.payload_bytes())
+            .map_err(|e| transport(&e))?;
+        *request.user_header_mut() = *header;
+        let (front, wrist) = request.payload_mut().split_at_mut(header.image_bytes());
+        draw(front, &mut wrist[..header.image_bytes()]);
+        let pending = request.send().map_err(|e| transport(&e))?;
+        let started = Instant::now();
+        loop {
+            // Read the connection state first: a server sends its answer
+            // before it lets the request go, so an answer sent before a
+            // disconnect is still received below.
+            let connected = pending.is_connected();
+            if let Some(response) = pending.receive().map_err(|e| transport(&e))? {
+                let answer = response.user_header();
+                return match PolicyStatus::from_code(answer.status) {
+                    Some(PolicyStatus::Actions) => check_chunk(
+                        response.payload(),
+                        answer.horizon as usize,
+                        answer.action_dim as usize,
+                    )
+                    .map(PolicyAnswer::Actions),
+                    Some(PolicyStatus::Done) => Ok(PolicyAnswer::Done),
+                    Some(PolicyStatus::Error) => Err(PolicyError::Server(answer.message())),
+                    None => Err(PolicyError::Malformed(format!(
+                        "unknown status code {}",
+                        answer.status
+                    ))),
+                };
+            }
+            if !connected {
+                return Err(PolicyError::Gone(format!(
+                    "the server of '{}' disconnected",
+                    self.service
+                )));
+            }
+            let waited = started.elapsed();
+            if waited > self.timeout {
+                return Err(self.no_answer());
+            }
+            if waited < SPIN {
+                std::thread::yield_now();
+            } else {
+                std::thread::sleep(Duration::from_micros(50));
+            }
+        }
+    }
+}

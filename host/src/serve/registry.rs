@@ -1,0 +1,113 @@
+//! The plugins a running host holds, by name: loaded, listed and swapped
+//! at run time. A job takes the plugin it starts with and keeps it to its
+//! end, so a swap changes the next job only.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
+use deformgen_ipc_schemas::services::control::PluginEntry;
+
+use crate::plugin::hot_swap::HotPlugin;
+use crate::plugin::library::LoadError;
+use crate::plugin::resolve;
+
+/// The loaded plugins.
+pub struct PluginRegistry {
+    dir: PathBuf,
+    entries: BTreeMap<String, Arc<HotPlugin>>,
+}
+
+impl PluginRegistry {
+    /// An empty registry resolving plugin names in `dir`.
+    pub fn new(dir: PathBuf) -> Self {
+        Self {
+            dir,
+            entries: BTreeMap::new(),
+        }
+    }
+
+    /// Loads `library` (a path or a bundled plugin's name) as a perturb or
+    /// a warp plugin, whichever it is.
+    fn open(&self, library: &str) -> Result<HotPlugin, String> {
+        let path = resolve(library, &self.dir);
+        match HotPlugin::load(&path, PluginKind::Perturb) {
+            Err(LoadError::WrongKind { .. }) => {
+                HotPlugin::load(&path, PluginKind::Warp).map_err(|e| e.to_string())
+            }
+            other => other.map_err(|e| e.to_string()),
+        }
+    }
+
+    /// Loads `library` under `name` (the plugin's own name when `None`);
+    /// a name already taken is refused (use [`Self::swap`]).
+    pub fn load(&mut self, library: &str, name: Option<&str>) -> Result<PluginEntry, String> {
+        let plugin = self.open(library)?;
+        let name = name.map_or_else(
+            || plugin.for_next_job().0.name().to_string(),
+            str::to_string,
+        );
+        if self.entries.contains_key(&name) {
+            return Err(format!(
+                "a plugin is already loaded as '{name}': swap it with `deformgen plugins swap {name} LIBRARY`"
+            ));
+        }
+        self.entries.insert(name.clone(), Arc::new(plugin));
+        Ok(self.entry(&name).expect("just inserted"))
+    }
+
+    /// Replaces the plugin registered as `name` with `library`; gives the
+    /// new entry and the version it replaced. The old plugin stays in use
+    /// by a job that holds it.
+    pub fn swap(&mut self, name: &str, library: &str) -> Result<(PluginEntry, String), String> {
+        let Some(old) = self.entries.get(name) else {
+            return Err(format!(
+                "no plugin is loaded as '{name}' (loaded: {}); load it with `deformgen plugins load`",
+                self.names()
+            ));
+        };
+        let replaced = old.for_next_job().0.version().to_string();
+        let plugin = self.open(library)?;
+        self.entries.insert(name.into(), Arc::new(plugin));
+        Ok((self.entry(name).expect("just inserted"), replaced))
+    }
+
+    /// The plugin registered as `name`.
+    pub fn get(&self, name: &str) -> Result<Arc<HotPlugin>, String> {
+        self.entries
+            .get(name)
+            .cloned()
+            .ok_or_else(|| format!("no plugin is loaded as '{name}' (loaded: {})", self.names()))
+    }
+
+    /// Every entry, in name order.
+    pub fn list(&self) -> Vec<PluginEntry> {
+        self.entries
+            .keys()
+            .filter_map(|name| self.entry(name))
+            .collect()
+    }
+
+    fn names(&self) -> String {
+        match self.entries.is_empty() {
+            true => "none".into(),
+            false => self.entries.keys().cloned().collect::<Vec<_>>().join(", "),
+        }
+    }
+
+    fn entry(&self, name: &str) -> Option<PluginEntry> {
+        let hot = self.entries.get(name)?;
+        let (plugin, _) = hot.for_next_job();
+        Some(PluginEntry {
+            name: name.into(),
+            kind: match plugin.kind() {
+                PluginKind::Perturb => "perturb".into(),
+                PluginKind::Warp => "warp".into(),
+            },
+            plugin: plugin.name().into(),
+            version: plugin.version().into(),
+            library: hot.path().display().to_string(),
+        })
+    }
+}

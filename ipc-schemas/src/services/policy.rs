@@ -1,0 +1,188 @@
+//! `deformgen/<run>/policy`: request-response between the host (client) and
+//! a policy server. A request is a [`PolicyRequestHeader`] and one `[u8]`
+//! payload holding both camera images back to back (front, then wrist, each
+//! height x width x 3 RGB), so the renderer draws straight into the loan and
+//! the server reads them in place. A response is a [`PolicyResponseHeader`]
+//! and a `[f32]` payload of `horizon x action_dim` actions, row-major.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use super::text::{read_text, write_text};
+
+/// Components of the robot state and of an action: x, y, z, qw, qx, qy, qz, gripper.
+pub const STATE_DIM: usize = 8;
+/// Components of one action (the same convention as the state).
+pub const ACTION_DIM: usize = 8;
+/// The cameras of a request, in payload order.
+pub const CAMERAS: [&str; 2] = ["front", "wrist"];
+/// Bytes of the task instruction a request carries.
+pub const TASK_TEXT_BYTES: usize = 256;
+/// Bytes of the message a response carries.
+pub const MESSAGE_BYTES: usize = 256;
+
+/// The request payload's element type.
+pub type RequestElement = u8;
+/// The response payload's element type.
+pub type ResponseElement = f32;
+
+/// One observation's header.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, ZeroCopySend)]
+#[type_name("deformgen::PolicyRequestHeader.v1")]
+pub struct PolicyRequestHeader {
+    /// The evaluation episode.
+    pub episode: u64,
+    /// The frame within the episode (30 Hz).
+    pub frame: u64,
+    /// Simulated time since the episode started, in seconds.
+    pub sim_time: f64,
+    /// The executed robot state.
+    pub state: [f32; STATE_DIM],
+    /// Image width in pixels (both cameras).
+    pub image_width: u32,
+    /// Image height in pixels (both cameras).
+    pub image_height: u32,
+    /// Images in the payload ([`CAMERAS`] order).
+    pub camera_count: u32,
+    /// Bytes of `task` in use.
+    pub task_len: u32,
+    /// The task instruction, UTF-8.
+    pub task: [u8; TASK_TEXT_BYTES],
+}
+
+impl Default for PolicyRequestHeader {
+    fn default() -> Self {
+        Self::new(0, 0, 0.0, [0.0; STATE_DIM], (0, 0), "")
+    }
+}
+
+impl PolicyRequestHeader {
+    /// A header for `episode`/`frame` with `state`, both cameras at
+    /// `width` x `height`, and the instruction `task` (cut to fit).
+    pub fn new(
+        episode: u64,
+        frame: u64,
+        sim_time: f64,
+        state: [f32; STATE_DIM],
+        (width, height): (usize, usize),
+        task: &str,
+    ) -> Self {
+        let mut header = Self {
+            episode,
+            frame,
+            sim_time,
+            state,
+            image_width: width as u32,
+            image_height: height as u32,
+            camera_count: CAMERAS.len() as u32,
+            task_len: 0,
+            task: [0; TASK_TEXT_BYTES],
+        };
+        header.task_len = write_text(&mut header.task, task);
+        header
+    }
+
+    /// Bytes of one camera's image.
+    pub fn image_bytes(&self) -> usize {
+        self.image_width as usize * self.image_height as usize * 3
+    }
+
+    /// Bytes of the whole payload.
+    pub fn payload_bytes(&self) -> usize {
+        self.image_bytes() * self.camera_count as usize
+    }
+
+    /// The task instruction.
+    pub fn task(&self) -> String {
+        read_text(&self.task, self.task_len)
+    }
+}
+
+/// What a response says.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PolicyStatus {
+    /// The payload holds `horizon` actions to execute.
+    Actions = 0,
+    /// The policy considers the episode finished; it is judged now.
+    Done = 1,
+    /// The policy failed; `message` says why and the episode fails.
+    Error = 2,
+}
+
+impl PolicyStatus {
+    /// The status of a raw code, `None` for an unknown one.
+    pub fn from_code(code: u32) -> Option<Self> {
+        [Self::Actions, Self::Done, Self::Error]
+            .into_iter()
+            .find(|s| *s as u32 == code)
+    }
+}
+
+/// One action chunk's header.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, ZeroCopySend)]
+#[type_name("deformgen::PolicyResponseHeader.v1")]
+pub struct PolicyResponseHeader {
+    /// A [`PolicyStatus`] code.
+    pub status: u32,
+    /// Actions in the payload.
+    pub horizon: u32,
+    /// Components per action ([`ACTION_DIM`]).
+    pub action_dim: u32,
+    /// Bytes of `message` in use.
+    pub message_len: u32,
+    /// A message, UTF-8 (the error for [`PolicyStatus::Error`]).
+    pub message: [u8; MESSAGE_BYTES],
+}
+
+impl Default for PolicyResponseHeader {
+    fn default() -> Self {
+        Self::new(PolicyStatus::Actions, 0, ACTION_DIM, "")
+    }
+}
+
+impl PolicyResponseHeader {
+    /// A header for `horizon` actions of `action_dim` components.
+    pub fn new(status: PolicyStatus, horizon: usize, action_dim: usize, message: &str) -> Self {
+        let mut header = Self {
+            status: status as u32,
+            horizon: horizon as u32,
+            action_dim: action_dim as u32,
+            message_len: 0,
+            message: [0; MESSAGE_BYTES],
+        };
+        header.message_len = write_text(&mut header.message, message);
+        header
+    }
+
+    /// The message.
+    pub fn message(&self) -> String {
+        read_text(&self.message, self.message_len)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn request_sizes_follow_the_images() {
+        let h = PolicyRequestHeader::new(1, 2, 0.5, [0.0; 8], (848, 480), "route the rope");
+        assert_eq!(h.image_bytes(), 848 * 480 * 3);
+        assert_eq!(h.payload_bytes(), 2 * 848 * 480 * 3);
+        assert_eq!(h.task(), "route the rope");
+    }
+
+    #[test]
+    fn status_codes_round_trip() {
+        for s in [
+            PolicyStatus::Actions,
+            PolicyStatus::Done,
+            PolicyStatus::Error,
+        ] {
+            assert_eq!(PolicyStatus::from_code(s as u32), Some(s));
+        }
+        assert_eq!(PolicyStatus::from_code(7), None);
+    }
+}

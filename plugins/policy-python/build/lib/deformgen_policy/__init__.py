@@ -1,0 +1,36 @@
+"""Serve a robot policy to a deformgen host over iceoryx2 shared memory.
+
+Write ``def act(obs) -> actions`` and hand it to :class:`PolicyServer`::
+
+    from deformgen_policy import PolicyServer
+
+    def act(obs):
+        # obs.front, obs.wrist: read-only (H, W, 3) uint8 views of shared memory
+        # obs.state: read-only (8,) float32 view; obs.task: the instruction
+        return np.tile(obs.state, (10, 1))  # (horizon, 8) float32
+
+    PolicyServer("deformgen/default/policy", act).serve()
+"""
+
+from .payloads import (
+    ACTION_DIM,
+    STATE_DIM,
+    ParticleFrameHeader,
+    PolicyRequestHeader,
+    PolicyResponseHeader,
+    PolicyStatus,
+    layouts,
+)
+from .server import Observation, PolicyServer
+
+__all__ = [
+    "ACTION_DIM",
+    "STATE_DIM",
+    "Observation",
+    "ParticleFrameHeader",
+    "PolicyRequestHeader",
+    "PolicyResponseHeader",
+    "PolicyServer",
+    "PolicyStatus",
+    "layouts",
+]
