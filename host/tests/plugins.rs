@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{WORKSPACE, cargo_build, library_name};
+use common::{WORKSPACE, library_name, probe_build};
 use deformgen::plugin::hot_swap::{HotPlugin, Refresh};
 use deformgen::plugin::library::{CallError, LoadError, PerturbAnswer, Plugin};
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
@@ -33,20 +33,12 @@ struct Builds {
 fn builds() -> &'static Builds {
     static BUILDS: OnceLock<Builds> = OnceLock::new();
     BUILDS.get_or_init(|| {
-        let root = Path::new(WORKSPACE).join("target/plugin-tests/out");
-        let folder = root.join("probe");
-        cargo_build(&["deformgen-plugin-probe"], &[], &folder);
-        let probe = library_name("deformgen-plugin-probe");
-        let variant = |name: &str, env: &[(&str, &str)]| {
-            let dir = root.join(name);
-            cargo_build(&["deformgen-plugin-probe"], env, &dir);
-            dir.join(&probe)
-        };
+        let v1 = probe_build("probe", &[]);
         Builds {
-            probe_v2: variant("v2", &[("DEFORMGEN_PROBE_VERSION", "2")]),
-            probe_abi: variant("abi", &[("DEFORMGEN_PROBE_ABI", "99")]),
-            probe_warp: variant("warp", &[("DEFORMGEN_PROBE_KIND", "warp")]),
-            folder,
+            probe_v2: probe_build("v2", &[("DEFORMGEN_PROBE_VERSION", "2")]),
+            probe_abi: probe_build("abi", &[("DEFORMGEN_PROBE_ABI", "99")]),
+            probe_warp: probe_build("warp", &[("DEFORMGEN_PROBE_KIND", "warp")]),
+            folder: v1.parent().expect("a folder").into(),
         }
     })
 }

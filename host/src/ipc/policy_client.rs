@@ -10,10 +10,13 @@ use deformgen_ipc_schemas::services::policy::{
 use iceoryx2::port::client::Client;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
+use iceoryx2::service::port_factory::request_response::PortFactory as RequestResponseFactory;
 
 use crate::eval::policy::{PolicyAnswer, PolicyClient, PolicyError, check_chunk};
 
 type PolicyPort = Client<ipc::Service, [u8], PolicyRequestHeader, [f32], PolicyResponseHeader>;
+type PolicyService =
+    RequestResponseFactory<ipc::Service, [u8], PolicyRequestHeader, [f32], PolicyResponseHeader>;
 
 /// How long to spin before sleeping between polls for the answer.
 const SPIN: Duration = Duration::from_millis(2);
@@ -22,6 +25,7 @@ const SPIN: Duration = Duration::from_millis(2);
 pub struct Iox2Policy {
     node: Node<ipc::Service>,
     service: String,
+    port_factory: PolicyService,
     client: PolicyPort,
     timeout: Duration,
 }
@@ -79,16 +83,19 @@ impl Iox2Policy {
         Ok(Self {
             node,
             service: service.into(),
+            port_factory,
             client,
             timeout,
         })
     }
 
-    /// Why no answer came in time: the server died (its node is dead) or it hangs.
+    /// Why no answer came in time: the server died (once dead nodes are
+    /// cleaned, the service has no server left) or it hangs.
     fn no_answer(&self) -> PolicyError {
-        if super::clean_dead_nodes(&self.node) > 0 {
+        super::clean_dead_nodes(&self.node);
+        if self.port_factory.dynamic_config().number_of_servers() == 0 {
             PolicyError::Gone(format!(
-                "the process serving '{}' died (its iceoryx2 node is dead)",
+                "the process serving '{}' died (no server is left on the service)",
                 self.service
             ))
         } else {
@@ -139,7 +146,7 @@ impl PolicyClient for Iox2Policy {
             }
             if !connected {
                 return Err(PolicyError::Gone(format!(
-                    "the server of '{}' disconnected",
+                    "the server of '{}' disconnected (it stopped or died)",
                     self.service
                 )));
             }

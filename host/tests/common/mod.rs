@@ -48,6 +48,16 @@ pub fn cargo_build(packages: &[&str], env: &[(&str, &str)], into: &Path) {
     }
 }
 
+/// Builds the probe plugin with the build-time variables `env` into
+/// `target/plugin-tests/out/<variant>`; gives the library's path.
+pub fn probe_build(variant: &str, env: &[(&str, &str)]) -> PathBuf {
+    let dir = Path::new(WORKSPACE)
+        .join("target/plugin-tests/out")
+        .join(variant);
+    cargo_build(&["deformgen-plugin-probe"], env, &dir);
+    dir.join(library_name("deformgen-plugin-probe"))
+}
+
 /// Builds the plugins `names` (without the `deformgen-plugin-` prefix) into `folder`.
 fn build_named(names: &[&str], folder: &str) -> PathBuf {
     let into = Path::new(WORKSPACE)
@@ -115,4 +125,61 @@ pub fn run_python(script: &str, args: &[&str]) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     stdout
+}
+
+/// A background process killed when dropped.
+pub struct Background {
+    /// The process.
+    pub child: std::process::Child,
+    /// Its standard output, line by line.
+    pub lines: std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
+}
+
+impl Background {
+    /// Starts `command` with standard output piped and waits for a line
+    /// containing `ready` (panics with what it printed if it exits first).
+    pub fn start(mut command: Command, ready: &str) -> Self {
+        use std::io::BufRead as _;
+        let mut child = command
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {command:?}: {e}"));
+        let stdout = child.stdout.take().expect("piped stdout");
+        let mut lines = std::io::BufReader::new(stdout).lines();
+        loop {
+            match lines.next() {
+                Some(Ok(line)) if line.contains(ready) => break,
+                Some(Ok(_)) => {}
+                _ => {
+                    let _ = child.kill();
+                    let out = child.wait_with_output().expect("wait");
+                    panic!(
+                        "{command:?} exited before printing '{ready}':\n{}",
+                        String::from_utf8_lossy(&out.stderr)
+                    );
+                }
+            }
+        }
+        Self { child, lines }
+    }
+
+    /// Starts the Python of `python()` on `args` (a module with `-m`, or a script).
+    pub fn python(args: &[&str], ready: &str) -> Self {
+        let mut command = Command::new(python());
+        command.args(args);
+        Self::start(command, ready)
+    }
+}
+
+impl Drop for Background {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A name unique to this test process and `label`, for iceoryx2 services.
+pub fn unique(label: &str) -> String {
+    format!("t{}-{label}", std::process::id())
 }

@@ -1,0 +1,294 @@
+//! Closed-loop evaluation against real policy servers: the Python
+//! `deformgen_policy` package over iceoryx2 (with the pip package
+//! `iceoryx2`), and an OpenPI-protocol websocket server built on
+//! `openpi-client`'s msgpack helpers. Servers that are missing, die, hang,
+//! answer bad actions or mirror the payloads wrongly.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use common::{Background, WORKSPACE, unique};
+
+const SIZE: &str = "212x120";
+
+fn deformgen(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args(args)
+        .output()
+        .expect("run deformgen")
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// The source demo recorded as a one-episode LeRobot dataset, made once.
+fn source_dataset() -> &'static Path {
+    static DATASET: OnceLock<PathBuf> = OnceLock::new();
+    DATASET.get_or_init(|| {
+        let out = Path::new(WORKSPACE).join("target/policy-tests/source");
+        let _ = std::fs::remove_dir_all(&out);
+        let run = deformgen(&[
+            "generate",
+            "--task",
+            "rope",
+            "--method",
+            "src",
+            "--train",
+            "1",
+            "--test",
+            "0",
+            "--size",
+            SIZE,
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(run.status.success(), "{}", text(&run));
+        out.join("train/lerobot-v3")
+    })
+}
+
+fn replay_server(args: &[&str]) -> Background {
+    let mut all = vec![
+        "-m",
+        "deformgen_policy.replay",
+        source_dataset().to_str().unwrap(),
+    ];
+    all.extend_from_slice(args);
+    Background::python(&all, "replaying")
+}
+
+fn fault_server(service: &str, mode: &str, after: &str) -> Background {
+    let script = Path::new(WORKSPACE).join("tests/python/fault_policy.py");
+    Background::python(&[script.to_str().unwrap(), service, mode, after], "ready")
+}
+
+/// Runs `eval` on the source state into a fresh folder; gives the output and the folder.
+fn eval(policy: &str, extra: &[&str]) -> (Output, tempfile::TempDir) {
+    let out = tempfile::tempdir().unwrap();
+    let mut args = vec![
+        "eval",
+        "--task",
+        "rope",
+        "--states",
+        "source",
+        "--policy",
+        policy,
+        "--size",
+        SIZE,
+        "--out",
+        out.path().to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    (deformgen(&args), out)
+}
+
+/// The episode lines and the summary of an evaluation folder.
+fn results(dir: &Path) -> (Vec<serde_json::Value>, serde_json::Value) {
+    let lines = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
+    let episodes = lines
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("every line is JSON"))
+        .collect();
+    let summary = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+        .expect("the summary is JSON");
+    (episodes, summary)
+}
+
+fn assert_source_success(out: &Output, dir: &Path) {
+    assert!(out.status.success(), "{}", text(out));
+    let (episodes, summary) = results(dir);
+    assert_eq!(episodes.len(), 2);
+    for e in &episodes {
+        assert_eq!(e["success"], true, "{e}");
+        assert!(e["reason"].is_null(), "{e}");
+    }
+    assert_eq!(summary["successes"], 2, "{summary}");
+    assert_eq!(summary["success_rate"], 1.0);
+    let low = summary["wilson_95"][0].as_f64().unwrap();
+    assert!(
+        (low - 0.342).abs() < 0.01,
+        "Wilson interval of 2/2: {summary}"
+    );
+    assert!(summary["frames_per_second"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn the_replay_policy_over_iceoryx2_reproduces_the_demos_success() {
+    let service = format!("deformgen/{}/policy", unique("iox2"));
+    let _server = replay_server(&["--service", &service]);
+    let (out, dir) = eval(
+        &format!("iox2:{service}"),
+        &["--episodes", "2", "--workers", "2"],
+    );
+    assert_source_success(&out, dir.path());
+}
+
+#[test]
+fn the_replay_policy_over_the_openpi_websocket_reproduces_the_demos_success() {
+    let port = 20000 + (std::process::id() % 20000) as u16;
+    let port_text = port.to_string();
+    let _server = replay_server(&["--ws-port", &port_text]);
+    let (out, dir) = eval(
+        &format!("ws://127.0.0.1:{port}"),
+        &["--episodes", "2", "--workers", "2", "--mcap"],
+    );
+    assert_source_success(&out, dir.path());
+    for e in 0..2 {
+        let mcap = dir.path().join(format!("rollouts/episode_{e:06}.mcap"));
+        assert!(
+            std::fs::metadata(&mcap).unwrap().len() > 1000,
+            "{}",
+            mcap.display()
+        );
+    }
+}
+
+#[test]
+fn a_missing_server_is_named_and_nothing_is_written() {
+    let service = format!("deformgen/{}/policy", unique("missing"));
+    let (out, dir) = eval(&format!("iox2:{service}"), &["--episodes", "1"]);
+    assert!(!out.status.success());
+    let message = text(&out);
+    assert!(
+        message.contains(&service) && message.contains("start the server"),
+        "{message}"
+    );
+    assert!(!dir.path().join("episodes.jsonl").exists());
+    let (out, _) = eval("ws://127.0.0.1:9", &["--episodes", "1"]);
+    assert!(!out.status.success());
+    assert!(text(&out).contains("ws://127.0.0.1:9"), "{}", text(&out));
+    let (out, _) = eval("tcp://x", &["--episodes", "1"]);
+    assert!(
+        text(&out).contains("neither iox2:SERVICE nor ws://HOST:PORT"),
+        "{}",
+        text(&out)
+    );
+}
+
+/// Two short episodes against a server in fault `mode` after two good answers.
+fn faulty_run(mode: &str, extra: &[&str]) -> (Output, Vec<serde_json::Value>, serde_json::Value) {
+    let service = format!("deformgen/{}/policy", unique(mode));
+    let _server = fault_server(&service, mode, "2");
+    let mut args = vec![
+        "--episodes",
+        "2",
+        "--workers",
+        "1",
+        "--max-frames",
+        "40",
+        "--timeout-ms",
+        "800",
+    ];
+    args.extend_from_slice(extra);
+    let (out, dir) = eval(&format!("iox2:{service}"), &args);
+    let (episodes, summary) = results(dir.path());
+    (out, episodes, summary)
+}
+
+#[test]
+fn a_server_that_dies_fails_its_episode_and_the_run_goes_on() {
+    let (out, episodes, summary) = faulty_run("die", &[]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert_eq!(episodes.len(), 2, "both episodes are recorded");
+    let reason = episodes[0]["reason"].as_str().unwrap();
+    // Whichever process cleans the dead node first, the episode says the server went away.
+    assert!(reason.contains("the policy server went away"), "{reason}");
+    assert_eq!(episodes[0]["frames"], 10, "two chunks of five ran");
+    assert_eq!(episodes[0]["policy_fault"], true);
+    assert!(
+        episodes[1]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("no policy server")
+    );
+    assert_eq!(summary["episodes"], 2);
+    assert_eq!(summary["policy_failures"], 2);
+    assert!(summary["stopped"].is_null());
+}
+
+#[test]
+fn fail_fast_stops_the_run_at_the_first_policy_failure() {
+    let (out, episodes, summary) = faulty_run("die", &["--fail-fast"]);
+    assert!(!out.status.success());
+    assert!(text(&out).contains("--fail-fast"), "{}", text(&out));
+    assert_eq!(episodes.len(), 1);
+    assert_eq!(summary["episodes"], 1);
+    assert_eq!(summary["episodes_requested"], 2);
+    assert!(summary["stopped"].as_str().unwrap().contains("episode 0"));
+}
+
+#[test]
+fn a_hanging_server_times_out() {
+    let (out, episodes, _) = faulty_run("hang", &[]);
+    assert!(out.status.success(), "{}", text(&out));
+    for e in &episodes {
+        let reason = e["reason"].as_str().unwrap();
+        assert!(reason.contains("did not answer within 800 ms"), "{reason}");
+    }
+}
+
+#[test]
+fn bad_actions_fail_the_episode_before_the_robot_gets_them() {
+    for (mode, says) in [
+        ("nan", "is NaN"),
+        ("length", "7 components"),
+        ("quaternion", "has norm 2"),
+        ("raise", "RuntimeError: the model is not loaded"),
+    ] {
+        let (out, episodes, summary) = faulty_run(mode, &[]);
+        assert!(out.status.success(), "{mode}: {}", text(&out));
+        let e = &episodes[0];
+        assert!(e["reason"].as_str().unwrap().contains(says), "{mode}: {e}");
+        assert_eq!(
+            e["frames"], 10,
+            "{mode}: no action of the bad chunk ran: {e}"
+        );
+        assert_eq!(e["success"], false);
+        assert_eq!(summary["policy_failures"], 2, "{mode}");
+    }
+}
+
+#[test]
+fn a_python_payload_of_the_wrong_layout_is_refused_with_the_fix() {
+    let service = format!("deformgen/{}/policy", unique("layout"));
+    let _server = fault_server(&service, "wrong-layout", "0");
+    let (out, dir) = eval(&format!("iox2:{service}"), &["--episodes", "1"]);
+    assert!(!out.status.success());
+    let message = text(&out);
+    assert!(message.contains("another layout"), "{message}");
+    assert!(
+        message.contains("pip install plugins/policy-python"),
+        "{message}"
+    );
+    assert!(!dir.path().join("episodes.jsonl").exists());
+}
+
+#[test]
+fn the_python_mirrors_match_the_rust_layouts() {
+    let out = deformgen(&["schemas"]);
+    assert!(out.status.success());
+    let rust: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let python = Command::new(common::python())
+        .args([
+            "-c",
+            "import json, deformgen_policy; print(json.dumps(deformgen_policy.layouts()))",
+        ])
+        .output()
+        .unwrap();
+    assert!(python.status.success(), "{}", text(&python));
+    let python: serde_json::Value = serde_json::from_slice(&python.stdout).unwrap();
+    assert_eq!(
+        rust, python,
+        "size, alignment and every field's offset and size"
+    );
+    assert_eq!(rust.as_array().unwrap().len(), 3);
+}
