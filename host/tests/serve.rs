@@ -1,0 +1,206 @@
+//! `deformgen serve` as a user drives it: plugins listed, loaded and
+//! swapped over the control service between jobs, and the particle stream
+//! watched by two Python subscribers at once.
+
+mod common;
+
+use std::io::BufRead as _;
+use std::path::Path;
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use common::{Background, probe_build, unique};
+
+fn deformgen(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args(args)
+        .output()
+        .expect("run deformgen")
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = deformgen(args);
+    assert!(
+        out.status.success(),
+        "deformgen {args:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into()
+}
+
+fn refused(args: &[&str]) -> String {
+    let out = deformgen(args);
+    assert!(!out.status.success(), "deformgen {args:?} should fail");
+    String::from_utf8_lossy(&out.stderr).into()
+}
+
+/// Probe versions 1 and 2.
+fn probes() -> &'static (std::path::PathBuf, std::path::PathBuf) {
+    static PROBES: OnceLock<(std::path::PathBuf, std::path::PathBuf)> = OnceLock::new();
+    PROBES.get_or_init(|| {
+        (
+            probe_build("probe", &[]),
+            probe_build("v2", &[("DEFORMGEN_PROBE_VERSION", "2")]),
+        )
+    })
+}
+
+fn serve(run: &str, load: &Path) -> Background {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
+    command
+        .args(["serve", "--task", "rope", "--run", run, "--load"])
+        .arg(load);
+    Background::start(command, "serving")
+}
+
+/// The plugin versions of a perturbation folder's index, in index order.
+fn versions(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("index.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v["plugin"]["version"].as_str().unwrap().to_string()
+        })
+        .collect()
+}
+
+#[test]
+fn a_plugin_swapped_on_a_running_host_is_the_one_the_next_job_uses() {
+    let (v1, v2) = probes();
+    let run = unique("swap");
+    let mut host = serve(&run, v1);
+    let listed = ok(&["plugins", "list", "--run", &run]);
+    assert!(listed.starts_with("probe\tperturb\tprobe 1\t"), "{listed}");
+    let out = tempfile::tempdir().unwrap();
+    let first = out.path().join("first");
+    let summary = ok(&[
+        "job",
+        "--run",
+        &run,
+        "perturb",
+        "--plugin",
+        "probe",
+        "--states",
+        "2",
+        "--out",
+        first.to_str().unwrap(),
+        "--wait",
+    ]);
+    assert!(summary.contains("\"version\": \"1\""), "{summary}");
+    assert_eq!(versions(&first), ["1", "1"]);
+    let swapped = ok(&[
+        "plugins",
+        "swap",
+        "--run",
+        &run,
+        "probe",
+        v2.to_str().unwrap(),
+    ]);
+    assert!(swapped.contains("probe: 1 replaced by 2"), "{swapped}");
+    let second = out.path().join("second");
+    ok(&[
+        "job",
+        "--run",
+        &run,
+        "perturb",
+        "--plugin",
+        "probe",
+        "--states",
+        "2",
+        "--out",
+        second.to_str().unwrap(),
+        "--wait",
+    ]);
+    assert_eq!(versions(&second), ["2", "2"]);
+    let status = ok(&["status", "--run", &run]);
+    assert!(status.contains("\"state\": \"done\""), "{status}");
+    // Bad requests are refused with a message, and the host goes on.
+    let e = refused(&[
+        "plugins",
+        "swap",
+        "--run",
+        &run,
+        "nosuch",
+        v2.to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("no plugin is loaded as 'nosuch'") && e.contains("probe"),
+        "{e}"
+    );
+    let e = refused(&["plugins", "load", "--run", &run, v1.to_str().unwrap()]);
+    assert!(e.contains("already loaded as 'probe'"), "{e}");
+    let e = refused(&["plugins", "load", "--run", &run, "/no/such/lib.so"]);
+    assert!(e.contains("/no/such/lib.so"), "{e}");
+    let e = refused(&[
+        "job", "--run", &run, "perturb", "--plugin", "none", "--states", "1", "--out", "/tmp/x",
+    ]);
+    assert!(e.contains("no plugin is loaded as 'none'"), "{e}");
+    ok(&["plugins", "list", "--run", &run]);
+    ok(&["stop", "--run", &run]);
+    let exit = host.child.wait().unwrap();
+    assert!(exit.success());
+}
+
+#[test]
+fn a_host_that_is_not_running_is_named() {
+    let run = unique("nohost");
+    let e = refused(&["status", "--run", &run, "--timeout", "2"]);
+    assert!(
+        e.contains(&format!("deformgen/{run}/control")) && e.contains("deformgen serve"),
+        "{e}"
+    );
+}
+
+#[test]
+fn two_watchers_both_see_every_frame_of_a_replay() {
+    let (v1, _) = probes();
+    let run = unique("watch");
+    let _host = serve(&run, v1);
+    let frames = 45;
+    let frames_text = frames.to_string();
+    let watch = [
+        "-m",
+        "deformgen_policy.watch",
+        "--run",
+        &run,
+        "--frames",
+        &frames_text,
+    ];
+    let mut watchers = [
+        Background::python(&watch, "ready"),
+        Background::python(&watch, "ready"),
+    ];
+    let summary = ok(&[
+        "job",
+        "--run",
+        &run,
+        "replay",
+        "--frames",
+        &frames_text,
+        "--wait",
+    ]);
+    assert!(
+        summary.contains(&format!("\"published\": {frames}")),
+        "{summary}"
+    );
+    for watcher in &mut watchers {
+        let seen: Vec<serde_json::Value> = watcher
+            .lines
+            .by_ref()
+            .map(|l| serde_json::from_str(&l.unwrap()).unwrap())
+            .collect();
+        let indices: Vec<u64> = seen.iter().map(|f| f["frame"].as_u64().unwrap()).collect();
+        assert_eq!(
+            indices,
+            (0..frames as u64).collect::<Vec<_>>(),
+            "every frame, in order"
+        );
+        let particles = seen[0]["particles"].as_u64().unwrap();
+        assert!(particles > 100, "{particles}");
+        assert!(seen.iter().all(|f| f["job"] == 1));
+        assert!(watcher.child.wait().unwrap().success());
+    }
+    ok(&["stop", "--run", &run]);
+}
