@@ -292,3 +292,52 @@ fn the_python_mirrors_match_the_rust_layouts() {
     );
     assert_eq!(rust.as_array().unwrap().len(), 3);
 }
+
+#[test]
+fn the_ipc_benchmark_reports_every_peer_and_the_closed_loop() {
+    let out = deformgen(&[
+        "bench",
+        "ipc",
+        "--count",
+        "40",
+        "--warmup",
+        "4",
+        "--size",
+        SIZE,
+        "--eval-frames",
+        "20",
+        "--workers",
+        "1",
+        "--python",
+        &common::python(),
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    let rows: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let trips: Vec<(&str, &str)> = rows
+        .iter()
+        .filter(|r| r["p50_us"].as_f64().is_some_and(|v| v > 0.0))
+        .map(|r| {
+            (
+                r["peer"].as_str().unwrap(),
+                r["transport"].as_str().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        trips,
+        [
+            ("rust", "iceoryx2"),
+            ("rust", "websocket"),
+            ("python", "iceoryx2"),
+            ("python", "websocket")
+        ]
+    );
+    let loops: Vec<&serde_json::Value> =
+        rows.iter().filter(|r| r["closed_loop"] == "rope").collect();
+    assert_eq!(loops.len(), 2);
+    assert!(loops.iter().all(|r| r["frames"] == 20), "{loops:?}");
+}

@@ -4,7 +4,6 @@
 
 mod common;
 
-use std::io::BufRead as _;
 use std::path::Path;
 use std::process::{Command, Output};
 use std::sync::OnceLock;

@@ -20,6 +20,8 @@ pub enum BenchCommand {
     Warp(WarpBenchArgs),
     /// Successful demonstrations per hour of `generate`, end to end, per task.
     Generate(GenerateBenchArgs),
+    /// Policy round trips (p50, p99) over iceoryx2 and the websocket, and closed-loop frames/s.
+    Ipc(super::bench_ipc::IpcBenchArgs),
 }
 
 /// Options of `bench generate`.
@@ -161,6 +163,7 @@ pub fn run(assets: &Path, command: BenchCommand) -> Result<(), String> {
         BenchCommand::Perturb(args) => perturb_bench(assets, &args),
         BenchCommand::Warp(args) => warp_bench(&args),
         BenchCommand::Generate(args) => generate_bench(assets, &args),
+        BenchCommand::Ipc(args) => super::bench_ipc::run(assets, &args),
     }
 }
 
@@ -286,7 +289,7 @@ fn warp_bench(args: &WarpBenchArgs) -> Result<(), String> {
 }
 
 /// Prints `result` as one JSON line, or as the table row `row` makes.
-fn print_result<T: serde::Serialize>(
+pub(super) fn print_result<T: serde::Serialize>(
     json: bool,
     result: &T,
     row: impl FnOnce() -> String,

@@ -2,6 +2,7 @@
 
 mod analyze;
 mod bench;
+mod bench_ipc;
 mod demo;
 mod eval;
 mod generate;

@@ -7,7 +7,7 @@
 
 use std::io::ErrorKind;
 use std::net::{TcpStream, ToSocketAddrs};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 use rmpv::Value;
@@ -32,6 +32,7 @@ pub struct OpenPiPolicy {
     timeout: Duration,
     front: Vec<u8>,
     wrist: Vec<u8>,
+    round_trip: Duration,
 }
 
 impl OpenPiPolicy {
@@ -79,6 +80,7 @@ impl OpenPiPolicy {
             timeout,
             front: Vec::new(),
             wrist: Vec::new(),
+            round_trip: Duration::ZERO,
         })
     }
 
@@ -102,6 +104,10 @@ impl OpenPiPolicy {
 }
 
 impl PolicyClient for OpenPiPolicy {
+    fn last_round_trip(&self) -> Duration {
+        self.round_trip
+    }
+
     fn act(
         &mut self,
         header: &PolicyRequestHeader,
@@ -111,6 +117,7 @@ impl PolicyClient for OpenPiPolicy {
         self.front.resize(bytes, 0);
         self.wrist.resize(bytes, 0);
         draw(&mut self.front, &mut self.wrist);
+        let started = Instant::now();
         let (h, w) = (header.image_height as u64, header.image_width as u64);
         let observation = Value::Map(vec![
             (IMAGE_KEY.into(), ndarray(&self.front, "|u1", &[h, w, 3])),
@@ -138,7 +145,11 @@ impl PolicyClient for OpenPiPolicy {
             .map_err(|e| self.transport(e))?;
         loop {
             match self.socket.read().map_err(|e| self.transport(e))? {
-                Message::Binary(reply) => return answer(&reply),
+                Message::Binary(reply) => {
+                    let result = answer(&reply);
+                    self.round_trip = started.elapsed();
+                    return result;
+                }
                 Message::Text(text) => return Err(PolicyError::Server(text.to_string())),
                 Message::Close(frame) => {
                     return Err(PolicyError::Gone(format!(
@@ -152,7 +163,7 @@ impl PolicyClient for OpenPiPolicy {
 }
 
 /// A numpy array in openpi-client's msgpack form (bin marker keys).
-fn ndarray(data: &[u8], dtype: &str, shape: &[u64]) -> Value {
+pub(crate) fn ndarray(data: &[u8], dtype: &str, shape: &[u64]) -> Value {
     Value::Map(vec![
         (Value::Binary(b"__ndarray__".to_vec()), Value::Boolean(true)),
         (
@@ -167,16 +178,16 @@ fn ndarray(data: &[u8], dtype: &str, shape: &[u64]) -> Value {
     ])
 }
 
-fn f32_bytes(values: &[f32]) -> Vec<u8> {
+pub(crate) fn f32_bytes(values: &[f32]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
-fn decode(bytes: &[u8]) -> Result<Value, String> {
+pub(crate) fn decode(bytes: &[u8]) -> Result<Value, String> {
     rmpv::decode::read_value(&mut &bytes[..]).map_err(|e| format!("not msgpack: {e}"))
 }
 
 /// The value under `key` (a str or bin key) of a msgpack map.
-fn get<'a>(map: &'a Value, key: &str) -> Option<&'a Value> {
+pub(crate) fn get<'a>(map: &'a Value, key: &str) -> Option<&'a Value> {
     map.as_map()?.iter().find_map(|(k, v)| {
         let matches = k.as_str() == Some(key) || k.as_slice() == Some(key.as_bytes());
         matches.then_some(v)

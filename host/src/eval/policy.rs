@@ -89,6 +89,11 @@ pub trait PolicyClient {
         header: &PolicyRequestHeader,
         draw: &mut dyn FnMut(&mut [u8], &mut [u8]),
     ) -> Result<PolicyAnswer, PolicyError>;
+
+    /// The last answered observation's round trip: from the moment it
+    /// started to leave (drawn, so sent as is or serialised) to its checked
+    /// answer.
+    fn last_round_trip(&self) -> std::time::Duration;
 }
 
 /// Checks a chunk of `horizon` actions of `action_dim` components each,

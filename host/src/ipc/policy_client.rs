@@ -28,6 +28,7 @@ pub struct Iox2Policy {
     port_factory: PolicyService,
     client: PolicyPort,
     timeout: Duration,
+    round_trip: Duration,
 }
 
 impl Iox2Policy {
@@ -86,6 +87,7 @@ impl Iox2Policy {
             port_factory,
             client,
             timeout,
+            round_trip: Duration::ZERO,
         })
     }
 
@@ -107,6 +109,10 @@ impl Iox2Policy {
 }
 
 impl PolicyClient for Iox2Policy {
+    fn last_round_trip(&self) -> Duration {
+        self.round_trip
+    }
+
     fn act(
         &mut self,
         header: &PolicyRequestHeader,
@@ -120,8 +126,8 @@ impl PolicyClient for Iox2Policy {
         *request.user_header_mut() = *header;
         let (front, wrist) = request.payload_mut().split_at_mut(header.image_bytes());
         draw(front, &mut wrist[..header.image_bytes()]);
-        let pending = request.send().map_err(|e| transport(&e))?;
         let started = Instant::now();
+        let pending = request.send().map_err(|e| transport(&e))?;
         loop {
             // Read the connection state first: a server sends its answer
             // before it lets the request go, so an answer sent before a
@@ -129,7 +135,7 @@ impl PolicyClient for Iox2Policy {
             let connected = pending.is_connected();
             if let Some(response) = pending.receive().map_err(|e| transport(&e))? {
                 let answer = response.user_header();
-                return match PolicyStatus::from_code(answer.status) {
+                let result = match PolicyStatus::from_code(answer.status) {
                     Some(PolicyStatus::Actions) => check_chunk(
                         response.payload(),
                         answer.horizon as usize,
@@ -143,6 +149,8 @@ impl PolicyClient for Iox2Policy {
                         answer.status
                     ))),
                 };
+                self.round_trip = started.elapsed();
+                return result;
             }
             if !connected {
                 return Err(PolicyError::Gone(format!(
