@@ -65,6 +65,23 @@ fn versions(dir: &Path) -> Vec<String> {
         .collect()
 }
 
+/// Runs a two-state perturb job with the plugin registered as `probe`; gives its summary.
+fn perturb_job(run: &str, out: &Path) -> String {
+    ok(&[
+        "job",
+        "--run",
+        run,
+        "perturb",
+        "--plugin",
+        "probe",
+        "--states",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--wait",
+    ])
+}
+
 #[test]
 fn a_plugin_swapped_on_a_running_host_is_the_one_the_next_job_uses() {
     let (v1, v2) = probes();
@@ -74,19 +91,7 @@ fn a_plugin_swapped_on_a_running_host_is_the_one_the_next_job_uses() {
     assert!(listed.starts_with("probe\tperturb\tprobe 1\t"), "{listed}");
     let out = tempfile::tempdir().unwrap();
     let first = out.path().join("first");
-    let summary = ok(&[
-        "job",
-        "--run",
-        &run,
-        "perturb",
-        "--plugin",
-        "probe",
-        "--states",
-        "2",
-        "--out",
-        first.to_str().unwrap(),
-        "--wait",
-    ]);
+    let summary = perturb_job(&run, &first);
     assert!(summary.contains("\"version\": \"1\""), "{summary}");
     assert_eq!(versions(&first), ["1", "1"]);
     let swapped = ok(&[
@@ -99,19 +104,7 @@ fn a_plugin_swapped_on_a_running_host_is_the_one_the_next_job_uses() {
     ]);
     assert!(swapped.contains("probe: 1 replaced by 2"), "{swapped}");
     let second = out.path().join("second");
-    ok(&[
-        "job",
-        "--run",
-        &run,
-        "perturb",
-        "--plugin",
-        "probe",
-        "--states",
-        "2",
-        "--out",
-        second.to_str().unwrap(),
-        "--wait",
-    ]);
+    perturb_job(&run, &second);
     assert_eq!(versions(&second), ["2", "2"]);
     let status = ok(&["status", "--run", &run]);
     assert!(status.contains("\"state\": \"done\""), "{status}");

@@ -28,7 +28,7 @@ use crate::task::spec::Task;
 use openpi::OpenPiPolicy;
 use policy::{PolicyClient, PolicyError};
 use results::{EpisodeResult, Summary, wilson_95};
-use rollout::{RolloutJob, RolloutSettings, rollout};
+use rollout::{RolloutJob, RolloutParts, RolloutSettings, rollout};
 
 /// The per-episode results file.
 pub const EPISODES_FILE: &str = "episodes.jsonl";
@@ -216,14 +216,13 @@ pub fn evaluate(
                     };
                     let (result, failed) = match connected {
                         Ok(mut policy) => {
-                            let run = rollout(
+                            let parts = RolloutParts {
                                 task,
                                 renderer,
-                                &mut simulator,
-                                policy.as_mut(),
-                                job,
-                                &settings,
-                            );
+                                simulator: &mut simulator,
+                                policy: policy.as_mut(),
+                            };
+                            let run = rollout(parts, job, &settings);
                             let failed = run.policy_error.is_some();
                             // A connection that failed mid-episode is not trusted again.
                             if !failed {

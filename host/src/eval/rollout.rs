@@ -48,15 +48,20 @@ pub struct Rollout {
     pub policy_error: Option<PolicyError>,
 }
 
-/// Runs `job` against `policy`.
-pub fn rollout(
-    task: &Task,
-    renderer: &Renderer,
-    simulator: &mut Simulator,
-    policy: &mut dyn PolicyClient,
-    job: RolloutJob,
-    settings: &RolloutSettings,
-) -> Rollout {
+/// What an episode runs with.
+pub struct RolloutParts<'a> {
+    /// The task.
+    pub task: &'a Task,
+    /// Its renderer.
+    pub renderer: &'a Renderer,
+    /// The worker's simulator.
+    pub simulator: &'a mut Simulator,
+    /// The worker's policy connection.
+    pub policy: &'a mut dyn PolicyClient,
+}
+
+/// Runs `job` with `parts`.
+pub fn rollout(mut parts: RolloutParts, job: RolloutJob, settings: &RolloutSettings) -> Rollout {
     let started = Instant::now();
     let mut result = EpisodeResult {
         episode: job.episode,
@@ -72,16 +77,7 @@ pub fn rollout(
     };
     let mut policy_error = None;
     let mut policy_time = Duration::ZERO;
-    match run_frames(
-        task,
-        renderer,
-        simulator,
-        policy,
-        job,
-        settings,
-        &mut result,
-        &mut policy_time,
-    ) {
+    match run_frames(&mut parts, job, settings, &mut result, &mut policy_time) {
         Ok(()) => {}
         Err(Stop::Policy(e)) => {
             result.reason = Some(e.to_string());
@@ -105,17 +101,16 @@ enum Stop {
 }
 
 /// The episode's loop; on success `result` holds the verdict.
-#[allow(clippy::too_many_arguments)]
 fn run_frames(
-    task: &Task,
-    renderer: &Renderer,
-    simulator: &mut Simulator,
-    policy: &mut dyn PolicyClient,
+    parts: &mut RolloutParts,
     job: RolloutJob,
     settings: &RolloutSettings,
     result: &mut EpisodeResult,
     policy_time: &mut Duration,
 ) -> Result<(), Stop> {
+    let (task, renderer) = (parts.task, parts.renderer);
+    let simulator = &mut *parts.simulator;
+    let policy = &mut *parts.policy;
     let mut scene = Scene::new(task, job.state).map_err(|e| Stop::Other(e.to_string()))?;
     let hold = scene.robot.state();
     settle(&mut scene, simulator, &hold, SETTLE_FRAMES)
