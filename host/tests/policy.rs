@@ -387,3 +387,172 @@ fn a_lerobot_checkpoint_is_served_through_the_wrapper() {
     );
     assert!(e["requests"].as_u64().unwrap() >= 1, "{e}");
 }
+
+#[test]
+fn the_openpi_bridge_carries_the_replay_from_shared_memory_to_a_websocket_server() {
+    let port = 40000 + (std::process::id() % 20000) as u16;
+    let port_text = port.to_string();
+    let _ws = replay_server(&["--ws-port", &port_text]);
+    let service = format!("deformgen/{}/policy", unique("bridge"));
+    let url = format!("ws://127.0.0.1:{port}");
+    let _bridge = Background::python(
+        &[
+            "-m",
+            "deformgen_policy.openpi_bridge",
+            "--service",
+            &service,
+            "--server",
+            &url,
+        ],
+        "bridging",
+    );
+    let (out, dir) = eval(
+        &format!("iox2:{service}"),
+        &["--episodes", "2", "--workers", "2"],
+    );
+    assert_source_success(&out, dir.path());
+}
+
+/// The episode lines of a folder without their times, in episode order.
+fn verdicts(dir: &Path) -> Vec<serde_json::Value> {
+    let (mut episodes, _) = results(dir);
+    for e in &mut episodes {
+        let map = e.as_object_mut().unwrap();
+        map.remove("wall_s");
+        map.remove("policy_s");
+    }
+    episodes.sort_by_key(|e| e["episode"].as_u64());
+    episodes
+}
+
+#[test]
+fn one_and_two_workers_give_the_same_episodes() {
+    let service = format!("deformgen/{}/policy", unique("workers"));
+    let _server = replay_server(&["--service", &service, "--horizon", "7"]);
+    let policy = format!("iox2:{service}");
+    let args = ["--episodes", "2", "--max-frames", "90", "--replan", "5"];
+    let (one, one_dir) = eval(&policy, &[&args[..], &["--workers", "1"]].concat());
+    let (two, two_dir) = eval(&policy, &[&args[..], &["--workers", "2"]].concat());
+    assert!(
+        one.status.success() && two.status.success(),
+        "{}{}",
+        text(&one),
+        text(&two)
+    );
+    let (a, b) = (verdicts(one_dir.path()), verdicts(two_dir.path()));
+    assert_eq!(a.len(), 2);
+    assert_eq!(a, b, "the outcome of every episode, to the last digit");
+    assert_eq!(a[0]["frames"], 90);
+}
+
+#[test]
+fn bad_evaluation_settings_are_refused_and_nothing_is_lost() {
+    let service = format!("deformgen/{}/policy", unique("settings"));
+    let _server = fault_server(&service, "hang", "1000");
+    let policy = format!("iox2:{service}");
+    let (out, dir) = eval(&policy, &["--episodes", "1", "--max-frames", "5"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let before = std::fs::read(dir.path().join("episodes.jsonl")).unwrap();
+    let again = deformgen(&[
+        "eval",
+        "--task",
+        "rope",
+        "--states",
+        "source",
+        "--policy",
+        &policy,
+        "--episodes",
+        "1",
+        "--size",
+        SIZE,
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!again.status.success());
+    assert!(
+        text(&again).contains("already holds an evaluation"),
+        "{}",
+        text(&again)
+    );
+    assert_eq!(
+        std::fs::read(dir.path().join("episodes.jsonl")).unwrap(),
+        before
+    );
+    let (zero, _) = eval(&policy, &["--episodes", "1", "--replan", "0"]);
+    assert!(
+        text(&zero).contains("--replan at least 1"),
+        "{}",
+        text(&zero)
+    );
+    let states = deformgen(&[
+        "eval",
+        "--task",
+        "rope",
+        "--states",
+        "/no/such/folder",
+        "--policy",
+        &policy,
+        "--episodes",
+        "1",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(
+        text(&states).contains("--states /no/such/folder"),
+        "{}",
+        text(&states)
+    );
+}
+
+#[test]
+fn states_come_from_a_perturbation_folder() {
+    let probe = common::probe_build("probe", &[]);
+    let folder = tempfile::tempdir().unwrap();
+    let states = folder.path().join("states");
+    let perturbed = Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args([
+            "perturb",
+            "--task",
+            "rope",
+            "--count",
+            "2",
+            "--workers",
+            "1",
+            "--strategy",
+        ])
+        .arg(&probe)
+        .arg("--out")
+        .arg(&states)
+        .output()
+        .unwrap();
+    assert!(perturbed.status.success(), "{}", text(&perturbed));
+    let service = format!("deformgen/{}/policy", unique("folder"));
+    let _server = fault_server(&service, "hang", "1000");
+    let out = tempfile::tempdir().unwrap();
+    let run = deformgen(&[
+        "eval",
+        "--task",
+        "rope",
+        "--states",
+        folder.path().to_str().unwrap(),
+        "--policy",
+        &format!("iox2:{service}"),
+        "--episodes",
+        "3",
+        "--workers",
+        "1",
+        "--max-frames",
+        "5",
+        "--size",
+        SIZE,
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", text(&run));
+    let (episodes, _) = results(out.path());
+    let starts: Vec<u64> = episodes
+        .iter()
+        .map(|e| e["state"].as_u64().unwrap())
+        .collect();
+    assert_eq!(starts, [0, 1, 0], "episode e starts from state e modulo 2");
+}
