@@ -138,7 +138,12 @@ pub struct Background {
 impl Background {
     /// Starts `command` with standard output piped and waits for a line
     /// containing `ready` (panics with what it printed if it exits first).
-    pub fn start(mut command: Command, ready: &str) -> Self {
+    pub fn start(command: Command, ready: &str) -> Self {
+        Self::start_or_say(command, ready, "")
+    }
+
+    /// [`Self::start`], with `hint` added to the panic message.
+    fn start_or_say(mut command: Command, ready: &str, hint: &str) -> Self {
         use std::io::BufRead as _;
         let mut child = command
             .stdout(std::process::Stdio::piped())
@@ -155,7 +160,7 @@ impl Background {
                     let _ = child.kill();
                     let out = child.wait_with_output().expect("wait");
                     panic!(
-                        "{command:?} exited before printing '{ready}':\n{}",
+                        "{command:?} exited before printing '{ready}'{hint}:\n{}",
                         String::from_utf8_lossy(&out.stderr)
                     );
                 }
@@ -168,7 +173,8 @@ impl Background {
     pub fn python(args: &[&str], ready: &str) -> Self {
         let mut command = Command::new(python());
         command.args(args);
-        Self::start(command, ready)
+        let hint = " (install tests/python/requirements.txt, openpi-client --no-deps and plugins/policy-python into a venv and set DEFORMGEN_PYTHON to its python, as .ci/run does)";
+        Self::start_or_say(command, ready, hint)
     }
 }
 
