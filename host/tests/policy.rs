@@ -556,3 +556,34 @@ fn states_come_from_a_perturbation_folder() {
         .collect();
     assert_eq!(starts, [0, 1, 0], "episode e starts from state e modulo 2");
 }
+
+#[test]
+fn websocket_faults_fail_the_episode_and_the_run_goes_on() {
+    for (offset, mode, says) in [
+        (0, "raise", "RuntimeError: the model is not loaded"),
+        (1, "hang", "did not answer within 800 ms"),
+        (2, "nan", "is NaN"),
+    ] {
+        let port = 30000 + (std::process::id() % 10000) as u16 * 3 + offset;
+        let _server = fault_server(&format!("ws:{port}"), mode, "2");
+        let (out, dir) = eval(
+            &format!("ws://127.0.0.1:{port}"),
+            &[
+                "--episodes",
+                "2",
+                "--workers",
+                "1",
+                "--max-frames",
+                "40",
+                "--timeout-ms",
+                "800",
+            ],
+        );
+        assert!(out.status.success(), "{mode}: {}", text(&out));
+        let (episodes, summary) = results(dir.path());
+        let reason = episodes[0]["reason"].as_str().unwrap();
+        assert!(reason.contains(says), "{mode}: {reason}");
+        assert_eq!(episodes[0]["frames"], 10, "{mode}");
+        assert_eq!(summary["episodes"], 2, "{mode}");
+    }
+}

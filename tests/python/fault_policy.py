@@ -1,12 +1,14 @@
 """A policy server that misbehaves on purpose, for the host's fault tests.
 
     python fault_policy.py SERVICE MODE [N]
+    python fault_policy.py ws:PORT MODE [N]
 
 It answers with a valid action (hold the observed state) until request N,
 then, by MODE: `die` kills its own process, `hang` stops answering,
 `nan`, `length` and `quaternion` answer an invalid chunk, `raise` raises in
 act. `wrong-layout` offers the service with a request header of the wrong
-size and never answers.
+size and never answers. With `ws:PORT` it serves the OpenPI websocket
+protocol instead.
 """
 
 import ctypes
@@ -52,6 +54,12 @@ def main():
             raise RuntimeError("the model is not loaded")
         raise SystemExit(f"unknown mode {mode}")
 
+    if service.startswith("ws:"):
+        from deformgen_policy.openpi_server import serve_openpi
+
+        port = int(service[3:])
+        serve_openpi(act, "127.0.0.1", port, {}, lambda _: print("ready", flush=True))
+        return
     server = PolicyServer(service, act)
     print("ready", flush=True)
     server.serve()

@@ -70,7 +70,7 @@ enum Command {
     },
     /// Print a running host's status: plugins and jobs.
     Status(serve::HostArgs),
-    /// Stop a running host after its current job.
+    /// Stop a running host once its queued jobs are done.
     Stop(serve::HostArgs),
     /// Print the layouts of the shared-memory payloads as JSON (for peers' mirrors).
     Schemas,

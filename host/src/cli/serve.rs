@@ -263,7 +263,10 @@ pub fn run_status(host: &HostArgs) -> Result<(), String> {
 /// Runs `stop`.
 pub fn run_stop(host: &HostArgs) -> Result<(), String> {
     ask(host, &ControlRequest::Shutdown)?;
-    println!("the host of run '{}' stops after its current job", host.run);
+    println!(
+        "the host of run '{}' stops once its queued jobs are done",
+        host.run
+    );
     Ok(())
 }
 

@@ -31,7 +31,7 @@ pub enum ControlRequest {
     },
     /// Start a job; the reply gives its id, `status` its progress.
     Run(Job),
-    /// Finish the running job, then stop the host.
+    /// Finish the queued jobs, then stop the host (new requests go unanswered).
     Shutdown,
 }
 
@@ -131,7 +131,7 @@ pub enum ControlReply {
         /// The version it replaced, for a swap.
         replaced: Option<String>,
     },
-    /// The host stops once its current job ends.
+    /// The host stops once its queued jobs end.
     ShuttingDown,
     /// A job was queued.
     Started {
