@@ -134,7 +134,7 @@ fn the_replay_policy_over_iceoryx2_reproduces_the_demos_success() {
 
 #[test]
 fn the_replay_policy_over_the_openpi_websocket_reproduces_the_demos_success() {
-    let port = 20000 + (std::process::id() % 20000) as u16;
+    let port = common::free_port();
     let port_text = port.to_string();
     let _server = replay_server(&["--ws-port", &port_text]);
     let (out, dir) = eval(
@@ -390,7 +390,7 @@ fn a_lerobot_checkpoint_is_served_through_the_wrapper() {
 
 #[test]
 fn the_openpi_bridge_carries_the_replay_from_shared_memory_to_a_websocket_server() {
-    let port = 40000 + (std::process::id() % 20000) as u16;
+    let port = common::free_port();
     let port_text = port.to_string();
     let _ws = replay_server(&["--ws-port", &port_text]);
     let service = format!("deformgen/{}/policy", unique("bridge"));
@@ -559,12 +559,12 @@ fn states_come_from_a_perturbation_folder() {
 
 #[test]
 fn websocket_faults_fail_the_episode_and_the_run_goes_on() {
-    for (offset, mode, says) in [
-        (0, "raise", "RuntimeError: the model is not loaded"),
-        (1, "hang", "did not answer within 800 ms"),
-        (2, "nan", "is NaN"),
+    for (mode, says) in [
+        ("raise", "RuntimeError: the model is not loaded"),
+        ("hang", "did not answer within 800 ms"),
+        ("nan", "is NaN"),
     ] {
-        let port = 30000 + (std::process::id() % 10000) as u16 * 3 + offset;
+        let port = common::free_port();
         let _server = fault_server(&format!("ws:{port}"), mode, "2");
         let (out, dir) = eval(
             &format!("ws://127.0.0.1:{port}"),

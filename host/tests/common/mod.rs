@@ -189,3 +189,9 @@ impl Drop for Background {
 pub fn unique(label: &str) -> String {
     format!("t{}-{label}", std::process::id())
 }
+
+/// A TCP port on 127.0.0.1 that was free a moment ago.
+pub fn free_port() -> u16 {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a free port");
+    listener.local_addr().expect("its address").port()
+}
