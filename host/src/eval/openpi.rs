@@ -28,7 +28,6 @@ pub const PROMPT_KEY: &str = "prompt";
 pub struct OpenPiPolicy {
     url: String,
     socket: WebSocket<TcpStream>,
-    metadata: Value,
     timeout: Duration,
     front: Vec<u8>,
     wrist: Vec<u8>,
@@ -60,12 +59,13 @@ impl OpenPiPolicy {
             .map_err(|e| failed(e.to_string()))?;
         let (mut socket, _) =
             tungstenite::client(url, stream).map_err(|e| failed(format!("handshake: {e}")))?;
-        let metadata = match socket
+        // The server's metadata: checked to be msgpack, not used.
+        match socket
             .read()
             .map_err(|e| failed(format!("metadata: {e}")))?
         {
             Message::Binary(bytes) => {
-                decode(&bytes).map_err(|e| failed(format!("metadata: {e}")))?
+                decode(&bytes).map_err(|e| failed(format!("metadata: {e}")))?;
             }
             other => {
                 return Err(failed(format!(
@@ -76,17 +76,11 @@ impl OpenPiPolicy {
         Ok(Self {
             url: url.into(),
             socket,
-            metadata,
             timeout,
             front: Vec::new(),
             wrist: Vec::new(),
             round_trip: Duration::ZERO,
         })
-    }
-
-    /// The metadata the server sent when the connection opened.
-    pub fn metadata(&self) -> &Value {
-        &self.metadata
     }
 
     fn transport(&self, e: tungstenite::Error) -> PolicyError {

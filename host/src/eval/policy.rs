@@ -69,17 +69,6 @@ pub enum PolicyError {
     },
 }
 
-impl PolicyError {
-    /// Whether the error means the policy cannot be used at all (the run
-    /// stops), rather than that one episode fails.
-    pub fn is_fatal(&self) -> bool {
-        matches!(
-            self,
-            Self::Missing { .. } | Self::Incompatible { .. } | Self::Connect { .. }
-        )
-    }
-}
-
 /// A policy the evaluation loop can ask.
 pub trait PolicyClient {
     /// Sends the observation `header` with the images `draw` paints into

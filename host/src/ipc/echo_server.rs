@@ -5,7 +5,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use deformgen_ipc_schemas::services::policy::{
-    ACTION_DIM, PolicyRequestHeader, PolicyResponseHeader, PolicyStatus,
+    ACTION_DIM, PolicyRequestHeader, PolicyResponseHeader, PolicyStatus, RequestElement,
+    ResponseElement,
 };
 use iceoryx2::prelude::*;
 
@@ -22,7 +23,7 @@ pub fn serve_echo(
     let name = super::service_name(service)?;
     let port_factory = node
         .service_builder(&name)
-        .request_response::<[u8], [f32]>()
+        .request_response::<[RequestElement], [ResponseElement]>()
         .request_user_header::<PolicyRequestHeader>()
         .response_user_header::<PolicyResponseHeader>()
         .open_or_create()

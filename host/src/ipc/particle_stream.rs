@@ -2,7 +2,7 @@
 //! positions are written once, in the task's original particle order,
 //! into a loaned sample that every subscriber then reads in place.
 
-use deformgen_ipc_schemas::services::particles::ParticleFrameHeader;
+use deformgen_ipc_schemas::services::particles::{ParticleElement, ParticleFrameHeader};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use thiserror::Error;
@@ -32,7 +32,7 @@ pub enum StreamError {
 
 /// The publisher of one host's particle frames.
 pub struct ParticleStream {
-    publisher: Publisher<ipc::Service, [f32], ParticleFrameHeader>,
+    publisher: Publisher<ipc::Service, [ParticleElement], ParticleFrameHeader>,
 }
 
 impl ParticleStream {
@@ -49,7 +49,7 @@ impl ParticleStream {
         let name = super::service_name(service).map_err(failed)?;
         let port_factory = node
             .service_builder(&name)
-            .publish_subscribe::<[f32]>()
+            .publish_subscribe::<[ParticleElement]>()
             .user_header::<ParticleFrameHeader>()
             .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
             .max_subscribers(MAX_SUBSCRIBERS)

@@ -5,7 +5,7 @@
 use std::time::{Duration, Instant};
 
 use deformgen_ipc_schemas::services::policy::{
-    PolicyRequestHeader, PolicyResponseHeader, PolicyStatus,
+    PolicyRequestHeader, PolicyResponseHeader, PolicyStatus, RequestElement, ResponseElement,
 };
 use iceoryx2::port::client::Client;
 use iceoryx2::prelude::*;
@@ -14,9 +14,20 @@ use iceoryx2::service::port_factory::request_response::PortFactory as RequestRes
 
 use crate::eval::policy::{PolicyAnswer, PolicyClient, PolicyError, check_chunk};
 
-type PolicyPort = Client<ipc::Service, [u8], PolicyRequestHeader, [f32], PolicyResponseHeader>;
-type PolicyService =
-    RequestResponseFactory<ipc::Service, [u8], PolicyRequestHeader, [f32], PolicyResponseHeader>;
+type PolicyPort = Client<
+    ipc::Service,
+    [RequestElement],
+    PolicyRequestHeader,
+    [ResponseElement],
+    PolicyResponseHeader,
+>;
+type PolicyService = RequestResponseFactory<
+    ipc::Service,
+    [RequestElement],
+    PolicyRequestHeader,
+    [ResponseElement],
+    PolicyResponseHeader,
+>;
 
 /// How long to spin before sleeping between polls for the answer.
 const SPIN: Duration = Duration::from_millis(2);
@@ -48,7 +59,7 @@ impl Iox2Policy {
         let name = super::service_name(service).map_err(connect_error)?;
         let opened = node
             .service_builder(&name)
-            .request_response::<[u8], [f32]>()
+            .request_response::<[RequestElement], [ResponseElement]>()
             .request_user_header::<PolicyRequestHeader>()
             .response_user_header::<PolicyResponseHeader>()
             .open();

@@ -1,7 +1,7 @@
 //! The jobs a running host runs, one at a time on its job thread, with the
 //! plugins registered when each job starts.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use deformgen_ipc_schemas::services::control::Job;
@@ -128,12 +128,4 @@ fn replay_demo(
         "published": published,
         "success": episode.outcome.success(),
     }))
-}
-
-/// The demo file of `task` in `assets`, or `demo` when given.
-pub fn demo_file(assets: &Path, task: &Task, demo: Option<&Path>) -> PathBuf {
-    demo.map_or_else(
-        || crate::cli::demo_path(assets, &task.spec.name),
-        Path::to_path_buf,
-    )
 }
