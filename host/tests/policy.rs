@@ -174,10 +174,24 @@ fn a_missing_server_is_named_and_nothing_is_written() {
     );
 }
 
-/// Two short episodes against a server in fault `mode` after two good answers.
-fn faulty_run(mode: &str, extra: &[&str]) -> (Output, Vec<serde_json::Value>, serde_json::Value) {
-    let service = format!("deformgen/{}/policy", unique(mode));
-    let _server = fault_server(&service, mode, "2");
+/// Two short episodes against a server in fault `mode` after two good
+/// answers, over iceoryx2 (or the OpenPI websocket, when `websocket`).
+fn faulty_run(
+    mode: &str,
+    websocket: bool,
+    extra: &[&str],
+) -> (Output, Vec<serde_json::Value>, serde_json::Value) {
+    let (address, policy) = match websocket {
+        true => {
+            let port = common::free_port();
+            (format!("ws:{port}"), format!("ws://127.0.0.1:{port}"))
+        }
+        false => {
+            let service = format!("deformgen/{}/policy", unique(mode));
+            (service.clone(), format!("iox2:{service}"))
+        }
+    };
+    let _server = fault_server(&address, mode, "2");
     let mut args = vec![
         "--episodes",
         "2",
@@ -189,14 +203,14 @@ fn faulty_run(mode: &str, extra: &[&str]) -> (Output, Vec<serde_json::Value>, se
         "800",
     ];
     args.extend_from_slice(extra);
-    let (out, dir) = eval(&format!("iox2:{service}"), &args);
+    let (out, dir) = eval(&policy, &args);
     let (episodes, summary) = results(dir.path());
     (out, episodes, summary)
 }
 
 #[test]
 fn a_server_that_dies_fails_its_episode_and_the_run_goes_on() {
-    let (out, episodes, summary) = faulty_run("die", &[]);
+    let (out, episodes, summary) = faulty_run("die", false, &[]);
     assert!(out.status.success(), "{}", text(&out));
     assert_eq!(episodes.len(), 2, "both episodes are recorded");
     let reason = episodes[0]["reason"].as_str().unwrap();
@@ -217,7 +231,7 @@ fn a_server_that_dies_fails_its_episode_and_the_run_goes_on() {
 
 #[test]
 fn fail_fast_stops_the_run_at_the_first_policy_failure() {
-    let (out, episodes, summary) = faulty_run("die", &["--fail-fast"]);
+    let (out, episodes, summary) = faulty_run("die", false, &["--fail-fast"]);
     assert!(!out.status.success());
     assert!(text(&out).contains("--fail-fast"), "{}", text(&out));
     assert_eq!(episodes.len(), 1);
@@ -228,7 +242,7 @@ fn fail_fast_stops_the_run_at_the_first_policy_failure() {
 
 #[test]
 fn a_hanging_server_times_out() {
-    let (out, episodes, _) = faulty_run("hang", &[]);
+    let (out, episodes, _) = faulty_run("hang", false, &[]);
     assert!(out.status.success(), "{}", text(&out));
     for e in &episodes {
         let reason = e["reason"].as_str().unwrap();
@@ -244,7 +258,7 @@ fn bad_actions_fail_the_episode_before_the_robot_gets_them() {
         ("quaternion", "has norm 2"),
         ("raise", "RuntimeError: the model is not loaded"),
     ] {
-        let (out, episodes, summary) = faulty_run(mode, &[]);
+        let (out, episodes, summary) = faulty_run(mode, false, &[]);
         assert!(out.status.success(), "{mode}: {}", text(&out));
         let e = &episodes[0];
         assert!(e["reason"].as_str().unwrap().contains(says), "{mode}: {e}");
@@ -564,23 +578,8 @@ fn websocket_faults_fail_the_episode_and_the_run_goes_on() {
         ("hang", "did not answer within 800 ms"),
         ("nan", "is NaN"),
     ] {
-        let port = common::free_port();
-        let _server = fault_server(&format!("ws:{port}"), mode, "2");
-        let (out, dir) = eval(
-            &format!("ws://127.0.0.1:{port}"),
-            &[
-                "--episodes",
-                "2",
-                "--workers",
-                "1",
-                "--max-frames",
-                "40",
-                "--timeout-ms",
-                "800",
-            ],
-        );
+        let (out, episodes, summary) = faulty_run(mode, true, &[]);
         assert!(out.status.success(), "{mode}: {}", text(&out));
-        let (episodes, summary) = results(dir.path());
         let reason = episodes[0]["reason"].as_str().unwrap();
         assert!(reason.contains(says), "{mode}: {reason}");
         assert_eq!(episodes[0]["frames"], 10, "{mode}");
