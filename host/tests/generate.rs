@@ -176,6 +176,41 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
         );
     }
 
+    // The test split is a held-out state set: its demonstration, played back
+    // by the Python replay policy over iceoryx2, succeeds again on its state
+    // in closed loop.
+    let test = whole.join("test");
+    let service = format!("deformgen/{}/policy", common::unique("heldout"));
+    let _policy = common::Background::python(
+        &[
+            "-m",
+            "deformgen_policy.replay",
+            test.join("lerobot-v3").to_str().unwrap(),
+            "--service",
+            &service,
+        ],
+        "replaying",
+    );
+    let evaluated = plain(&[
+        "eval",
+        "--task",
+        "rope",
+        "--states",
+        test.to_str().unwrap(),
+        "--policy",
+        &format!("iox2:{service}"),
+        "--episodes",
+        "1",
+        "--size",
+        SIZE,
+        "--out",
+        dir.path().join("eval").to_str().unwrap(),
+    ]);
+    assert!(
+        evaluated.contains("1 of 1 episodes succeeded"),
+        "{evaluated}"
+    );
+
     // The frame at from_timestamp + timestamp is the one the renderer drew
     // (episode 1: the second in the shared video file).
     let render = |frame: &str, out: &Path| {
