@@ -577,6 +577,7 @@ fn websocket_faults_fail_the_episode_and_the_run_goes_on() {
         ("raise", "RuntimeError: the model is not loaded"),
         ("hang", "did not answer within 800 ms"),
         ("nan", "is NaN"),
+        ("die", "the policy server went away"),
     ] {
         let (out, episodes, summary) = faulty_run(mode, true, &[]);
         assert!(out.status.success(), "{mode}: {}", text(&out));
