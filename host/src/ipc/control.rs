@@ -53,7 +53,7 @@ impl ControlServer {
             service: service.into(),
             detail,
         };
-        let name = super::service_name(service).map_err(failed)?;
+        let name = super::parse_service_name(service).map_err(failed)?;
         let server = node
             .service_builder(&name)
             .request_response::<[u8], [u8]>()
@@ -107,7 +107,7 @@ pub fn send(
         detail,
     };
     let node = super::node("deformgen-control").map_err(|e| failed(e.to_string()))?;
-    let name = super::service_name(&service).map_err(failed)?;
+    let name = super::parse_service_name(&service).map_err(failed)?;
     let no_host = || ControlError::NoHost {
         service: service.clone(),
         run: run.into(),

@@ -20,7 +20,7 @@ pub fn serve_echo(
     ready: impl FnOnce(),
 ) -> Result<u64, String> {
     let node = super::node("deformgen-echo").map_err(|e| e.to_string())?;
-    let name = super::service_name(service)?;
+    let name = super::parse_service_name(service)?;
     let port_factory = node
         .service_builder(&name)
         .request_response::<[RequestElement], [ResponseElement]>()

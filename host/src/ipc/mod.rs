@@ -48,7 +48,7 @@ pub fn clean_dead_nodes(node: &Node<ipc::Service>) -> u64 {
 }
 
 /// A service name from text, or why it is not one.
-pub fn service_name(name: &str) -> Result<ServiceName, String> {
+pub fn parse_service_name(name: &str) -> Result<ServiceName, String> {
     ServiceName::new(name)
         .map_err(|e| format!("'{name}' is not a valid iceoryx2 service name: {e:?}"))
 }

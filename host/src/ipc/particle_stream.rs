@@ -46,7 +46,7 @@ impl ParticleStream {
             service: service.into(),
             detail,
         };
-        let name = super::service_name(service).map_err(failed)?;
+        let name = super::parse_service_name(service).map_err(failed)?;
         let port_factory = node
             .service_builder(&name)
             .publish_subscribe::<[ParticleElement]>()

@@ -56,7 +56,7 @@ impl Iox2Policy {
             detail,
         };
         let node = super::node("deformgen-eval").map_err(|e| connect_error(e.to_string()))?;
-        let name = super::service_name(service).map_err(connect_error)?;
+        let name = super::parse_service_name(service).map_err(connect_error)?;
         let opened = node
             .service_builder(&name)
             .request_response::<[RequestElement], [ResponseElement]>()
