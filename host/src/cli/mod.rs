@@ -6,7 +6,7 @@ mod bench_ipc;
 mod demo;
 mod eval;
 mod generate;
-pub mod perturb;
+mod perturb;
 mod render;
 mod replay;
 mod serve;
@@ -82,7 +82,7 @@ enum Command {
 
 /// The task file a `--task` argument names: a path when it has a folder or
 /// ends in `.toml`, else `<assets>/tasks/<name>.toml`.
-pub fn task_path(assets: &Path, task: &str) -> PathBuf {
+fn task_path(assets: &Path, task: &str) -> PathBuf {
     let path = Path::new(task);
     if path.extension().is_some_and(|e| e == "toml") || path.components().count() > 1 {
         path.into()
@@ -92,7 +92,7 @@ pub fn task_path(assets: &Path, task: &str) -> PathBuf {
 }
 
 /// The bundled demonstration of a task: `<assets>/demos/<task>.json`.
-pub fn demo_path(assets: &Path, task: &str) -> PathBuf {
+fn demo_path(assets: &Path, task: &str) -> PathBuf {
     assets.join("demos").join(format!("{task}.json"))
 }
 

@@ -5,13 +5,12 @@ use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use std::path::{Path, PathBuf};
 
 use super::{default_threads, demo_path, task_path};
-use crate::episode::demo::Demo;
 use crate::pipeline::perturb::Source;
 use crate::pipeline::perturb_run::{RunConfig, Shard, run};
 use crate::plugin::hot_swap::HotPlugin;
 use crate::plugin::{default_dir, resolve};
 use crate::sim::integrator::IntegratorKind;
-use crate::sim::simulator::{Simulator, SimulatorConfig};
+use crate::sim::simulator::SimulatorConfig;
 use crate::task::spec::Task;
 
 /// Where a run's source and plugins come from (`perturb`, `generate`).
@@ -92,21 +91,9 @@ pub fn load_source(
     plugin: &str,
     set: toml::Table,
 ) -> Result<(Source, SimulatorConfig), String> {
-    let mut task = Task::from_file(&task_path(assets, task)).map_err(|e| e.to_string())?;
-    task.spec
-        .strategies
-        .entry(plugin.to_string())
-        .or_default()
-        .extend(set);
+    let task = Task::from_file(&task_path(assets, task)).map_err(|e| e.to_string())?;
     let demo_file = demo.map_or_else(|| demo_path(assets, &task.spec.name), Path::to_path_buf);
-    let demo = Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
-    let initial = demo
-        .initial_state_for(&demo_file, &task.spec.name, &task.body)
-        .map_err(|e| e.to_string())?;
-    let simulator = SimulatorConfig::new(integrator.unwrap_or(task.spec.integrator), 1);
-    let mut prepare = Simulator::new(simulator).map_err(|e| e.to_string())?;
-    let source = Source::prepare(&task, &demo, initial, &mut prepare).map_err(|e| e.to_string())?;
-    Ok((source, simulator))
+    Source::load(task, &demo_file, integrator, plugin, set)
 }
 
 /// Runs `perturb`.

@@ -116,7 +116,6 @@ pub fn run_serve(assets: &Path, args: &ServeArgs) -> Result<(), String> {
         task: task.spec.name.clone(),
         run: args.run.clone(),
         context: JobContext {
-            assets: assets.into(),
             task_file: task_path(assets, &args.task),
             demo_file,
             integrator: args.integrator,

@@ -282,16 +282,9 @@ pub fn evaluate(
 /// The result of an episode whose connection could not be made.
 fn unconnected(job: &RolloutJob, e: &PolicyError) -> EpisodeResult {
     EpisodeResult {
-        episode: job.episode,
-        state: job.state_index,
-        success: false,
-        frames: 0,
-        requests: 0,
         reason: Some(e.to_string()),
         policy_fault: true,
-        outcome: serde_json::Value::Null,
-        wall_s: 0.0,
-        policy_s: 0.0,
+        ..EpisodeResult::start(job.episode, job.state_index)
     }
 }
 

@@ -26,8 +26,28 @@ pub struct EpisodeResult {
     pub outcome: serde_json::Value,
     /// Seconds of wall time.
     pub wall_s: f64,
-    /// Seconds waiting for the policy.
+    /// Seconds of the policy's round trips (from each observation drawn to
+    /// its checked answer).
     pub policy_s: f64,
+}
+
+impl EpisodeResult {
+    /// The result of episode `episode` from state `state` before it has run:
+    /// no frames, no verdict, no success.
+    pub fn start(episode: u64, state: u64) -> Self {
+        Self {
+            episode,
+            state,
+            success: false,
+            frames: 0,
+            requests: 0,
+            reason: None,
+            policy_fault: false,
+            outcome: serde_json::Value::Null,
+            wall_s: 0.0,
+            policy_s: 0.0,
+        }
+    }
 }
 
 /// The run's summary (`summary.json`).

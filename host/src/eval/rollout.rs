@@ -4,7 +4,7 @@
 //! executed at 30 Hz. The task's criterion judges the frames.
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 
@@ -63,21 +63,9 @@ pub struct RolloutParts<'a> {
 /// Runs `job` with `parts`.
 pub fn rollout(mut parts: RolloutParts, job: RolloutJob, settings: &RolloutSettings) -> Rollout {
     let started = Instant::now();
-    let mut result = EpisodeResult {
-        episode: job.episode,
-        state: job.state_index,
-        success: false,
-        frames: 0,
-        requests: 0,
-        reason: None,
-        policy_fault: false,
-        outcome: serde_json::Value::Null,
-        wall_s: 0.0,
-        policy_s: 0.0,
-    };
+    let mut result = EpisodeResult::start(job.episode, job.state_index);
     let mut policy_error = None;
-    let mut policy_time = Duration::ZERO;
-    match run_frames(&mut parts, job, settings, &mut result, &mut policy_time) {
+    match run_frames(&mut parts, job, settings, &mut result) {
         Ok(()) => {}
         Err(Stop::Policy(e)) => {
             result.reason = Some(e.to_string());
@@ -86,7 +74,6 @@ pub fn rollout(mut parts: RolloutParts, job: RolloutJob, settings: &RolloutSetti
         }
         Err(Stop::Other(reason)) => result.reason = Some(reason),
     }
-    result.policy_s = policy_time.as_secs_f64();
     result.wall_s = started.elapsed().as_secs_f64();
     Rollout {
         result,
@@ -106,7 +93,6 @@ fn run_frames(
     job: RolloutJob,
     settings: &RolloutSettings,
     result: &mut EpisodeResult,
-    policy_time: &mut Duration,
 ) -> Result<(), Stop> {
     let (task, renderer) = (parts.task, parts.renderer);
     let simulator = &mut *parts.simulator;
@@ -135,7 +121,12 @@ fn run_frames(
         let answer = policy.act(&header, &mut |front, wrist| {
             renderer.render_into(&scene, front, wrist)
         });
-        *policy_time += asked.elapsed();
+        // The round trip once drawn; a failed call's whole wait.
+        let waited = match answer {
+            Ok(_) => policy.last_round_trip(),
+            Err(_) => asked.elapsed(),
+        };
+        result.policy_s += waited.as_secs_f64();
         result.requests += 1;
         let chunk = match answer.map_err(Stop::Policy)? {
             PolicyAnswer::Done => break,

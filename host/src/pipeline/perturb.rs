@@ -5,6 +5,7 @@
 
 use glam::Vec3;
 use nalgebra::{UnitQuaternion, Vector3};
+use std::path::Path;
 use thiserror::Error;
 
 use crate::analysis::plausibility::Plausibility;
@@ -13,7 +14,8 @@ use crate::episode::scene::{Scene, SceneError};
 use crate::plugin::library::{CallError, PerturbAnswer, Plugin};
 use crate::robot::controller::{CommandError, parse_command, start_pose, to_command};
 use crate::sim::body::{BodyError, ParticleState};
-use crate::sim::simulator::Simulator;
+use crate::sim::integrator::IntegratorKind;
+use crate::sim::simulator::{Simulator, SimulatorConfig};
 use crate::task::spec::Task;
 use deformgen_ipc_schemas::plugin::abi::PlanStep;
 use deformgen_ipc_schemas::plugin::author::PerturbInput;
@@ -113,6 +115,33 @@ pub struct Made {
 }
 
 impl Source {
+    /// The source of `task` (with `set` merged into plugin `plugin`'s
+    /// strategy table) and its demonstration in `demo_file`, prepared with
+    /// `integrator` (the task's when `None`); with the one-thread simulator
+    /// configuration every state is made with.
+    pub fn load(
+        mut task: Task,
+        demo_file: &Path,
+        integrator: Option<IntegratorKind>,
+        plugin: &str,
+        set: toml::Table,
+    ) -> Result<(Self, SimulatorConfig), String> {
+        task.spec
+            .strategies
+            .entry(plugin.to_string())
+            .or_default()
+            .extend(set);
+        let demo = Demo::from_file(demo_file).map_err(|e| e.to_string())?;
+        let initial = demo
+            .initial_state_for(demo_file, &task.spec.name, &task.body)
+            .map_err(|e| e.to_string())?;
+        let simulator = SimulatorConfig::new(integrator.unwrap_or(task.spec.integrator), 1);
+        let mut prepare = Simulator::new(simulator).map_err(|e| e.to_string())?;
+        let source =
+            Self::prepare(&task, &demo, initial, &mut prepare).map_err(|e| e.to_string())?;
+        Ok((source, simulator))
+    }
+
     /// Replays `demo` from its first frame to `augmentation.start_frame`, settles
     /// `settle_before` frames holding that command, and replays on to the grasp.
     pub fn prepare(

@@ -7,10 +7,10 @@ use std::sync::Arc;
 use deformgen_ipc_schemas::services::control::Job;
 use deformgen_ipc_schemas::services::particles::ParticleFrameHeader;
 
-use crate::cli::perturb::load_source;
 use crate::episode::demo::Demo;
 use crate::episode::replay::replay_watched;
 use crate::ipc::particle_stream::ParticleStream;
+use crate::pipeline::perturb::Source;
 use crate::pipeline::perturb_run::{RunConfig, Shard, run};
 use crate::pipeline::record_episode::FPS;
 use crate::plugin::hot_swap::HotPlugin;
@@ -20,8 +20,6 @@ use crate::task::spec::Task;
 
 /// What every job of one host shares.
 pub struct JobContext {
-    /// The assets folder.
-    pub assets: PathBuf,
     /// The task file.
     pub task_file: PathBuf,
     /// The demonstration file.
@@ -49,10 +47,10 @@ pub fn run_job(
         } => {
             let plugin = plugin.ok_or_else(|| format!("no plugin is loaded as '{name}'"))?;
             let (current, _) = plugin.for_next_job();
-            let (source, simulator) = load_source(
-                &context.assets,
-                &context.task_file.display().to_string(),
-                Some(&context.demo_file),
+            let task = Task::from_file(&context.task_file).map_err(|e| e.to_string())?;
+            let (source, simulator) = Source::load(
+                task,
+                &context.demo_file,
                 context.integrator,
                 current.name(),
                 toml::Table::new(),

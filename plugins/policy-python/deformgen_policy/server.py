@@ -130,7 +130,7 @@ class PolicyServer:
 
     def _respond(self, request, status, chunk, message):
         horizon, dim = (0, ACTION_DIM) if chunk is None else chunk.shape
-        response = request.loan_slice_uninit(max(horizon * dim, 1) if chunk is not None else 0)
+        response = request.loan_slice_uninit(horizon * dim)
         header = response.user_header().contents
         header.status = int(status)
         header.horizon = horizon
