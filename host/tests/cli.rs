@@ -122,7 +122,7 @@ description = "Moves towards the rope and does nothing."
 
 [[keyframes]]
 frame = 0
-position = [0.2568, 0.0, 0.4005]
+position = [0.2568, 0.0, 0.2285]
 gripper = 0.0
 
 [[keyframes]]

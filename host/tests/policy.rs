@@ -587,3 +587,50 @@ fn websocket_faults_fail_the_episode_and_the_run_goes_on() {
         assert_eq!(summary["episodes"], 2, "{mode}");
     }
 }
+
+#[test]
+fn eval_follows_the_released_protocol_by_default() {
+    let service = format!("deformgen/{}/policy", unique("protocol"));
+    let _server = Background::python(
+        &["-m", "deformgen_policy.echo", "--service", &service],
+        "echoing on",
+    );
+    let policy = format!("iox2:{service}");
+    // No --episodes and no --max-frames: one rollout per state, 900 policy frames after the 30 settling ones.
+    let (out, dir) = eval(&policy, &[]);
+    assert!(out.status.success(), "{}", text(&out));
+    let (episodes, summary) = results(dir.path());
+    assert_eq!(episodes.len(), 1, "one rollout for the one source state");
+    assert_eq!(episodes[0]["frames"], 900, "{}", episodes[0]);
+    assert_eq!(summary["max_frames"], 900);
+    assert_eq!(summary["protocol"], "released");
+    // The released evaluation rule decides; every rope rule is recorded.
+    let outcome = &episodes[0]["outcome"];
+    assert_eq!(outcome["rule"], "released-eval", "{outcome}");
+    let rules = outcome["success_by_rule"].as_object().unwrap();
+    assert_eq!(rules.len(), 4, "{outcome}");
+    let by_rule = summary["success_by_rule"].as_object().unwrap();
+    assert_eq!(by_rule.len(), 4, "{summary}");
+    // The arm held still: the rope never reached the clip under any rule.
+    assert!(by_rule.values().all(|rate| rate == 0.0), "{summary}");
+    let bad = deformgen(&[
+        "eval",
+        "--task",
+        "rope",
+        "--states",
+        "source",
+        "--policy",
+        &policy,
+        "--protocol",
+        "fancy",
+        "--out",
+        dir.path().join("other").to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(
+        text(&bad).contains("fancy") && text(&bad).contains("released, default"),
+        "{}",
+        text(&bad)
+    );
+    assert!(!dir.path().join("other").exists(), "nothing written");
+}

@@ -355,6 +355,7 @@ fn bare_warp_writes_the_warped_trajectory() {
 #[test]
 fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
     use deformgen::episode::demo::{Demo, grasp_frame};
+    use deformgen::pipeline::preset::Preset;
     use deformgen::pipeline::synthesis::{Method, synthesise};
     use deformgen::task::spec::Task;
     let assets = std::path::Path::new(common::WORKSPACE).join("assets");
@@ -371,7 +372,7 @@ fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
     for name in METHODS {
         let method = Method {
             name: name.into(),
-            preset: None,
+            preset: Preset::Default,
         };
         let made = synthesise(&plugin(name), &method, w, &source, &target, &demo.commands).unwrap();
         let p = made.phases;
@@ -503,4 +504,128 @@ fn warp_over_a_perturb_folder_writes_trajectories_an_index_and_figures() {
         .output()
         .unwrap();
     assert!(String::from_utf8_lossy(&neither.stderr).contains("give --task and --states"));
+}
+
+/// A 6 x 6 cm sheet on the table at the origin whose half at x < 0 is
+/// shifted 5 cm along y; the rest stays.
+fn half_shifted_sheet() -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+    let source: Vec<[f32; 3]> = (0..31 * 31)
+        .map(|k| {
+            let (i, j) = ((k % 31) as f32, (k / 31) as f32);
+            [-0.03 + 0.002 * i, -0.03 + 0.002 * j, 0.005]
+        })
+        .collect();
+    let target = source
+        .iter()
+        .map(|p| {
+            if p[0] < 0.0 {
+                [p[0], p[1] + 0.05, p[2]]
+            } else {
+                *p
+            }
+        })
+        .collect();
+    (source, target)
+}
+
+#[test]
+fn the_flange_query_moves_the_tool_by_the_mean_displacement_and_the_tcp_query_by_the_local_one() {
+    let (source, target) = half_shifted_sheet();
+    let mean: f64 = source
+        .iter()
+        .zip(&target)
+        .map(|(s, t)| (t[1] - s[1]) as f64)
+        .sum::<f64>()
+        / source.len() as f64;
+    // The tool centre point on the shifted half, pointing down.
+    let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+    let q = down.quaternion();
+    let tool = [
+        -0.015f32, 0.0, 0.006, q.w as f32, q.i as f32, q.j as f32, q.k as f32, 0.0,
+    ];
+    let trajectory = vec![tool; 3];
+    let run_on = |trajectory: &[[f32; 8]], method: &str, query: &str, k: Option<usize>| {
+        let k = k.map_or(String::new(), |k| format!(r#", "k": {k}"#));
+        let rotation = if method == "field" {
+            r#", "rotation": "none""#
+        } else {
+            ""
+        };
+        let params = format!(r#"{{"query": "{query}"{rotation}{k}}}"#);
+        let mut out = trajectory.to_vec();
+        let input = WarpInput {
+            source: &source,
+            target: &target,
+            trajectory,
+            params: &params,
+        };
+        plugin(method).warp(&input, &mut out).unwrap();
+        let t = trajectory[0];
+        [out[0][0] - t[0], out[0][1] - t[1], out[0][2] - t[2]]
+    };
+    let run = |method: &str, query: &str, k: Option<usize>| run_on(&trajectory, method, query, k);
+    let flange = run("field", "flange", None);
+    let tcp = run("field", "tcp", None);
+    let tcp_near = run("field", "tcp", Some(5));
+    println!(
+        "mean {mean:.4}; K = N at the flange moved {flange:?}, at the tcp {tcp:?}; K = 5 at the tcp {tcp_near:?}"
+    );
+    assert!(
+        (flange[1] as f64 - mean).abs() < 1e-3 && flange[0].abs() < 1e-3,
+        "flange: {flange:?} against the mean {mean}"
+    );
+    // The flange lies 0.172 m above the tool centre point: the same offset after the warp.
+    assert!(flange[2].abs() < 1e-6, "{flange:?}");
+    // At the tool centre point the weights favour the particles under it:
+    // K = 5 gives the local 5 cm, and K = N is pulled well past the mean towards it.
+    assert!(
+        (tcp_near[1] - 0.05).abs() < 1e-3,
+        "tcp, K = 5: {tcp_near:?}"
+    );
+    assert!(
+        tcp[1] as f64 > mean + 5e-3,
+        "tcp, K = N: {tcp:?} against the mean {mean}"
+    );
+    // DG* picks its particles at the flange too: with the tool tilted 60
+    // degrees the flange hangs over the unshifted half, and DG* follows it.
+    let tilted = (UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 60f64.to_radians()) * down)
+        .into_inner();
+    let mut leaning = tool;
+    leaning[3..7].copy_from_slice(&[tilted.w, tilted.i, tilted.j, tilted.k].map(|v| v as f32));
+    let leaning = vec![leaning; 3];
+    let near_flange = run_on(&leaning, "local-rigid", "flange", None);
+    let near_tcp = run_on(&leaning, "local-rigid", "tcp", None);
+    println!("DG*, tool tilted 60 degrees: flange query {near_flange:?}, tcp query {near_tcp:?}");
+    assert!((near_tcp[1] - 0.05).abs() < 1e-3, "{near_tcp:?}");
+    assert!(near_flange[1].abs() < 1e-3, "{near_flange:?}");
+}
+
+#[test]
+fn the_bare_warp_refuses_unknown_presets_and_queries_with_the_valid_ones() {
+    let deformgen = env!("CARGO_BIN_EXE_deformgen");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.npy");
+    for (flag, value, valid) in [
+        ("--preset", "fancy", "default, paper, yawonly, released"),
+        ("--query", "elbow", "tcp, flange"),
+    ] {
+        let run = std::process::Command::new(deformgen)
+            .args(["warp", "--method", "field", "--phases", "none", flag, value])
+            .args([
+                "--source-state",
+                "a.npy",
+                "--target-state",
+                "b.npy",
+                "--trajectory",
+                "c.npy",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success());
+        assert!(stderr.contains(value) && stderr.contains(valid), "{stderr}");
+        assert!(!out.exists(), "nothing written");
+    }
 }

@@ -26,7 +26,7 @@ fn pinned_rope_hangs_and_comes_to_rest() {
         let mut sim = simulator(kind, 2);
         let frames = match kind {
             deformgen::sim::integrator::IntegratorKind::Phystwin => 120,
-            deformgen::sim::integrator::IntegratorKind::Xpbd => 150,
+            _ => 150,
         };
         run(&mut sim, &body, &mut state, &mut world, frames);
         let energy = state.kinetic_energy(&body);

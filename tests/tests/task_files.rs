@@ -80,14 +80,30 @@ fn bad_task_files_name_the_file_and_the_field() {
             "field `fixtures[0]`: fixture `clip` overlaps the object at rest",
         ),
         (
-            "[augmentation]",
-            "[gripper]\nmin_gap = 0.1\n\n[augmentation]",
+            "stop_force = 3.0e4",
+            "stop_force = 3.0e4\nmin_gap = 0.1",
             "field `gripper`: min_gap 0.1 and max_gap 0.085 must satisfy",
         ),
         (
-            "[augmentation]",
-            "[gripper]\nrelease_force = 5.0e4\n\n[augmentation]",
-            "release_force 50000 and stop_force 20000",
+            "stop_force = 3.0e4",
+            "stop_force = 3.0e4\nrelease_force = 5.0e4",
+            "release_force 50000 and stop_force 30000",
+        ),
+        // Unknown rule names are refused with the valid ones.
+        (
+            "kind = \"rope_routing\"",
+            "kind = \"rope_routing\"\nrule = \"lenient\"",
+            "unknown variant `lenient`, expected one of `ours`, `paper`, `released-eval`, `released-filter`",
+        ),
+        (
+            "rule = \"released\"\nstop_force",
+            "rule = \"firm\"\nstop_force",
+            "unknown variant `firm`, expected `ours` or `released`",
+        ),
+        (
+            "contact = \"released\"",
+            "contact = \"sticky\"",
+            "unknown variant `sticky`, expected `ours` or `released`",
         ),
         (
             "kind = \"rope_routing\"",

@@ -2,6 +2,7 @@
 
 pub mod chamfer;
 pub mod coverage;
+pub mod hull;
 pub mod plausibility;
 pub mod plots;
 pub mod procrustes;

@@ -1,6 +1,7 @@
 //! The warp benchmark: microseconds per trajectory of each warp method, on
 //! a constructed bent sheet of N particles and a trajectory of T frames.
 
+use crate::pipeline::preset::Preset;
 use deformgen_ipc_schemas::plugin::author::WarpInput;
 use serde::Serialize;
 use std::time::Instant;
@@ -72,7 +73,7 @@ pub fn bench(
     let trajectory = trajectory(frames);
     let method = Method {
         name: plugin.name().to_string(),
-        preset: None,
+        preset: Preset::Default,
     };
     let params = method.params(k, &Decay::Exponential { rate: 0.02 }, RotationMode::Yaw);
     let input = WarpInput {

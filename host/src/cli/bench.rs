@@ -1,5 +1,6 @@
 //! `deformgen bench ...`.
 
+use crate::pipeline::preset::Preset;
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::Path;
 
@@ -42,6 +43,12 @@ pub struct GenerateBenchArgs {
     /// Folder of plugin libraries (default: the one holding this executable).
     #[arg(long, env = "DEFORMGEN_PLUGINS")]
     plugins: Option<std::path::PathBuf>,
+    /// Synthesis presets, each run in turn (default: `default` and `released`).
+    #[arg(long, value_enum)]
+    preset: Vec<Preset>,
+    /// Keep the runs in DIR/<task>-<preset> (a rerun resumes them) instead of a temporary folder.
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
     /// Print one JSON object per task instead of a table row.
     #[arg(long)]
     json: bool,
@@ -199,7 +206,7 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                     threads: t,
                 };
                 let frames = args.frames.unwrap_or(match integrator {
-                    IntegratorKind::Phystwin => 5,
+                    IntegratorKind::Phystwin | IntegratorKind::PhystwinDouble => 5,
                     IntegratorKind::Xpbd => 60,
                 });
                 let result =
@@ -313,77 +320,115 @@ struct GenerateWords {
 }
 
 fn generate_bench(assets: &Path, args: &GenerateBenchArgs) -> Result<(), String> {
-    use clap::Parser as _;
     if !args.json {
         println!(
-            "task   states  successes  demos/hour  physics  render  encode  write  (share of episode time)"
+            "task   preset    states  successes  demos/hour  physics  render  encode  write  success by rule"
         );
     }
+    let presets = match args.preset.is_empty() {
+        true => vec![Preset::Default, Preset::Released],
+        false => args.preset.clone(),
+    };
     for task in ObjectName::selected(args.task) {
-        let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
-        let out = dir.path().join("run");
-        let states = args.states.to_string();
-        let workers = args.workers.to_string();
-        let mut words = vec![
-            "generate",
-            "--task",
+        for preset in &presets {
+            let scratch = tempfile::tempdir().map_err(|e| e.to_string())?;
+            let out = match &args.out {
+                Some(dir) => dir.join(format!("{}-{}", task.name(), preset.name())),
+                None => scratch.path().join("run"),
+            };
+            generate_bench_row(assets, args, task, *preset, &out)?;
+        }
+    }
+    Ok(())
+}
+
+/// One `generate` run of `task` with `preset` into `out`, and its row.
+fn generate_bench_row(
+    assets: &Path,
+    args: &GenerateBenchArgs,
+    task: ObjectName,
+    preset: Preset,
+    out: &Path,
+) -> Result<(), String> {
+    use clap::Parser as _;
+    let states = args.states.to_string();
+    let workers = args.workers.to_string();
+    let mut words = vec![
+        "generate",
+        "--task",
+        task.name(),
+        "--preset",
+        preset.name(),
+        "--states",
+        &states,
+        "--train",
+        &states,
+        "--test",
+        "0",
+        "--workers",
+        &workers,
+        "--quiet",
+        "--out",
+    ];
+    let out_text = out.display().to_string();
+    words.push(&out_text);
+    if let Some(size) = &args.size {
+        words.extend(["--size", size]);
+    }
+    let plugins = args.plugins.as_ref().map(|p| p.display().to_string());
+    if let Some(p) = &plugins {
+        words.extend(["--plugins", p]);
+    }
+    let parsed = GenerateWords::try_parse_from(words).map_err(|e| e.to_string())?;
+    super::generate::execute(assets, &parsed.args, false)?;
+    let text = std::fs::read_to_string(out.join("stats.json")).map_err(|e| e.to_string())?;
+    let stats: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    let wall: f64 = ["perturb", "warp", "episodes", "assemble"]
+        .iter()
+        .map(|k| stats["stage_wall_time_s"][k].as_f64().unwrap_or(0.0))
+        .sum();
+    let successes = stats["successes"].as_u64().unwrap_or(0);
+    let parts = ["physics_s", "render_s", "encode_s", "write_s"]
+        .map(|k| stats["episode_time_s"][k].as_f64().unwrap_or(0.0));
+    let total: f64 = parts.iter().sum::<f64>().max(1e-9);
+    let per_hour = successes as f64 * 3600.0 / wall.max(1e-9);
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "task": task.name(), "preset": preset.name(), "states": args.states,
+                "successes": successes, "wall_s": wall, "demos_per_hour": per_hour,
+                "synthesis_success_rate": stats["synthesis_success_rate"],
+                "success_by_rule": stats["success_by_rule"],
+                "stage_wall_time_s": stats["stage_wall_time_s"],
+                "episode_time_s": stats["episode_time_s"],
+            })
+        );
+    } else {
+        let by_rule: Vec<String> = stats["success_by_rule"]
+            .as_object()
+            .map(|rules| {
+                rules
+                    .iter()
+                    .map(|(rule, rate)| {
+                        format!("{rule} {:.0}%", 100.0 * rate.as_f64().unwrap_or(0.0))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        println!(
+            "{:<6} {:<9} {:>6}  {:>9}  {:>10.0}  {:>6.0}%  {:>5.0}%  {:>5.0}%  {:>4.0}%  {}",
             task.name(),
-            "--states",
-            &states,
-            "--train",
-            &states,
-            "--test",
-            "0",
-            "--workers",
-            &workers,
-            "--quiet",
-            "--out",
-        ];
-        let out_text = out.display().to_string();
-        words.push(&out_text);
-        if let Some(size) = &args.size {
-            words.extend(["--size", size]);
-        }
-        let plugins = args.plugins.as_ref().map(|p| p.display().to_string());
-        if let Some(p) = &plugins {
-            words.extend(["--plugins", p]);
-        }
-        let parsed = GenerateWords::try_parse_from(words).map_err(|e| e.to_string())?;
-        super::generate::execute(assets, &parsed.args, false)?;
-        let text = std::fs::read_to_string(out.join("stats.json")).map_err(|e| e.to_string())?;
-        let stats: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
-        let wall: f64 = ["perturb", "warp", "episodes", "assemble"]
-            .iter()
-            .map(|k| stats["stage_wall_time_s"][k].as_f64().unwrap_or(0.0))
-            .sum();
-        let successes = stats["successes"].as_u64().unwrap_or(0);
-        let parts = ["physics_s", "render_s", "encode_s", "write_s"]
-            .map(|k| stats["episode_time_s"][k].as_f64().unwrap_or(0.0));
-        let total: f64 = parts.iter().sum::<f64>().max(1e-9);
-        let per_hour = successes as f64 * 3600.0 / wall.max(1e-9);
-        if args.json {
-            println!(
-                "{}",
-                serde_json::json!({
-                    "task": task.name(), "states": args.states, "successes": successes,
-                    "wall_s": wall, "demos_per_hour": per_hour,
-                    "stage_wall_time_s": stats["stage_wall_time_s"],
-                    "episode_time_s": stats["episode_time_s"],
-                })
-            );
-        } else {
-            println!(
-                "{:<6} {:>6}  {:>9}  {:>10.0}  {:>6.0}%  {:>5.0}%  {:>5.0}%  {:>4.0}%",
-                task.name(),
-                args.states,
-                successes,
-                per_hour,
-                100.0 * parts[0] / total,
-                100.0 * parts[1] / total,
-                100.0 * parts[2] / total,
-                100.0 * parts[3] / total,
-            );
-        }
+            preset.name(),
+            args.states,
+            successes,
+            per_hour,
+            100.0 * parts[0] / total,
+            100.0 * parts[1] / total,
+            100.0 * parts[2] / total,
+            100.0 * parts[3] / total,
+            by_rule.join(", "),
+        );
     }
     Ok(())
 }

@@ -1,6 +1,8 @@
 //! `deformgen eval`: closed-loop evaluation of a policy server on held-out states.
 
 use clap::Args;
+
+use crate::eval::Protocol;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -24,9 +26,15 @@ pub struct EvalArgs {
     /// The policy: `iox2:SERVICE` (shared memory) or `ws://HOST:PORT` (OpenPI websocket).
     #[arg(long)]
     policy: String,
-    /// Episodes to run; episode e starts from state e modulo the number of states.
+    /// Episodes to run; episode e starts from state e modulo the number of
+    /// states (default: one per state).
     #[arg(long)]
-    episodes: u64,
+    episodes: Option<u64>,
+    /// `released` (the released code's: 900 policy frames after the 30
+    /// settling ones, one rollout per state, the released rules deciding) or
+    /// `default` (480 frames, the task file's rules).
+    #[arg(long, value_enum, default_value_t = Protocol::Released)]
+    protocol: Protocol,
     /// Folder for `episodes.jsonl`, `summary.json` and the recordings.
     #[arg(long)]
     out: PathBuf,
@@ -36,9 +44,9 @@ pub struct EvalArgs {
     /// Milliseconds to wait for each answer.
     #[arg(long, default_value_t = 5000)]
     timeout_ms: u64,
-    /// Frames per episode before it is judged.
-    #[arg(long, default_value_t = 480)]
-    max_frames: usize,
+    /// Policy frames per episode before it is judged (default: the protocol's).
+    #[arg(long)]
+    max_frames: Option<usize>,
     /// Parallel episodes, each with its own connection (default: all cores).
     #[arg(long)]
     workers: Option<usize>,
@@ -62,8 +70,12 @@ pub struct EvalArgs {
 /// Runs `eval`.
 pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     let policy: PolicyAddress = args.policy.parse()?;
-    let (task, _, demo_file) = load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
+    let (mut task, _, demo_file) = load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
+    if args.protocol == Protocol::Released {
+        task.success.decide_by_released_rules(true);
+    }
     let states = load_states(&task, &args.states, &demo_file)?;
+    let episodes = args.episodes.unwrap_or(states.len() as u64);
     let renderer = Renderer::new(
         &task,
         RenderOptions {
@@ -73,10 +85,11 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     );
     let config = EvalConfig {
         policy,
-        episodes: args.episodes,
+        episodes,
         out: args.out.clone(),
         replan: args.replan,
-        max_frames: args.max_frames,
+        max_frames: args.max_frames.unwrap_or(args.protocol.policy_frames()),
+        protocol: args.protocol,
         record: args.mcap,
         timeout: Duration::from_millis(args.timeout_ms),
         workers: args.workers.unwrap_or_else(default_threads),

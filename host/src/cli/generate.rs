@@ -2,6 +2,7 @@
 //! and a test dataset (perturb, warp, replay with both cameras, split), and
 //! `deformgen merge`: the shards of one run joined into one dataset.
 
+use crate::pipeline::preset::Preset;
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -52,9 +53,10 @@ pub struct GenerateArgs {
     /// Image size WIDTHxHEIGHT (default: the cameras', 848x480).
     #[arg(long, value_parser = parse_size)]
     size: Option<(usize, usize)>,
-    /// Warp preset of the method's plugin (default: the plugin's own).
-    #[arg(long)]
-    preset: Option<String>,
+    /// Synthesis preset: ours (`default`), the paper's text (`paper`), the
+    /// released code (`released`), or its warp at the tool centre (`yawonly`).
+    #[arg(long, value_enum, default_value_t = Preset::Default)]
+    preset: Preset,
     #[command(flatten)]
     source: super::perturb::SourceOptions,
     /// Hide the progress bars.
@@ -116,8 +118,11 @@ pub(super) fn execute(
     if args.workers == Some(0) {
         return Err("--workers must be at least 1".into());
     }
-    let (task, demo, demo_file) =
+    let (mut task, demo, demo_file) =
         super::load_task_and_demo(assets, &args.task, args.source.demo.as_deref())?;
+    if args.preset == Preset::Released {
+        task.success.decide_by_released_rules(false);
+    }
     let method_name = clap::ValueEnum::to_possible_value(&args.method)
         .map_or_else(String::new, |v| v.get_name().to_string());
     let out = args
@@ -161,7 +166,7 @@ pub(super) fn execute(
     let config = GenerateConfig {
         task: task.spec.name.clone(),
         method: args.method,
-        preset: args.preset.clone(),
+        preset: args.preset,
         states: if args.method == GenerateMethod::Src {
             1
         } else {

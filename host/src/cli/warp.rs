@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use super::read_points;
 use crate::io::npy::write_f32;
+use crate::pipeline::preset::Preset;
 use crate::plugin::library::Plugin;
 use crate::plugin::{default_dir, resolve};
 use crate::sim::particle_file::read_trajectory;
@@ -20,6 +21,15 @@ use crate::sim::particle_file::read_trajectory;
 pub enum Phases {
     /// Every frame warped with the same parameters, by its index.
     None,
+}
+
+/// Where the bare warp queries each pose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Query {
+    /// The tool centre point the pose names.
+    Tcp,
+    /// The flange, 0.172 m behind it along the tool's z.
+    Flange,
 }
 
 /// Options of `warp`.
@@ -58,9 +68,12 @@ pub struct WarpArgs {
     /// Jacobian (field).
     #[arg(long)]
     jacobian: Option<String>,
-    /// Preset (field): `default`, `paper` or `yawonly`.
-    #[arg(long)]
-    preset: Option<String>,
+    /// Preset: `default`, `paper`, `yawonly` or `released` (see `pipeline::preset`).
+    #[arg(long, value_enum)]
+    preset: Option<Preset>,
+    /// Bare: where the warp queries each pose (field, local-rigid): the tool centre point or the flange.
+    #[arg(long, value_enum)]
+    query: Option<Query>,
     /// Bare: phases, only `none` (required there).
     #[arg(long, value_enum)]
     phases: Option<Phases>,
@@ -99,14 +112,20 @@ fn params(args: &WarpArgs) -> Result<String, String> {
     if let Some(d) = &args.decay {
         map.insert("decay".into(), decay(d)?);
     }
-    for (key, value) in [
-        ("rotation", &args.rotation),
-        ("jacobian", &args.jacobian),
-        ("preset", &args.preset),
-    ] {
+    for (key, value) in [("rotation", &args.rotation), ("jacobian", &args.jacobian)] {
         if let Some(v) = value {
             map.insert(key.into(), v.clone().into());
         }
+    }
+    if let Some(preset) = args.preset {
+        map.insert("preset".into(), preset.name().into());
+    }
+    if let Some(query) = args.query {
+        let name = match query {
+            Query::Tcp => "tcp",
+            Query::Flange => "flange",
+        };
+        map.insert("query".into(), name.into());
     }
     Ok(serde_json::Value::Object(map).to_string())
 }
@@ -140,7 +159,7 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
     let plugin = load_warp_plugin(&args.method, args.plugins.as_deref())?;
     let method = Method {
         name: plugin.name().to_string(),
-        preset: args.preset.clone(),
+        preset: args.preset.unwrap_or_default(),
     };
     let job = WarpJob {
         plugin: &plugin,

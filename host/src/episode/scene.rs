@@ -11,7 +11,6 @@ use thiserror::Error;
 
 use crate::robot::controller::{CommandError, Robot};
 use crate::robot::gripper::Gripper;
-use crate::robot::ik::IkError;
 use crate::sim::body::{Body, ParticleState};
 use crate::sim::integrator::FrameReport;
 use crate::sim::material::ContactMaterial;
@@ -25,9 +24,6 @@ pub enum SceneError {
     /// A fixture or a finger could not be placed in the rigid world.
     #[error("cannot build the scene: {0}")]
     World(#[from] RigidWorldError),
-    /// The robot's start pose is out of reach.
-    #[error("cannot place the robot at its start pose: {0}")]
-    Robot(#[from] IkError),
 }
 
 /// Everything one episode changes.
@@ -65,13 +61,14 @@ impl Scene {
                 &fixture.name,
                 fixture.collider_shape(),
                 fixture.pose(),
-                ContactMaterial::FIXTURE,
+                ContactMaterial::FIXTURE.with_rule(task.spec.contact),
             )?;
         }
-        let robot = Robot::at_start()?;
+        let robot = Robot::at_start();
         let gripper = Gripper::new(
             &mut world,
             task.spec.gripper.clone(),
+            task.spec.contact,
             to_pose(&robot.tool_pose()),
         )?;
         Ok(Self {

@@ -9,6 +9,7 @@ pub mod results;
 pub mod rollout;
 pub mod states;
 
+use crate::task::outcome::rates_by_rule;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
@@ -17,6 +18,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::io::atomic::write_atomically;
@@ -88,9 +90,33 @@ impl PolicyAddress {
     }
 }
 
+/// An evaluation protocol.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Protocol {
+    /// The released code's: 30 settling frames, 900 policy frames, one
+    /// rollout per test state, the released rules deciding.
+    #[default]
+    Released,
+    /// Ours before: 480 policy frames, the task file's rules.
+    Default,
+}
+
+impl Protocol {
+    /// Policy frames per episode.
+    pub fn policy_frames(self) -> usize {
+        match self {
+            Protocol::Released => 900,
+            Protocol::Default => 480,
+        }
+    }
+}
+
 /// How to evaluate.
 #[derive(Clone, Debug)]
 pub struct EvalConfig {
+    /// The protocol the run follows (recorded in the summary).
+    pub protocol: Protocol,
     /// The policy.
     pub policy: PolicyAddress,
     /// Episodes to run (state `e mod states` for episode `e`).
@@ -309,9 +335,11 @@ fn summarise(
             n => successes as f64 / n as f64,
         },
         wilson_95: wilson_95(successes, episodes),
+        success_by_rule: rates_by_rule(results.iter().map(|r| &r.outcome)),
         policy_failures: results.iter().filter(|r| r.policy_fault).count() as u64,
         replan: config.replan,
         max_frames: config.max_frames,
+        protocol: config.protocol,
         frames,
         wall_s,
         frames_per_second: match wall_s > 0.0 {

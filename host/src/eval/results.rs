@@ -67,12 +67,16 @@ pub struct Summary {
     pub success_rate: f64,
     /// The 95% Wilson score interval of the success rate.
     pub wilson_95: [f64; 2],
+    /// The success rate under each of the task's rules (the deciding one gives `success_rate`).
+    pub success_by_rule: std::collections::BTreeMap<String, f64>,
     /// Episodes that failed because of the policy or its server.
     pub policy_failures: u64,
     /// Actions executed per observation.
     pub replan: usize,
     /// The frame limit of an episode.
     pub max_frames: usize,
+    /// The protocol followed.
+    pub protocol: super::Protocol,
     /// Frames executed in all.
     pub frames: u64,
     /// Wall time of the run in seconds.

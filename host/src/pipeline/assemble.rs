@@ -5,6 +5,7 @@
 //! states copied as perturbation folders for evaluation; and `stats.json`.
 //! Each split is written beside its place and swapped in whole.
 
+use crate::task::outcome::rates_by_rule;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -349,6 +350,7 @@ pub fn assemble(
         "successes": successes.len(),
         "failures": failures.len(),
         "synthesis_success_rate": rate(successes.len()),
+        "success_by_rule": rates_by_rule(all.values().map(|(_, m)| &m.outcome)),
         "train": assembled.train.len(),
         "test": assembled.test.len(),
         "train_asked": config.train,

@@ -6,6 +6,7 @@
 //! killed run finished; the settings are kept in `generate.json` and a
 //! rerun with other settings is refused.
 
+use super::preset::Preset;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -76,8 +77,8 @@ pub struct GenerateConfig {
     pub task: String,
     /// The method.
     pub method: GenerateMethod,
-    /// The warp preset (the plugin's default when `None`).
-    pub preset: Option<String>,
+    /// The synthesis preset.
+    pub preset: Preset,
     /// States `0..states` before sharding.
     pub states: u64,
     /// Successes for the training split.
@@ -256,7 +257,7 @@ pub fn generate(
         let started = Instant::now();
         let method = Method {
             name: warp.name().into(),
-            preset: config.preset.clone(),
+            preset: config.preset,
         };
         let settle_simulator = std::cell::RefCell::new(Simulator::new(SimulatorConfig {
             threads: 1,

@@ -7,6 +7,7 @@ pub mod assemble;
 pub mod generate;
 pub mod perturb;
 pub mod perturb_run;
+pub mod preset;
 pub mod progress;
 pub mod record_episode;
 pub mod state_index;

@@ -2,9 +2,11 @@
 //! transferred to a new state by a warp plugin, in four phases: approach
 //! from the demonstration's first pose to the warped grasp pose (position
 //! interpolated, rotation by SLERP, gripper open), grasp (gripper closing on
-//! a ramp), rotate back (SLERP to the warped manipulation's first rotation)
-//! and manipulation (the demonstration from its grasp frame on, warped and
-//! resampled: positions and gripper linearly, rotations nearest-lower).
+//! a ramp), rotate back (SLERP to the warped manipulation's first rotation,
+//! or, in the released presets, the demonstration's grasp rotation) and
+//! manipulation (the demonstration from its grasp frame on, resampled:
+//! positions and gripper linearly, rotations nearest-lower; then warped,
+//! so the decay runs over the resampled frames).
 
 use deformgen_ipc_schemas::plugin::author::WarpInput;
 use deformgen_warp_math::{Pose, slerp};
@@ -12,6 +14,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Serialize;
 use thiserror::Error;
 
+use super::preset::Preset;
 use crate::plugin::library::{CallError, Plugin};
 use crate::task::spec::{Decay, RotationMode, Warping};
 
@@ -63,8 +66,8 @@ pub struct Synthesised {
 pub struct Method {
     /// The plugin's name (`field`, `local-rigid`, `tps`, `identity`, or another).
     pub name: String,
-    /// The `field` preset, when one was asked for.
-    pub preset: Option<String>,
+    /// The synthesis preset.
+    pub preset: Preset,
 }
 
 fn decay_json(decay: &Decay) -> serde_json::Value {
@@ -95,6 +98,9 @@ impl Method {
             "local-rigid" => {
                 map.insert("decay".into(), decay_json(decay));
                 map.insert("k".into(), k.unwrap_or(5).into());
+                if self.preset == Preset::Released {
+                    map.insert("preset".into(), "released".into());
+                }
             }
             _ => {
                 map.insert("decay".into(), decay_json(decay));
@@ -103,9 +109,7 @@ impl Method {
                 }
                 if self.name == "field" {
                     map.insert("rotation".into(), rotation_json(rotation).into());
-                    if let Some(p) = &self.preset {
-                        map.insert("preset".into(), p.clone().into());
-                    }
+                    map.insert("preset".into(), self.preset.name().into());
                 }
             }
         }
@@ -181,23 +185,36 @@ pub fn synthesise(
     };
     let grasp_params = method.params(Some(warping.grasp_k), &Decay::None, warping.rotation);
     let grasp_pose = warp(&demo[grasp..=grasp], &grasp_params)?[0];
-    // The released `yawonly` adapts only the grasp rotation; manipulation rotations stay.
-    let manipulation_rotation = match method.preset.as_deref() {
-        Some("yawonly") => RotationMode::None,
-        _ => warping.rotation,
-    };
     let manipulation_params = method.params(
         warping.manipulation_k,
-        &warping.decay,
-        manipulation_rotation,
+        &method.preset.decay(warping),
+        method.preset.manipulation_rotation(warping),
     );
-    let manipulation = resample(
-        &warp(&demo[grasp..], &manipulation_params)?,
-        warping.manipulation_frames,
-    );
+    // Resampled first, so the decay's alpha runs over the resampled frames (the released code).
+    let mut manipulation = warp(
+        &resample(&demo[grasp..], warping.manipulation_frames),
+        &manipulation_params,
+    )?;
+    if method.preset.anchors_manipulation_at_grasp() {
+        // The manipulation starts where the grasp closed: the gap between the
+        // two warps (grasp K against manipulation K) fades with the decay.
+        let frames = manipulation.len();
+        let decay = method.preset.decay(warping);
+        let gap = [0, 1, 2].map(|k| grasp_pose[k] - manipulation[0][k]);
+        for (t, frame) in manipulation.iter_mut().enumerate() {
+            let alpha = decay.alpha(t, frames) as f32;
+            for k in 0..3 {
+                frame[k] += gap[k] * alpha;
+            }
+        }
+    }
     let (start, start_rotation) = (position_of(&demo[0]), rotation_of(&demo[0]));
     let (at_grasp, grasp_rotation) = (position_of(&grasp_pose), rotation_of(&grasp_pose));
-    let back_rotation = rotation_of(&manipulation[0]);
+    let back_rotation = if method.preset.rotates_back_to_demo() {
+        rotation_of(&demo[grasp])
+    } else {
+        rotation_of(&manipulation[0])
+    };
     let mut commands = Vec::new();
     let n = warping.approach_frames;
     for i in 0..n {

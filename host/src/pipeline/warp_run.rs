@@ -2,6 +2,7 @@
 //! state, `traj_NNNNNN.npy` (T x 8) with its line in `index.jsonl` (the
 //! phases, the plugin, and the files used).
 
+use super::preset::Preset;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -58,8 +59,8 @@ pub struct TrajectoryEntry {
     pub file: String,
     /// The method as asked for.
     pub method: String,
-    /// The method's preset.
-    pub preset: Option<String>,
+    /// The synthesis preset.
+    pub preset: Preset,
     /// Where each phase begins.
     pub phases: Phases,
     /// The plugin that warped.
@@ -155,7 +156,7 @@ pub fn warp_states(
             state,
             file,
             method: job.label.into(),
-            preset: job.method.preset.clone(),
+            preset: job.method.preset,
             phases: made.phases,
             plugin: PluginId {
                 name: job.plugin.name().into(),

@@ -83,11 +83,18 @@ pub fn to_command(pose: &Isometry3<f64>, gripper: f32) -> [f32; 8] {
     ]
 }
 
-/// Real2Sim-Eval's start position of the tool centre point (metres, base frame).
-pub const START_POSITION: [f64; 3] = [0.2568, 0.0, 0.4005];
+/// Real2Sim-Eval's start position of the flange (metres, base frame),
+/// reached at [`START_JOINTS_DEG`]; the tool centre point is
+/// [`TOOL_OFFSET`] further along the flange's z.
+pub const START_FLANGE: [f64; 3] = [0.2568, 0.0, 0.4005];
 
-/// Joint angles near the start pose, where IK starts from.
-pub const START_SEED: [f64; JOINTS] = [0.0, -0.7, 0.0, 1.1, 0.0, 1.8, 0.0];
+/// Real2Sim-Eval's start joint angles (degrees).
+pub const START_JOINTS_DEG: [f64; JOINTS] = [0.0, -45.0, 0.0, 30.0, 0.0, 75.0, 0.0];
+
+/// The start joint angles in radians.
+pub fn start_joints() -> [f64; JOINTS] {
+    START_JOINTS_DEG.map(f64::to_radians)
+}
 
 /// The gripper's length along the flange's z axis (metres).
 pub const TOOL_OFFSET: f64 = 0.172;
@@ -98,10 +105,9 @@ pub fn tool_down(yaw: f64) -> UnitQuaternion<f64> {
         * UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI)
 }
 
-/// The start pose: tool at [`START_POSITION`], pointing down.
+/// The start pose of the tool centre point: forward kinematics at the start joints.
 pub fn start_pose() -> Isometry3<f64> {
-    let [x, y, z] = START_POSITION;
-    Isometry3::from_parts(Translation3::new(x, y, z), tool_down(0.0))
+    Arm::xarm7(TOOL_OFFSET).forward(&start_joints())
 }
 
 /// The arm and gripper state the commands move.
@@ -115,22 +121,15 @@ pub struct Robot {
 }
 
 impl Robot {
-    /// The robot with its tool at `start` (solved from `seed` joints), gripper open.
-    pub fn new(arm: Arm, start: &Isometry3<f64>, seed: &[f64; JOINTS]) -> Result<Self, IkError> {
-        let ik = IkConfig::default();
-        let joints = solve(&arm, start, seed, &ik)?;
-        Ok(Self {
-            arm,
-            ik,
+    /// The xArm7 with its gripper at the start joints, gripper open.
+    pub fn at_start() -> Self {
+        Self {
+            arm: Arm::xarm7(TOOL_OFFSET),
+            ik: IkConfig::default(),
             filter: CommandFilter::default(),
-            joints,
+            joints: start_joints(),
             gripper: 0.0,
-        })
-    }
-
-    /// The xArm7 with its gripper at the start pose, gripper open.
-    pub fn at_start() -> Result<Self, IkError> {
-        Self::new(Arm::xarm7(TOOL_OFFSET), &start_pose(), &START_SEED)
+        }
     }
 
     /// The frame of every joint and, last, the tool frame, at the executed joints.
@@ -179,13 +178,35 @@ mod tests {
     }
 
     fn robot() -> Robot {
-        Robot::at_start().unwrap()
+        Robot::at_start()
+    }
+
+    #[test]
+    fn the_flange_starts_where_the_released_code_puts_it() {
+        let flange = Arm::xarm7(0.0).forward(&start_joints());
+        let p = flange.translation.vector;
+        let [x, y, z] = START_FLANGE;
+        assert!(
+            (p - nalgebra::Vector3::new(x, y, z)).norm() < 5e-4,
+            "flange at {p} at the released joints"
+        );
+        println!(
+            "flange at {:?}, tool centre point at {:?}",
+            p.as_slice(),
+            start_pose().translation.vector.as_slice()
+        );
+        // The tool centre point hangs TOOL_OFFSET below it, the tool pointing down.
+        let tool = start_pose();
+        let down = tool.rotation * nalgebra::Vector3::z();
+        assert!(down.z < -0.99, "{down}");
+        assert!((tool.translation.vector - p).norm() - TOOL_OFFSET < 1e-9);
+        assert!(Arm::xarm7(TOOL_OFFSET).within_limits(&start_joints()));
     }
 
     #[test]
     fn executed_poses_lag_and_then_reach_the_command() {
         let mut robot = robot();
-        let target = Isometry3::from_parts(Translation3::new(0.4, 0.1, 0.2), start().rotation);
+        let target = Isometry3::from_parts(Translation3::new(0.45, 0.15, 0.1), start().rotation);
         let command = to_command(&target, 1.0);
         let mut distances = Vec::new();
         for _ in 0..120 {

@@ -4,6 +4,11 @@
 //! then they hold their gap until the force on both falls below a release
 //! threshold or the command opens them (Real2Sim-Eval's rule). Grasping is
 //! by contact and friction.
+//!
+//! Two rules ([`GripperRule`]): ours counts the force on the whole finger
+//! and holds the gap; the released one counts only the fingers' inner faces
+//! and, while it holds under the stop force, closes on by `retighten` of its
+//! travel a frame.
 
 use glam::Vec3;
 use rapier3d::geometry::SharedShape;
@@ -11,13 +16,29 @@ use rapier3d::math::Pose;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::integrator::FrameReport;
-use crate::sim::material::ContactMaterial;
+use crate::sim::material::{ContactMaterial, ContactRule};
 use crate::sim::rigid_world::{ColliderId, RigidWorld, RigidWorldError};
+
+/// How the gripper decides to stop closing.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GripperRule {
+    /// The force on the whole finger; a hold keeps its gap.
+    #[default]
+    Ours,
+    /// Real2Sim-Eval's: the force on the inner faces only; a hold whose
+    /// force falls under the stop force closes on by `retighten` a frame.
+    Released,
+}
 
 /// The gripper's geometry and force rule.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GripperSpec {
+    /// The force rule.
+    pub rule: GripperRule,
+    /// Released rule: the fraction of the travel a weakening hold closes by per frame.
+    pub retighten: f32,
     /// Half extents of a finger box: across the jaw (x), thickness (y), length (z), metres.
     pub finger_half_extents: [f32; 3],
     /// Gap between the inner faces when fully open (metres).
@@ -36,6 +57,8 @@ pub struct GripperSpec {
 impl Default for GripperSpec {
     fn default() -> Self {
         Self {
+            rule: GripperRule::Ours,
+            retighten: 0.05,
             finger_half_extents: [0.01, 0.0025, 0.02],
             max_gap: 0.085,
             min_gap: 0.0,
@@ -71,6 +94,12 @@ impl GripperSpec {
                 self.release_force, self.stop_force
             ));
         }
+        if !(self.retighten >= 0.0 && self.retighten <= 1.0) {
+            return Err(format!(
+                "retighten {} must be within [0, 1]",
+                self.retighten
+            ));
+        }
         if !(self.max_step > 0.0 && self.max_step <= 1.0) {
             return Err(format!("max_step {} must be within (0, 1]", self.max_step));
         }
@@ -88,21 +117,29 @@ pub struct Gripper {
 }
 
 impl Gripper {
-    /// Adds the two fingers to `world`, open, at the tool pose `tool`.
+    /// Adds the two fingers to `world`, open, at the tool pose `tool`,
+    /// answering contacts by `contact`.
     pub fn new(
         world: &mut RigidWorld,
         spec: GripperSpec,
+        contact: ContactRule,
         tool: Pose,
     ) -> Result<Self, RigidWorldError> {
         let [hx, hy, hz] = spec.finger_half_extents;
         let shape = SharedShape::cuboid(hx, hy, hz);
         let gap = spec.max_gap;
         let mut add = |side: f32, name: &str| {
+            // A finger's inner face looks towards the other finger.
+            let force_face = (spec.rule == GripperRule::Released).then_some([0.0, -side, 0.0]);
+            let material = ContactMaterial {
+                force_face,
+                ..ContactMaterial::FINGER.with_rule(contact)
+            };
             world.add_kinematic(
                 name,
                 shape.clone(),
                 tool * finger_offset(&spec, side, gap),
-                ContactMaterial::FINGER,
+                material,
             )
         };
         let fingers = [add(1.0, "left finger")?, add(-1.0, "right finger")?];
@@ -144,7 +181,9 @@ impl Gripper {
     /// closed by `closure` (0 open, 1 closed). `last` is the previous
     /// frame's report: once both fingers pressed harder than the stop force
     /// the gripper holds, and closes no further until both fall below the
-    /// release force; it may always open.
+    /// release force (under the released rule, a hold on a finger pressed
+    /// less than the stop force closes on by `retighten` a frame); it may
+    /// always open.
     pub fn command(
         &mut self,
         world: &mut RigidWorld,
@@ -166,6 +205,11 @@ impl Gripper {
             self.holding = false;
         } else if !self.holding {
             self.gap = wanted.max(self.gap - step);
+        } else if self.spec.rule == GripperRule::Released
+            && forces.iter().any(|&f| f <= self.spec.stop_force)
+        {
+            let retighten = (open - closed) * self.spec.retighten;
+            self.gap = wanted.max(self.gap - retighten);
         }
         for (finger, side) in self.fingers.iter().zip([1.0, -1.0]) {
             world
@@ -203,7 +247,8 @@ mod tests {
             min_gap: 0.005,
             ..GripperSpec::default()
         };
-        let mut gripper = Gripper::new(&mut world, spec.clone(), Pose::IDENTITY).unwrap();
+        let mut gripper =
+            Gripper::new(&mut world, spec.clone(), ContactRule::Ours, Pose::IDENTITY).unwrap();
         let step = spec.max_gap * spec.max_step;
         let free = report(&gripper, [0.0, 0.0]);
         gripper
@@ -237,7 +282,8 @@ mod tests {
         assert!(!gripper.is_holding());
         assert!((gripper.gap() - spec.min_gap).abs() < 1e-7);
         // Opening is always allowed, also while holding.
-        let mut holding = Gripper::new(&mut world, spec.clone(), Pose::IDENTITY).unwrap();
+        let mut holding =
+            Gripper::new(&mut world, spec.clone(), ContactRule::Ours, Pose::IDENTITY).unwrap();
         let both = report(&holding, [3.0e4, 3.0e4]);
         let free = report(&holding, [0.0, 0.0]);
         holding
@@ -252,6 +298,79 @@ mod tests {
             .command(&mut world, Pose::IDENTITY, 0.0, &both)
             .unwrap();
         assert!(holding.gap() > closed && !holding.is_holding());
+    }
+
+    #[test]
+    fn the_released_rule_retightens_a_weakening_hold_frame_by_frame() {
+        let mut world = RigidWorld::new(&TableSpec::default());
+        let spec = GripperSpec {
+            rule: GripperRule::Released,
+            stop_force: 3.0e4,
+            ..GripperSpec::default()
+        };
+        let mut gripper = Gripper::new(
+            &mut world,
+            spec.clone(),
+            ContactRule::Released,
+            Pose::IDENTITY,
+        )
+        .unwrap();
+        let free = report(&gripper, [0.0, 0.0]);
+        let hard = report(&gripper, [4.0e4, 3.5e4]);
+        let weak = report(&gripper, [2.0e4, 3.5e4]);
+        gripper
+            .command(&mut world, Pose::IDENTITY, 1.0, &free)
+            .unwrap();
+        gripper
+            .command(&mut world, Pose::IDENTITY, 1.0, &hard)
+            .unwrap();
+        assert!(gripper.is_holding());
+        let held = gripper.gap();
+        gripper
+            .command(&mut world, Pose::IDENTITY, 1.0, &hard)
+            .unwrap();
+        assert_eq!(gripper.gap(), held, "a firm hold keeps its gap");
+        let travel = spec.max_gap - spec.min_gap;
+        let mut gap = held;
+        for _ in 0..3 {
+            gripper
+                .command(&mut world, Pose::IDENTITY, 1.0, &weak)
+                .unwrap();
+            assert!(gripper.is_holding());
+            assert!(
+                (gap - gripper.gap() - 0.05 * travel).abs() < 1e-6,
+                "closes by 0.05 of its travel"
+            );
+            gap = gripper.gap();
+        }
+        // Ours holds the gap on the same weakening force.
+        let mut ours = Gripper::new(
+            &mut world,
+            GripperSpec::default(),
+            ContactRule::Ours,
+            Pose::IDENTITY,
+        )
+        .unwrap();
+        let (free, hard, weak) = (
+            report(&ours, [0.0, 0.0]),
+            report(&ours, [4.0e4, 3.5e4]),
+            report(&ours, [2.0e4, 3.5e4]),
+        );
+        ours.command(&mut world, Pose::IDENTITY, 1.0, &free)
+            .unwrap();
+        ours.command(&mut world, Pose::IDENTITY, 1.0, &hard)
+            .unwrap();
+        let held = ours.gap();
+        ours.command(&mut world, Pose::IDENTITY, 1.0, &weak)
+            .unwrap();
+        assert_eq!(ours.gap(), held);
+        // Only the inner faces count under the released rule: the fingers' materials say so.
+        let faces: Vec<_> = gripper
+            .fingers()
+            .iter()
+            .map(|f| world.material(*f).force_face)
+            .collect();
+        assert_eq!(faces, vec![Some([0.0, -1.0, 0.0]), Some([0.0, 1.0, 0.0])]);
     }
 
     #[test]

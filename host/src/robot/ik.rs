@@ -123,8 +123,7 @@ mod tests {
     use nalgebra::{Translation3, UnitQuaternion, Vector3};
     use rand::{RngExt, SeedableRng, rngs::StdRng};
 
-    /// Near the start pose of Real2Sim-Eval, (0.2568, 0, 0.4005) m with the tool pointing down.
-    const START: [f64; JOINTS] = [0.0, -0.7, 0.0, 1.1, 0.0, 1.8, 0.0];
+    use crate::robot::controller::{start_joints, start_pose};
 
     fn down(yaw: f64) -> UnitQuaternion<f64> {
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
@@ -167,8 +166,8 @@ mod tests {
     #[test]
     fn reaches_the_start_pose_and_task_poses_from_it() {
         let arm = Arm::xarm7(0.172);
-        let start_pose = Isometry3::from_parts(Translation3::new(0.2568, 0.0, 0.4005), down(0.0));
-        let start = solve(&arm, &start_pose, &START, &IkConfig::default()).expect("start pose");
+        let start =
+            solve(&arm, &start_pose(), &start_joints(), &IkConfig::default()).expect("start pose");
         let mut rng = StdRng::seed_from_u64(11);
         for _ in 0..100 {
             // The tasks' workspace: over the table from the rope to the clip and the container.
@@ -193,7 +192,7 @@ mod tests {
     fn unreachable_and_bad_poses_are_errors() {
         let arm = Arm::xarm7(0.172);
         let far = Isometry3::translation(2.0, 0.0, 0.3);
-        match solve(&arm, &far, &START, &IkConfig::default()) {
+        match solve(&arm, &far, &start_joints(), &IkConfig::default()) {
             Err(IkError::Unreachable {
                 position_error_mm, ..
             }) => assert!(position_error_mm > 500.0),
@@ -201,7 +200,7 @@ mod tests {
         }
         let nan = Isometry3::translation(f64::NAN, 0.0, 0.3);
         assert_eq!(
-            solve(&arm, &nan, &START, &IkConfig::default()),
+            solve(&arm, &nan, &start_joints(), &IkConfig::default()),
             Err(IkError::NonFiniteTarget)
         );
     }

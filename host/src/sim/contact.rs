@@ -31,6 +31,18 @@ pub fn impact_response(v_rel: Vec3, n: Vec3, e: f32, mu: f32) -> Vec3 {
     -e * v_normal + a * v_tangent
 }
 
+/// The relative velocity after Real2Sim-Eval's mesh contact, for a
+/// particle anywhere within the margin, approaching or not: the normal part
+/// reversed and scaled by `e`, the tangential part reduced by friction `mu`
+/// in proportion to `(1 + e) |v_n|`.
+#[inline]
+pub fn margin_response(v_rel: Vec3, n: Vec3, e: f32, mu: f32) -> Vec3 {
+    let v_normal = v_rel.dot(n) * n;
+    let v_tangent = v_rel - v_normal;
+    let a = friction_scale(mu, (1.0 + e) * v_normal.length(), v_tangent.length());
+    -e * v_normal + a * v_tangent
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -50,6 +62,17 @@ mod tests {
         assert_eq!(
             impact_response(Vec3::new(1.0, 0.0, 0.2), n, 0.5, 0.3),
             Vec3::new(1.0, 0.0, 0.2)
+        );
+        // The released rule answers a separating particle too: its normal part reversed.
+        let out = margin_response(Vec3::new(1.0, 0.0, 0.2), n, 0.5, 0.3);
+        assert!(
+            (out - Vec3::new(1.0 - 0.3 * 1.5 * 0.2, 0.0, -0.1)).length() < 1e-6,
+            "{out}"
+        );
+        // With no restitution (the fingers), the particle keeps to the surface.
+        assert_eq!(
+            margin_response(Vec3::new(0.0, 0.0, 0.4), n, 0.0, 1.0).z,
+            0.0
         );
     }
 }

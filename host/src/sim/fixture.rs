@@ -22,6 +22,50 @@ pub struct OrientedBox {
 }
 
 impl OrientedBox {
+    /// The smallest box with a vertical axis around `points`: the
+    /// minimum-area rectangle of their footprint's convex hull (one side on a
+    /// hull edge) and their height range. For points of a compound of boxes
+    /// standing on the table, this is the minimal oriented bounding box.
+    pub fn around(points: &[Vec3]) -> Option<Self> {
+        let footprint: Vec<glam::Vec2> = points.iter().map(|p| p.truncate()).collect();
+        let hull = crate::analysis::hull::convex_hull(&footprint);
+        let (lo_z, hi_z) = points.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+            (lo.min(p.z), hi.max(p.z))
+        });
+        let mut best: Option<(f32, Self)> = None;
+        for k in 0..hull.len() {
+            let edge = hull[(k + 1) % hull.len()] - hull[k];
+            if edge.length_squared() == 0.0 {
+                continue;
+            }
+            let yaw = edge.y.atan2(edge.x);
+            let (u, v) = (
+                glam::Vec2::from_angle(yaw),
+                glam::Vec2::from_angle(yaw).perp(),
+            );
+            let (mut lo, mut hi) = (glam::Vec2::splat(f32::MAX), glam::Vec2::splat(f32::MIN));
+            for p in &hull {
+                let local = glam::Vec2::new(p.dot(u), p.dot(v));
+                (lo, hi) = (lo.min(local), hi.max(local));
+            }
+            let area = (hi - lo).x * (hi - lo).y;
+            if best.as_ref().is_none_or(|(a, _)| area < *a - 1e-12) {
+                let mid = 0.5 * (lo + hi);
+                let centre = u * mid.x + v * mid.y;
+                let half = 0.5 * (hi - lo);
+                best = Some((
+                    area,
+                    Self {
+                        centre: [centre.x, centre.y, 0.5 * (lo_z + hi_z)],
+                        half_extents: [half.x, half.y, 0.5 * (hi_z - lo_z)],
+                        yaw_deg: yaw.to_degrees(),
+                    },
+                ));
+            }
+        }
+        best.map(|(_, b)| b)
+    }
+
     /// Whether `p` lies inside the box scaled by `scale` about its centre.
     pub fn contains(&self, p: Vec3, scale: f32) -> bool {
         let local =
@@ -115,6 +159,23 @@ impl FixtureSpec {
             .filter_map(|(pose, shape)| {
                 let half = shape.as_cuboid()?.half_extents;
                 Some((placed * pose, half))
+            })
+            .collect()
+    }
+
+    /// The corners of every box of the fixture, in the world: its mesh's vertices.
+    pub fn vertices(&self) -> Vec<Vec3> {
+        self.boxes()
+            .into_iter()
+            .flat_map(|(pose, half)| {
+                (0..8).map(move |c| {
+                    let sign = Vec3::new(
+                        if c & 1 == 0 { -1.0 } else { 1.0 },
+                        if c & 2 == 0 { -1.0 } else { 1.0 },
+                        if c & 4 == 0 { -1.0 } else { 1.0 },
+                    );
+                    pose.transform_point(sign * half)
+                })
             })
             .collect()
     }

@@ -14,6 +14,11 @@ pub enum IntegratorKind {
     Phystwin,
     /// Extended position-based dynamics with small steps: the fast default.
     Xpbd,
+    /// PhysTwin as Real2Sim-Eval runs it with robot meshes present: the
+    /// mesh-contact kernel and the ground kernel each advance the positions,
+    /// so they move twice per sub-step, and the colliders' velocities are
+    /// halved in the contact response (pipeline.md). For measuring only.
+    PhystwinDouble,
 }
 
 impl IntegratorKind {
@@ -22,13 +27,14 @@ impl IntegratorKind {
         match self {
             IntegratorKind::Phystwin => "phystwin",
             IntegratorKind::Xpbd => "xpbd",
+            IntegratorKind::PhystwinDouble => "phystwin-double",
         }
     }
 
     /// Sub-steps per frame unless told otherwise.
     pub fn default_substeps(self) -> usize {
         match self {
-            IntegratorKind::Phystwin => 667,
+            IntegratorKind::Phystwin | IntegratorKind::PhystwinDouble => 667,
             IntegratorKind::Xpbd => 32,
         }
     }

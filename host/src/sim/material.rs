@@ -76,6 +76,20 @@ impl Material {
     }
 }
 
+/// How a particle within a collider's margin is answered.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactRule {
+    /// Ours: restitution and friction for particles approaching the
+    /// surface; a penetrating one is pushed out to the surface.
+    #[default]
+    Ours,
+    /// Real2Sim-Eval's mesh contact: restitution and friction for every
+    /// particle within the margin, moving away or not, and the predicted
+    /// position pushed out to exactly the margin.
+    Released,
+}
+
 /// How particles meet one rigid collider.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -86,6 +100,14 @@ pub struct ContactMaterial {
     pub friction: f32,
     /// Particles within this distance of the surface are in contact (metres).
     pub margin: f32,
+    /// The response to a particle within the margin.
+    #[serde(default)]
+    pub rule: ContactRule,
+    /// When set, only contacts whose normal is within 45 degrees of this
+    /// direction (in the collider's own frame) count toward its reported
+    /// force: a finger's inner face.
+    #[serde(default)]
+    pub force_face: Option<[f32; 3]>,
 }
 
 impl ContactMaterial {
@@ -94,13 +116,22 @@ impl ContactMaterial {
         elasticity: 0.0,
         friction: 1.0,
         margin: 0.005,
+        rule: ContactRule::Ours,
+        force_face: None,
     };
     /// Static fixtures (clip, container): the table's bounce and friction, 1 mm margin.
     pub const FIXTURE: Self = Self {
         elasticity: 0.5,
         friction: 0.3,
         margin: 0.001,
+        rule: ContactRule::Ours,
+        force_face: None,
     };
+
+    /// The same material answering contacts by `rule`.
+    pub fn with_rule(self, rule: ContactRule) -> Self {
+        Self { rule, ..self }
+    }
 }
 
 /// Gravity of the paper's simulator (m/s^2, z up).

@@ -8,9 +8,9 @@ use rapier3d::math::Pose;
 use wide::f32x4;
 
 use super::body::{Body, ParticleState};
-use super::contact::{APPROACH_EPS, impact_response};
+use super::contact::{APPROACH_EPS, impact_response, margin_response};
 use super::integrator::{FrameReport, Integrator, IntegratorKind, contact_forces};
-use super::material::GRAVITY;
+use super::material::{ContactRule, GRAVITY};
 use super::parallel::{Disjoint, for_each_range};
 use super::rigid_world::FrameMotion;
 use super::self_collision::{Candidates, collision_velocity};
@@ -19,6 +19,8 @@ use super::springs::Incidence;
 /// The semi-implicit Euler integrator of PhysTwin.
 pub struct PhysTwin {
     substeps: usize,
+    /// The released double position update (see [`IntegratorKind::PhystwinDouble`]).
+    double_update: bool,
     spring_force: Vec<Vec3>,
     own_force: Vec<Vec3>,
     poses: Vec<Pose>,
@@ -31,11 +33,22 @@ impl PhysTwin {
     pub fn new(substeps: usize) -> Self {
         Self {
             substeps: substeps.max(1),
+            double_update: false,
             spring_force: Vec::new(),
             own_force: Vec::new(),
             poses: Vec::new(),
             v_before: Vec::new(),
             impulse: Vec::new(),
+        }
+    }
+}
+
+impl PhysTwin {
+    /// The integrator with Real2Sim-Eval's double position update when colliders are present.
+    pub fn with_double_update(substeps: usize) -> Self {
+        Self {
+            double_update: true,
+            ..Self::new(substeps)
         }
     }
 }
@@ -142,22 +155,39 @@ fn contacts_and_advance(
     impulse_row: &mut [f32],
     ground: (f32, f32, f32),
     dt: f32,
+    double_update: bool,
 ) -> Vec3 {
+    // The released double update: the mesh kernel writes x + v dt, with halved collider velocities.
+    let collider_speed = if double_update { 0.5 } else { 1.0 };
     for k in frame.near_colliders(i) {
-        let material = frame.collider(k).material;
+        let collider = frame.collider(k);
+        let material = collider.material;
         let Some(c) = frame.contact(k, &poses[k], x + *v * dt) else {
             continue;
         };
         if c.distance >= material.margin {
             continue;
         }
-        let v_rel = *v - c.velocity;
-        let new_rel = impact_response(v_rel, c.normal, material.elasticity, material.friction);
-        impulse_row[k] += mass * (new_rel - v_rel).dot(c.normal);
-        *v = c.velocity + new_rel;
-        if c.distance < 0.0 {
-            x += c.normal * -c.distance;
+        let surface_velocity = c.velocity * collider_speed;
+        let v_rel = *v - surface_velocity;
+        let (e, mu) = (material.elasticity, material.friction);
+        let new_rel = match material.rule {
+            ContactRule::Ours => impact_response(v_rel, c.normal, e, mu),
+            ContactRule::Released => margin_response(v_rel, c.normal, e, mu),
+        };
+        if collider.counts_force(c.normal) {
+            impulse_row[k] += mass * (new_rel - v_rel).dot(c.normal);
         }
+        *v = surface_velocity + new_rel;
+        match material.rule {
+            ContactRule::Ours if c.distance < 0.0 => x += c.normal * -c.distance,
+            ContactRule::Ours => {}
+            // The predicted position goes out to exactly the margin.
+            ContactRule::Released => x += c.normal * (material.margin - c.distance),
+        }
+    }
+    if double_update && !frame.is_empty() {
+        x += *v * dt;
     }
     let (height, elasticity, friction) = ground;
     let z = x.z - height;
@@ -180,6 +210,7 @@ struct Step<'a, 'w> {
     ground: (f32, f32, f32),
     dt: f32,
     colliders: usize,
+    double_update: bool,
 }
 
 impl Step<'_, '_> {
@@ -217,13 +248,18 @@ impl Step<'_, '_> {
             row,
             self.ground,
             self.dt,
+            self.double_update,
         );
     }
 }
 
 impl Integrator for PhysTwin {
     fn kind(&self) -> IntegratorKind {
-        IntegratorKind::Phystwin
+        if self.double_update {
+            IntegratorKind::PhystwinDouble
+        } else {
+            IntegratorKind::Phystwin
+        }
     }
 
     fn substeps(&self) -> usize {
@@ -275,6 +311,7 @@ impl Integrator for PhysTwin {
                 ground,
                 dt,
                 colliders,
+                double_update: self.double_update,
             };
             {
                 let (x, v) = (Disjoint::new(&mut state.x), Disjoint::new(&mut state.v));

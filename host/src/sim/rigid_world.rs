@@ -224,6 +224,11 @@ impl RigidWorld {
         Ok(())
     }
 
+    /// How particles meet a collider.
+    pub fn material(&self, id: ColliderId) -> ContactMaterial {
+        self.contact[id.0].material
+    }
+
     /// The current pose of a collider's body (or of the collider, for a fixture).
     pub fn pose(&self, id: ColliderId) -> Pose {
         let entry = &self.contact[id.0];
@@ -258,6 +263,10 @@ impl RigidWorld {
             linear_velocity: (end.translation - start.translation) / frame_dt,
             angular_velocity: turn.to_scaled_axis() / frame_dt,
             material: entry.material,
+            force_face: entry
+                .material
+                .force_face
+                .map(|f| (end * local).rotation * Vec3::from(f)),
             swept,
         }
     }
@@ -325,7 +334,18 @@ pub struct ColliderMotion {
     angular_velocity: Vec3,
     /// How particles meet it.
     pub material: ContactMaterial,
+    /// The world direction of the face whose contacts count toward its force, if one is set.
+    pub force_face: Option<Vec3>,
     swept: Aabb,
+}
+
+impl ColliderMotion {
+    /// Whether a contact with `normal` counts toward the collider's reported force.
+    #[inline]
+    pub fn counts_force(&self, normal: Vec3) -> bool {
+        self.force_face
+            .is_none_or(|face| normal.dot(face) > std::f32::consts::FRAC_1_SQRT_2)
+    }
 }
 
 /// A contact of a point with a collider surface.

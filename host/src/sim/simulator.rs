@@ -91,6 +91,7 @@ impl Simulator {
             })?;
         let integrator: Box<dyn Integrator> = match config.integrator {
             IntegratorKind::Phystwin => Box::new(PhysTwin::new(substeps)),
+            IntegratorKind::PhystwinDouble => Box::new(PhysTwin::with_double_update(substeps)),
             IntegratorKind::Xpbd => Box::new(Xpbd::new(substeps)),
         };
         Ok(Self { integrator, pool })

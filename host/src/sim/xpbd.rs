@@ -15,7 +15,7 @@ use rapier3d::math::Pose;
 use super::body::{Body, ParticleState};
 use super::contact::friction_scale;
 use super::integrator::{FrameReport, Integrator, IntegratorKind, contact_forces};
-use super::material::{GRAVITY, Material};
+use super::material::{ContactRule, GRAVITY, Material};
 use super::parallel::{Disjoint, for_each_group, for_each_range};
 use super::rigid_world::FrameMotion;
 use super::self_collision::{Candidates, collision_velocity, separated_position};
@@ -56,12 +56,14 @@ impl Contact<'_, '_> {
     /// Projects particle `i` out of the colliders and the table with
     /// friction, adds the pushes to its impulse `row`, and returns its new
     /// velocity: the sub-step's displacement over `h`, with the last surface
-    /// touched bouncing it back by its restitution.
+    /// touched bouncing it back by its restitution (an approaching particle,
+    /// or under the released rule any particle within the margin).
     #[inline]
     fn resolve(&self, i: usize, x: &mut Vec3, x_prev: Vec3, v_prev: Vec3, row: &mut [f32]) -> Vec3 {
-        let mut last: Option<Surface> = None;
+        let mut last: Option<(Surface, ContactRule)> = None;
         for k in self.frame.near_colliders(i) {
-            let m = self.frame.collider(k).material;
+            let collider = self.frame.collider(k);
+            let m = collider.material;
             if let Some(c) = self.frame.contact(k, &self.poses[k], *x)
                 && c.distance < m.margin
             {
@@ -73,8 +75,10 @@ impl Contact<'_, '_> {
                 };
                 let depth = m.margin - c.distance;
                 touch(x, &surface, depth, x_prev, self.h);
-                row[k] += self.mass[i] * depth / self.h;
-                last = Some(surface);
+                if collider.counts_force(c.normal) {
+                    row[k] += self.mass[i] * depth / self.h;
+                }
+                last = Some((surface, m.rule));
             }
         }
         let below = self.frame.ground_height - x.z;
@@ -86,12 +90,16 @@ impl Contact<'_, '_> {
                 friction: self.material.ground_friction,
             };
             touch(x, &surface, below, x_prev, self.h);
-            last = Some(surface);
+            last = Some((surface, ContactRule::Ours));
         }
         let mut v = (*x - x_prev) / self.h;
-        if let Some(b) = last {
+        if let Some((b, rule)) = last {
             let approach = (v_prev - b.velocity).dot(b.normal);
-            if b.elasticity > 0.0 && approach < -self.bounce_threshold {
+            let bounces = match rule {
+                ContactRule::Ours => b.elasticity > 0.0 && approach < -self.bounce_threshold,
+                ContactRule::Released => true,
+            };
+            if bounces {
                 let normal_speed = (v - b.velocity).dot(b.normal);
                 v += b.normal * (-b.elasticity * approach - normal_speed);
             }

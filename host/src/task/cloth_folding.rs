@@ -4,16 +4,49 @@
 //! enclosing triangle must fit it (IoU and area ratio over thresholds).
 //!
 //! As measured in the released code's pitfall, the enclosing triangle often
-//! reaches past the raster: here it is compared on a canvas that holds the
-//! whole triangle, and its area comes from its vertices.
+//! reaches past the raster: our rule compares it on a canvas that holds the
+//! whole triangle, and takes its area from its vertices. The released rule
+//! ([`ClothRule::Released`]) draws it on the raster, clipped, as the
+//! released code does (its raster origin at the particles' minimum less 8 %
+//! of their span on each axis, scale (side - 1) / span, particles and
+//! triangle on whole pixels), so a flat square sheet passes it.
 
 use glam::{Vec2, Vec3};
+
+use crate::analysis::hull::convex_hull;
 use serde::{Deserialize, Serialize};
+
+/// One way of judging a cloth episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClothRule {
+    /// The triangle compared whole, on a canvas that holds it.
+    #[default]
+    Ours,
+    /// The released code's: the triangle drawn on the raster, clipped.
+    Released,
+}
+
+impl ClothRule {
+    /// Every cloth rule.
+    pub const ALL: [ClothRule; 2] = [ClothRule::Ours, ClothRule::Released];
+
+    /// The rule's name in task files and results.
+    pub fn name(self) -> &'static str {
+        match self {
+            ClothRule::Ours => "ours",
+            ClothRule::Released => "released",
+        }
+    }
+}
 
 /// The cloth criterion's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ClothFolding {
+    /// The rule that decides an episode's success (both are recorded).
+    #[serde(default)]
+    pub rule: ClothRule,
     /// Raster side (pixels).
     pub resolution: usize,
     /// Padding around the particles, as a fraction of their extent, on each side.
@@ -35,6 +68,7 @@ pub struct ClothFolding {
 impl Default for ClothFolding {
     fn default() -> Self {
         Self {
+            rule: ClothRule::Ours,
             resolution: 256,
             padding: 0.08,
             dot_radius: 2.0,
@@ -240,31 +274,6 @@ fn simplify_closed(contour: &[Vec2], epsilon: f32) -> Vec<Vec2> {
     keep
 }
 
-/// Convex hull (counter-clockwise, monotone chain).
-fn convex_hull(points: &[Vec2]) -> Vec<Vec2> {
-    let mut pts = points.to_vec();
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    pts.dedup();
-    if pts.len() < 3 {
-        return pts;
-    }
-    let cross = |o: Vec2, a: Vec2, b: Vec2| (a - o).perp_dot(b - o);
-    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * pts.len());
-    for pass in [pts.clone(), pts.iter().rev().copied().collect()] {
-        let base = hull.len();
-        for p in pass {
-            while hull.len() >= base + 2
-                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop();
-    }
-    hull
-}
-
 /// The support line of `hull` with outward normal at angle `angle`: (normal, offset).
 fn support(hull: &[Vec2], angle: f32) -> (Vec2, f32) {
     let n = Vec2::from_angle(angle);
@@ -357,24 +366,43 @@ fn inside_triangle(p: Vec2, t: &[Vec2; 3]) -> bool {
 }
 
 impl ClothFolding {
-    /// Rasterises the particles seen from above.
-    fn raster(&self, x: &[Vec3]) -> Mask {
+    /// Rasterises the particles seen from above: centred (ours) or, for
+    /// the released rule, from the minimum less the padding, on whole pixels.
+    fn raster(&self, rule: ClothRule, x: &[Vec3]) -> Mask {
         let side = self.resolution;
         let (lo, hi) = x.iter().fold(
             (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)),
             |(lo, hi), p| (lo.min(p.truncate()), hi.max(p.truncate())),
         );
-        let extent = (hi - lo).max_element().max(1e-6);
-        let span = extent * (1.0 + 2.0 * self.padding);
-        let origin = 0.5 * (lo + hi) - Vec2::splat(0.5 * span);
-        let scale = side as f32 / span;
+        let to_pixel: Box<dyn Fn(Vec3) -> Vec2> = match rule {
+            ClothRule::Ours => {
+                let extent = (hi - lo).max_element().max(1e-6);
+                let span = extent * (1.0 + 2.0 * self.padding);
+                let origin = 0.5 * (lo + hi) - Vec2::splat(0.5 * span);
+                let scale = side as f32 / span;
+                Box::new(move |p: Vec3| (p.truncate() - origin) * scale)
+            }
+            ClothRule::Released => {
+                let span = (hi - lo).max(Vec2::splat(1e-6));
+                let origin = lo - self.padding * span;
+                let full = (span * (1.0 + 2.0 * self.padding)).max_element().max(1e-6);
+                let scale = (side - 1) as f32 / full;
+                let last = (side - 1) as f32;
+                Box::new(move |p: Vec3| {
+                    ((p.truncate() - origin) * scale)
+                        .round()
+                        .clamp(Vec2::ZERO, Vec2::splat(last))
+                        + Vec2::splat(0.5)
+                })
+            }
+        };
         let mut mask = Mask {
             side,
             on: vec![false; side * side],
         };
         let r = self.dot_radius;
         for p in x {
-            let c = (p.truncate() - origin) * scale;
+            let c = to_pixel(*p);
             let (x0, x1) = (
                 (c.x - r).floor().max(0.0) as usize,
                 ((c.x + r).ceil() as usize).min(side - 1),
@@ -394,8 +422,8 @@ impl ClothFolding {
         mask
     }
 
-    /// Evaluates the final frame `x`.
-    pub fn evaluate(&self, x: &[Vec3]) -> ClothFoldingResult {
+    /// Evaluates the final frame `x` under `rule`.
+    pub fn evaluate(&self, rule: ClothRule, x: &[Vec3]) -> ClothFoldingResult {
         let failed = ClothFoldingResult {
             corners: 0,
             iou: 0.0,
@@ -408,7 +436,7 @@ impl ClothFolding {
             return failed;
         }
         let mask = self
-            .raster(x)
+            .raster(rule, x)
             .filter(self.close, true, false)
             .filter(self.close, false, true);
         let mask = mask
@@ -426,23 +454,38 @@ impl ClothFolding {
         let Some(tri) = minimal_enclosing_triangle(&convex_hull(&contour)) else {
             return failed;
         };
-        // Compare on a canvas holding both the raster and the whole triangle.
-        let lo = tri.iter().fold(Vec2::ZERO, |lo, v| lo.min(*v)).floor();
-        let hi = tri
-            .iter()
-            .fold(Vec2::splat(self.resolution as f32), |hi, v| hi.max(*v))
-            .ceil();
-        let (mut both, mut either) = (0usize, 0usize);
+        // Ours: a canvas holding both the raster and the whole triangle, the
+        // triangle's area from its vertices. Released: the raster alone, the
+        // triangle on whole pixels, its area the pixels it covers there.
+        let (tri, lo, hi) = match rule {
+            ClothRule::Ours => (
+                tri,
+                tri.iter().fold(Vec2::ZERO, |lo, v| lo.min(*v)).floor(),
+                tri.iter()
+                    .fold(Vec2::splat(self.resolution as f32), |hi, v| hi.max(*v))
+                    .ceil(),
+            ),
+            ClothRule::Released => (
+                tri.map(|v| (v - Vec2::splat(0.5)).round() + Vec2::splat(0.5)),
+                Vec2::ZERO,
+                Vec2::splat(self.resolution as f32),
+            ),
+        };
+        let (mut both, mut either, mut covered) = (0usize, 0usize, 0usize);
         for py in lo.y as isize..hi.y as isize {
             for px in lo.x as isize..hi.x as isize {
                 let m = piece.get(px, py) == Some(true);
                 let t = inside_triangle(Vec2::new(px as f32 + 0.5, py as f32 + 0.5), &tri);
                 both += (m && t) as usize;
                 either += (m || t) as usize;
+                covered += t as usize;
             }
         }
         let iou = both as f32 / either.max(1) as f32;
-        let area_ratio = size as f32 / area(&tri);
+        let area_ratio = match rule {
+            ClothRule::Ours => size as f32 / area(&tri),
+            ClothRule::Released => size as f32 / covered.max(1) as f32,
+        };
         let success =
             (3..=4).contains(&corners) && iou >= self.min_iou && area_ratio >= self.min_area_ratio;
         ClothFoldingResult {
@@ -473,7 +516,7 @@ mod tests {
     #[test]
     fn a_triangle_fold_succeeds() {
         // Folded along the diagonal: the sheet covers the triangle below it.
-        let result = ClothFolding::default().evaluate(&sheet(|u, v| v <= u));
+        let result = ClothFolding::default().evaluate(ClothRule::Ours, &sheet(|u, v| v <= u));
         println!("triangle: {result:?}");
         assert!(result.success, "{result:?}");
         assert_eq!(result.corners, 3);
@@ -482,15 +525,28 @@ mod tests {
 
     #[test]
     fn a_flat_sheet_and_a_rectangle_fold_fail() {
-        let flat = ClothFolding::default().evaluate(&sheet(|_, _| true));
+        let flat = ClothFolding::default().evaluate(ClothRule::Ours, &sheet(|_, _| true));
         println!("flat: {flat:?}");
         assert!(!flat.success, "{flat:?}");
         // The released code's pitfall: on a canvas holding the whole triangle the square scores about 0.5.
         assert!(flat.iou < 0.6, "{flat:?}");
-        let rectangle = ClothFolding::default().evaluate(&sheet(|_, v| v <= 0.5));
+        let rectangle = ClothFolding::default().evaluate(ClothRule::Ours, &sheet(|_, v| v <= 0.5));
         println!("rectangle: {rectangle:?}");
         assert!(!rectangle.success, "{rectangle:?}");
         assert_eq!(rectangle.corners, 4);
+    }
+
+    #[test]
+    fn the_released_rule_passes_a_flat_square_sheet_and_a_triangle_fold() {
+        let criterion = ClothFolding::default();
+        let flat = criterion.evaluate(ClothRule::Released, &sheet(|_, _| true));
+        println!("flat, released: {flat:?}");
+        // Clipped to the raster, the square's enclosing triangle scores about 0.88 (pipeline.md).
+        assert!(flat.success && flat.iou > 0.8, "{flat:?}");
+        let folded = criterion.evaluate(ClothRule::Released, &sheet(|u, v| v <= u));
+        assert!(folded.success, "{folded:?}");
+        let strip = criterion.evaluate(ClothRule::Released, &sheet(|u, v| v <= 0.05 || u <= 0.05));
+        assert!(!strip.success, "an L of two thin strips: {strip:?}");
     }
 
     #[test]

@@ -2,6 +2,12 @@
 //! y = y_min and y = y_max of the clip box, inside its xz rectangle, in
 //! enough of the last frames.
 //!
+//! Four rules, every one judged on every episode ([`RopeRule`]): ours (the
+//! box turned with the clip, 30 of the last 100 frames), the paper's (the
+//! box along the world axes, 30 of the last 100), the released evaluation's
+//! (world axes, the last frame only) and the released synthesis filter's (the
+//! clip's groove in the clip frame, 30 % of the last 54 frames).
+//!
 //! The paper's count threshold (100 crossings per plane) belongs to its
 //! particle resolution. Ours is stated relative to the rope itself: a plane
 //! cut square across the rope at rest is crossed by `section` springs, and a
@@ -62,10 +68,48 @@ impl ClipBox {
     }
 }
 
+/// One way of judging a rope episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RopeRule {
+    /// The box turned with the clip; `min_routed` of the last `window` frames.
+    #[default]
+    Ours,
+    /// The paper's: the box along the world axes; 30 of the last 100 frames.
+    Paper,
+    /// The released evaluation's: the box along the world axes, the last frame only.
+    ReleasedEval,
+    /// The released synthesis filter's: the groove in the clip frame, 30 % of the last 54 frames.
+    ReleasedFilter,
+}
+
+impl RopeRule {
+    /// Every rope rule.
+    pub const ALL: [RopeRule; 4] = [
+        RopeRule::Ours,
+        RopeRule::Paper,
+        RopeRule::ReleasedEval,
+        RopeRule::ReleasedFilter,
+    ];
+
+    /// The rule's name in task files and results.
+    pub fn name(self) -> &'static str {
+        match self {
+            RopeRule::Ours => "ours",
+            RopeRule::Paper => "paper",
+            RopeRule::ReleasedEval => "released-eval",
+            RopeRule::ReleasedFilter => "released-filter",
+        }
+    }
+}
+
 /// The rope routing criterion.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RopeRouting {
+    /// The rule that decides an episode's success (all are recorded).
+    #[serde(default)]
+    pub rule: RopeRule,
     /// The clip's check box.
     pub clip: ClipBox,
     /// A plane counts when crossed by this fraction of the rope's rest cross-section springs.
@@ -76,7 +120,7 @@ pub struct RopeRouting {
     pub min_routed: usize,
 }
 
-/// What the rope criterion measured.
+/// What the rope criterion measured under one rule.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RopeRoutingResult {
     /// Crossings a plane needs.
@@ -114,6 +158,7 @@ impl RopeRouting {
     /// The paper's settings with the stated scaling: half the rope's cross-section.
     pub fn paper() -> Self {
         Self {
+            rule: RopeRule::Ours,
             clip: ClipBox::paper(),
             section_fraction: 0.5,
             window: 100,
@@ -121,32 +166,45 @@ impl RopeRouting {
         }
     }
 
-    /// Evaluates an episode: `history` holds the positions of every frame.
+    /// The box, the frames checked and the routed frames needed under `rule`.
+    fn settings(&self, rule: RopeRule) -> (ClipBox, usize, usize) {
+        let world = ClipBox {
+            yaw_deg: 0.0,
+            ..self.clip.clone()
+        };
+        match rule {
+            RopeRule::Ours => (self.clip.clone(), self.window, self.min_routed),
+            RopeRule::Paper => (world, 100, 30),
+            RopeRule::ReleasedEval => (world, 1, 1),
+            // 30 % of the last 54 frames: 17 frames.
+            RopeRule::ReleasedFilter => (self.clip.clone(), 54, (0.3f32 * 54.0).ceil() as usize),
+        }
+    }
+
+    /// Evaluates an episode under `rule`: `history` holds the positions of every frame.
+    /// The crossings a plane needs are the same for every rule (see the module's text).
     pub fn evaluate(
         &self,
+        rule: RopeRule,
         springs: &Springs,
         rest: &[Vec3],
         history: &[Vec<Vec3>],
     ) -> RopeRoutingResult {
+        let (clip, window, min_routed) = self.settings(rule);
         let threshold = ((self.section_fraction * section_springs(springs, rest) as f32).ceil()
             as usize)
             .max(1);
-        let checked = &history[history.len().saturating_sub(self.window)..];
+        let checked = &history[history.len().saturating_sub(window)..];
         let routed_frames = checked
             .iter()
-            .filter(|x| {
-                self.clip
-                    .crossings(springs, x)
-                    .iter()
-                    .all(|&c| c >= threshold)
-            })
+            .filter(|x| clip.crossings(springs, x).iter().all(|&c| c >= threshold))
             .count();
         RopeRoutingResult {
             threshold,
             routed_frames,
             checked_frames: checked.len(),
-            min_routed: self.min_routed,
-            success: routed_frames >= self.min_routed,
+            min_routed,
+            success: routed_frames >= min_routed,
         }
     }
 }
@@ -180,7 +238,7 @@ mod tests {
     fn judge(x: f32, y: f32) -> RopeRoutingResult {
         let (body, at) = rope_along_y(x, y);
         let history = vec![at; 100];
-        RopeRouting::paper().evaluate(body.springs(), body.rest(), &history)
+        RopeRouting::paper().evaluate(RopeRule::Ours, body.springs(), body.rest(), &history)
     }
 
     #[test]
@@ -207,16 +265,63 @@ mod tests {
         }
         assert!(
             !criterion
-                .evaluate(body.springs(), body.rest(), &history)
+                .evaluate(RopeRule::Ours, body.springs(), body.rest(), &history)
                 .success,
             "29 routed frames"
         );
         history[120 - 30] = through;
         assert!(
             criterion
-                .evaluate(body.springs(), body.rest(), &history)
+                .evaluate(RopeRule::Ours, body.springs(), body.rest(), &history)
                 .success,
             "30 routed frames"
         );
+    }
+
+    #[test]
+    fn each_rule_has_its_box_and_window() {
+        let (body, through) = rope_along_y(0.62, 0.05);
+        let (_, beside) = rope_along_y(0.72, 0.05);
+        let judge = |rule, history: &[Vec<Vec3>]| {
+            RopeRouting::paper().evaluate(rule, body.springs(), body.rest(), history)
+        };
+        // Routed in the last frame only: the released evaluation passes, the windowed rules fail.
+        let mut history = vec![beside.clone(); 100];
+        history[99] = through.clone();
+        assert!(judge(RopeRule::ReleasedEval, &history).success);
+        for rule in [RopeRule::Ours, RopeRule::Paper, RopeRule::ReleasedFilter] {
+            assert!(!judge(rule, &history).success, "{rule:?}");
+        }
+        // 17 routed frames at the end: the filter's 30 % of 54 passes, the 30-of-100 rules fail.
+        for frame in history.iter_mut().skip(100 - 17) {
+            *frame = through.clone();
+        }
+        assert!(judge(RopeRule::ReleasedFilter, &history).success);
+        assert!(!judge(RopeRule::Paper, &history).success);
+        history[100 - 18] = beside.clone();
+        history[100 - 17] = beside.clone();
+        assert!(
+            !judge(RopeRule::ReleasedFilter, &history).success,
+            "16 of 54"
+        );
+        // A rope turned 60 degrees about the clip's centre, through a clip turned with it: the world-axis box and the turned one differ.
+        let turn = glam::Quat::from_rotation_z(60f32.to_radians());
+        let centre = Vec3::new(0.62, 0.05, 0.0);
+        let turned: Vec<Vec3> = through
+            .iter()
+            .map(|p| turn * (*p - centre) + centre)
+            .collect();
+        let tilted = RopeRouting {
+            clip: ClipBox {
+                yaw_deg: 60.0,
+                ..ClipBox::paper()
+            },
+            ..RopeRouting::paper()
+        };
+        let history = vec![turned; 100];
+        let ours = tilted.evaluate(RopeRule::Ours, body.springs(), body.rest(), &history);
+        let paper = tilted.evaluate(RopeRule::Paper, body.springs(), body.rest(), &history);
+        assert_eq!(ours.routed_frames, 100, "{ours:?}");
+        assert_eq!(paper.routed_frames, 0, "{paper:?}");
     }
 }

@@ -9,11 +9,12 @@ use thiserror::Error;
 
 use super::cloth_folding::ClothFolding;
 use super::rope_routing::RopeRouting;
-use super::toy_packing::ToyPacking;
+use super::toy_packing::{OrientedBox, ToyPacking, ToyRule};
 use crate::robot::gripper::GripperSpec;
 use crate::sim::body::Body;
 use crate::sim::fixture::FixtureSpec;
 use crate::sim::integrator::IntegratorKind;
+use crate::sim::material::ContactRule;
 use crate::sim::object::{ObjectError, ObjectSpec};
 use crate::sim::rigid_world::TableSpec;
 
@@ -174,6 +175,20 @@ pub enum Decay {
     },
 }
 
+impl Decay {
+    /// alpha at frame `t` of `frames`, by the warp plugins' own formula.
+    pub fn alpha(&self, t: usize, frames: usize) -> f64 {
+        let decay = match *self {
+            Decay::None => deformgen_warp_math::Decay::None,
+            Decay::Linear => deformgen_warp_math::Decay::Linear,
+            Decay::Exponential { rate } => {
+                deformgen_warp_math::Decay::Exponential { rate: rate as f64 }
+            }
+        };
+        decay.alpha(t, frames)
+    }
+}
+
 /// Trajectory synthesis (pipeline.md, stage 2).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -185,6 +200,9 @@ pub struct Warping {
     pub manipulation_k: Option<usize>,
     /// Fading of the warp.
     pub decay: Decay,
+    /// The paper's fading for this task, used by the `paper` preset (`decay` when absent).
+    #[serde(default)]
+    pub paper_decay: Option<Decay>,
     /// Rotation restriction.
     pub rotation: RotationMode,
     /// Frames of each phase: approach, grasp, rotate back, manipulation.
@@ -205,12 +223,18 @@ pub enum SuccessSpec {
     RopeRouting(RopeRouting),
     /// The particles in a named fixture's bounding box, scaled.
     ToyPacking {
+        /// The rule that decides (`ours` or `released`).
+        #[serde(default)]
+        rule: ToyRule,
         /// The container fixture.
         fixture: String,
         /// Scale of its box (paper: 1.05).
         scale: f32,
         /// Fraction of the particles needed inside.
         min_fraction: f32,
+        /// Fraction the released rule needs inside its box (default `min_fraction`).
+        #[serde(default)]
+        released_min_fraction: Option<f32>,
     },
     /// See [`ClothFolding`].
     ClothFolding(ClothFolding),
@@ -249,6 +273,9 @@ pub struct TaskSpec {
     /// The gripper's fingers and force rule.
     #[serde(default)]
     pub gripper: GripperSpec,
+    /// How the fingers and fixtures answer particles within their margin.
+    #[serde(default)]
+    pub contact: ContactRule,
     /// The cameras.
     pub cameras: Cameras,
     /// How the renderer draws the object.
@@ -377,9 +404,11 @@ impl Task {
             SuccessSpec::RopeRouting(r) => Success::RopeRouting(r.clone()),
             SuccessSpec::ClothFolding(c) => Success::ClothFolding(c.clone()),
             SuccessSpec::ToyPacking {
+                rule,
                 fixture,
                 scale,
                 min_fraction,
+                released_min_fraction,
             } => {
                 let Some(container) = spec.fixtures.iter().find(|f| &f.name == fixture) else {
                     return Err(invalid(
@@ -387,15 +416,29 @@ impl Task {
                         format!("no fixture is named `{fixture}`"),
                     ));
                 };
-                let valid = (0.0..=1.0).contains(min_fraction) && scale.is_finite() && *scale > 0.0;
+                let released_min_fraction = released_min_fraction.unwrap_or(*min_fraction);
+                let valid = (0.0..=1.0).contains(min_fraction)
+                    && (0.0..=1.0).contains(&released_min_fraction)
+                    && scale.is_finite()
+                    && *scale > 0.0;
                 if !valid {
                     return Err(invalid(
                         "success",
-                        "scale must be positive and min_fraction within [0, 1]".into(),
+                        "scale must be positive and min_fraction and released_min_fraction within [0, 1]"
+                            .into(),
                     ));
                 }
+                let Some(released_box) = OrientedBox::around(&container.vertices()) else {
+                    return Err(invalid(
+                        "success.fixture",
+                        format!("fixture `{fixture}` has no box to measure"),
+                    ));
+                };
                 Success::ToyPacking(ToyPacking {
+                    rule: *rule,
                     container: container.bounding_box(),
+                    released_box,
+                    released_min_fraction,
                     scale: *scale,
                     min_fraction: *min_fraction,
                 })

@@ -6,18 +6,25 @@
 //! SLERP), the rotation change restricted as asked.
 //!
 //! Presets: `default` (affine Jacobian), `paper` (the paper's Jacobian),
-//! `yawonly` (the released code: the paper's Jacobian, z displacement
-//! zeroed, the rotation change reduced to a turn about the tool's own z;
-//! with `rotation = "none"`, as synthesis asks for the manipulation, the
-//! rotations stay as in the demonstration).
+//! `yawonly` (the released code: the paper's Jacobian, the displacements'
+//! z zeroed before both the weighting and the Jacobian; with `rotation =
+//! "yaw"`, as synthesis asks for the grasp, the rotation change reduced to a
+//! turn about the tool's own z; with `rotation = "full"`, as it asks for the
+//! manipulation, the full SLERP(R, polar(J R), alpha)), and `released`
+//! (`yawonly` queried at the flange).
+//!
+//! `query = "flange"` takes the displacement and the Jacobian at the flange,
+//! `tool_offset` (0.172 m) behind the tool centre point along the tool's z,
+//! moves the flange and puts the tool centre point back in front of it
+//! along the new rotation.
 //! Where the neighbours span less than a plane, the rotation is left as it
 //! is (documented fallback); the displacement still applies.
 
 use deformgen_ipc_schemas::export_warp_plugin;
 use deformgen_ipc_schemas::plugin::author::{Warp, WarpInput};
 use deformgen_warp_math::{
-    AllParticles, Decay, Jacobian, Neighbours, Pose, RotationMode, check_states, displacements,
-    idw, jacobian, own_yaw, project_rotation, restrict, slerp,
+    AllParticles, Decay, Jacobian, Neighbours, Pose, Query, RotationMode, TOOL_OFFSET,
+    check_states, displacements, idw, jacobian, own_yaw, project_rotation, restrict, slerp,
 };
 use nalgebra::UnitQuaternion;
 use serde::Deserialize;
@@ -31,8 +38,10 @@ enum Preset {
     Default,
     /// The paper's equations.
     Paper,
-    /// The released code.
+    /// The released code's warp.
     Yawonly,
+    /// The released code's warp at its query point, the flange.
+    Released,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -45,6 +54,10 @@ struct Params {
     /// Overrides the preset's Jacobian.
     jacobian: Option<Jacobian>,
     preset: Preset,
+    /// Overrides the preset's query point.
+    query: Option<Query>,
+    /// Flange to tool centre point (metres).
+    tool_offset: Option<f64>,
 }
 
 /// The plugin.
@@ -63,12 +76,30 @@ impl Warp for Field {
         let fit = k.max(4).min(n);
         let kind = params.jacobian.unwrap_or(match params.preset {
             Preset::Default => Jacobian::Affine,
-            Preset::Paper | Preset::Yawonly => Jacobian::Paper,
+            Preset::Paper | Preset::Yawonly | Preset::Released => Jacobian::Paper,
         });
-        let yawonly = params.preset == Preset::Yawonly;
-        let (source, displacement) = displacements(input.source, input.target);
+        let yawonly = matches!(params.preset, Preset::Yawonly | Preset::Released);
+        let query = params.query.unwrap_or(match params.preset {
+            Preset::Released => Query::Flange,
+            _ => Query::Tcp,
+        });
+        let offset = params.tool_offset.unwrap_or(TOOL_OFFSET);
+        // The released code zeroes the displacements' z before weighting and fitting.
+        let flattened: Vec<[f32; 3]>;
+        let target = if yawonly {
+            flattened = input
+                .source
+                .iter()
+                .zip(input.target)
+                .map(|(s, t)| [t[0], t[1], s[2]])
+                .collect();
+            &flattened[..]
+        } else {
+            input.target
+        };
+        let (source, displacement) = displacements(input.source, target);
         let neighbours = Neighbours::new(input.source, fit);
-        let everything = (k == n).then(|| AllParticles::new(input.source, input.target));
+        let everything = (k == n).then(|| AllParticles::new(input.source, target));
         let frames = input.trajectory.len();
         // With every particle in the fit, the affine Jacobian is one global fit.
         let global = (kind == Jacobian::Affine && fit == n).then(|| {
@@ -77,24 +108,22 @@ impl Warp for Field {
         });
         for (t, (command, o)) in input.trajectory.iter().zip(out.iter_mut()).enumerate() {
             let pose = Pose::from_command(command)?;
+            let q = query.point(&pose, offset);
             // With every particle and one global Jacobian, no neighbour list is needed.
             let mut near = match (&everything, &global) {
                 (Some(_), Some(_)) => Vec::new(),
-                _ => neighbours.nearest(&pose.position, fit),
+                _ => neighbours.nearest(&q, fit),
             };
-            let mut delta = match &everything {
-                Some(all) => all.idw(&pose.position),
+            let delta = match &everything {
+                Some(all) => all.idw(&q),
                 None => {
                     near.sort_unstable_by(|a, b| a.1.total_cmp(&b.1));
                     idw(&near[..k.min(near.len())], &displacement)
                 }
             };
-            if yawonly {
-                delta.z = 0.0;
-            }
             let j = match &global {
                 Some(j) => *j,
-                None => jacobian(kind, &pose.position, &near, &source, &displacement),
+                None => jacobian(kind, &q, &near, &source, &displacement),
             };
             let rotated = j
                 .and_then(|j| project_rotation(&(j * pose.rotation.to_rotation_matrix().matrix())))
@@ -102,13 +131,14 @@ impl Warp for Field {
             let alpha = params.decay.alpha(t, frames);
             let goal = match params.rotation {
                 RotationMode::None => pose.rotation,
-                _ if yawonly => own_yaw(&pose.rotation, &rotated),
+                RotationMode::Yaw if yawonly => own_yaw(&pose.rotation, &rotated),
                 mode => restrict(mode, &pose.rotation, &rotated),
             };
-            let warped = Pose {
-                position: pose.position + delta * alpha,
-                rotation: slerp(&pose.rotation, &goal, alpha),
-            };
+            let warped = query.pose(
+                q + delta * alpha,
+                slerp(&pose.rotation, &goal, alpha),
+                offset,
+            );
             *o = warped.to_command(command[7], &pose.rotation);
         }
         Ok(())

@@ -1,13 +1,41 @@
 //! DG* (the released `txy`): a Kabsch fit of the K source particles nearest
 //! the anchor frame's tool position (the grasp) onto their target
 //! positions; its turn about world z and its xy translation, scaled by the
-//! decay's alpha, move every frame about those particles' centroid.
+//! decay's alpha, move every frame: about those particles' centroid
+//! (`pivot = "centroid"`, ours), or about the world origin followed by the
+//! fit's own xy translation (`pivot = "origin"`, the released code; the
+//! same motion when alpha is 1 and the fit turns only about z). `query = "flange"` picks the particles
+//! nearest the flange, 0.172 m behind the tool centre point. Preset
+//! `released`: the origin pivot and the flange query.
 
 use deformgen_ipc_schemas::export_warp_plugin;
 use deformgen_ipc_schemas::plugin::author::{Warp, WarpInput};
-use deformgen_warp_math::{Decay, Neighbours, Pose, check_states, displacements, kabsch};
+use deformgen_warp_math::{
+    Decay, Neighbours, Pose, Query, TOOL_OFFSET, check_states, displacements, kabsch,
+};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Deserialize;
+
+/// What the turn is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Pivot {
+    /// The fitted particles' centroid, then their centroid's xy shift.
+    Centroid,
+    /// The world origin, then the fit's xy translation.
+    Origin,
+}
+
+/// A named set of choices.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Preset {
+    /// The centroid pivot, queried at the tool centre point.
+    #[default]
+    Default,
+    /// The released code: the origin pivot, queried at the flange.
+    Released,
+}
 
 #[derive(Debug, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -17,6 +45,13 @@ struct Params {
     decay: Decay,
     /// The frame whose tool position picks the particles (the grasp).
     anchor_frame: usize,
+    preset: Preset,
+    /// Overrides the preset's pivot.
+    pivot: Option<Pivot>,
+    /// Overrides the preset's query point.
+    query: Option<Query>,
+    /// Flange to tool centre point (metres).
+    tool_offset: f64,
 }
 
 impl Default for Params {
@@ -25,6 +60,10 @@ impl Default for Params {
             k: 5,
             decay: Decay::None,
             anchor_frame: 0,
+            preset: Preset::Default,
+            pivot: None,
+            query: None,
+            tool_offset: TOOL_OFFSET,
         }
     }
 }
@@ -48,23 +87,42 @@ impl Warp for LocalRigid {
             )
         })?;
         let anchor = Pose::from_command(anchor)?;
+        let released = params.preset == Preset::Released;
+        let query = params
+            .query
+            .unwrap_or(if released { Query::Flange } else { Query::Tcp });
+        let pivot = params.pivot.unwrap_or(if released {
+            Pivot::Origin
+        } else {
+            Pivot::Centroid
+        });
         let k = params.k.clamp(1, input.source.len());
-        let near = Neighbours::new(input.source, k).nearest(&anchor.position, k);
+        let near =
+            Neighbours::new(input.source, k).nearest(&query.point(&anchor, params.tool_offset), k);
         let (source, displacement) = displacements(input.source, input.target);
         let from: Vec<Vector3<f64>> = near.iter().map(|&(i, _)| source[i]).collect();
         let to: Vec<Vector3<f64>> = near
             .iter()
             .map(|&(i, _)| source[i] + displacement[i])
             .collect();
-        let (rotation, _) = kabsch(&from, &to);
+        let (rotation, translation) = kabsch(&from, &to);
         let m = rotation.matrix();
         let yaw = m[(1, 0)].atan2(m[(0, 0)]);
         let n = from.len() as f64;
-        let (centre, moved) = (
-            from.iter().sum::<Vector3<f64>>() / n,
-            to.iter().sum::<Vector3<f64>>() / n,
-        );
-        let shift = Vector3::new(moved.x - centre.x, moved.y - centre.y, 0.0);
+        let (centre, shift) = match pivot {
+            Pivot::Centroid => {
+                let centre = from.iter().sum::<Vector3<f64>>() / n;
+                let moved = to.iter().sum::<Vector3<f64>>() / n;
+                (
+                    centre,
+                    Vector3::new(moved.x - centre.x, moved.y - centre.y, 0.0),
+                )
+            }
+            Pivot::Origin => (
+                Vector3::zeros(),
+                Vector3::new(translation.x, translation.y, 0.0),
+            ),
+        };
         let frames = input.trajectory.len();
         for (t, (command, o)) in input.trajectory.iter().zip(out.iter_mut()).enumerate() {
             let pose = Pose::from_command(command)?;

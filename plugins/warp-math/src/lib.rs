@@ -49,6 +49,46 @@ impl Pose {
     }
 }
 
+/// Where a tool pose is queried: at the tool centre point the pose names,
+/// or at the flange `tool_offset` metres back along the tool's z (the
+/// released code's end-effector convention).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Query {
+    /// At the tool centre point.
+    #[default]
+    Tcp,
+    /// At the flange.
+    Flange,
+}
+
+/// The gripper's length from the flange to the tool centre point (metres).
+pub const TOOL_OFFSET: f64 = 0.172;
+
+impl Query {
+    /// The point of `pose` the warp queries.
+    pub fn point(self, pose: &Pose, tool_offset: f64) -> Vector3<f64> {
+        match self {
+            Query::Tcp => pose.position,
+            Query::Flange => pose.position - pose.rotation * Vector3::z() * tool_offset,
+        }
+    }
+
+    /// The tool pose whose queried point is `point` with orientation `rotation`.
+    pub fn pose(
+        self,
+        point: Vector3<f64>,
+        rotation: UnitQuaternion<f64>,
+        tool_offset: f64,
+    ) -> Pose {
+        let position = match self {
+            Query::Tcp => point,
+            Query::Flange => point + rotation * Vector3::z() * tool_offset,
+        };
+        Pose { position, rotation }
+    }
+}
+
 /// How the warp fades over the trajectory.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]

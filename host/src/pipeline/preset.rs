@@ -1,0 +1,79 @@
+//! Synthesis presets: named sets of choices for the warp, each a whole
+//! method. `default` is ours; `released` is the paper's code as released
+//! (pipeline.md, "Audited details of the released code"); `paper` is the
+//! paper's text; `yawonly` is the released warp queried at the tool centre
+//! point.
+//!
+//! | choice | default | paper | yawonly | released |
+//! |---|---|---|---|---|
+//! | Jacobian (field) | affine | the paper's | the paper's | the paper's |
+//! | query point | tool centre | tool centre | tool centre | flange |
+//! | decay | the task's `decay` | the task's `paper_decay` | the task's `decay` | none |
+//! | grasp rotation | the task's restriction | the same | yaw about the tool's z | the same |
+//! | manipulation rotation | the task's restriction | the same | full SLERP(R, polar(J R)) | the same |
+//! | rotate back to | the warped first manipulation pose | the same | the demo's grasp rotation | the same |
+//! | manipulation start | moved to the warped grasp position, fading with the decay | where its warp puts it | the same | the same |
+//! | DG* pivot | the particles' centroid | the same | the same | the world origin |
+
+use clap::ValueEnum;
+use serde::{Deserialize, Serialize};
+
+use crate::task::spec::{Decay, RotationMode, Warping};
+
+/// A named set of synthesis choices.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// Ours: the affine Jacobian at the tool centre point, the task's decay.
+    #[default]
+    Default,
+    /// The paper's equations and per-task decays.
+    Paper,
+    /// The released warp at the tool centre point.
+    Yawonly,
+    /// The released code: its warp at the flange, no decay.
+    Released,
+}
+
+impl Preset {
+    /// The name on the command line and in run files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Default => "default",
+            Preset::Paper => "paper",
+            Preset::Yawonly => "yawonly",
+            Preset::Released => "released",
+        }
+    }
+
+    /// The decay of the manipulation's warp.
+    pub fn decay(self, warping: &Warping) -> Decay {
+        match self {
+            Preset::Default | Preset::Yawonly => warping.decay,
+            Preset::Paper => warping.paper_decay.unwrap_or(warping.decay),
+            Preset::Released => Decay::None,
+        }
+    }
+
+    /// The rotation restriction of the manipulation's warp.
+    pub fn manipulation_rotation(self, warping: &Warping) -> RotationMode {
+        match self {
+            Preset::Default | Preset::Paper => warping.rotation,
+            Preset::Yawonly | Preset::Released => RotationMode::Full,
+        }
+    }
+
+    /// Whether the manipulation is moved to start at the warped grasp
+    /// position, the offset fading with the decay (ours: the two warps
+    /// differ where grasp K and manipulation K do, and the released code
+    /// lets the first manipulation frame jump there).
+    pub fn anchors_manipulation_at_grasp(self) -> bool {
+        self == Preset::Default
+    }
+
+    /// Whether the rotate-back phase ends at the demonstration's own grasp
+    /// rotation (the released code) rather than the warped manipulation's first.
+    pub fn rotates_back_to_demo(self) -> bool {
+        matches!(self, Preset::Yawonly | Preset::Released)
+    }
+}
