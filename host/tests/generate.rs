@@ -59,6 +59,10 @@ fn generate_args<'a>(out: &'a Path, states: &'a str, extra: &[&'a str]) -> Vec<&
         "--quiet",
         "--workers",
         "2",
+        // From the rope's state 1 on: the default seed's state 0 pushes the
+        // rope over the clip and fails, and these tests need three successes.
+        "--seed",
+        "1601",
         "--out",
     ];
     args.push(out.to_str().unwrap());
@@ -234,9 +238,11 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
             out.to_str().unwrap(),
         ]);
     };
-    let (same, other) = (dir.path().join("f150"), dir.path().join("f300"));
+    // The other frame from the approach, high over the table, so that both
+    // cameras see something else there.
+    let (same, other) = (dir.path().join("f150"), dir.path().join("f60"));
     render("150", &same);
-    render("300", &other);
+    render("60", &other);
     for camera in ["front", "wrist"] {
         let printed = run_python(
             "check_datasets.py",

@@ -91,8 +91,8 @@ fn bad_task_files_name_the_file_and_the_field() {
         ),
         // Unknown rule names are refused with the valid ones.
         (
-            "kind = \"rope_routing\"",
-            "kind = \"rope_routing\"\nrule = \"lenient\"",
+            "rule = \"ours\"",
+            "rule = \"lenient\"",
             "unknown variant `lenient`, expected one of `ours`, `paper`, `released-eval`, `released-filter`",
         ),
         (
@@ -101,7 +101,7 @@ fn bad_task_files_name_the_file_and_the_field() {
             "unknown variant `firm`, expected `ours` or `released`",
         ),
         (
-            "contact = \"released\"",
+            "contact = \"ours\"",
             "contact = \"sticky\"",
             "unknown variant `sticky`, expected `ours` or `released`",
         ),
