@@ -613,24 +613,16 @@ fn eval_follows_the_released_protocol_by_default() {
     assert_eq!(by_rule.len(), 4, "{summary}");
     // The arm held still: the rope never reached the clip under any rule.
     assert!(by_rule.values().all(|rate| rate == 0.0), "{summary}");
-    let bad = deformgen(&[
-        "eval",
-        "--task",
-        "rope",
-        "--states",
-        "source",
-        "--policy",
-        &policy,
-        "--protocol",
-        "fancy",
-        "--out",
-        dir.path().join("other").to_str().unwrap(),
-    ]);
+    let (bad, other) = eval(&policy, &["--protocol", "fancy"]);
     assert!(!bad.status.success());
     assert!(
         text(&bad).contains("fancy") && text(&bad).contains("released, default"),
         "{}",
         text(&bad)
     );
-    assert!(!dir.path().join("other").exists(), "nothing written");
+    assert_eq!(
+        std::fs::read_dir(other.path()).unwrap().count(),
+        0,
+        "nothing written"
+    );
 }

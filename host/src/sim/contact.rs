@@ -21,14 +21,10 @@ pub fn friction_scale(mu: f32, normal_change: f32, tangential: f32) -> f32 {
 /// `(1 + e) |v_n|`. A separating velocity is returned unchanged.
 #[inline]
 pub fn impact_response(v_rel: Vec3, n: Vec3, e: f32, mu: f32) -> Vec3 {
-    let vn = v_rel.dot(n);
-    if vn >= 0.0 {
+    if v_rel.dot(n) >= 0.0 {
         return v_rel;
     }
-    let v_normal = vn * n;
-    let v_tangent = v_rel - v_normal;
-    let a = friction_scale(mu, (1.0 + e) * -vn, v_tangent.length());
-    -e * v_normal + a * v_tangent
+    margin_response(v_rel, n, e, mu)
 }
 
 /// The relative velocity after Real2Sim-Eval's mesh contact, for a

@@ -374,26 +374,28 @@ impl ClothFolding {
             (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)),
             |(lo, hi), p| (lo.min(p.truncate()), hi.max(p.truncate())),
         );
-        let to_pixel: Box<dyn Fn(Vec3) -> Vec2> = match rule {
+        // Ours centres a square span on the particles; the released code starts
+        // it at the minimum less the padding and puts particles on whole pixels.
+        let (origin, scale) = match rule {
             ClothRule::Ours => {
-                let extent = (hi - lo).max_element().max(1e-6);
-                let span = extent * (1.0 + 2.0 * self.padding);
-                let origin = 0.5 * (lo + hi) - Vec2::splat(0.5 * span);
-                let scale = side as f32 / span;
-                Box::new(move |p: Vec3| (p.truncate() - origin) * scale)
+                let span = (hi - lo).max_element().max(1e-6) * (1.0 + 2.0 * self.padding);
+                (
+                    0.5 * (lo + hi) - Vec2::splat(0.5 * span),
+                    side as f32 / span,
+                )
             }
             ClothRule::Released => {
                 let span = (hi - lo).max(Vec2::splat(1e-6));
-                let origin = lo - self.padding * span;
                 let full = (span * (1.0 + 2.0 * self.padding)).max_element().max(1e-6);
-                let scale = (side - 1) as f32 / full;
-                let last = (side - 1) as f32;
-                Box::new(move |p: Vec3| {
-                    ((p.truncate() - origin) * scale)
-                        .round()
-                        .clamp(Vec2::ZERO, Vec2::splat(last))
-                        + Vec2::splat(0.5)
-                })
+                (lo - self.padding * span, (side - 1) as f32 / full)
+            }
+        };
+        let last = Vec2::splat((side - 1) as f32);
+        let to_pixel = |p: Vec3| {
+            let c = (p.truncate() - origin) * scale;
+            match rule {
+                ClothRule::Ours => c,
+                ClothRule::Released => c.round().clamp(Vec2::ZERO, last) + Vec2::splat(0.5),
             }
         };
         let mut mask = Mask {

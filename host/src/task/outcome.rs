@@ -159,15 +159,6 @@ impl Success {
             Success::ClothFolding(cloth) => cloth.rule = ClothRule::Released,
         }
     }
-
-    /// The names of the task's rules.
-    pub fn rule_names(&self) -> Vec<&'static str> {
-        match self {
-            Success::RopeRouting(_) => RopeRule::ALL.iter().map(|r| r.name()).collect(),
-            Success::ToyPacking(_) => ToyRule::ALL.iter().map(|r| r.name()).collect(),
-            Success::ClothFolding(_) => ClothRule::ALL.iter().map(|r| r.name()).collect(),
-        }
-    }
 }
 
 /// The success rate of every rule over episodes' recorded outcomes (the
