@@ -86,6 +86,41 @@ fn bench_physics_prints_json_with_every_field() {
 }
 
 #[test]
+fn bench_physics_with_fidelity_adds_the_worst_measure() {
+    let text = success(&[
+        "bench",
+        "physics",
+        "--task",
+        "rope",
+        "--integrator",
+        "xpbd",
+        "--threads",
+        "2",
+        "--frames",
+        "2",
+        "--warmup",
+        "0",
+        "--fidelity",
+        "--json",
+    ]);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines.len(),
+        2,
+        "the speed row, then the fidelity row: {text}"
+    );
+    let row: serde_json::Value = serde_json::from_str(lines[1]).unwrap();
+    assert_eq!(row["task"], "rope");
+    assert_eq!(row["integrator"], "xpbd");
+    let scene = row["worst_scene"].as_str().unwrap();
+    assert!(["hang", "lift", "drop", "push"].contains(&scene), "{row}");
+    let gap = row["gap"].as_f64().unwrap();
+    let limit = row["bound"]["limit"].as_f64().unwrap();
+    // The worst measure decides: every measure is within its bound exactly when it is.
+    assert_eq!(row["all_within"], gap <= limit, "{row}");
+}
+
+#[test]
 fn bad_bench_arguments_and_missing_assets_are_reported() {
     assert!(failure(&["bench", "physics", "--integrator", "euler"]).contains("euler"));
     let err = failure(&[

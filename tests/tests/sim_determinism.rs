@@ -6,11 +6,11 @@ use deformgen_tests::{INTEGRATORS, cloth, run_scene, simulator};
 
 #[test]
 fn one_and_two_threads_give_identical_states() {
-    for kind in INTEGRATORS {
-        let frames = if kind == IntegratorKind::Phystwin {
-            4
-        } else {
-            20
+    for kind in INTEGRATORS.into_iter().chain([IntegratorKind::Pd]) {
+        let frames = match kind {
+            IntegratorKind::Phystwin => 4,
+            IntegratorKind::Pd => 10,
+            _ => 20,
         };
         // A cloth large enough that every parallel loop splits across threads, with self-collision.
         let body = cloth(0.3, [0.4, 0.0, 0.02], true);

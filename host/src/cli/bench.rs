@@ -161,6 +161,82 @@ pub struct PhysicsArgs {
     /// Print one JSON object per run instead of a table row.
     #[arg(long)]
     json: bool,
+    /// Also hold each integrator but `phystwin` to it on the bundled task's
+    /// hang, lift (where the object allows it), drop and push scenes, and
+    /// print the worst measure (about a minute per task for the reference).
+    #[arg(long)]
+    fidelity: bool,
+}
+
+/// The worst fidelity measure of one integrator on one task.
+#[derive(serde::Serialize)]
+struct FidelityRow {
+    task: String,
+    integrator: IntegratorKind,
+    substeps: usize,
+    threads: usize,
+    worst_scene: crate::fidelity::SceneKind,
+    worst_measure: String,
+    gap: f64,
+    bound: crate::fidelity::Bound,
+    all_within: bool,
+}
+
+/// Holds `config` to `phystwin` on task `task`'s fast scenes and prints the worst measure.
+fn fidelity_row(
+    assets: &Path,
+    task: &str,
+    config: SimulatorConfig,
+    json: bool,
+) -> Result<(), String> {
+    use crate::fidelity::{FidelityConfig, SceneKind, lift_fits, run};
+    let task = crate::task::spec::Task::from_file(&super::task_path(assets, task))
+        .map_err(|e| e.to_string())?;
+    let mut scenes = vec![
+        SceneKind::Hang,
+        SceneKind::Lift,
+        SceneKind::Drop,
+        SceneKind::Push,
+    ];
+    if !lift_fits(&task.body) {
+        scenes.retain(|s| *s != SceneKind::Lift);
+    }
+    let report = run(&FidelityConfig {
+        task: &task,
+        candidate: config,
+        reference: SimulatorConfig::new(IntegratorKind::Phystwin, config.threads),
+        scenes,
+        demo: None,
+        plugin: None,
+        seeds: 0,
+    })
+    .map_err(|e| e.to_string())?;
+    let Some((scene, measure)) = report.worst() else {
+        return Ok(());
+    };
+    let row = FidelityRow {
+        task: report.task.clone(),
+        integrator: report.candidate,
+        substeps: report.candidate_substeps,
+        threads: config.threads,
+        worst_scene: scene,
+        worst_measure: measure.name.clone(),
+        gap: measure.gap,
+        bound: measure.bound,
+        all_within: report.all_within,
+    };
+    print_result(json, &row, || {
+        format!(
+            "{:<6} {:<9} fidelity against phystwin, worst: {} {} gap {:.4} ({:?}); every measure within: {}",
+            row.task,
+            row.integrator.name(),
+            row.worst_scene.name(),
+            row.worst_measure,
+            row.gap,
+            row.bound,
+            row.all_within
+        )
+    })
 }
 
 /// Runs a benchmark command.
@@ -207,7 +283,7 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                 };
                 let frames = args.frames.unwrap_or(match integrator {
                     IntegratorKind::Phystwin | IntegratorKind::PhystwinDouble => 5,
-                    IntegratorKind::Xpbd => 60,
+                    IntegratorKind::Xpbd | IntegratorKind::Pd => 60,
                 });
                 let result =
                     physics::run(&spec, config, args.warmup, frames).map_err(|e| e.to_string())?;
@@ -224,6 +300,14 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                         result.ns_per_spring_substep
                     )
                 })?;
+            }
+            if args.fidelity && integrator != IntegratorKind::Phystwin {
+                let config = SimulatorConfig {
+                    integrator,
+                    substeps: args.substeps,
+                    threads: threads.iter().copied().max().unwrap_or(1),
+                };
+                fidelity_row(assets, object.name(), config, args.json)?;
             }
         }
     }

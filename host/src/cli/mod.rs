@@ -5,6 +5,7 @@ mod bench;
 mod bench_ipc;
 mod demo;
 mod eval;
+mod fidelity;
 mod generate;
 mod perturb;
 mod render;
@@ -78,6 +79,8 @@ enum Command {
     Render(render::RenderArgs),
     /// Warp a trajectory from a source state to a target state with a warp plugin.
     Warp(warp::WarpArgs),
+    /// Compare an integrator against the reference on hang, lift, drop, push, demo and perturb scenes.
+    Fidelity(fidelity::FidelityArgs),
 }
 
 /// The task file a `--task` argument names: a path when it has a folder or
@@ -154,6 +157,7 @@ pub fn main() -> ExitCode {
         Command::Status(host) => serve::run_status(&host),
         Command::Stop(host) => serve::run_stop(&host),
         Command::Schemas => serve::run_schemas(),
+        Command::Fidelity(args) => fidelity::run_command(&assets, &args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

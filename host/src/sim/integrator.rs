@@ -12,8 +12,11 @@ use super::rigid_world::FrameMotion;
 pub enum IntegratorKind {
     /// PhysTwin's semi-implicit Euler at dt = 1/30/667 s: the fidelity reference.
     Phystwin,
-    /// Extended position-based dynamics with small steps: the fast default.
+    /// Extended position-based dynamics with small steps.
     Xpbd,
+    /// Projective dynamics with small steps: xpbd's sub-steps, contacts and
+    /// friction, the springs solved globally (a factored system) each sub-step.
+    Pd,
     /// PhysTwin as Real2Sim-Eval runs it with robot meshes present: the
     /// mesh-contact kernel and the ground kernel each advance the positions,
     /// so they move twice per sub-step, and the colliders' velocities are
@@ -27,6 +30,7 @@ impl IntegratorKind {
         match self {
             IntegratorKind::Phystwin => "phystwin",
             IntegratorKind::Xpbd => "xpbd",
+            IntegratorKind::Pd => "pd",
             IntegratorKind::PhystwinDouble => "phystwin-double",
         }
     }
@@ -36,6 +40,9 @@ impl IntegratorKind {
         match self {
             IntegratorKind::Phystwin | IntegratorKind::PhystwinDouble => 667,
             IntegratorKind::Xpbd => 32,
+            // At 32 a body resting on the table jitters (the contact push and
+            // the stiff global solve trade energy); at 64 it is calm.
+            IntegratorKind::Pd => 64,
         }
     }
 }

@@ -10,6 +10,7 @@ pub mod object;
 pub mod parallel;
 pub mod particle_file;
 pub mod phystwin;
+pub mod projective;
 pub mod rigid_world;
 pub mod self_collision;
 pub mod shape;

@@ -93,6 +93,7 @@ impl Simulator {
             IntegratorKind::Phystwin => Box::new(PhysTwin::new(substeps)),
             IntegratorKind::PhystwinDouble => Box::new(PhysTwin::with_double_update(substeps)),
             IntegratorKind::Xpbd => Box::new(Xpbd::new(substeps)),
+            IntegratorKind::Pd => Box::new(Xpbd::projective(substeps)),
         };
         Ok(Self { integrator, pool })
     }

@@ -17,6 +17,7 @@ use super::contact::friction_scale;
 use super::integrator::{FrameReport, Integrator, IntegratorKind, contact_forces};
 use super::material::{ContactRule, GRAVITY, Material};
 use super::parallel::{Disjoint, for_each_group, for_each_range};
+use super::projective::ProjectiveSolve;
 use super::rigid_world::FrameMotion;
 use super::self_collision::{Candidates, collision_velocity, separated_position};
 use super::springs::PackedSpring;
@@ -117,12 +118,15 @@ pub struct Xpbd {
     impulse: Vec<f32>,
     coefficients: Vec<[f32; 3]>,
     poses: Vec<Pose>,
+    /// The global spring solve that replaces the projections, for `pd`.
+    projective: Option<ProjectiveSolve>,
 }
 
 impl Xpbd {
     /// An integrator taking `substeps` sub-steps per frame.
     pub fn new(substeps: usize) -> Self {
         Self {
+            projective: None,
             substeps: substeps.max(1),
             x_prev: Vec::new(),
             v_prev: Vec::new(),
@@ -180,9 +184,24 @@ fn project_springs(body: &Body, coefficients: &[[f32; 3]], x: &mut [Vec3], x_pre
     });
 }
 
+impl Xpbd {
+    /// The same sub-steps with projective dynamics' global spring solve in
+    /// place of the Gauss-Seidel projections (integrator `pd`).
+    pub fn projective(substeps: usize) -> Self {
+        Self {
+            projective: Some(ProjectiveSolve::default()),
+            ..Self::new(substeps)
+        }
+    }
+}
+
 impl Integrator for Xpbd {
     fn kind(&self) -> IntegratorKind {
-        IntegratorKind::Xpbd
+        if self.projective.is_some() {
+            IntegratorKind::Pd
+        } else {
+            IntegratorKind::Xpbd
+        }
     }
 
     fn substeps(&self) -> usize {
@@ -209,7 +228,10 @@ impl Integrator for Xpbd {
         self.snapshot.resize(n, Vec3::ZERO);
         self.impulse.clear();
         self.impulse.resize(n * colliders, 0.0);
-        spring_coefficients(body, h, &mut self.coefficients);
+        match &mut self.projective {
+            Some(solve) => solve.prepare(body, h),
+            None => spring_coefficients(body, h, &mut self.coefficients),
+        }
         let candidates = material
             .self_collision
             .then(|| Candidates::build(body, &state.x))
@@ -246,7 +268,10 @@ impl Integrator for Xpbd {
         for s in 0..self.substeps {
             let last = s + 1 == self.substeps;
             frame.body_poses_into((s + 1) as f32 / self.substeps as f32, &mut self.poses);
-            project_springs(body, &self.coefficients, &mut state.x, &self.x_prev);
+            match &mut self.projective {
+                Some(solve) => solve.solve(body, h, &mut state.x),
+                None => project_springs(body, &self.coefficients, &mut state.x, &self.x_prev),
+            }
             if let Some(candidates) = &candidates {
                 self.snapshot.copy_from_slice(&state.x);
                 let snapshot = &self.snapshot;
