@@ -47,9 +47,9 @@ fn tasks_lists_the_three_bundled_tasks() {
     );
 }
 
-#[test]
-fn bench_physics_prints_json_with_every_field() {
-    let text = success(&[
+/// `bench physics --json` of the rope with xpbd on `threads` threads, 2 timed frames, with `extra`.
+fn bench_rope_xpbd(threads: &str, extra: &[&str]) -> String {
+    let mut args = vec![
         "bench",
         "physics",
         "--task",
@@ -57,13 +57,20 @@ fn bench_physics_prints_json_with_every_field() {
         "--integrator",
         "xpbd",
         "--threads",
-        "1",
+        threads,
         "--frames",
         "2",
         "--warmup",
         "0",
         "--json",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    success(&args)
+}
+
+#[test]
+fn bench_physics_prints_json_with_every_field() {
+    let text = bench_rope_xpbd("1", &[]);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 1, "one run, one line: {text}");
     let json: serde_json::Value = serde_json::from_str(lines[0]).unwrap();
@@ -87,22 +94,7 @@ fn bench_physics_prints_json_with_every_field() {
 
 #[test]
 fn bench_physics_with_fidelity_adds_the_worst_measure() {
-    let text = success(&[
-        "bench",
-        "physics",
-        "--task",
-        "rope",
-        "--integrator",
-        "xpbd",
-        "--threads",
-        "2",
-        "--frames",
-        "2",
-        "--warmup",
-        "0",
-        "--fidelity",
-        "--json",
-    ]);
+    let text = bench_rope_xpbd("2", &["--fidelity"]);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(
         lines.len(),

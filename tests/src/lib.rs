@@ -78,13 +78,7 @@ pub fn run(
 
 /// Largest spring strain |L / L0 - 1|.
 pub fn max_strain(body: &Body, state: &ParticleState) -> f32 {
-    let s = body.springs();
-    (0..s.len())
-        .map(|k| {
-            let len = state.x[s.a[k] as usize].distance(state.x[s.b[k] as usize]);
-            (len / s.rest_length[k] - 1.0).abs()
-        })
-        .fold(0.0, f32::max)
+    deformgen::analysis::strain::Strains::of(body, state).max
 }
 
 /// Mean of the positions of particles `indices` (storage order).

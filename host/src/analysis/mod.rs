@@ -6,3 +6,4 @@ pub mod hull;
 pub mod plausibility;
 pub mod plots;
 pub mod procrustes;
+pub mod strain;

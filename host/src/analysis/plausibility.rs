@@ -6,6 +6,7 @@
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
+use super::strain::Strains;
 use crate::sim::body::{Body, ParticleState};
 use crate::sim::fixture::FixtureSpec;
 use crate::sim::self_collision::Candidates;
@@ -60,18 +61,7 @@ impl Plausibility {
         fixtures: &[FixtureSpec],
     ) -> Self {
         let x = &state.x;
-        let springs = body.springs();
-        let mut strains: Vec<f32> = (0..springs.len())
-            .map(|k| {
-                let length = x[springs.a[k] as usize].distance(x[springs.b[k] as usize]);
-                (length / springs.rest_length[k] - 1.0).abs()
-            })
-            .collect();
-        strains.sort_unstable_by(f32::total_cmp);
-        let p99 = strains
-            .get(((strains.len() as f64 * 0.99) as usize).min(strains.len().saturating_sub(1)))
-            .copied()
-            .unwrap_or(0.0);
+        let strains = Strains::of(body, state);
         let limit_sq = body.material().collision_dist.powi(2);
         let candidates = Candidates::build(body, x);
         let close_pairs = (0..x.len())
@@ -99,8 +89,8 @@ impl Plausibility {
             })
             .fold(0.0f32, f32::max);
         Self {
-            max_strain: strains.last().copied().unwrap_or(0.0),
-            p99_strain: p99,
+            max_strain: strains.max,
+            p99_strain: strains.p99,
             close_pairs,
             table_penetration,
             fixture_penetration,

@@ -189,18 +189,10 @@ fn fidelity_row(
     config: SimulatorConfig,
     json: bool,
 ) -> Result<(), String> {
-    use crate::fidelity::{FidelityConfig, SceneKind, lift_fits, run};
+    use crate::fidelity::{FidelityConfig, SceneKind, allowed_scenes, run};
     let task = crate::task::spec::Task::from_file(&super::task_path(assets, task))
         .map_err(|e| e.to_string())?;
-    let mut scenes = vec![
-        SceneKind::Hang,
-        SceneKind::Lift,
-        SceneKind::Drop,
-        SceneKind::Push,
-    ];
-    if !lift_fits(&task.body) {
-        scenes.retain(|s| *s != SceneKind::Lift);
-    }
+    let scenes = allowed_scenes(&task.body, &SceneKind::OBJECT_ONLY);
     let report = run(&FidelityConfig {
         task: &task,
         candidate: config,

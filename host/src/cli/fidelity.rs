@@ -52,23 +52,20 @@ pub fn run_command(assets: &Path, args: &FidelityArgs) -> Result<(), String> {
     if args.substeps == Some(0) {
         return Err("--substeps must be at least 1".into());
     }
-    let explicit = !args.scene.is_empty();
-    let mut scenes = if explicit {
-        args.scene.clone()
-    } else {
-        SceneKind::ALL.to_vec()
-    };
-    let mut seen = Vec::new();
-    scenes.retain(|s| {
-        let first = !seen.contains(s);
-        seen.push(*s);
-        first
-    });
     let (task, demo, demo_file) =
         super::load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
-    if !explicit && !crate::fidelity::lift_fits(&task.body) {
-        scenes.retain(|s| *s != SceneKind::Lift);
-    }
+    // Every scene the object allows, or those asked for, each once, in the order given.
+    let scenes = if args.scene.is_empty() {
+        crate::fidelity::allowed_scenes(&task.body, &SceneKind::ALL)
+    } else {
+        let mut unique: Vec<SceneKind> = Vec::new();
+        for s in &args.scene {
+            if !unique.contains(s) {
+                unique.push(*s);
+            }
+        }
+        unique
+    };
     let plugin = if scenes.contains(&SceneKind::Perturb) {
         Some(load_plugin("dynamics", args.plugins.as_deref())?)
     } else {

@@ -6,15 +6,15 @@ use std::time::Instant;
 use thiserror::Error;
 
 use super::measure::{Bound, Measure};
-use super::strain::Strains;
 use super::{SceneKind, demo, drop, hang, lift, perturb, push};
 use crate::analysis::chamfer::extent;
+use crate::analysis::strain::Strains;
 use crate::episode::demo::Demo;
 use crate::plugin::library::Plugin;
 use crate::sim::body::{Body, ParticleState};
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::rigid_world::RigidWorld;
-use crate::sim::simulator::{Simulator, SimulatorConfig};
+use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
 use crate::task::spec::Task;
 
 /// Why a fidelity comparison could not be made.
@@ -42,7 +42,7 @@ pub enum FidelityError {
     },
     /// The simulator could not be made.
     #[error("cannot make the simulator: {0}")]
-    Simulator(String),
+    Simulator(#[from] SimulatorError),
     /// The demo or perturb scene was asked for without what it needs.
     #[error("scene {scene} needs {what}")]
     Missing {
@@ -69,6 +69,19 @@ pub struct FidelityConfig<'a> {
     pub plugin: Option<&'a Plugin>,
     /// States made in `perturb`.
     pub seeds: u64,
+}
+
+impl FidelityConfig<'_> {
+    /// The demonstration and its file, which `scene` needs.
+    fn demo(&self, scene: &'static str) -> Result<(&Demo, &PathBuf), FidelityError> {
+        self.demo
+            .as_ref()
+            .map(|(demo, file)| (*demo, file))
+            .ok_or(FidelityError::Missing {
+                scene,
+                what: "the task's demonstration",
+            })
+    }
 }
 
 /// One scene's measures.
@@ -174,10 +187,7 @@ pub fn run(config: &FidelityConfig) -> Result<FidelityReport, FidelityError> {
                 report(push::compare(&c, &r, size), None, s)
             }
             SceneKind::Demo => {
-                let (demo, file) = config.demo.as_ref().ok_or(FidelityError::Missing {
-                    scene: "demo",
-                    what: "the task's demonstration",
-                })?;
+                let (demo, file) = config.demo("demo")?;
                 let initial = demo
                     .initial_state_for(file, &config.task.spec.name, body)
                     .map_err(|e| FidelityError::Scene {
@@ -188,10 +198,7 @@ pub fn run(config: &FidelityConfig) -> Result<FidelityReport, FidelityError> {
                 report(demo::compare(&c, &r, size), None, s)
             }
             SceneKind::Perturb => {
-                let (_, file) = config.demo.as_ref().ok_or(FidelityError::Missing {
-                    scene: "perturb",
-                    what: "the task's demonstration",
-                })?;
+                let (_, file) = config.demo("perturb")?;
                 let plugin = config.plugin.ok_or(FidelityError::Missing {
                     scene: "perturb",
                     what: "the dynamics plugin",
@@ -253,7 +260,7 @@ pub fn simulate(
     mut drive: impl FnMut(usize, &mut RigidWorld),
     mut watch: impl FnMut(usize, &ParticleState),
 ) -> Result<(), FidelityError> {
-    let mut sim = Simulator::new(config).map_err(|e| FidelityError::Simulator(e.to_string()))?;
+    let mut sim = Simulator::new(config)?;
     for frame in 0..frames {
         drive(frame, world);
         sim.step(body, state, world);

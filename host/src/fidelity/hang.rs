@@ -7,7 +7,7 @@ use glam::Vec3;
 use super::compare::{FidelityError, simulate};
 use super::geometry::Frame;
 use super::measure::{Bound, Measure};
-use super::strain::{Strains, strains};
+use crate::analysis::strain::Strains;
 use crate::sim::body::Body;
 use crate::sim::rigid_world::{RigidWorld, TableSpec};
 use crate::sim::simulator::SimulatorConfig;
@@ -62,7 +62,7 @@ pub fn run(body: &Body, config: SimulatorConfig) -> Result<Hung, FidelityError> 
         .map(|p| p.distance(anchor))
         .fold(0.0f32, f32::max);
     Ok(Hung {
-        strains: strains(&body, &state),
+        strains: Strains::of(&body, &state),
         reach: reach as f64,
     })
 }
@@ -72,14 +72,14 @@ pub fn compare(candidate: &Hung, reference: &Hung) -> Vec<Measure> {
     vec![
         Measure::new(
             "max strain at rest",
-            candidate.strains.max,
-            reference.strains.max,
+            candidate.strains.max as f64,
+            reference.strains.max as f64,
             Bound::Relative(0.25),
         ),
         Measure::new(
             "p99 strain at rest",
-            candidate.strains.p99,
-            reference.strains.p99,
+            candidate.strains.p99 as f64,
+            reference.strains.p99 as f64,
             Bound::Relative(0.25),
         ),
         Measure::new(

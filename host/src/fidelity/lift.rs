@@ -29,42 +29,70 @@ const LIFT: f32 = 0.1;
 /// Frames closing, lifting and holding.
 const PHASES: [usize; 3] = [15, 30, 15];
 
-/// The particles the fingers grasp and the extent they span across the long axis.
-fn section(body: &Body, frame: &Frame) -> (Vec<usize>, f32, f32) {
-    let at = frame.start() + INSET;
-    let section: Vec<usize> = (0..body.len())
-        .filter(|&i| (frame.along(body.rest()[i]) - at).abs() < GRASP_BAND)
-        .collect();
-    let (lo, hi) = section.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &i| {
-        let c = frame.across(body.rest()[i]);
-        (lo.min(c), hi.max(c))
-    });
-    (section, lo, hi)
+/// The object's end where the fingers close: the particles they grasp and
+/// the span those cover across the long axis.
+struct End {
+    /// Along the long axis, where the fingers close.
+    at: f32,
+    section: Vec<usize>,
+    lo: f32,
+    hi: f32,
+}
+
+impl End {
+    fn of(body: &Body, frame: &Frame) -> Self {
+        let at = frame.start() + INSET;
+        let section: Vec<usize> = (0..body.len())
+            .filter(|&i| (frame.along(body.rest()[i]) - at).abs() < GRASP_BAND)
+            .collect();
+        let (lo, hi) = section.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &i| {
+            let c = frame.across(body.rest()[i]);
+            (lo.min(c), hi.max(c))
+        });
+        Self {
+            at,
+            section,
+            lo,
+            hi,
+        }
+    }
+
+    fn width(&self) -> f32 {
+        self.hi - self.lo
+    }
+
+    fn fits(&self) -> bool {
+        !self.section.is_empty() && self.width() <= MAX_WIDTH
+    }
 }
 
 /// Whether the fingers open around `body`'s end.
 pub fn fits(body: &Body) -> bool {
-    let (section, lo, hi) = section(body, &Frame::of(body.rest()));
-    !section.is_empty() && hi - lo <= MAX_WIDTH
+    End::of(body, &Frame::of(body.rest())).fits()
 }
 
 /// Lifts one end of `body` with `config`; returns the grasped part's rise (metres).
 pub fn run(body: &Body, config: SimulatorConfig) -> Result<f64, FidelityError> {
     let frame = Frame::of(body.rest());
-    let at = frame.start() + INSET;
-    let (section, lo, hi) = section(body, &frame);
-    let width = hi - lo;
-    if !fits(body) {
+    let end = End::of(body, &frame);
+    if !end.fits() {
         return Err(FidelityError::Scene {
             scene: "lift",
             why: format!(
                 "the fingers open around at most {:.0} cm and the object is {:.1} cm wide at its end; \
                  this scene is for ropes and other narrow objects",
                 100.0 * MAX_WIDTH,
-                100.0 * width
+                100.0 * end.width()
             ),
         });
     }
+    let End {
+        at,
+        section,
+        lo,
+        hi,
+    } = end;
+    let width = hi - lo;
     let (zlo, zhi) = section.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &i| {
         (lo.min(body.rest()[i].z), hi.max(body.rest()[i].z))
     });

@@ -13,12 +13,9 @@ mod lift;
 mod measure;
 mod perturb;
 mod push;
-mod strain;
 
 pub use compare::{FidelityConfig, FidelityError, FidelityReport, SceneReport, run};
-pub use lift::fits as lift_fits;
 pub use measure::{Bound, Measure};
-pub use strain::{Strains, strains};
 
 /// The scenes, by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
@@ -49,6 +46,14 @@ impl SceneKind {
         SceneKind::Perturb,
     ];
 
+    /// The scenes made of the object alone, with no demonstration or plugin.
+    pub const OBJECT_ONLY: [SceneKind; 4] = [
+        SceneKind::Hang,
+        SceneKind::Lift,
+        SceneKind::Drop,
+        SceneKind::Push,
+    ];
+
     /// The name used on the command line and in reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -60,4 +65,14 @@ impl SceneKind {
             SceneKind::Perturb => "perturb",
         }
     }
+}
+
+/// `scenes` without `lift` when the fingers do not open around `body`.
+pub fn allowed_scenes(body: &crate::sim::body::Body, scenes: &[SceneKind]) -> Vec<SceneKind> {
+    let lift = lift::fits(body);
+    scenes
+        .iter()
+        .copied()
+        .filter(|s| lift || *s != SceneKind::Lift)
+        .collect()
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::compare::FidelityError;
 use super::measure::{Measure, worst_chamfer};
-use super::strain::{Strains, strains};
+use crate::analysis::strain::Strains;
 use crate::pipeline::perturb::Source;
 use crate::plugin::library::Plugin;
 use crate::sim::simulator::{Simulator, SimulatorConfig};
@@ -42,7 +42,7 @@ pub fn run(
     .map_err(fail)?;
     let params = task.spec.strategy_params(plugin.name());
     let a = &task.spec.augmentation;
-    let mut sim = Simulator::new(config).map_err(|e| FidelityError::Simulator(e.to_string()))?;
+    let mut sim = Simulator::new(config)?;
     let mut out = States {
         positions: Vec::new(),
         strains: Vec::new(),
@@ -57,7 +57,7 @@ pub fn run(
             .body
             .state_from_original_order(&positions)
             .map_err(|e| fail(e.to_string()))?;
-        out.strains.push(strains(&task.body, &state));
+        out.strains.push(Strains::of(&task.body, &state));
         out.positions.push(positions);
     }
     Ok(out)
@@ -76,9 +76,9 @@ pub fn compare(candidate: &States, reference: &States, extent: f64) -> Vec<Measu
 
 /// The median over states of each strain percentile.
 pub fn median_strains(states: &States) -> Option<Strains> {
-    let median = |f: fn(&Strains) -> f64| {
-        let mut v: Vec<f64> = states.strains.iter().map(f).collect();
-        v.sort_by(f64::total_cmp);
+    let median = |f: fn(&Strains) -> f32| {
+        let mut v: Vec<f32> = states.strains.iter().map(f).collect();
+        v.sort_by(f32::total_cmp);
         v.get(v.len() / 2).copied()
     };
     Some(Strains {

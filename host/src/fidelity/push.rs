@@ -19,7 +19,7 @@ pub fn run(body: &Body, config: SimulatorConfig) -> Result<Vec<Vec3>, FidelityEr
         scene: "push",
         why: e.to_string(),
     })?;
-    let mut sim = Simulator::new(config).map_err(|e| FidelityError::Simulator(e.to_string()))?;
+    let mut sim = Simulator::new(config)?;
     for frame in 0..FRAMES {
         scene.advance(&mut sim);
         check_finite("push", config, frame, &scene.state)?;

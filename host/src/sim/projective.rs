@@ -11,8 +11,10 @@
 
 use faer::Side;
 use faer::prelude::Solve;
+use faer::sparse::linalg::solvers::Llt;
 use faer::sparse::{SparseColMat, Triplet};
 use glam::Vec3;
+use std::hash::{Hash, Hasher};
 
 use super::body::Body;
 use super::parallel::{Disjoint, for_each_range};
@@ -20,75 +22,78 @@ use super::parallel::{Disjoint, for_each_range};
 /// Weight tying a pinned particle to where it is, against m / h^2 ~ 1e6.
 const PIN_WEIGHT: f64 = 1e12;
 
-/// What a factor was made for: a body and a sub-step length.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Key {
-    particles: usize,
-    springs: usize,
-    h: f32,
-    pinned: usize,
-    stiffness: f64,
-}
-
-impl Key {
-    fn of(body: &Body, h: f32) -> Self {
-        Self {
-            particles: body.len(),
-            springs: body.springs().len(),
-            h,
-            pinned: (0..body.len()).filter(|&i| body.is_pinned(i)).count(),
-            stiffness: body.stiffness().iter().map(|&y| y as f64).sum(),
-        }
+/// A fingerprint of everything the system depends on: the sub-step length,
+/// masses, pins, and each spring's ends and constant.
+fn fingerprint(body: &Body, h: f32) -> u64 {
+    let mut hasher = std::collections::hash_map::DefaultHasher::new();
+    h.to_bits().hash(&mut hasher);
+    for i in 0..body.len() {
+        (body.mass()[i].to_bits(), body.is_pinned(i)).hash(&mut hasher);
     }
+    let springs = body.springs();
+    springs.a.hash(&mut hasher);
+    springs.b.hash(&mut hasher);
+    for s in 0..springs.len() {
+        spring_constant(body, s).to_bits().hash(&mut hasher);
+    }
+    hasher.finish()
 }
 
-/// The factored system of one body and its scratch.
+/// Spring `s`'s k = Y / L0 (rest lengths are positive by construction).
+fn spring_constant(body: &Body, s: usize) -> f32 {
+    body.stiffness()[s] * body.inv_rest_length()[s]
+}
+
+/// The factored system of one body and sub-step length.
+struct Factor {
+    fingerprint: u64,
+    llt: Llt<usize, f64>,
+    /// Each particle's diagonal weight on its predicted position: m / h^2,
+    /// plus [`PIN_WEIGHT`] when pinned.
+    weight: Vec<f64>,
+}
+
+/// The factored system and the scratch of one local-global iteration.
+#[derive(Default)]
 pub struct ProjectiveSolve {
-    factor: Option<(Key, faer::sparse::linalg::solvers::Llt<usize, f64>)>,
+    factor: Option<Factor>,
     /// Per spring, k times the rest-length configuration of its ends' difference.
     pulls: Vec<Vec3>,
     /// The same, in second-end order (see [`super::springs::Incidence`]).
     pulls_by_second: Vec<Vec3>,
-    gathered: Vec<[f64; 3]>,
-    rhs: faer::Mat<f64>,
-}
-
-impl Default for ProjectiveSolve {
-    fn default() -> Self {
-        Self {
-            factor: None,
-            pulls: Vec::new(),
-            pulls_by_second: Vec::new(),
-            gathered: Vec::new(),
-            rhs: faer::Mat::zeros(0, 3),
-        }
-    }
-}
-
-/// Per spring k = Y / L0 (zero for a spring of no stiffness).
-fn spring_constant(body: &Body, s: usize) -> f64 {
-    let y = body.stiffness()[s] as f64;
-    let l0 = body.springs().rest_length[s] as f64;
-    if y > 0.0 && l0 > 0.0 { y / l0 } else { 0.0 }
+    /// The right-hand side, then the solution: x, y and z columns of N each.
+    rhs: Vec<f64>,
 }
 
 impl ProjectiveSolve {
     /// Factors `M / h^2 + L` for `body` unless the factor at hand is for it.
     pub fn prepare(&mut self, body: &Body, h: f32) {
-        let key = Key::of(body, h);
-        if self.factor.as_ref().is_some_and(|(k, _)| *k == key) {
+        let fingerprint = fingerprint(body, h);
+        if self
+            .factor
+            .as_ref()
+            .is_some_and(|f| f.fingerprint == fingerprint)
+        {
             return;
         }
         let n = body.len();
         let springs = body.springs();
         let inertia = 1.0 / (h as f64 * h as f64);
+        let weight: Vec<f64> = (0..n)
+            .map(|i| {
+                let pin = if body.is_pinned(i) { PIN_WEIGHT } else { 0.0 };
+                body.mass()[i] as f64 * inertia + pin
+            })
+            .collect();
         let mut triplets = Vec::with_capacity(n + 3 * springs.len());
-        for i in 0..n {
-            let pin = if body.is_pinned(i) { PIN_WEIGHT } else { 0.0 };
-            triplets.push(Triplet::new(i, i, body.mass()[i] as f64 * inertia + pin));
-        }
+        triplets.extend(
+            weight
+                .iter()
+                .enumerate()
+                .map(|(i, w)| Triplet::new(i, i, *w)),
+        );
         for s in 0..springs.len() {
-            let k = spring_constant(body, s);
+            let k = spring_constant(body, s) as f64;
             let (a, b) = (springs.a[s] as usize, springs.b[s] as usize);
             triplets.push(Triplet::new(a, a, k));
             triplets.push(Triplet::new(b, b, k));
@@ -100,18 +105,24 @@ impl ProjectiveSolve {
         let llt = matrix
             .sp_cholesky(Side::Lower)
             .expect("M / h^2 + L is positive definite for positive masses");
-        self.factor = Some((key, llt));
-        self.rhs = faer::Mat::zeros(n, 3);
+        self.factor = Some(Factor {
+            fingerprint,
+            llt,
+            weight,
+        });
     }
 
     /// One local-global iteration from the predicted positions `x`, in
-    /// place, with the factor [`ProjectiveSolve::prepare`] made for `body` and `h`.
-    pub fn solve(&mut self, body: &Body, h: f32, x: &mut [Vec3]) {
+    /// place, with the factor [`ProjectiveSolve::prepare`] made for `body`.
+    pub fn solve(&mut self, body: &Body, x: &mut [Vec3]) {
+        let factor = self.factor.as_ref().expect("prepare comes first");
         let springs = body.springs();
         let stiffness = body.stiffness();
         let incidence = body.incidence();
+        let n = body.len();
         self.pulls.resize(springs.len(), Vec3::ZERO);
         self.pulls_by_second.resize(springs.len(), Vec3::ZERO);
+        self.rhs.resize(3 * n, 0.0);
         {
             let pulls = Disjoint::new(&mut self.pulls);
             let by_second = Disjoint::new(&mut self.pulls_by_second);
@@ -120,9 +131,8 @@ impl ProjectiveSolve {
                 for s in range {
                     let d = x[springs.b[s] as usize] - x[springs.a[s] as usize];
                     let len = d.length();
-                    let (y, l0) = (stiffness[s], springs.rest_length[s]);
-                    let pull = if len > 1e-9 && y > 0.0 && l0 > 0.0 {
-                        d * (y / len)
+                    let pull = if len > 1e-9 {
+                        d * (stiffness[s] / len)
                     } else {
                         Vec3::ZERO
                     };
@@ -134,12 +144,9 @@ impl ProjectiveSolve {
                 }
             });
         }
-        let inertia = 1.0 / (h as f64 * h as f64);
-        let (pulls, by_second) = (&self.pulls, &self.pulls_by_second);
-        let n = body.len();
-        self.gathered.resize(n, [0.0; 3]);
         {
-            let out = Disjoint::new(&mut self.gathered);
+            let (pulls, by_second) = (&self.pulls, &self.pulls_by_second);
+            let rhs = Disjoint::new(&mut self.rhs);
             let x = &*x;
             for_each_range(n, |range| {
                 for i in range {
@@ -150,37 +157,26 @@ impl ProjectiveSolve {
                     for slot in incidence.second_end(i) {
                         sum += by_second[slot];
                     }
-                    let weight = body.mass()[i] as f64 * inertia
-                        + if body.is_pinned(i) { PIN_WEIGHT } else { 0.0 };
-                    let p = x[i];
-                    // SAFETY: each particle index is visited once.
-                    unsafe {
-                        *out.get(i) = [
-                            weight * p.x as f64 + sum.x as f64,
-                            weight * p.y as f64 + sum.y as f64,
-                            weight * p.z as f64 + sum.z as f64,
-                        ]
-                    };
+                    let w = factor.weight[i];
+                    for (c, (p, f)) in x[i].to_array().into_iter().zip(sum.to_array()).enumerate() {
+                        // SAFETY: each particle index, and so each of its three rows, is visited once.
+                        unsafe { *rhs.get(c * n + i) = w * p as f64 + f as f64 };
+                    }
                 }
             });
         }
-        for (i, row) in self.gathered.iter().enumerate() {
-            for (c, v) in row.iter().enumerate() {
-                self.rhs[(i, c)] = *v;
+        factor
+            .llt
+            .solve_in_place(faer::MatMut::from_column_major_slice_mut(
+                &mut self.rhs,
+                n,
+                3,
+            ));
+        for (i, p) in x.iter_mut().enumerate() {
+            if !body.is_pinned(i) {
+                let r = &self.rhs;
+                *p = Vec3::new(r[i] as f32, r[n + i] as f32, r[2 * n + i] as f32);
             }
-        }
-        let (_, llt) = self.factor.as_ref().expect("prepared above");
-        llt.solve_in_place(self.rhs.as_mut());
-        for (i, p) in x
-            .iter_mut()
-            .enumerate()
-            .filter(|(i, _)| !body.is_pinned(*i))
-        {
-            *p = Vec3::new(
-                self.rhs[(i, 0)] as f32,
-                self.rhs[(i, 1)] as f32,
-                self.rhs[(i, 2)] as f32,
-            );
         }
     }
 }

@@ -8,6 +8,8 @@
 //! friction on the sub-step's tangential displacement (the friction rule of
 //! [`super::contact`], applied to displacements) and restitution in a velocity
 //! pass; self-collision separates close pairs, then applies PhysTwin's impulse.
+//! The same loop with [`super::projective`]'s global solve in place of the
+//! projections is the integrator `pd`.
 
 use glam::Vec3;
 use rapier3d::math::Pose;
@@ -269,7 +271,7 @@ impl Integrator for Xpbd {
             let last = s + 1 == self.substeps;
             frame.body_poses_into((s + 1) as f32 / self.substeps as f32, &mut self.poses);
             match &mut self.projective {
-                Some(solve) => solve.solve(body, h, &mut state.x),
+                Some(solve) => solve.solve(body, &mut state.x),
                 None => project_springs(body, &self.coefficients, &mut state.x, &self.x_prev),
             }
             if let Some(candidates) = &candidates {
