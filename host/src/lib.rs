@@ -17,3 +17,4 @@ pub mod robot;
 pub mod serve;
 pub mod sim;
 pub mod task;
+pub mod train;

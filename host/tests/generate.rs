@@ -166,6 +166,15 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
             "check_datasets.py",
             &["mcap", root.join("mcap").to_str().unwrap(), &count],
         );
+        let checked = run_python(
+            "check_datasets.py",
+            &[
+                "keypoints",
+                root.join("lerobot-v3").to_str().unwrap(),
+                root.join("mcap").to_str().unwrap(),
+            ],
+        );
+        assert!(checked.contains("keypoints ok: 32 keypoints"), "{checked}");
         let index = std::fs::read_to_string(root.join("states/index.jsonl")).unwrap();
         assert_eq!(
             index.lines().count(),
@@ -412,6 +421,62 @@ fn bad_settings_are_refused_and_change_nothing() {
     );
 }
 
+/// `--cameras none`: nothing is rendered, and the datasets hold state,
+/// action and keypoints only (no video features, files or MCAP camera
+/// topics), each still read by the users' tools; the keypoints are the
+/// recorded particles at their indices, and the same task always picks
+/// the same indices.
+#[test]
+fn a_run_without_cameras_writes_state_action_and_keypoints_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let made = common::generate_source(
+        &run,
+        &[
+            "--cameras",
+            "none",
+            "--format",
+            "lerobot-v3,lerobot-v21,mcap",
+        ],
+    );
+    assert!(made.status.success(), "{}", common::output_text(&made));
+    let train = run.join("train");
+    let v3 = train.join("lerobot-v3");
+    let printed = run_python("check_datasets.py", &["v3", v3.to_str().unwrap()]);
+    assert!(printed.contains("0 cameras"), "{printed}");
+    run_python(
+        "check_datasets.py",
+        &["v21", train.join("lerobot-v21").to_str().unwrap()],
+    );
+    run_python(
+        "check_datasets.py",
+        &["mcap", train.join("mcap").to_str().unwrap(), "1"],
+    );
+    run_python(
+        "check_datasets.py",
+        &[
+            "keypoints",
+            v3.to_str().unwrap(),
+            train.join("mcap").to_str().unwrap(),
+        ],
+    );
+    assert!(!v3.join("videos").exists() && !train.join("lerobot-v21/videos").exists());
+    let info = |root: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(root.join("meta/info.json")).unwrap())
+            .unwrap()
+    };
+    // The same indices as a run with cameras (made by another process).
+    let other = dir.path().join("other");
+    let made = common::generate_source(&other, &["--size", SIZE]);
+    assert!(made.status.success(), "{}", common::output_text(&made));
+    let picked = info(&v3)["keypoint_indices"].clone();
+    assert_eq!(picked.as_array().unwrap().len(), 32);
+    assert_eq!(
+        picked,
+        info(&other.join("train/lerobot-v3"))["keypoint_indices"]
+    );
+}
+
 /// LeRobot's own reader on a two-episode dataset. It needs `lerobot` 0.4.4
 /// (which pulls torch): `pip install -r tests/python/lerobot-requirements.txt`,
 /// then `DEFORMGEN_PYTHON=<that python> cargo test -p deformgen --test generate -- --ignored`.
@@ -429,4 +494,14 @@ fn lerobot_dataset_loads_the_v3_dataset() {
         printed.contains("LeRobotDataset ok: 2 episodes"),
         "{printed}"
     );
+    let blind = dir.path().join("blind");
+    ok(&generate_args(&blind, "3", &["--cameras", "none"])
+        .into_iter()
+        .filter(|a| *a != "--size" && *a != SIZE)
+        .collect::<Vec<_>>());
+    let printed = run_python(
+        "check_lerobot.py",
+        &[blind.join("train/lerobot-v3").to_str().unwrap()],
+    );
+    assert!(printed.contains("0 cameras"), "{printed}");
 }

@@ -10,24 +10,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-use common::{Background, WORKSPACE, unique};
+use common::{Background, WORKSPACE, deformgen, generate_source, output_text as text, unique};
 
 const SIZE: &str = "212x120";
-
-fn deformgen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_deformgen"))
-        .args(args)
-        .output()
-        .expect("run deformgen")
-}
-
-fn text(out: &Output) -> String {
-    format!(
-        "{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
-}
 
 /// The source demo recorded as a one-episode LeRobot dataset, made once.
 fn source_dataset() -> &'static Path {
@@ -35,22 +20,7 @@ fn source_dataset() -> &'static Path {
     DATASET.get_or_init(|| {
         let out = Path::new(WORKSPACE).join("target/policy-tests/source");
         let _ = std::fs::remove_dir_all(&out);
-        let run = deformgen(&[
-            "generate",
-            "--task",
-            "rope",
-            "--method",
-            "src",
-            "--train",
-            "1",
-            "--test",
-            "0",
-            "--size",
-            SIZE,
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let run = generate_source(&out, &["--size", SIZE]);
         assert!(run.status.success(), "{}", text(&run));
         out.join("train/lerobot-v3")
     })
@@ -71,24 +41,20 @@ fn fault_server(service: &str, mode: &str, after: &str) -> Background {
     Background::python(&[script.to_str().unwrap(), service, mode, after], "ready")
 }
 
-/// Runs `eval` on the source state into a fresh folder; gives the output and the folder.
+/// Runs `eval` on the source state into a fresh folder at the tests' image size; gives the output and the folder.
 fn eval(policy: &str, extra: &[&str]) -> (Output, tempfile::TempDir) {
+    eval_sized(policy, Some(SIZE), extra)
+}
+
+/// The same at image size `size` (the cameras' own when `None`).
+fn eval_sized(policy: &str, size: Option<&str>, extra: &[&str]) -> (Output, tempfile::TempDir) {
     let out = tempfile::tempdir().unwrap();
-    let mut args = vec![
-        "eval",
-        "--task",
-        "rope",
-        "--states",
-        "source",
-        "--policy",
-        policy,
-        "--size",
-        SIZE,
-        "--out",
-        out.path().to_str().unwrap(),
-    ];
+    let mut args = Vec::new();
+    if let Some(size) = size {
+        args.extend_from_slice(&["--size", size]);
+    }
     args.extend_from_slice(extra);
-    (deformgen(&args), out)
+    (common::eval_source(policy, out.path(), &args), out)
 }
 
 /// The episode lines and the summary of an evaluation folder.
@@ -625,4 +591,77 @@ fn eval_follows_the_released_protocol_by_default() {
         0,
         "nothing written"
     );
+}
+
+/// Every observation carries the object keypoints, over iceoryx2 with
+/// images and over the websocket without: what the Python server received
+/// is the rollout's recorded particles at the task's keypoint indices
+/// (those the source dataset's info.json names), frame by frame.
+#[test]
+fn observations_carry_the_object_keypoints_with_images_or_without() {
+    let info = source_dataset().join("meta/info.json");
+    let indices: serde_json::Value =
+        serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&info).unwrap())
+            .unwrap()["keypoint_indices"]
+            .clone();
+    let count = indices.as_array().unwrap().len().to_string();
+    let script = Path::new(WORKSPACE).join("tests/python/keypoint_policy.py");
+    for (websocket, cameras) in [(false, "both"), (true, "none")] {
+        let logs = tempfile::tempdir().unwrap();
+        let log = logs.path().join("observed.jsonl");
+        let port = common::free_port();
+        let (service, policy) = match websocket {
+            true => (format!("ws:{port}"), format!("ws://127.0.0.1:{port}")),
+            false => {
+                let service = format!("deformgen/{}/policy", unique("keypoints"));
+                (service.clone(), format!("iox2:{service}"))
+            }
+        };
+        let images = if cameras == "both" { "images" } else { "none" };
+        let _server = Background::python(
+            &[
+                script.to_str().unwrap(),
+                &service,
+                log.to_str().unwrap(),
+                &count,
+                images,
+            ],
+            "ready",
+        );
+        let size = (cameras == "both").then_some(SIZE);
+        let extra = [
+            "--cameras",
+            cameras,
+            "--max-frames",
+            "40",
+            "--replan",
+            "5",
+            "--mcap",
+            "--fail-fast",
+        ];
+        let (run, out) = eval_sized(&policy, size, &extra);
+        assert!(run.status.success(), "{cameras}: {}", text(&run));
+        let (episodes, _) = results(out.path());
+        assert!(episodes[0]["reason"].is_null(), "{}", episodes[0]);
+        let mcap = out.path().join("rollouts/episode_000000.mcap");
+        let checked = common::run_python(
+            "check_datasets.py",
+            &[
+                "observed",
+                log.to_str().unwrap(),
+                mcap.to_str().unwrap(),
+                info.to_str().unwrap(),
+            ],
+        );
+        assert!(checked.contains("observed ok: 8 observations"), "{checked}");
+    }
+    // Images without cameras is a contradiction, refused before anything is written.
+    let (refused, out) = eval("iox2:nobody", &["--cameras", "none"]);
+    assert!(!refused.status.success());
+    assert!(
+        text(&refused).contains("--cameras none"),
+        "{}",
+        text(&refused)
+    );
+    assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0);
 }

@@ -5,6 +5,8 @@ and MCAP with Foxglove schemas. Exits non-zero with the failed check.
     python check_datasets.py v3 ROOT
     python check_datasets.py v21 ROOT
     python check_datasets.py mcap DIR EPISODES
+    python check_datasets.py keypoints ROOT MCAPDIR
+    python check_datasets.py observed LOG MCAP INFO.json
     python check_datasets.py frame ROOT EPISODE FRAME CAMERA SAME.png OTHER.png
 """
 
@@ -20,6 +22,7 @@ import pyarrow.parquet as pq
 
 STATS = ["min", "max", "mean", "std", "count", "q01", "q10", "q50", "q90", "q99"]
 CAMERAS = ["observation.images.front", "observation.images.wrist"]
+ENVIRONMENT = "observation.environment_state"
 SCALARS = {
     "timestamp": pa.float32(),
     "frame_index": pa.int64(),
@@ -34,14 +37,32 @@ def check(condition, message):
         raise SystemExit(f"check failed: {message}")
 
 
-def check_frames(table, fps, where):
+def cameras(features):
+    """The camera features a dataset has: both or none."""
+    present = [c for c in CAMERAS if c in features]
+    check(present in ([], CAMERAS), f"cameras {present}: both or none")
+    return present
+
+
+def check_environment(info):
+    """observation.environment_state: 3 float32 per keypoint, named after the keypoints' particles."""
+    feature = info["features"][ENVIRONMENT]
+    indices = info["keypoint_indices"]
+    check(len(indices) > 0 and len(set(indices)) == len(indices), f"keypoint_indices {indices}")
+    check(feature["dtype"] == "float32" and feature["shape"] == [3 * len(indices)], f"{ENVIRONMENT}: {feature}")
+    names = [f"p{i}.{c}" for i in indices for c in "xyz"]
+    check(feature["names"] == names, f"{ENVIRONMENT} names follow keypoint_indices")
+    return 3 * len(indices)
+
+
+def check_frames(table, fps, where, environment_dim):
     """The frame columns of formats.md, their dtypes, and timestamp = frame_index / fps."""
     schema = table.schema
-    for key in ["observation.state", "action"]:
+    for key, dim in [("observation.state", 8), ("action", 8), (ENVIRONMENT, environment_dim)]:
         t = schema.field(key).type
         check(
-            pa.types.is_fixed_size_list(t) and t.list_size == 8 and t.value_type == pa.float32(),
-            f"{where}: {key} is {t}, not fixed_size_list<float32>[8]",
+            pa.types.is_fixed_size_list(t) and t.list_size == dim and t.value_type == pa.float32(),
+            f"{where}: {key} is {t}, not fixed_size_list<float32>[{dim}]",
         )
     for key, dtype in SCALARS.items():
         check(schema.field(key).type == dtype, f"{where}: {key} is {schema.field(key).type}, not {dtype}")
@@ -92,7 +113,10 @@ def v3(root):
     for key in ["chunks_size", "data_files_size_in_mb", "video_files_size_in_mb", "data_path", "video_path", "robot_type", "splits"]:
         check(key in info, f"info.json has {key}")
     fps, features = info["fps"], info["features"]
-    for cam in CAMERAS:
+    cams = cameras(features)
+    check((info["video_path"] is None) == (not cams), "video_path is null exactly when there are no cameras")
+    environment_dim = check_environment(info)
+    for cam in cams:
         video = features[cam]["info"]
         check(video["video.codec"] == "h264" and video["video.pix_fmt"] == "yuv420p", f"{cam} is h264 yuv420p")
         check(video["has_audio"] is False and video["video.is_depth_map"] is False, f"{cam} flags")
@@ -102,13 +126,13 @@ def v3(root):
     data_files = sorted(root.glob("data/chunk-*/file-*.parquet"))
     check(data_files, "data files exist")
     table = pa.concat_tables([pq.read_table(f) for f in data_files])
-    check_frames(table, fps, "data")
+    check_frames(table, fps, "data", environment_dim)
     check(table.num_rows == info["total_frames"], "total_frames matches the data")
     check(np.array_equal(table.column("index").to_numpy(), np.arange(table.num_rows)), "index is global and contiguous")
     episodes = pd.read_parquet(root / "meta/episodes/chunk-000/file-000.parquet")
     check(len(episodes) == info["total_episodes"], "total_episodes matches the episodes table")
     required = ["episode_index", "tasks", "length", "data/chunk_index", "data/file_index", "dataset_from_index", "dataset_to_index", "meta/episodes/chunk_index", "meta/episodes/file_index"]
-    for cam in CAMERAS:
+    for cam in cams:
         required += [f"videos/{cam}/{c}" for c in ["chunk_index", "file_index", "from_timestamp", "to_timestamp"]]
     for key in features:
         required += [f"stats/{key}/{s}" for s in STATS]
@@ -120,7 +144,7 @@ def v3(root):
         check(len(rows) == e["length"], f"episode {e['episode_index']} length")
         check(rows[0] == e["dataset_from_index"] and rows[-1] + 1 == e["dataset_to_index"], "episode row range")
         check(list(e["tasks"]) and all(isinstance(t, str) for t in e["tasks"]), "episode tasks are strings")
-        for cam in CAMERAS:
+        for cam in cams:
             span = e[f"videos/{cam}/to_timestamp"] - e[f"videos/{cam}/from_timestamp"]
             check(abs(span - e["length"] / fps) < 1e-9, f"episode {e['episode_index']} {cam} time span")
     tasks = pd.read_parquet(root / "meta/tasks.parquet")
@@ -128,11 +152,11 @@ def v3(root):
     check(all(isinstance(t, str) for t in tasks.index), "tasks index holds strings")
     check(list(tasks["task_index"]) == list(range(len(tasks))), "task_index column")
     check_stats(json.loads((root / "meta/stats.json").read_text()), features)
-    for cam in CAMERAS:
+    for cam in cams:
         for (chunk, file), group in episodes.groupby([f"videos/{cam}/chunk_index", f"videos/{cam}/file_index"]):
             path = root / f"videos/{cam}/chunk-{chunk:03d}/file-{file:03d}.mp4"
             check_video(path, int(group["length"].sum()), features[cam]["info"], fps)
-    print(f"v3.0 ok: {len(episodes)} episodes, {table.num_rows} frames")
+    print(f"v3.0 ok: {len(episodes)} episodes, {table.num_rows} frames, {len(cams)} cameras")
 
 
 def v21(root):
@@ -147,14 +171,17 @@ def v21(root):
     tasks = [json.loads(l) for l in (root / "meta/tasks.jsonl").read_text().splitlines()]
     check(len(episodes) == info["total_episodes"] == len(stats), "episodes and their stats")
     check(tasks and isinstance(tasks[0]["task"], str), "tasks.jsonl")
+    cams = cameras(info["features"])
+    check(info["total_videos"] == len(cams) * len(episodes), "total_videos counts every camera's videos")
+    environment_dim = check_environment(info)
     for e, s in zip(episodes, stats):
         k = e["episode_index"]
         path = root / info["data_path"].format(episode_chunk=k // info["chunks_size"], episode_index=k)
         table = pq.read_table(path)
-        check_frames(table, fps, str(path))
+        check_frames(table, fps, str(path), environment_dim)
         check(table.num_rows == e["length"], f"episode {k} length")
         check_stats(s["stats"], info["features"])
-        for cam in CAMERAS:
+        for cam in cams:
             video = root / info["video_path"].format(episode_chunk=k // info["chunks_size"], video_key=cam, episode_index=k)
             check_video(video, e["length"], info["features"][cam]["info"], fps)
     print(f"v2.1 ok: {len(episodes)} episodes")
@@ -172,6 +199,7 @@ def mcap_check(folder, episodes):
         "/tf": "foxglove.FrameTransform",
         "/action": "deformgen.Vector8",
         "/observation/state": "deformgen.Vector8",
+        "/observation/environment_state": "deformgen.EnvironmentState",
     }
     for path in files:
         counts = {}
@@ -179,9 +207,67 @@ def mcap_check(folder, episodes):
             for schema, channel, message in make_reader(f).iter_messages():
                 check(expected.get(channel.topic) == schema.name, f"{path}: topic {channel.topic} has schema {schema.name}")
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
-        check(set(counts) == set(expected), f"{path}: topics {sorted(counts)}")
+        camera_topics = {"/camera/front", "/camera/wrist"}
+        check(set(counts) in (set(expected), set(expected) - camera_topics), f"{path}: topics {sorted(counts)}")
         check(len(set(counts.values())) == 1, f"{path}: message counts differ: {counts}")
         print(f"mcap ok: {path.name}, {counts['/particles']} frames on each of {len(counts)} topics")
+
+
+def particle_frames(path):
+    """{frame: (N, 3) float32 particles} and {frame: environment values} of a recording."""
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    particles, environment = {}, {}
+    factory = DecoderFactory()
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(
+            topics=["/particles", "/observation/environment_state"]
+        ):
+            if channel.topic == "/particles":
+                decoded = factory.decoder_for(channel.message_encoding, schema)(message.data)
+                check(decoded.point_stride == 12, f"{path}: point stride {decoded.point_stride}")
+                particles[message.sequence] = np.frombuffer(decoded.data, dtype="<f4").reshape(-1, 3)
+            else:
+                value = json.loads(message.data)
+                environment[value["frame"]] = np.asarray(value["value"], dtype=np.float32)
+    return particles, environment
+
+
+def keypoints(root, mcap_dir):
+    """Every frame's observation.environment_state is the recorded particles at keypoint_indices, exactly."""
+    root = Path(root)
+    info = json.loads((root / "meta/info.json").read_text())
+    indices = np.asarray(info["keypoint_indices"])
+    table = pa.concat_tables([pq.read_table(f) for f in sorted(root.glob("data/chunk-*/file-*.parquet"))])
+    environment = np.stack(table.column(ENVIRONMENT).to_numpy(zero_copy_only=False))
+    episode_col = table.column("episode_index").to_numpy()
+    frame_col = table.column("frame_index").to_numpy()
+    for k in np.unique(episode_col):
+        particles, recorded = particle_frames(Path(mcap_dir) / f"episode_{k:06d}.mcap")
+        rows = np.nonzero(episode_col == k)[0]
+        check(len(particles) == len(rows), f"episode {k}: {len(particles)} recorded frames, {len(rows)} rows")
+        for row in rows:
+            expected = particles[frame_col[row]][indices].reshape(-1)
+            check(np.array_equal(environment[row], expected), f"episode {k} frame {frame_col[row]}: keypoints differ from the particles")
+            check(np.array_equal(recorded[frame_col[row]], expected), f"episode {k} frame {frame_col[row]}: the recording's keypoints differ")
+        moved = np.abs(environment[rows[-1]] - environment[rows[0]]).max()
+        check(moved > 0.01, f"episode {k}: the keypoints move ({moved:.4f} m) over the episode")
+    print(f"keypoints ok: {len(indices)} keypoints on {len(np.unique(episode_col))} episodes, {len(frame_col)} frames")
+
+
+def observed(log, mcap, info_json):
+    """A policy server's log of received keypoints equals the rollout's particles at keypoint_indices."""
+    indices = np.asarray(json.loads(Path(info_json).read_text())["keypoint_indices"])
+    particles, _ = particle_frames(mcap)
+    lines = [json.loads(l) for l in Path(log).read_text().splitlines()]
+    check(len(lines) > 1, f"{log}: {len(lines)} observations")
+    for line in lines:
+        expected = particles[line["frame"]][indices].reshape(-1)
+        got = np.asarray(line["environment_state"], dtype=np.float32)
+        check(np.array_equal(got, expected), f"frame {line['frame']}: the observed keypoints differ from the particles")
+    print(f"observed ok: {len(lines)} observations of {len(indices)} keypoints")
 
 
 def decode_at(path, seconds):
@@ -220,4 +306,5 @@ def frame(root, episode, index, camera, same_png, other_png):
 
 if __name__ == "__main__":
     command, args = sys.argv[1], sys.argv[2:]
-    {"v3": v3, "v21": v21, "mcap": mcap_check, "frame": frame}[command](*args)
+    commands = {"v3": v3, "v21": v21, "mcap": mcap_check, "keypoints": keypoints, "observed": observed, "frame": frame}
+    commands[command](*args)

@@ -26,6 +26,9 @@ fn the_bundled_tasks_load() {
     assert_eq!(cloth.spec.augmentation.seed_stride, 1000);
 }
 
+/// The rope task file's last lines, after which a table can be added.
+const LAST: &str = "size = [0.035, 0.035, 0.03]\nyaw_deg = -2.0";
+
 /// Writes the rope task with `from` replaced by `to`, beside the bundled objects, and loads it.
 fn edited(from: &str, to: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
@@ -110,6 +113,16 @@ fn bad_task_files_name_the_file_and_the_field() {
             "kind = \"rope_routeing\"",
             "unknown variant `rope_routeing`",
         ),
+        (
+            LAST,
+            "size = [0.035, 0.035, 0.03]\nyaw_deg = -2.0\n[observation]\nkeypoints = 0",
+            "field `observation.keypoints`: 0: give between 1 and the object's 1963 particles",
+        ),
+        (
+            LAST,
+            "size = [0.035, 0.035, 0.03]\nyaw_deg = -2.0\n[observation]\nkeypoints = 5000",
+            "field `observation.keypoints`: 5000",
+        ),
     ];
     for (from, to, expected) in cases {
         let message = edited(from, to);
@@ -126,5 +139,52 @@ fn bad_task_files_name_the_file_and_the_field() {
         edited("name = \"rope\"", "name = \"rope\""),
         "",
         "the unedited file loads"
+    );
+    assert_eq!(
+        edited(
+            LAST,
+            "size = [0.035, 0.035, 0.03]\nyaw_deg = -2.0\n[observation]\nkeypoints = 8"
+        ),
+        "",
+        "a keypoint count within the particles loads"
+    );
+}
+
+/// Keypoints are the same on every load, distinct, as many as asked, and
+/// spread over the object: every particle of the rope lies within a
+/// sixth of its length of one.
+#[test]
+fn keypoints_are_fixed_per_task_and_cover_the_object() {
+    let rope = Task::from_file(&bundled("rope")).unwrap();
+    let again = Task::from_file(&bundled("rope")).unwrap();
+    assert_eq!(rope.keypoints, again.keypoints);
+    let mut indices = rope.keypoints.indices.clone();
+    assert_eq!(indices.len(), 32);
+    indices.sort();
+    indices.dedup();
+    assert_eq!(indices.len(), 32, "distinct particles");
+    let state = rope.body.rest_state();
+    let points: Vec<[f32; 3]> = rope
+        .keypoints
+        .positions(&state)
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    let original = rope.body.positions_in_original_order(&state);
+    for (k, &i) in rope.keypoints.indices.iter().enumerate() {
+        assert_eq!(original[i as usize].to_array(), points[k], "keypoint {k}");
+    }
+    let farthest = original
+        .iter()
+        .map(|p| {
+            points
+                .iter()
+                .map(|q| p.distance(glam::Vec3::from(*q)))
+                .fold(f32::MAX, f32::min)
+        })
+        .fold(0.0, f32::max);
+    assert!(
+        farthest < 0.75 / 6.0,
+        "a particle {farthest} m from every keypoint"
     );
 }

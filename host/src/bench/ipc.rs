@@ -7,6 +7,8 @@ use std::time::Duration;
 
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 
+use crate::task::keypoints::DEFAULT_KEYPOINTS;
+
 use crate::eval::policy::{PolicyClient, PolicyError};
 
 /// A valid state and action: the tool over the table, pointing down, half closed.
@@ -27,20 +29,26 @@ pub struct RoundTrips {
     pub p99_us: f64,
 }
 
-/// Sends `warmup + count` observations of two `size` images through
-/// `client`; gives the timed round trips' (p50, p99) in microseconds.
+/// The benchmark's observation: two `size` images, the state and
+/// [`DEFAULT_KEYPOINTS`] keypoints.
+pub fn observation(size: (usize, usize)) -> PolicyRequestHeader {
+    PolicyRequestHeader::new(0, 0, 0.0, HOLD, size, "benchmark").with_keypoints(DEFAULT_KEYPOINTS)
+}
+
+/// Sends `warmup + count` observations like `header` through `client`;
+/// gives the timed round trips' (p50, p99) in microseconds.
 pub fn measure(
     client: &mut dyn PolicyClient,
-    size: (usize, usize),
+    header: &PolicyRequestHeader,
     count: usize,
     warmup: usize,
 ) -> Result<(f64, f64), PolicyError> {
-    let header = PolicyRequestHeader::new(0, 0, 0.0, HOLD, size, "benchmark");
+    let environment = vec![0.0; 3 * header.keypoint_count as usize];
     let mut samples = Vec::with_capacity(count);
     for i in 0..warmup + count {
         // The images are drawn before the clock starts; the payload keeps
         // whatever it held.
-        client.act(&header, &mut |_, _| {})?;
+        client.act(header, &environment, &mut |_, _| {})?;
         if i >= warmup {
             samples.push(client.last_round_trip());
         }

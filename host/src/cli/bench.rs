@@ -40,6 +40,9 @@ pub struct GenerateBenchArgs {
     /// Image size WIDTHxHEIGHT (default: the cameras', 848x480).
     #[arg(long)]
     size: Option<String>,
+    /// `both` or `none` (state, action and keypoints only: nothing rendered or encoded).
+    #[arg(long, value_enum, default_value_t = crate::render::Cameras::Both)]
+    cameras: crate::render::Cameras,
     /// Folder of plugin libraries (default: the one holding this executable).
     #[arg(long, env = "DEFORMGEN_PLUGINS")]
     plugins: Option<std::path::PathBuf>,
@@ -450,6 +453,9 @@ fn generate_bench_row(
     words.push(&out_text);
     if let Some(size) = &args.size {
         words.extend(["--size", size]);
+    }
+    if args.cameras == crate::render::Cameras::None {
+        words.extend(["--cameras", "none"]);
     }
     let plugins = args.plugins.as_ref().map(|p| p.display().to_string());
     if let Some(p) = &plugins {

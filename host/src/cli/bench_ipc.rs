@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use super::bench::print_result;
 use super::{load_task_and_demo, parse_size};
-use crate::bench::ipc::{RoundTrips, measure};
+use crate::bench::ipc::{RoundTrips, measure, observation};
 use crate::bench::openpi_echo::serve_openpi_echo;
 use crate::eval::openpi::OpenPiPolicy;
 use crate::eval::policy::PolicyClient;
@@ -98,11 +98,12 @@ fn free_port() -> Result<u16, String> {
 /// Runs `bench ipc`.
 pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
     let (w, h) = args.size;
+    let header = observation(args.size);
     let timeout = Duration::from_secs(10);
     if !args.json {
         println!(
-            "full observation: two {w}x{h} RGB images and the state; answer: {} actions",
-            args.horizon
+            "full observation: two {w}x{h} RGB images, the state and {} keypoints; answer: {} actions",
+            header.keypoint_count, args.horizon
         );
         println!(
             "{:<7} {:<10} {:>7} {:>10} {:>10}",
@@ -111,7 +112,7 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
     }
     let report = |peer: &str, transport: &str, client: &mut dyn PolicyClient| {
         let (p50_us, p99_us) =
-            measure(client, args.size, args.count, args.warmup).map_err(|e| e.to_string())?;
+            measure(client, &header, args.count, args.warmup).map_err(|e| e.to_string())?;
         let row = RoundTrips {
             peer: peer.into(),
             transport: transport.into(),
@@ -145,7 +146,8 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
     report(
         "rust",
         "iceoryx2",
-        &mut Iox2Policy::connect(&rust_service, args.size, timeout).map_err(|e| e.to_string())?,
+        &mut Iox2Policy::connect(&rust_service, header.payload_bytes(), timeout)
+            .map_err(|e| e.to_string())?,
     )?;
     // Rust over the websocket.
     let listener = TcpListener::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
@@ -175,7 +177,8 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
         report(
             "python",
             "iceoryx2",
-            &mut Iox2Policy::connect(&service, args.size, timeout).map_err(|e| e.to_string())?,
+            &mut Iox2Policy::connect(&service, header.payload_bytes(), timeout)
+                .map_err(|e| e.to_string())?,
         )?;
         let port = free_port()?;
         let _ws = python_echo(
@@ -228,8 +231,8 @@ fn closed_loop(assets: &Path, args: &IpcBenchArgs, service: &str) -> Result<(), 
             fail_fast: true,
             simulator: SimulatorConfig::new(task.spec.integrator, 1),
         };
-        let summary =
-            evaluate(&task, &renderer, &states, &config, |_| {}).map_err(|e| e.to_string())?;
+        let summary = evaluate(&task, Some(&renderer), &states, &config, |_| {})
+            .map_err(|e| e.to_string())?;
         let row = serde_json::json!({
             "closed_loop": "rope",
             "replan": replan,

@@ -10,7 +10,7 @@ use super::{default_threads, load_task_and_demo, parse_size};
 use crate::eval::policy::PolicyError;
 use crate::eval::states::load_states;
 use crate::eval::{EvalConfig, EvalError, PolicyAddress, evaluate};
-use crate::render::{RenderOptions, Renderer};
+use crate::render::Cameras;
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::simulator::SimulatorConfig;
 
@@ -59,6 +59,10 @@ pub struct EvalArgs {
     /// Image size WIDTHxHEIGHT (default: the cameras').
     #[arg(long, value_parser = parse_size)]
     size: Option<(usize, usize)>,
+    /// `both` (front and wrist images in every observation) or `none` (the
+    /// state and the keypoints only).
+    #[arg(long, value_enum, default_value_t = Cameras::Both)]
+    cameras: Cameras,
     /// Source demonstration, for `--states source` (default: the bundled one).
     #[arg(long)]
     demo: Option<PathBuf>,
@@ -76,13 +80,7 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     }
     let states = load_states(&task, &args.states, &demo_file)?;
     let episodes = args.episodes.unwrap_or(states.len() as u64);
-    let renderer = Renderer::new(
-        &task,
-        RenderOptions {
-            size: args.size,
-            depth: false,
-        },
-    );
+    let renderer = args.cameras.renderer(&task, args.size)?;
     let config = EvalConfig {
         policy,
         episodes,
@@ -96,17 +94,21 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
         fail_fast: args.fail_fast,
         simulator: SimulatorConfig::new(args.integrator.unwrap_or(task.spec.integrator), 1),
     };
-    let (w, h) = renderer.size();
+    let images = match &renderer {
+        Some(r) => format!("{}x{} images", r.size().0, r.size().1),
+        None => "no images".into(),
+    };
     println!(
-        "evaluating {} on task {}: {} episodes over {} states, {w}x{h} images, replan {}, {} workers",
+        "evaluating {} on task {}: {} episodes over {} states, {images} and {} keypoints, replan {}, {} workers",
         config.policy,
         task.spec.name,
         config.episodes,
         states.len(),
+        task.keypoints.len(),
         config.replan,
         config.workers
     );
-    let summary = evaluate(&task, &renderer, &states, &config, |r| {
+    let summary = evaluate(&task, renderer.as_ref(), &states, &config, |r| {
         let verdict = match (r.success, &r.reason) {
             (true, _) => "success".to_string(),
             (false, Some(reason)) => format!("failed: {reason}"),

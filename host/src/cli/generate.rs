@@ -14,6 +14,7 @@ use crate::pipeline::generate::{
     CONFIG_FILE, GenerateConfig, GenerateMethod, Inputs, assemble_config, generate,
 };
 use crate::pipeline::perturb_run::Shard;
+use crate::render::Cameras;
 use crate::sim::simulator::SimulatorConfig;
 use crate::task::spec::Task;
 
@@ -53,6 +54,9 @@ pub struct GenerateArgs {
     /// Image size WIDTHxHEIGHT (default: the cameras', 848x480).
     #[arg(long, value_parser = parse_size)]
     size: Option<(usize, usize)>,
+    /// `both` (front and wrist videos) or `none` (state, action and keypoints only).
+    #[arg(long, value_enum, default_value_t = Cameras::Both)]
+    cameras: Cameras,
     /// Synthesis preset: ours (`default`), the paper's text (`paper`), the
     /// released code (`released`), or its warp at the tool centre (`yawonly`).
     #[arg(long, value_enum, default_value_t = Preset::Default)]
@@ -178,7 +182,9 @@ pub(super) fn execute(
         shard: (args.shard.index, args.shard.count),
         formats: Format::parse_list(&args.format)?,
         size: args.size,
+        cameras: args.cameras,
     };
+    args.cameras.renderer(&task, args.size)?;
     let workers = args.workers.unwrap_or_else(default_threads);
     if announce {
         println!(

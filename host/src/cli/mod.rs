@@ -8,10 +8,12 @@ mod eval;
 mod fidelity;
 mod generate;
 mod perturb;
+mod policy;
 mod render;
 mod replay;
 mod serve;
 mod tasks;
+mod train;
 mod warp;
 
 use clap::{Parser, Subcommand};
@@ -81,6 +83,11 @@ enum Command {
     Warp(warp::WarpArgs),
     /// Compare an integrator against the reference on hang, lift, drop, push, demo and perturb scenes.
     Fidelity(fidelity::FidelityArgs),
+    /// Train a policy on LeRobot v3.0 datasets, on the CPU.
+    Train(train::TrainArgs),
+    /// Serve a trained policy.
+    #[command(subcommand)]
+    Policy(policy::PolicyCommand),
 }
 
 /// The task file a `--task` argument names: a path when it has a folder or
@@ -158,6 +165,8 @@ pub fn main() -> ExitCode {
         Command::Stop(host) => serve::run_stop(&host),
         Command::Schemas => serve::run_schemas(),
         Command::Fidelity(args) => fidelity::run_command(&assets, &args),
+        Command::Train(args) => train::run(&args),
+        Command::Policy(command) => policy::run(&command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

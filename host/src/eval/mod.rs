@@ -27,6 +27,7 @@ use crate::render::Renderer;
 use crate::sim::body::ParticleState;
 use crate::sim::simulator::{Simulator, SimulatorConfig};
 use crate::task::spec::Task;
+use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 use openpi::OpenPiPolicy;
 use policy::{PolicyClient, PolicyError};
 use results::{EpisodeResult, Summary, wilson_95};
@@ -77,14 +78,18 @@ impl std::fmt::Display for PolicyAddress {
 }
 
 impl PolicyAddress {
-    /// Connects for observations of `size` images.
+    /// Connects for observations like `header`.
     pub fn connect(
         &self,
-        size: (usize, usize),
+        header: &PolicyRequestHeader,
         timeout: Duration,
     ) -> Result<Box<dyn PolicyClient>, PolicyError> {
         Ok(match self {
-            Self::Iox2(service) => Box::new(Iox2Policy::connect(service, size, timeout)?),
+            Self::Iox2(service) => Box::new(Iox2Policy::connect(
+                service,
+                header.payload_bytes(),
+                timeout,
+            )?),
             Self::Websocket(url) => Box::new(OpenPiPolicy::connect(url, timeout)?),
         })
     }
@@ -171,11 +176,20 @@ fn write_error(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> EvalError + '_
     }
 }
 
-/// Evaluates the policy of `config` on `states` of `task`; `on_episode`
-/// sees every result as it is written.
+/// The header of `task`'s observations: the renderer's images (none
+/// without one) and the task's keypoints.
+pub fn observation_header(task: &Task, renderer: Option<&Renderer>) -> PolicyRequestHeader {
+    let size = renderer.map_or((0, 0), Renderer::size);
+    PolicyRequestHeader::new(0, 0, 0.0, [0.0; 8], size, &task.spec.description)
+        .with_keypoints(task.keypoints.len())
+}
+
+/// Evaluates the policy of `config` on `states` of `task`, with the
+/// renderer's images if there is one; `on_episode` sees every result as it
+/// is written.
 pub fn evaluate(
     task: &Task,
-    renderer: &Renderer,
+    renderer: Option<&Renderer>,
     states: &[(u64, ParticleState)],
     config: &EvalConfig,
     mut on_episode: impl FnMut(&EpisodeResult),
@@ -188,7 +202,8 @@ pub fn evaluate(
         return Err(EvalError::Exists(config.out.clone()));
     }
     // A missing or incompatible policy stops the run before anything is written.
-    drop(config.policy.connect(renderer.size(), config.timeout)?);
+    let observation = observation_header(task, renderer);
+    drop(config.policy.connect(&observation, config.timeout)?);
     std::fs::create_dir_all(&config.out).map_err(|e| write_error(&config.out)(&e))?;
     if config.record {
         let dir = config.out.join(ROLLOUTS_DIR);
@@ -238,7 +253,7 @@ pub fn evaluate(
                     };
                     let connected = match client.take() {
                         Some(c) => Ok(c),
-                        None => config.policy.connect(renderer.size(), config.timeout),
+                        None => config.policy.connect(&observation, config.timeout),
                     };
                     let (result, failed) = match connected {
                         Ok(mut policy) => {

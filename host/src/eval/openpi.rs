@@ -21,6 +21,8 @@ pub const IMAGE_KEY: &str = "observation/image";
 pub const WRIST_IMAGE_KEY: &str = "observation/wrist_image";
 /// The robot state's key.
 pub const STATE_KEY: &str = "observation/state";
+/// The object keypoints' key (3 x K float32, robot base frame).
+pub const ENVIRONMENT_KEY: &str = "observation/environment_state";
 /// The instruction's key.
 pub const PROMPT_KEY: &str = "prompt";
 
@@ -105,33 +107,33 @@ impl PolicyClient for OpenPiPolicy {
     fn act(
         &mut self,
         header: &PolicyRequestHeader,
+        environment: &[f32],
         draw: &mut dyn FnMut(&mut [u8], &mut [u8]),
     ) -> Result<PolicyAnswer, PolicyError> {
-        let bytes = header.image_bytes();
-        self.front.resize(bytes, 0);
-        self.wrist.resize(bytes, 0);
-        draw(&mut self.front, &mut self.wrist);
-        let started = Instant::now();
-        let (h, w) = (header.image_height as u64, header.image_width as u64);
-        let observation = Value::Map(vec![
-            (IMAGE_KEY.into(), ndarray(&self.front, "|u1", &[h, w, 3])),
-            (
+        let mut observation = Vec::new();
+        if header.camera_count > 0 {
+            let bytes = header.image_bytes();
+            self.front.resize(bytes, 0);
+            self.wrist.resize(bytes, 0);
+            draw(&mut self.front, &mut self.wrist);
+            let (h, w) = (header.image_height as u64, header.image_width as u64);
+            observation.push((IMAGE_KEY.into(), ndarray(&self.front, "|u1", &[h, w, 3])));
+            observation.push((
                 WRIST_IMAGE_KEY.into(),
                 ndarray(&self.wrist, "|u1", &[h, w, 3]),
-            ),
-            (
-                STATE_KEY.into(),
-                ndarray(
-                    &f32_bytes(&header.state),
-                    "<f4",
-                    &[header.state.len() as u64],
-                ),
-            ),
+            ));
+        }
+        let started = Instant::now();
+        let vector = |values: &[f32]| ndarray(&f32_bytes(values), "<f4", &[values.len() as u64]);
+        observation.extend([
+            (STATE_KEY.into(), vector(&header.state)),
+            (ENVIRONMENT_KEY.into(), vector(environment)),
             (PROMPT_KEY.into(), header.task().into()),
             ("episode".into(), header.episode.into()),
             ("frame".into(), header.frame.into()),
         ]);
-        let mut packed = Vec::with_capacity(2 * bytes + 1024);
+        let observation = Value::Map(observation);
+        let mut packed = Vec::with_capacity(self.front.len() + self.wrist.len() + 1024);
         rmpv::encode::write_value(&mut packed, &observation)
             .map_err(|e| PolicyError::Malformed(e.to_string()))?;
         self.socket

@@ -71,11 +71,14 @@ pub enum PolicyError {
 
 /// A policy the evaluation loop can ask.
 pub trait PolicyClient {
-    /// Sends the observation `header` with the images `draw` paints into
-    /// the (front, wrist) buffers, and waits for the answer.
+    /// Sends the observation `header` with the object keypoints'
+    /// positions `environment` (`3 x header.keypoint_count`) and, if the
+    /// header has cameras, the images `draw` paints into the (front, wrist)
+    /// buffers, and waits for the answer.
     fn act(
         &mut self,
         header: &PolicyRequestHeader,
+        environment: &[f32],
         draw: &mut dyn FnMut(&mut [u8], &mut [u8]),
     ) -> Result<PolicyAnswer, PolicyError>;
 

@@ -11,9 +11,9 @@ use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 use super::policy::{PolicyAnswer, PolicyClient, PolicyError};
 use super::results::EpisodeResult;
 use crate::episode::scene::Scene;
-use crate::pipeline::record_episode::{FPS, SETTLE_FRAMES, settle};
+use crate::pipeline::record_episode::{FPS, Filming, SETTLE_FRAMES, settle};
 use crate::record::mcap_episode::{FrameRecord, McapEpisode};
-use crate::record::video::VideoEncoder;
+use crate::record::staged::StageTimes;
 use crate::render::Renderer;
 use crate::sim::body::ParticleState;
 use crate::sim::simulator::Simulator;
@@ -52,8 +52,8 @@ pub struct Rollout {
 pub struct RolloutParts<'a> {
     /// The task.
     pub task: &'a Task,
-    /// Its renderer.
-    pub renderer: &'a Renderer,
+    /// Its renderer (none: observations without images).
+    pub renderer: Option<&'a Renderer>,
     /// The worker's simulator.
     pub simulator: &'a mut Simulator,
     /// The worker's policy connection.
@@ -102,10 +102,10 @@ fn run_frames(
     settle(&mut scene, simulator, &hold, SETTLE_FRAMES)
         .map_err(|(frame, e)| Stop::Other(format!("settling frame {frame}: {e}")))?;
     let mut recorder = match &settings.mcap {
-        Some(path) => Some(Recorder::new(path, renderer.size())?),
+        Some(path) => Some(Recorder::new(path, renderer)?),
         None => None,
     };
-    let size = renderer.size();
+    let size = renderer.map_or((0, 0), Renderer::size);
     let mut history = Vec::with_capacity(settings.max_frames);
     let mut frame = 0usize;
     'episode: while frame < settings.max_frames {
@@ -116,10 +116,14 @@ fn run_frames(
             scene.robot.state(),
             size,
             &task.spec.description,
-        );
+        )
+        .with_keypoints(task.keypoints.len());
+        let environment = task.keypoints.positions(&scene.state);
         let asked = Instant::now();
-        let answer = policy.act(&header, &mut |front, wrist| {
-            renderer.render_into(&scene, front, wrist)
+        let answer = policy.act(&header, &environment, &mut |front, wrist| {
+            if let Some(renderer) = renderer {
+                renderer.render_into(&scene, front, wrist)
+            }
         });
         // The round trip once drawn; a failed call's whole wait.
         let waited = match answer {
@@ -134,7 +138,7 @@ fn run_frames(
         };
         for action in chunk.iter().take(settings.replan.max(1)) {
             if let Some(recorder) = recorder.as_mut() {
-                recorder.frame(renderer, &scene, action)?;
+                recorder.frame(task, &scene, action)?;
             }
             scene
                 .step(simulator, action)
@@ -161,41 +165,43 @@ fn run_frames(
     Ok(())
 }
 
-/// An MCAP recording of a rollout: both cameras encoded every frame.
-struct Recorder {
+/// An MCAP recording of a rollout, with both cameras encoded every frame
+/// when there are cameras.
+struct Recorder<'a> {
     mcap: McapEpisode,
-    encoders: [VideoEncoder; 2],
+    filming: Option<Filming<'a>>,
 }
 
-impl Recorder {
-    fn new(path: &std::path::Path, size: (usize, usize)) -> Result<Self, Stop> {
+impl<'a> Recorder<'a> {
+    fn new(path: &std::path::Path, renderer: Option<&'a Renderer>) -> Result<Self, Stop> {
         let other =
             |e: &dyn std::fmt::Display| Stop::Other(format!("recording {}: {e}", path.display()));
         Ok(Self {
-            mcap: McapEpisode::create(path, FPS).map_err(|e| other(&e))?,
-            encoders: [
-                VideoEncoder::new(size, FPS).map_err(|e| other(&e))?,
-                VideoEncoder::new(size, FPS).map_err(|e| other(&e))?,
-            ],
+            mcap: McapEpisode::create(path, FPS, renderer.is_some()).map_err(|e| other(&e))?,
+            filming: renderer
+                .map(Filming::new)
+                .transpose()
+                .map_err(|e| other(&e))?,
         })
     }
 
-    fn frame(&mut self, renderer: &Renderer, scene: &Scene, action: &[f32; 8]) -> Result<(), Stop> {
+    fn frame(&mut self, task: &Task, scene: &Scene, action: &[f32; 8]) -> Result<(), Stop> {
         let other = |e: &dyn std::fmt::Display| Stop::Other(format!("recording: {e}"));
-        let images = renderer.render(scene);
-        let front = self.encoders[0]
-            .encode(&images.front)
-            .map_err(|e| other(&e))?;
-        let wrist = self.encoders[1]
-            .encode(&images.wrist)
-            .map_err(|e| other(&e))?;
+        let samples = match self.filming.as_mut() {
+            Some(filming) => Some(
+                filming
+                    .shoot(scene, &mut StageTimes::default())
+                    .map_err(|e| other(&e))?,
+            ),
+            None => None,
+        };
         self.mcap
             .frame(&FrameRecord {
-                particles: &scene.state.x,
+                particles: &task.body.positions_in_original_order(&scene.state),
                 state: &scene.robot.state(),
                 action,
-                front: &front,
-                wrist: &wrist,
+                environment: &task.keypoints.positions(&scene.state),
+                cameras: samples.as_ref().map(|[f, w]| [&f[..], &w[..]]),
             })
             .map_err(|e| other(&e))
     }

@@ -1,4 +1,4 @@
-//! `.npy` arrays of float32, written atomically.
+//! `.npy` arrays of float32, written atomically and read back.
 
 use npyz::WriterBuilder;
 use std::path::Path;
@@ -28,6 +28,17 @@ pub fn write_f32(path: &Path, shape: &[u64], data: &[f32]) -> Result<(), WriteEr
     })
 }
 
+/// Reads a float32 `.npy` array of exactly `shape`; the problem in words otherwise.
+pub fn read_f32(path: &Path, shape: &[usize]) -> Result<Vec<f32>, String> {
+    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let array = npyz::NpyFile::new(&bytes[..]).map_err(|e| e.to_string())?;
+    let found: Vec<usize> = array.shape().iter().map(|&d| d as usize).collect();
+    if found != shape {
+        return Err(format!("shape {found:?}, expected {shape:?}"));
+    }
+    array.into_vec::<f32>().map_err(|e| e.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -42,6 +53,9 @@ mod tests {
         let array = npyz::NpyFile::new(&bytes[..]).unwrap();
         assert_eq!(array.shape(), &[2, 4, 3]);
         assert_eq!(array.into_vec::<f32>().unwrap(), data);
+        assert_eq!(read_f32(&path, &[2, 4, 3]).unwrap(), data);
+        let other = read_f32(&path, &[2, 12]).unwrap_err();
+        assert!(other.contains("[2, 4, 3]"), "{other}");
         let wrong = write_f32(&path, &[5], &data).unwrap_err();
         assert!(wrong.to_string().contains("holds 5 values but 24"));
     }

@@ -43,12 +43,13 @@ pub struct Iox2Policy {
 }
 
 impl Iox2Policy {
-    /// Opens the service `service` for observations of two `size` images,
-    /// waiting at most `timeout` for each answer. A missing service, one
-    /// without a server, and one of another layout are refused here.
+    /// Opens the service `service` for observations of `payload_bytes`
+    /// (images and keypoints), waiting at most `timeout` for each answer. A
+    /// missing service, one without a server, and one of another layout
+    /// are refused here.
     pub fn connect(
         service: &str,
-        size: (usize, usize),
+        payload_bytes: usize,
         timeout: Duration,
     ) -> Result<Self, PolicyError> {
         let connect_error = |detail: String| PolicyError::Connect {
@@ -88,7 +89,7 @@ impl Iox2Policy {
         }
         let client = port_factory
             .client_builder()
-            .initial_max_slice_len(2 * size.0 * size.1 * 3)
+            .initial_max_slice_len(payload_bytes.max(1))
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
             .map_err(|e| connect_error(format!("{e:?}")))?;
@@ -127,6 +128,7 @@ impl PolicyClient for Iox2Policy {
     fn act(
         &mut self,
         header: &PolicyRequestHeader,
+        environment: &[f32],
         draw: &mut dyn FnMut(&mut [u8], &mut [u8]),
     ) -> Result<PolicyAnswer, PolicyError> {
         let transport = |e: &dyn std::fmt::Debug| PolicyError::Gone(format!("{e:?}"));
@@ -135,8 +137,14 @@ impl PolicyClient for Iox2Policy {
             .loan_slice(header.payload_bytes())
             .map_err(|e| transport(&e))?;
         *request.user_header_mut() = *header;
-        let (front, wrist) = request.payload_mut().split_at_mut(header.image_bytes());
-        draw(front, &mut wrist[..header.image_bytes()]);
+        let (images, keypoints) = request.payload_mut().split_at_mut(header.images_bytes());
+        if header.camera_count > 0 {
+            let (front, wrist) = images.split_at_mut(header.image_bytes());
+            draw(front, wrist);
+        }
+        for (bytes, value) in keypoints.chunks_exact_mut(4).zip(environment) {
+            bytes.copy_from_slice(&value.to_le_bytes());
+        }
         let started = Instant::now();
         let pending = request.send().map_err(|e| transport(&e))?;
         loop {

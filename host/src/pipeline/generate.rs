@@ -30,7 +30,7 @@ use crate::io::atomic::{WriteError, write_json};
 use crate::plugin::hot_swap::HotPlugin;
 use crate::plugin::library::Plugin;
 use crate::record::staged::{read_staged, remove_partial};
-use crate::render::{RenderOptions, Renderer};
+use crate::render::Cameras;
 use crate::sim::body::ParticleState;
 use crate::sim::particle_file::{read_particles, read_trajectory};
 use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
@@ -93,6 +93,9 @@ pub struct GenerateConfig {
     pub formats: Vec<Format>,
     /// Image size (the cameras' when `None`).
     pub size: Option<(usize, usize)>,
+    /// The cameras rendered (runs made before the choice rendered both).
+    #[serde(default)]
+    pub cameras: Cameras,
 }
 
 /// The settings file of a run folder.
@@ -129,6 +132,9 @@ pub enum GenerateError {
     /// A state or trajectory of this run could not be read.
     #[error("{0}")]
     Read(String),
+    /// The settings contradict each other.
+    #[error("{0}")]
+    Settings(String),
     /// The simulator configuration is invalid.
     #[error(transparent)]
     Simulator(#[from] SimulatorError),
@@ -296,13 +302,10 @@ pub fn generate(
     let started = Instant::now();
     remove_partial(out).map_err(|e| GenerateError::Read(e.to_string()))?;
     let todo = episodes_to_record(inputs, config, out)?;
-    let renderer = Renderer::new(
-        inputs.task,
-        RenderOptions {
-            size: config.size,
-            depth: false,
-        },
-    );
+    let renderer = config
+        .cameras
+        .renderer(inputs.task, config.size)
+        .map_err(GenerateError::Settings)?;
     let settings = RecordSettings {
         mcap: config.formats.contains(&Format::Mcap),
     };
@@ -316,7 +319,7 @@ pub fn generate(
     std::thread::scope(|scope| -> Result<(), GenerateError> {
         for _ in 0..workers.max(1) {
             let mut simulator = Simulator::new(one_thread)?;
-            let (queue, failure, bar, renderer) = (&queue, &failure, &bar, &renderer);
+            let (queue, failure, bar, renderer) = (&queue, &failure, &bar, renderer.as_ref());
             scope.spawn(move || {
                 loop {
                     let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);
@@ -378,6 +381,7 @@ pub fn assemble_config<'a>(task: &'a Task, config: &'a GenerateConfig) -> Assemb
             "seed": config.seed,
             "shards": config.shard.1,
             "size": config.size,
+            "cameras": config.cameras,
         }),
     }
 }

@@ -52,6 +52,47 @@ pub struct RecordSettings {
     pub mcap: bool,
 }
 
+/// Both cameras of an episode being filmed: rendered, encoded and sampled for statistics.
+pub struct Filming<'a> {
+    renderer: &'a Renderer,
+    encoders: [VideoEncoder; 2],
+    samplers: [ImageSampler; 2],
+}
+
+impl<'a> Filming<'a> {
+    /// Encoders and samplers for `renderer`'s images.
+    pub fn new(renderer: &'a Renderer) -> Result<Self, VideoError> {
+        let size = renderer.size();
+        Ok(Self {
+            renderer,
+            encoders: [VideoEncoder::new(size, FPS)?, VideoEncoder::new(size, FPS)?],
+            samplers: [ImageSampler::new(10, 4), ImageSampler::new(10, 4)],
+        })
+    }
+
+    /// The (front, wrist) samples of `scene` now, with the time rendering and encoding took.
+    pub fn shoot(
+        &mut self,
+        scene: &Scene,
+        times: &mut StageTimes,
+    ) -> Result<[Vec<u8>; 2], VideoError> {
+        let clock = Instant::now();
+        let images = self.renderer.render(scene);
+        times.render_s += clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let (w, h) = self.renderer.size();
+        let [front, wrist] = [&images.front, &images.wrist];
+        let samples = [
+            self.encoders[0].encode(front)?,
+            self.encoders[1].encode(wrist)?,
+        ];
+        self.samplers[0].add(&front.rgb, w, h);
+        self.samplers[1].add(&wrist.rgb, w, h);
+        times.encode_s += clock.elapsed().as_secs_f64();
+        Ok(samples)
+    }
+}
+
 /// Steps `scene` `frames` frames under `command`; a refusal gives the frame and why.
 pub fn settle(
     scene: &mut Scene,
@@ -94,13 +135,13 @@ pub struct EpisodeJob<'a> {
     pub commands: &'a [[f32; 8]],
 }
 
-/// Replays `job` with rendering and stages the episode in `run` (the time
-/// the staging itself takes is not in the times it records). A command the
-/// robot refuses, or a diverging simulation, ends the episode as a failure
-/// with that reason.
+/// Replays `job`, with both cameras if there is a `renderer`, and stages
+/// the episode in `run` (the time the staging itself takes is not in the
+/// times it records). A command the robot refuses, or a diverging
+/// simulation, ends the episode as a failure with that reason.
 pub fn record_episode(
     task: &Task,
-    renderer: &Renderer,
+    renderer: Option<&Renderer>,
     simulator: &mut Simulator,
     job: EpisodeJob,
     settings: RecordSettings,
@@ -115,7 +156,7 @@ pub fn record_episode(
     let partial = start_partial(run, index)?;
     let mut scene = Scene::new(task, state)?;
     let mut times = StageTimes::default();
-    let size = renderer.size();
+    let size = renderer.map_or((0, 0), Renderer::size);
     let mut meta = EpisodeMeta {
         state: index,
         success: false,
@@ -126,6 +167,8 @@ pub fn record_episode(
         times,
         image_stats: Default::default(),
         mcap: settings.mcap,
+        cameras: renderer.is_some(),
+        keypoints: task.keypoints.indices.clone(),
     };
     let failed = |meta: &mut EpisodeMeta, reason: String| {
         meta.outcome = serde_json::json!({"kind": "failed", "reason": reason});
@@ -138,47 +181,49 @@ pub fn record_episode(
         return Ok(meta);
     }
     times.physics_s += started.elapsed().as_secs_f64();
-    let mut encoders = [VideoEncoder::new(size, FPS)?, VideoEncoder::new(size, FPS)?];
-    let mut samplers = [ImageSampler::new(10, 4), ImageSampler::new(10, 4)];
+    let mut filming = renderer.map(Filming::new).transpose()?;
     let mut mcap = match settings.mcap {
-        true => Some(McapEpisode::create(&partial.join(MCAP_FILE), FPS)?),
+        true => Some(McapEpisode::create(
+            &partial.join(MCAP_FILE),
+            FPS,
+            filming.is_some(),
+        )?),
         false => None,
     };
     let mut frames = EpisodeFrames {
         states: Vec::with_capacity(commands.len()),
         actions: Vec::with_capacity(commands.len()),
-        front: Vec::with_capacity(commands.len()),
-        wrist: Vec::with_capacity(commands.len()),
+        environment: Vec::with_capacity(commands.len() * task.keypoints.dim()),
+        front: Vec::new(),
+        wrist: Vec::new(),
     };
     let mut history = Vec::with_capacity(commands.len());
     let mut refused: Option<(usize, CommandError)> = None;
     for (frame, command) in commands.iter().enumerate() {
-        let clock = Instant::now();
-        let images = renderer.render(&scene);
-        times.render_s += clock.elapsed().as_secs_f64();
-        let clock = Instant::now();
-        let [front, wrist] = [&images.front, &images.wrist];
-        let samples = [encoders[0].encode(front)?, encoders[1].encode(wrist)?];
-        samplers[0].add(&front.rgb, size.0, size.1);
-        samplers[1].add(&wrist.rgb, size.0, size.1);
-        times.encode_s += clock.elapsed().as_secs_f64();
+        let samples = match filming.as_mut() {
+            Some(filming) => Some(filming.shoot(&scene, &mut times)?),
+            None => None,
+        };
         let observed = scene.robot.state();
+        let environment = task.keypoints.positions(&scene.state);
         if let Some(recording) = mcap.as_mut() {
             let clock = Instant::now();
             recording.frame(&FrameRecord {
-                particles: &scene.state.x,
+                particles: &task.body.positions_in_original_order(&scene.state),
                 state: &observed,
                 action: command,
-                front: &samples[0],
-                wrist: &samples[1],
+                environment: &environment,
+                cameras: samples.as_ref().map(|[f, w]| [&f[..], &w[..]]),
             })?;
             times.write_s += clock.elapsed().as_secs_f64();
         }
-        let [f, w] = samples;
         frames.states.push(observed);
         frames.actions.push(*command);
-        frames.front.push(f);
-        frames.wrist.push(w);
+        frames.environment.extend(environment);
+        if let Some([f, w]) = samples {
+            frames.front.push(f);
+            frames.wrist.push(w);
+        }
         let clock = Instant::now();
         let stepped = scene.step(simulator, command).map(|_| ());
         times.physics_s += clock.elapsed().as_secs_f64();
@@ -208,9 +253,14 @@ pub fn record_episode(
         meta.outcome = serde_json::to_value(&outcome).unwrap_or_default();
     }
     if meta.success {
-        let [front, wrist] = samplers;
-        meta.image_stats.insert("front".into(), front.finish());
-        meta.image_stats.insert("wrist".into(), wrist.finish());
+        if let Some(Filming {
+            samplers: [front, wrist],
+            ..
+        }) = filming
+        {
+            meta.image_stats.insert("front".into(), front.finish());
+            meta.image_stats.insert("wrist".into(), wrist.finish());
+        }
     } else {
         meta.mcap = false;
         let _ = std::fs::remove_file(partial.join(MCAP_FILE));

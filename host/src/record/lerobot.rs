@@ -1,13 +1,13 @@
 //! What LeRobot's v3.0 and v2.1 datasets share: the features, the frame
-//! table (state, action, timestamp, indices) with its statistics, and the
-//! episodes a dataset is made from.
+//! table (state, action, the object keypoints as `observation.environment_state`,
+//! timestamp, indices) with its statistics, and the episodes a dataset is made from.
 
 use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-use super::staged::{EpisodeMeta, StageError};
+use super::staged::{EpisodeFrames, EpisodeMeta, StageError};
 use super::stats::FeatureStats;
 use super::table::Table;
 use super::video::VideoError;
@@ -20,6 +20,8 @@ pub const CAMERAS: [(&str, &str); 2] = [
     ("front", "observation.images.front"),
     ("wrist", "observation.images.wrist"),
 ];
+/// The feature of the object keypoints' positions (LeRobot's name for privileged state).
+pub const ENVIRONMENT_KEY: &str = "observation.environment_state";
 /// The robot, as info.json names it.
 pub const ROBOT_TYPE: &str = "xarm7";
 /// Episodes per chunk folder.
@@ -81,6 +83,10 @@ pub struct DatasetInfo {
     pub fps: u32,
     /// Image size (width, height).
     pub size: (usize, usize),
+    /// Whether the episodes have camera videos.
+    pub cameras: bool,
+    /// The object keypoints' particle indices (none: no environment state).
+    pub keypoints: Vec<u32>,
 }
 
 impl DatasetInfo {
@@ -89,11 +95,16 @@ impl DatasetInfo {
         let Some(first) = episodes.first() else {
             return Ok(None);
         };
+        let settings = |m: &EpisodeMeta| (m.fps, m.size, m.cameras, m.keypoints.clone());
         for e in episodes {
-            if (e.meta.fps, e.meta.size) != (first.meta.fps, first.meta.size) {
+            if settings(&e.meta) != settings(&first.meta) {
+                let cameras = if e.meta.cameras { "with" } else { "without" };
                 return Err(DatasetError::Mismatch {
                     state: e.meta.state,
-                    what: format!("{:?} pixels at {} fps", e.meta.size, e.meta.fps),
+                    what: format!(
+                        "{:?} pixels at {} fps {cameras} cameras, keypoints {:?}",
+                        e.meta.size, e.meta.fps, e.meta.keypoints
+                    ),
                 });
             }
         }
@@ -101,7 +112,19 @@ impl DatasetInfo {
             task: task.into(),
             fps: first.meta.fps,
             size: first.meta.size,
+            cameras: first.meta.cameras,
+            keypoints: first.meta.keypoints.clone(),
         }))
+    }
+
+    /// The camera keys (staged, dataset) the episodes have.
+    pub fn cameras(&self) -> &'static [(&'static str, &'static str)] {
+        if self.cameras { &CAMERAS } else { &[] }
+    }
+
+    /// Components of `observation.environment_state`: 3 per keypoint.
+    pub fn environment_dim(&self) -> usize {
+        3 * self.keypoints.len()
     }
 }
 
@@ -115,9 +138,20 @@ pub fn features(info: &DatasetInfo) -> serde_json::Value {
             serde_json::json!({"dtype": "float32", "shape": [8], "names": VECTOR_NAMES, "fps": info.fps}),
         );
     }
-    for (_, key) in CAMERAS {
+    if !info.keypoints.is_empty() {
+        let names: Vec<String> = info
+            .keypoints
+            .iter()
+            .flat_map(|i| ["x", "y", "z"].map(|c| format!("p{i}.{c}")))
+            .collect();
         map.insert(
-            key.into(),
+            ENVIRONMENT_KEY.into(),
+            serde_json::json!({"dtype": "float32", "shape": [info.environment_dim()], "names": names, "fps": info.fps}),
+        );
+    }
+    for (_, key) in info.cameras() {
+        map.insert(
+            (*key).into(),
             serde_json::json!({
                 "dtype": "video",
                 "shape": [h, w, 3],
@@ -151,6 +185,10 @@ pub struct FrameTable {
     pub states: Vec<[f32; 8]>,
     /// `action`.
     pub actions: Vec<[f32; 8]>,
+    /// `observation.environment_state`, row after row.
+    pub environment: Vec<f32>,
+    /// Its components per row (0: not in the dataset).
+    pub environment_dim: usize,
     /// `frame_index`.
     pub frame_index: Vec<i64>,
     /// `episode_index`.
@@ -159,24 +197,22 @@ pub struct FrameTable {
 }
 
 impl FrameTable {
-    /// An empty table of frames at `fps`.
-    pub fn new(fps: u32) -> Self {
+    /// An empty table of the frames of a dataset `info` describes.
+    pub fn new(info: &DatasetInfo) -> Self {
         Self {
-            fps,
+            fps: info.fps,
+            environment_dim: info.environment_dim(),
             ..Self::default()
         }
     }
 
-    /// Appends episode `episode` and returns its rows.
-    pub fn push(
-        &mut self,
-        episode: usize,
-        states: &[[f32; 8]],
-        actions: &[[f32; 8]],
-    ) -> Range<usize> {
+    /// Appends episode `episode`'s frames and returns its rows.
+    pub fn push(&mut self, episode: usize, frames: &EpisodeFrames) -> Range<usize> {
         let from = self.states.len();
-        self.states.extend_from_slice(states);
-        self.actions.extend_from_slice(actions);
+        self.states.extend_from_slice(&frames.states);
+        self.actions.extend_from_slice(&frames.actions);
+        self.environment.extend_from_slice(&frames.environment);
+        let states = &frames.states;
         self.frame_index
             .extend((0..states.len() as i64).collect::<Vec<_>>());
         self.episode_index
@@ -192,6 +228,12 @@ impl FrameTable {
     /// Whether there are no rows.
     pub fn is_empty(&self) -> bool {
         self.states.is_empty()
+    }
+
+    /// The environment state of `rows`, row after row.
+    fn environment_rows(&self, rows: Range<usize>) -> &[f32] {
+        let d = self.environment_dim;
+        &self.environment[rows.start * d..rows.end * d]
     }
 
     /// `timestamp` of row `i`: exactly frame_index / fps in float32.
@@ -223,6 +265,15 @@ impl FrameTable {
             "action".into(),
             FeatureStats::of_rows(&self.actions[rows.clone()]),
         );
+        if self.environment_dim > 0 {
+            out.insert(
+                ENVIRONMENT_KEY.into(),
+                FeatureStats::of_flat_rows(
+                    self.environment_rows(rows.clone()),
+                    self.environment_dim,
+                ),
+            );
+        }
         for (name, _) in SCALARS {
             out.insert(
                 name.into(),
@@ -237,6 +288,13 @@ impl FrameTable {
         let mut table = Table::new();
         table.float32_rows("observation.state", &self.states[rows.clone()]);
         table.float32_rows("action", &self.actions[rows.clone()]);
+        if self.environment_dim > 0 {
+            table.float32_flat_rows(
+                ENVIRONMENT_KEY,
+                self.environment_rows(rows.clone()),
+                self.environment_dim,
+            );
+        }
         table.float32(
             "timestamp",
             rows.clone().map(|i| self.timestamp(i)).collect(),
@@ -287,6 +345,7 @@ pub fn write_info(
     )?;
     let mut json = serde_json::json!({
         "robot_type": ROBOT_TYPE,
+        "keypoint_indices": info.keypoints,
         "total_episodes": episodes.len(),
         "total_frames": frames.len(),
         "total_tasks": 1,

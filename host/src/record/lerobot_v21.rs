@@ -6,8 +6,7 @@ use std::io::Write;
 use std::path::Path;
 
 use super::lerobot::{
-    CAMERAS, CHUNKS_SIZE, DatasetEpisode, DatasetError, DatasetInfo, FrameTable, parent_dir,
-    write_info,
+    CHUNKS_SIZE, DatasetEpisode, DatasetError, DatasetInfo, FrameTable, parent_dir, write_info,
 };
 use super::staged::read_frames;
 use super::video::write_mp4;
@@ -27,18 +26,18 @@ pub fn write_v21(
     info: &DatasetInfo,
     episodes: &[DatasetEpisode],
 ) -> Result<(), DatasetError> {
-    let mut frames = FrameTable::new(info.fps);
+    let mut frames = FrameTable::new(info);
     let mut episode_lines = Vec::new();
     let mut stats_lines = Vec::new();
     for (k, episode) in episodes.iter().enumerate() {
-        let staged = read_frames(&episode.run, episode.meta.state)?;
+        let staged = read_frames(&episode.run, &episode.meta)?;
         let chunk = k / CHUNKS_SIZE;
-        for ((_, key), samples) in CAMERAS.iter().zip([&staged.front, &staged.wrist]) {
+        for ((_, key), samples) in info.cameras().iter().zip([&staged.front, &staged.wrist]) {
             let path = root.join(format!("videos/chunk-{chunk:03}/{key}/episode_{k:06}.mp4"));
             parent_dir(&path)?;
             write_mp4(&path, info.size, info.fps, samples.iter())?;
         }
-        let rows = frames.push(k, &staged.states, &staged.actions);
+        let rows = frames.push(k, &staged);
         let path = root.join(format!("data/chunk-{chunk:03}/episode_{k:06}.parquet"));
         parent_dir(&path)?;
         frames.write(rows.clone(), &path)?;
@@ -52,9 +51,9 @@ pub fn write_v21(
             .into_iter()
             .map(|(name, s)| (name, s.to_json(false)))
             .collect();
-        for (camera, key) in CAMERAS {
-            if let Some(s) = episode.meta.image_stats.get(camera) {
-                stats.insert(key.into(), s.to_json(true));
+        for (camera, key) in info.cameras() {
+            if let Some(s) = episode.meta.image_stats.get(*camera) {
+                stats.insert((*key).into(), s.to_json(true));
             }
         }
         stats_lines.push(serde_json::json!({"episode_index": k, "stats": stats}));
@@ -67,10 +66,10 @@ pub fn write_v21(
     )?;
     let extra = serde_json::json!({
         "codebase_version": "v2.1",
-        "total_videos": episodes.len() * CAMERAS.len(),
+        "total_videos": episodes.len() * info.cameras().len(),
         "total_chunks": episodes.len().div_ceil(CHUNKS_SIZE),
         "data_path": "data/chunk-{episode_chunk:03d}/episode_{episode_index:06d}.parquet",
-        "video_path": "videos/chunk-{episode_chunk:03d}/{video_key}/episode_{episode_index:06d}.mp4",
+        "video_path": info.cameras.then_some("videos/chunk-{episode_chunk:03d}/{video_key}/episode_{episode_index:06d}.mp4"),
     });
     write_info(root, info, &frames, episodes, extra)?;
     Ok(())

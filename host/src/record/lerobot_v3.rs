@@ -6,8 +6,7 @@
 use std::path::Path;
 
 use super::lerobot::{
-    CAMERAS, CHUNKS_SIZE, DatasetEpisode, DatasetError, DatasetInfo, FrameTable, parent_dir,
-    write_info,
+    CHUNKS_SIZE, DatasetEpisode, DatasetError, DatasetInfo, FrameTable, parent_dir, write_info,
 };
 use super::staged::read_frames;
 use super::stats::FeatureStats;
@@ -49,7 +48,7 @@ impl VideoFiles<'_> {
             return Ok(());
         }
         let (chunk, file) = chunk_file(self.file);
-        for ((_, key), samples) in CAMERAS.iter().zip(&mut self.samples) {
+        for ((_, key), samples) in self.info.cameras().iter().zip(&mut self.samples) {
             let path = self
                 .root
                 .join(format!("videos/{key}/chunk-{chunk:03}/file-{file:03}.mp4"));
@@ -69,7 +68,7 @@ pub fn write_v3(
     info: &DatasetInfo,
     episodes: &[DatasetEpisode],
 ) -> Result<(), DatasetError> {
-    let mut frames = FrameTable::new(info.fps);
+    let mut frames = FrameTable::new(info);
     let mut rows = Vec::with_capacity(episodes.len());
     let mut placements = Vec::with_capacity(episodes.len());
     let mut videos = VideoFiles {
@@ -81,7 +80,7 @@ pub fn write_v3(
     };
     let (mut data_file, mut data_rows) = (0usize, 0usize);
     for (k, episode) in episodes.iter().enumerate() {
-        let staged = read_frames(&episode.run, episode.meta.state)?;
+        let staged = read_frames(&episode.run, &episode.meta)?;
         let length = staged.states.len();
         if data_rows > 0 && (data_rows + length) * ROW_BYTES > DATA_FILE_MB << 20 {
             data_file += 1;
@@ -96,7 +95,7 @@ pub fn write_v3(
             video_file: videos.file,
             from_timestamp: videos.samples[0].len() as f64 / info.fps as f64,
         });
-        rows.push(frames.push(k, &staged.states, &staged.actions));
+        rows.push(frames.push(k, &staged));
         data_rows += length;
         videos.samples[0].extend(staged.front);
         videos.samples[1].extend(staged.wrist);
@@ -122,7 +121,7 @@ pub fn write_v3(
         "data_files_size_in_mb": DATA_FILE_MB,
         "video_files_size_in_mb": VIDEO_FILE_MB,
         "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
-        "video_path": "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4",
+        "video_path": info.cameras.then_some("videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"),
     });
     write_info(root, info, &frames, episodes, extra)?;
     Ok(())
@@ -174,7 +173,7 @@ fn write_episodes(
     );
     table.int64("dataset_from_index", int(&|k| rows[k].start as i64));
     table.int64("dataset_to_index", int(&|k| rows[k].end as i64));
-    for (_, key) in CAMERAS {
+    for (_, key) in info.cameras() {
         table.int64(
             &format!("videos/{key}/chunk_index"),
             int(&|k| chunk_file(placements[k].video_file).0 as i64),
@@ -204,10 +203,10 @@ fn write_episodes(
             false,
         );
     }
-    for (camera, key) in CAMERAS {
+    for (camera, key) in info.cameras() {
         let images: Option<Vec<&FeatureStats>> = episodes
             .iter()
-            .map(|e| e.meta.image_stats.get(camera))
+            .map(|e| e.meta.image_stats.get(*camera))
             .collect();
         if let Some(images) = images {
             add_stats(&mut table, key, &images, true);

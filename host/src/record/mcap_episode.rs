@@ -1,8 +1,10 @@
 //! One episode as an MCAP recording with Foxglove's schemas: the particles
-//! as `foxglove.PointCloud` on `/particles`, each camera as
-//! `foxglove.CompressedVideo` (H.264) on `/camera/front` and `/camera/wrist`,
-//! the end effector as `foxglove.FrameTransform` on `/tf`, and the 8-D
-//! action and observed state as JSON on `/action` and `/observation/state`.
+//! (in the object's own order) as `foxglove.PointCloud` on `/particles`,
+//! each camera as `foxglove.CompressedVideo` (H.264) on `/camera/front` and
+//! `/camera/wrist` (when rendered), the end effector as
+//! `foxglove.FrameTransform` on `/tf`, the 8-D action and observed state as
+//! JSON on `/action` and `/observation/state`, and the object keypoints'
+//! positions as JSON on `/observation/environment_state`.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -22,17 +24,11 @@ pub const WORLD_FRAME: &str = "base";
 /// The end effector's frame name.
 pub const TOOL_FRAME: &str = "tool";
 
-/// The topics of an episode recording.
-pub const TOPICS: [&str; 6] = [
-    "/particles",
-    "/camera/front",
-    "/camera/wrist",
-    "/tf",
-    "/action",
-    "/observation/state",
-];
+/// The camera topics of an episode recording.
+const CAMERA_TOPICS: [&str; 2] = ["/camera/front", "/camera/wrist"];
 
 const VECTOR_SCHEMA: &str = r#"{"type":"object","properties":{"frame":{"type":"integer"},"value":{"type":"array","items":{"type":"number"},"minItems":8,"maxItems":8}}}"#;
+const ENVIRONMENT_SCHEMA: &str = r#"{"type":"object","properties":{"frame":{"type":"integer"},"value":{"type":"array","items":{"type":"number"}}}}"#;
 
 /// Why a recording could not be written.
 #[derive(Debug, Error)]
@@ -60,16 +56,16 @@ pub enum McapError {
 
 /// What one frame records.
 pub struct FrameRecord<'a> {
-    /// The particle positions.
+    /// The particle positions, in the object's own order.
     pub particles: &'a [Vec3],
     /// The observed 8-D state.
     pub state: &'a [f32; 8],
     /// The 8-D action.
     pub action: &'a [f32; 8],
-    /// The front camera's H.264 sample.
-    pub front: &'a [u8],
-    /// The wrist camera's H.264 sample.
-    pub wrist: &'a [u8],
+    /// The object keypoints' positions (x, y, z of each).
+    pub environment: &'a [f32],
+    /// The front and wrist cameras' H.264 samples, when rendered.
+    pub cameras: Option<[&'a [u8]; 2]>,
 }
 
 /// An episode recording being written.
@@ -95,8 +91,8 @@ fn schema_of<T: Encode>(writer: &mut mcap::Writer<BufWriter<File>>) -> Result<u1
 }
 
 impl McapEpisode {
-    /// Starts a recording at `path` of frames at `fps`.
-    pub fn create(path: &Path, fps: u32) -> Result<Self, McapError> {
+    /// Starts a recording at `path` of frames at `fps`, with camera topics if `cameras`.
+    pub fn create(path: &Path, fps: u32, cameras: bool) -> Result<Self, McapError> {
         let file = File::create(path).map_err(|source| McapError::Create {
             path: path.display().to_string(),
             source,
@@ -108,11 +104,24 @@ impl McapEpisode {
         let transform = schema_of::<FrameTransform>(&mut writer)?;
         let vector =
             writer.add_schema("deformgen.Vector8", "jsonschema", VECTOR_SCHEMA.as_bytes())?;
-        let schemas = [cloud, video, video, transform, vector, vector];
+        let environment = writer.add_schema(
+            "deformgen.EnvironmentState",
+            "jsonschema",
+            ENVIRONMENT_SCHEMA.as_bytes(),
+        )?;
+        let mut topics = vec![("/particles", cloud, "protobuf")];
+        if cameras {
+            topics.extend(CAMERA_TOPICS.map(|t| (t, video, "protobuf")));
+        }
+        topics.extend([
+            ("/tf", transform, "protobuf"),
+            ("/action", vector, "json"),
+            ("/observation/state", vector, "json"),
+            ("/observation/environment_state", environment, "json"),
+        ]);
         let mut channels = BTreeMap::new();
-        for (topic, schema) in TOPICS.iter().zip(schemas) {
-            let encoding = if schema == vector { "json" } else { "protobuf" };
-            channels.insert(*topic, writer.add_channel(schema, topic, encoding, &none)?);
+        for (topic, schema, encoding) in topics {
+            channels.insert(topic, writer.add_channel(schema, topic, encoding, &none)?);
         }
         Ok(Self {
             writer,
@@ -159,17 +168,19 @@ impl McapEpisode {
             data: data.into(),
         };
         self.write("/particles", nanos, &encode(&cloud, "foxglove.PointCloud")?)?;
-        for (topic, frame_id, sample) in [
-            ("/camera/front", "front_camera", record.front),
-            ("/camera/wrist", "wrist_camera", record.wrist),
-        ] {
-            let video = CompressedVideo {
-                timestamp: stamp,
-                frame_id: frame_id.into(),
-                data: sample.to_vec().into(),
-                format: "h264".into(),
-            };
-            self.write(topic, nanos, &encode(&video, "foxglove.CompressedVideo")?)?;
+        if let Some(samples) = record.cameras {
+            let cameras = CAMERA_TOPICS
+                .into_iter()
+                .zip(["front_camera", "wrist_camera"]);
+            for ((topic, frame_id), sample) in cameras.zip(samples) {
+                let video = CompressedVideo {
+                    timestamp: stamp,
+                    frame_id: frame_id.into(),
+                    data: sample.to_vec().into(),
+                    format: "h264".into(),
+                };
+                self.write(topic, nanos, &encode(&video, "foxglove.CompressedVideo")?)?;
+            }
         }
         let s = record.state;
         let tf = FrameTransform {
@@ -196,6 +207,9 @@ impl McapEpisode {
             let json = serde_json::json!({"frame": self.frame, "value": value}).to_string();
             self.write(topic, nanos, json.as_bytes())?;
         }
+        let json =
+            serde_json::json!({"frame": self.frame, "value": record.environment}).to_string();
+        self.write("/observation/environment_state", nanos, json.as_bytes())?;
         self.frame += 1;
         Ok(())
     }

@@ -1,8 +1,10 @@
 //! A staged episode: one state's replay kept on disk until datasets are
 //! assembled from it. It lives in `episodes/state_NNNNNN/`: `episode.json`
 //! (the verdict, timings and image statistics), and for a success
-//! `states.npy` and `actions.npy` (T x 8), `front.h264s` and `wrist.h264s`
-//! (the frames' H.264 samples) and, when asked for, `episode.mcap`. It is
+//! `states.npy` and `actions.npy` (T x 8), `environment_state.npy` (T x 3K,
+//! the object keypoints' positions), with cameras `front.h264s` and
+//! `wrist.h264s` (the frames' H.264 samples) and, when asked for,
+//! `episode.mcap`. It is
 //! written in a `.partial` folder and renamed into place, so an episode is
 //! there whole or not at all.
 
@@ -19,6 +21,8 @@ use crate::io::npy::write_f32;
 /// The staged episodes' folder inside a run folder.
 pub const EPISODES_DIR: &str = "episodes";
 const META: &str = "episode.json";
+/// The keypoints' positions in a staged episode.
+const ENVIRONMENT_FILE: &str = "environment_state.npy";
 /// The recording's file name in a staged episode.
 pub const MCAP_FILE: &str = "episode.mcap";
 
@@ -92,6 +96,18 @@ pub struct EpisodeMeta {
     pub image_stats: BTreeMap<String, FeatureStats>,
     /// Whether `episode.mcap` is there.
     pub mcap: bool,
+    /// Whether the cameras were rendered (their sample files are there).
+    #[serde(default = "rendered")]
+    pub cameras: bool,
+    /// The object keypoints (particle indices, object order) whose positions
+    /// `environment_state.npy` holds; empty for an episode staged before them.
+    #[serde(default)]
+    pub keypoints: Vec<u32>,
+}
+
+/// Episodes staged before `cameras` was recorded all had both cameras.
+fn rendered() -> bool {
+    true
 }
 
 /// A recorded episode's frames.
@@ -101,9 +117,11 @@ pub struct EpisodeFrames {
     pub states: Vec<[f32; 8]>,
     /// The 8-D action of every frame.
     pub actions: Vec<[f32; 8]>,
-    /// The front camera's samples.
+    /// The keypoints' positions of every frame, row after row (T x 3K).
+    pub environment: Vec<f32>,
+    /// The front camera's samples (none without cameras).
     pub front: Vec<Sample>,
-    /// The wrist camera's samples.
+    /// The wrist camera's samples (none without cameras).
     pub wrist: Vec<Sample>,
 }
 
@@ -177,13 +195,23 @@ pub fn stage(
             &[t, 8],
             &rows(&frames.actions),
         )?;
-        for (name, samples) in [
-            ("front.h264s", &frames.front),
-            ("wrist.h264s", &frames.wrist),
-        ] {
-            crate::io::atomic::write_atomically(&partial.join(name), |w| {
-                write_samples(w, samples)
-            })?;
+        if !meta.keypoints.is_empty() {
+            let dim = 3 * meta.keypoints.len() as u64;
+            write_f32(
+                &partial.join(ENVIRONMENT_FILE),
+                &[t, dim],
+                &frames.environment,
+            )?;
+        }
+        if meta.cameras {
+            for (name, samples) in [
+                ("front.h264s", &frames.front),
+                ("wrist.h264s", &frames.wrist),
+            ] {
+                crate::io::atomic::write_atomically(&partial.join(name), |w| {
+                    write_samples(w, samples)
+                })?;
+            }
         }
     }
     write_json(&partial.join(META), meta)?;
@@ -210,20 +238,34 @@ pub fn start_partial(run: &Path, state: u64) -> Result<PathBuf, StageError> {
     Ok(partial)
 }
 
-/// Reads the frames of the staged episode of `state`.
-pub fn read_frames(run: &Path, state: u64) -> Result<EpisodeFrames, StageError> {
-    let dir = staged_dir(run, state);
+/// Reads the frames of the staged episode `meta` describes.
+pub fn read_frames(run: &Path, meta: &EpisodeMeta) -> Result<EpisodeFrames, StageError> {
+    let dir = staged_dir(run, meta.state);
+    let damaged = |path: &Path, problem: String| StageError::Damaged {
+        path: path.into(),
+        problem,
+    };
     let table = |name: &str| -> Result<Vec<[f32; 8]>, StageError> {
         let path = dir.join(name);
-        crate::sim::particle_file::read_trajectory(&path).map_err(|e| StageError::Damaged {
-            path: path.clone(),
-            problem: e.to_string(),
-        })
+        crate::sim::particle_file::read_trajectory(&path).map_err(|e| damaged(&path, e.to_string()))
+    };
+    let states = table("states.npy")?;
+    let path = dir.join(ENVIRONMENT_FILE);
+    let dim = 3 * meta.keypoints.len();
+    let environment = match dim {
+        0 => Vec::new(),
+        _ => crate::io::npy::read_f32(&path, &[states.len(), dim])
+            .map_err(|problem| damaged(&path, problem))?,
+    };
+    let samples = |name: &str| match meta.cameras {
+        true => read_samples(&dir.join(name)),
+        false => Ok(Vec::new()),
     };
     Ok(EpisodeFrames {
-        states: table("states.npy")?,
         actions: table("actions.npy")?,
-        front: read_samples(&dir.join("front.h264s"))?,
-        wrist: read_samples(&dir.join("wrist.h264s"))?,
+        environment,
+        front: samples("front.h264s")?,
+        wrist: samples("wrist.h264s")?,
+        states,
     })
 }

@@ -70,9 +70,21 @@ impl FeatureStats {
 
     /// Statistics of the rows of a T x D table.
     pub fn of_rows<const D: usize>(rows: &[[f32; D]]) -> Self {
+        Self::of_flat_rows(rows.as_flattened(), D)
+    }
+
+    /// Statistics of a T x `dim` table stored row after row in `values`.
+    pub fn of_flat_rows(values: &[f32], dim: usize) -> Self {
         Self::of_columns(
-            (0..D)
-                .map(|d| rows.iter().map(|r| r[d] as f64).collect())
+            (0..dim)
+                .map(|d| {
+                    values
+                        .iter()
+                        .skip(d)
+                        .step_by(dim)
+                        .map(|&v| v as f64)
+                        .collect()
+                })
                 .collect(),
         )
     }

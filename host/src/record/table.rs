@@ -71,9 +71,14 @@ impl Table {
 
     /// A fixed_size_list<float32>[D] column from rows.
     pub fn float32_rows<const D: usize>(&mut self, name: &str, rows: &[[f32; D]]) {
-        let values: Float32Array = rows.iter().flatten().copied().collect::<Vec<_>>().into();
+        self.float32_flat_rows(name, rows.as_flattened(), D);
+    }
+
+    /// A fixed_size_list<float32>[dim] column from rows stored one after another in `values`.
+    pub fn float32_flat_rows(&mut self, name: &str, values: &[f32], dim: usize) {
+        let values: Float32Array = values.to_vec().into();
         let item = Arc::new(Field::new("item", DataType::Float32, true));
-        let list = FixedSizeListArray::new(item, D as i32, Arc::new(values), None);
+        let list = FixedSizeListArray::new(item, dim as i32, Arc::new(values), None);
         self.push(name, Arc::new(list));
     }
 

@@ -30,6 +30,49 @@ pub struct RenderOptions {
     pub depth: bool,
 }
 
+/// Which cameras a run renders: both (front and wrist), or none, for
+/// policies that read only the state and the keypoints.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Cameras {
+    /// The front and the wrist camera.
+    #[default]
+    Both,
+    /// No images: nothing is rendered or encoded.
+    None,
+}
+
+impl Cameras {
+    /// The renderer of `task` at `size` (the cameras' own when `None`), if
+    /// there are cameras; a size without cameras is refused.
+    pub fn renderer(
+        self,
+        task: &Task,
+        size: Option<(usize, usize)>,
+    ) -> Result<Option<Renderer>, String> {
+        match (self, size) {
+            (Self::None, Some((w, h))) => Err(format!(
+                "--size {w}x{h} sets the image size, but --cameras none renders no images: drop one of them"
+            )),
+            (Self::None, None) => Ok(None),
+            (Self::Both, size) => Ok(Some(Renderer::new(
+                task,
+                RenderOptions { size, depth: false },
+            ))),
+        }
+    }
+}
+
 /// Both cameras' images of one frame.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraImages {

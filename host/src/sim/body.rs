@@ -469,6 +469,15 @@ impl Body {
         &self.original_index
     }
 
+    /// `slots_by_original()[i]` is where the particle first given at `i` is stored.
+    pub fn slots_by_original(&self) -> Vec<usize> {
+        let mut slot_of = vec![0usize; self.len()];
+        for (slot, &i) in self.original_index.iter().enumerate() {
+            slot_of[i as usize] = slot;
+        }
+        slot_of
+    }
+
     /// The material.
     pub fn material(&self) -> &Material {
         &self.material
@@ -511,10 +520,7 @@ impl Body {
     /// inverse mass, so nothing moves them, as if held by an unseen clamp.
     pub fn pin(&mut self, original: &[u32]) -> Result<(), BodyError> {
         let n = self.len();
-        let mut slot_of = vec![0usize; n];
-        for (slot, &i) in self.original_index.iter().enumerate() {
-            slot_of[i as usize] = slot;
-        }
+        let slot_of = self.slots_by_original();
         for &i in original {
             if i as usize >= n {
                 return Err(BodyError::PinOutOfRange {

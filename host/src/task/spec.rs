@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use super::cloth_folding::ClothFolding;
+use super::keypoints::{DEFAULT_KEYPOINTS, Keypoints};
 use super::rope_routing::RopeRouting;
 use super::toy_packing::{OrientedBox, ToyPacking, ToyRule};
 use crate::robot::gripper::GripperSpec;
@@ -290,6 +291,25 @@ pub struct TaskSpec {
     pub warping: Warping,
     /// The success criterion.
     pub success: SuccessSpec,
+    /// What a policy observes beside the robot state and the cameras.
+    #[serde(default)]
+    pub observation: ObservationSpec,
+}
+
+/// What a policy observes of the object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObservationSpec {
+    /// Object keypoints (`observation.environment_state`), at least 1.
+    pub keypoints: usize,
+}
+
+impl Default for ObservationSpec {
+    fn default() -> Self {
+        Self {
+            keypoints: DEFAULT_KEYPOINTS,
+        }
+    }
 }
 
 impl TaskSpec {
@@ -320,6 +340,8 @@ pub struct Task {
     pub body: Body,
     /// The success criterion.
     pub success: Success,
+    /// The object keypoints a policy observes.
+    pub keypoints: Keypoints,
 }
 
 impl Task {
@@ -400,6 +422,17 @@ impl Task {
                 ));
             }
         }
+        let keypoints = spec.observation.keypoints;
+        if keypoints == 0 || keypoints > body.len() {
+            return Err(invalid(
+                "observation.keypoints",
+                format!(
+                    "{keypoints}: give between 1 and the object's {} particles",
+                    body.len()
+                ),
+            ));
+        }
+        let keypoints = Keypoints::farthest_point(&body, keypoints);
         let success = match &spec.success {
             SuccessSpec::RopeRouting(r) => Success::RopeRouting(r.clone()),
             SuccessSpec::ClothFolding(c) => Success::ClothFolding(c.clone()),
@@ -449,6 +482,7 @@ impl Task {
             object,
             body,
             success,
+            keypoints,
         })
     }
 }

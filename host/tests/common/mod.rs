@@ -195,3 +195,42 @@ pub fn free_port() -> u16 {
     let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a free port");
     listener.local_addr().expect("its address").port()
 }
+
+/// Runs the `deformgen` binary with `args`.
+pub fn deformgen(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .args(args)
+        .output()
+        .expect("run deformgen")
+}
+
+/// A run's standard output and error, for assertion messages.
+pub fn output_text(out: &std::process::Output) -> String {
+    format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// `generate`s the rope's source demonstration alone (one training
+/// episode) into `out`, with `extra` arguments.
+pub fn generate_source(out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "generate", "--task", "rope", "--method", "src", "--train", "1", "--test", "0", "--quiet",
+        "--out",
+    ];
+    args.push(out.to_str().expect("a UTF-8 path"));
+    args.extend_from_slice(extra);
+    deformgen(&args)
+}
+
+/// `eval`s `policy` on the rope's source state into `out`, with `extra` arguments.
+pub fn eval_source(policy: &str, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "eval", "--task", "rope", "--states", "source", "--policy", policy, "--out",
+    ];
+    args.push(out.to_str().expect("a UTF-8 path"));
+    args.extend_from_slice(extra);
+    deformgen(&args)
+}

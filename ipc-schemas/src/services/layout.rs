@@ -64,6 +64,7 @@ pub fn all() -> Vec<PayloadLayout> {
             camera_count,
             task_len,
             task,
+            keypoint_count,
         }),
         payload_layout!(PolicyResponseHeader {
             status,

@@ -1,9 +1,12 @@
 //! `deformgen/<run>/policy`: request-response between the host (client) and
 //! a policy server. A request is a [`PolicyRequestHeader`] and one `[u8]`
-//! payload holding both camera images back to back (front, then wrist, each
-//! height x width x 3 RGB), so the renderer draws straight into the loan and
-//! the server reads them in place. A response is a [`PolicyResponseHeader`]
-//! and a `[f32]` payload of `horizon x action_dim` actions, row-major.
+//! payload holding the camera images back to back (front, then wrist, each
+//! height x width x 3 RGB; none when evaluated without cameras), so the
+//! renderer draws straight into the loan and the server reads them in
+//! place, then the object keypoints' positions (`3 x keypoint_count`
+//! little-endian float32, x, y, z of each, in the robot base frame). A
+//! response is a [`PolicyResponseHeader`] and a `[f32]` payload of
+//! `horizon x action_dim` actions, row-major.
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -28,7 +31,7 @@ pub type ResponseElement = f32;
 /// One observation's header.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, ZeroCopySend)]
-#[type_name("deformgen::PolicyRequestHeader.v1")]
+#[type_name("deformgen::PolicyRequestHeader.v2")]
 pub struct PolicyRequestHeader {
     /// The evaluation episode.
     pub episode: u64,
@@ -48,6 +51,8 @@ pub struct PolicyRequestHeader {
     pub task_len: u32,
     /// The task instruction, UTF-8.
     pub task: [u8; TASK_TEXT_BYTES],
+    /// Object keypoints whose positions follow the images in the payload.
+    pub keypoint_count: u64,
 }
 
 impl Default for PolicyRequestHeader {
@@ -58,7 +63,9 @@ impl Default for PolicyRequestHeader {
 
 impl PolicyRequestHeader {
     /// A header for `episode`/`frame` with `state`, both cameras at
-    /// `width` x `height`, and the instruction `task` (cut to fit).
+    /// `width` x `height`, and the instruction `task` (cut to fit); no
+    /// keypoints (see [`PolicyRequestHeader::with_keypoints`]), and no
+    /// cameras if the size is 0 x 0.
     pub fn new(
         episode: u64,
         frame: u64,
@@ -74,12 +81,25 @@ impl PolicyRequestHeader {
             state,
             image_width: width as u32,
             image_height: height as u32,
-            camera_count: CAMERAS.len() as u32,
+            camera_count: if width * height > 0 {
+                CAMERAS.len() as u32
+            } else {
+                0
+            },
             task_len: 0,
             task: [0; TASK_TEXT_BYTES],
+            keypoint_count: 0,
         };
         header.task_len = write_text(&mut header.task, task);
         header
+    }
+
+    /// The same header with `count` keypoints in the payload.
+    pub fn with_keypoints(self, count: usize) -> Self {
+        Self {
+            keypoint_count: count as u64,
+            ..self
+        }
     }
 
     /// Bytes of one camera's image.
@@ -87,9 +107,19 @@ impl PolicyRequestHeader {
         self.image_width as usize * self.image_height as usize * 3
     }
 
+    /// Bytes of all the images.
+    pub fn images_bytes(&self) -> usize {
+        self.image_bytes() * self.camera_count as usize
+    }
+
+    /// Bytes of the keypoints' positions.
+    pub fn environment_bytes(&self) -> usize {
+        self.keypoint_count as usize * 3 * std::mem::size_of::<f32>()
+    }
+
     /// Bytes of the whole payload.
     pub fn payload_bytes(&self) -> usize {
-        self.image_bytes() * self.camera_count as usize
+        self.images_bytes() + self.environment_bytes()
     }
 
     /// The task instruction.
@@ -172,6 +202,10 @@ mod tests {
         assert_eq!(h.image_bytes(), 848 * 480 * 3);
         assert_eq!(h.payload_bytes(), 2 * 848 * 480 * 3);
         assert_eq!(h.task(), "route the rope");
+        let h = h.with_keypoints(32);
+        assert_eq!(h.payload_bytes(), 2 * 848 * 480 * 3 + 32 * 12);
+        let blind = PolicyRequestHeader::new(1, 2, 0.5, [0.0; 8], (0, 0), "").with_keypoints(4);
+        assert_eq!((blind.camera_count, blind.payload_bytes()), (0, 48));
     }
 
     #[test]

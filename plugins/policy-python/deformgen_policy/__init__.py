@@ -6,7 +6,10 @@ Write ``def act(obs) -> actions`` and hand it to :class:`PolicyServer`::
 
     def act(obs):
         # obs.front, obs.wrist: read-only (H, W, 3) uint8 views of shared memory
+        #   (None when the host evaluates with --cameras none)
         # obs.state: read-only (8,) float32 view; obs.task: the instruction
+        # obs.environment_state: read-only (3K,) float32 view of the K object
+        #   keypoints' positions (x, y, z each, robot base frame)
         return np.tile(obs.state, (10, 1))  # (horizon, 8) float32
 
     PolicyServer("deformgen/default/policy", act).serve()

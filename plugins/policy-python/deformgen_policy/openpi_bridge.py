@@ -3,8 +3,9 @@
     python -m deformgen_policy.openpi_bridge --service deformgen/default/policy --server ws://HOST:8000
 
 Each observation is sent with openpi-client's ``WebsocketClientPolicy`` as
-``observation/image``, ``observation/wrist_image``, ``observation/state``
-and ``prompt``, and the server's ``actions`` are passed back. (The host can
+``observation/image``, ``observation/wrist_image`` (when the host sends
+images), ``observation/state``, ``observation/environment_state`` and
+``prompt``, and the server's ``actions`` are passed back. (The host can
 also speak to an OpenPI server directly with ``--policy ws://HOST:PORT``;
 the bridge is for hosts on other machines or policies that expect
 openpi-client's own framing.)
@@ -15,7 +16,7 @@ import sys
 
 import numpy as np
 
-from .openpi_server import IMAGE_KEY, PROMPT_KEY, STATE_KEY, WRIST_IMAGE_KEY
+from .openpi_server import ENVIRONMENT_KEY, IMAGE_KEY, PROMPT_KEY, STATE_KEY, WRIST_IMAGE_KEY
 from .server import PolicyServer
 
 
@@ -23,16 +24,17 @@ def bridge(client):
     """An ``act`` that asks ``client`` (an openpi-client policy)."""
 
     def act(obs):
-        reply = client.infer(
-            {
-                IMAGE_KEY: np.array(obs.front),
-                WRIST_IMAGE_KEY: np.array(obs.wrist),
-                STATE_KEY: np.array(obs.state),
-                PROMPT_KEY: obs.task,
-                "episode": obs.episode,
-                "frame": obs.frame,
-            }
-        )
+        request = {
+            STATE_KEY: np.array(obs.state),
+            ENVIRONMENT_KEY: np.array(obs.environment_state),
+            PROMPT_KEY: obs.task,
+            "episode": obs.episode,
+            "frame": obs.frame,
+        }
+        if obs.front is not None:
+            request[IMAGE_KEY] = np.array(obs.front)
+            request[WRIST_IMAGE_KEY] = np.array(obs.wrist)
+        reply = client.infer(request)
         actions = np.asarray(reply["actions"], dtype=np.float32)
         return None if actions.shape[0] == 0 else actions
 

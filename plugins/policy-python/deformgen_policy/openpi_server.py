@@ -20,6 +20,7 @@ from .server import Observation
 IMAGE_KEY = "observation/image"
 WRIST_IMAGE_KEY = "observation/wrist_image"
 STATE_KEY = "observation/state"
+ENVIRONMENT_KEY = "observation/environment_state"
 PROMPT_KEY = "prompt"
 
 
@@ -31,8 +32,9 @@ def observation_from_openpi(obs: dict) -> Observation:
         sim_time=int(obs.get("frame", 0)) / 30.0,
         task=str(obs.get(PROMPT_KEY, "")),
         state=np.asarray(obs[STATE_KEY], dtype=np.float32),
-        front=np.asarray(obs[IMAGE_KEY]),
-        wrist=np.asarray(obs[WRIST_IMAGE_KEY]),
+        front=np.asarray(obs[IMAGE_KEY]) if IMAGE_KEY in obs else None,
+        wrist=np.asarray(obs[WRIST_IMAGE_KEY]) if WRIST_IMAGE_KEY in obs else None,
+        environment_state=np.asarray(obs.get(ENVIRONMENT_KEY, ()), dtype=np.float32),
     )
 
 

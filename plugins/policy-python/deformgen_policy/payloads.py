@@ -16,7 +16,8 @@ CAMERAS = ("front", "wrist")
 
 
 class PolicyRequestHeader(ctypes.Structure):
-    """One observation's header; the payload holds both images (front, wrist)."""
+    """One observation's header; the payload holds the images (front, wrist;
+    none without cameras), then 3 x keypoint_count float32 keypoint positions."""
 
     _fields_ = [
         ("episode", ctypes.c_uint64),
@@ -28,11 +29,12 @@ class PolicyRequestHeader(ctypes.Structure):
         ("camera_count", ctypes.c_uint32),
         ("task_len", ctypes.c_uint32),
         ("task", ctypes.c_uint8 * TASK_TEXT_BYTES),
+        ("keypoint_count", ctypes.c_uint64),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "deformgen::PolicyRequestHeader.v1"
+        return "deformgen::PolicyRequestHeader.v2"
 
 
 class PolicyResponseHeader(ctypes.Structure):

@@ -1,8 +1,9 @@
 """The policy side of ``deformgen/<run>/policy``.
 
-Each request's images are handed to ``act`` as read-only numpy views of
-the shared memory the host drew them into: nothing is copied. The views
-are valid only while ``act`` runs; copy what you keep.
+Each request's images and object keypoints are handed to ``act`` as
+read-only numpy views of the shared memory the host wrote them into:
+nothing is copied. The views are valid only while ``act`` runs; copy what
+you keep.
 """
 
 import ctypes
@@ -29,15 +30,21 @@ IDLE_SLEEP_SECONDS = 0.0002
 
 @dataclass
 class Observation:
-    """One observation. Arrays are read-only views into shared memory."""
+    """One observation. Arrays are read-only views into shared memory.
+
+    ``environment_state`` holds the object keypoints' positions, x, y, z of
+    each in the robot base frame (3 x K float32); ``front`` and ``wrist`` are
+    None when the host evaluates without cameras.
+    """
 
     episode: int
     frame: int
     sim_time: float
     task: str
     state: np.ndarray
-    front: np.ndarray
-    wrist: np.ndarray
+    front: Optional[np.ndarray]
+    wrist: Optional[np.ndarray]
+    environment_state: np.ndarray
 
 
 def _view(address: int, count: int, ctype, dtype, shape):
@@ -51,20 +58,35 @@ def observation(header: PolicyRequestHeader, payload_address: int) -> Observatio
     """The observation of a request, as views over its header and payload."""
     h, w = header.image_height, header.image_width
     image_bytes = h * w * 3
+    cameras = header.camera_count > 0
     # The 0.10 Python binding's Slice length counts bytes, not elements, so
     # the sizes come from the header (formats.md).
     state_address = ctypes.addressof(header) + PolicyRequestHeader.state.offset
+
+    def image(k):
+        address = payload_address + k * image_bytes
+        return _view(address, image_bytes, ctypes.c_uint8, np.uint8, (h, w, 3))
+
+    keypoints = 3 * header.keypoint_count
+    environment_address = payload_address + header.camera_count * image_bytes
     return Observation(
         episode=header.episode,
         frame=header.frame,
         sim_time=header.sim_time,
         task=read_text(header.task, header.task_len),
         state=_view(state_address, 8, ctypes.c_float, np.float32, (8,)),
-        front=_view(payload_address, image_bytes, ctypes.c_uint8, np.uint8, (h, w, 3)),
-        wrist=_view(
-            payload_address + image_bytes, image_bytes, ctypes.c_uint8, np.uint8, (h, w, 3)
-        ),
+        front=image(0) if cameras else None,
+        wrist=image(1) if cameras else None,
+        environment_state=_environment(environment_address, keypoints),
     )
+
+
+def _environment(address: int, count: int) -> np.ndarray:
+    """The keypoints' float32 values at ``address``, which need not be 4-byte aligned."""
+    buffer = (ctypes.c_uint8 * (4 * count)).from_address(address)
+    array = np.frombuffer(buffer, dtype="<f4", count=count)
+    array.flags.writeable = False
+    return array
 
 
 class PolicyServer:

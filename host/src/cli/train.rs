@@ -1,0 +1,102 @@
+//! `deformgen train`: a policy from LeRobot v3.0 datasets, on the CPU.
+
+use clap::Args;
+use std::path::PathBuf;
+
+use super::default_threads;
+use crate::pipeline::progress::stage_bar;
+use crate::train::adamw::AdamWSettings;
+use crate::train::{PolicyKind, TrainSettings, train};
+
+/// Options of `train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// A LeRobot v3.0 dataset (a `generate` split's `lerobot-v3`); repeat to train on several.
+    #[arg(long = "dataset", required = true)]
+    datasets: Vec<PathBuf>,
+    /// The policy: `keypoints` (the state and the object keypoints to an action chunk).
+    #[arg(long, value_enum)]
+    policy: PolicyKind,
+    /// Optimiser steps.
+    #[arg(long)]
+    steps: usize,
+    /// Samples per step.
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
+    /// Seed of the weights, the validation split and the batches.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Threads (default: all cores); the same seed and threads give the same weights.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Frames of observation history.
+    #[arg(long, default_value_t = 2)]
+    history: usize,
+    /// Actions per predicted chunk.
+    #[arg(long, default_value_t = 50)]
+    chunk: usize,
+    /// Hidden layers' widths, comma-separated.
+    #[arg(long, default_value = "256,256", value_delimiter = ',')]
+    hidden: Vec<usize>,
+    /// AdamW learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// Steps between checkpoints (a killed run resumes from the last).
+    #[arg(long, default_value_t = 100)]
+    checkpoint_every: usize,
+    /// Stop after this step's checkpoint, as if killed there (the next run resumes).
+    #[arg(long)]
+    stop_after: Option<usize>,
+    /// The checkpoint folder: model.safetensors, config.json, train.json, loss.png.
+    #[arg(long)]
+    out: PathBuf,
+    /// Hide the progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Runs `train`.
+pub fn run(args: &TrainArgs) -> Result<(), String> {
+    let settings = TrainSettings {
+        policy: args.policy,
+        datasets: args
+            .datasets
+            .iter()
+            .map(|d| std::path::absolute(d).unwrap_or_else(|_| d.clone()))
+            .collect(),
+        steps: args.steps,
+        batch: args.batch,
+        seed: args.seed,
+        threads: args.threads.unwrap_or_else(default_threads),
+        history: args.history,
+        chunk: args.chunk,
+        hidden: args.hidden.clone(),
+        optimiser: AdamWSettings {
+            lr: args.lr,
+            ..AdamWSettings::default()
+        },
+        checkpoint_every: args.checkpoint_every,
+    };
+    let bar = stage_bar("train", "steps", args.steps as u64, !args.quiet);
+    let summary = train(&settings, &args.out, args.stop_after, |done| {
+        bar.set_position(done as u64)
+    })
+    .map_err(|e| e.to_string())?;
+    bar.finish_and_clear();
+    let validation = summary
+        .validation
+        .map_or("no held-out episodes".into(), |v| {
+            format!("validation {v:.4}")
+        });
+    println!(
+        "{} policy: {} of {} steps, loss {:.4} (first 10) to {:.4} (last 10), {validation}, {:.1} steps/s; checkpoint in {}",
+        settings.policy.name(),
+        summary.steps_done,
+        settings.steps,
+        summary.first_and_last[0],
+        summary.first_and_last[1],
+        summary.steps_per_second,
+        args.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,360 @@
+//! A LeRobot v3.0 dataset read back for training: every frame's state,
+//! object keypoints and action, episode by episode, and the mean and
+//! standard deviation of each from `meta/stats.json`.
+
+use arrow_array::{Array, FixedSizeListArray, Float32Array, Int64Array, RecordBatch};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+use crate::record::lerobot::ENVIRONMENT_KEY;
+
+/// The state feature.
+pub const STATE_KEY: &str = "observation.state";
+/// The action feature.
+pub const ACTION_KEY: &str = "action";
+
+/// Why a dataset could not be read for training.
+#[derive(Debug, Error)]
+pub enum DatasetReadError {
+    /// A file of the dataset could not be read.
+    #[error("{path}: {reason}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// The folder is not a LeRobot v3.0 dataset.
+    #[error("{path} is not a LeRobot v3.0 dataset: {reason}")]
+    NotV3 {
+        /// The folder.
+        path: PathBuf,
+        /// What is missing or different.
+        reason: String,
+    },
+    /// The dataset lacks a feature the policy observes.
+    #[error(
+        "{path} has no feature `{key}`, which the {policy} policy reads: make the dataset again with this version of `deformgen generate`"
+    )]
+    MissingFeature {
+        /// The dataset.
+        path: PathBuf,
+        /// The feature.
+        key: String,
+        /// The policy kind.
+        policy: String,
+    },
+    /// Datasets given together differ in a feature's size.
+    #[error("{path}: `{key}` has {found} components where the first dataset's has {expected}")]
+    Mismatch {
+        /// The dataset.
+        path: PathBuf,
+        /// The feature.
+        key: String,
+        /// Its size here.
+        found: usize,
+        /// Its size in the first dataset.
+        expected: usize,
+    },
+}
+
+/// One episode's frames.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TrainingEpisode {
+    /// The 8-D state of every frame.
+    pub states: Vec<[f32; 8]>,
+    /// The keypoints of every frame, row after row.
+    pub environment: Vec<f32>,
+    /// The 8-D action of every frame.
+    pub actions: Vec<[f32; 8]>,
+}
+
+impl TrainingEpisode {
+    /// Frames.
+    pub fn len(&self) -> usize {
+        self.states.len()
+    }
+
+    /// Whether it has no frames.
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+    }
+}
+
+/// A feature's per-component mean and standard deviation.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MeanStd {
+    /// Means.
+    pub mean: Vec<f32>,
+    /// Standard deviations (floored, so normalising never divides by zero).
+    pub std: Vec<f32>,
+}
+
+/// Standard deviations below this count as this (a constant component).
+const MIN_STD: f32 = 1e-3;
+
+impl MeanStd {
+    /// `values` normalised in place, component `k` of each row of `mean.len()`.
+    pub fn normalise(&self, values: &mut [f32]) {
+        let d = self.mean.len();
+        for (i, v) in values.iter_mut().enumerate() {
+            *v = (*v - self.mean[i % d]) / self.std[i % d];
+        }
+    }
+
+    /// `values` brought back from normalised units in place.
+    pub fn denormalise(&self, values: &mut [f32]) {
+        let d = self.mean.len();
+        for (i, v) in values.iter_mut().enumerate() {
+            *v = *v * self.std[i % d] + self.mean[i % d];
+        }
+    }
+
+    /// The pooled statistics of several datasets' `(mean, std, count)`.
+    pub fn pooled(parts: &[(Vec<f64>, Vec<f64>, f64)]) -> Self {
+        let dim = parts.first().map_or(0, |p| p.0.len());
+        let total: f64 = parts.iter().map(|p| p.2).sum::<f64>().max(1.0);
+        let mut mean = vec![0f64; dim];
+        let mut square = vec![0f64; dim];
+        for (m, s, c) in parts {
+            for k in 0..dim {
+                mean[k] += c * m[k] / total;
+                square[k] += c * (s[k] * s[k] + m[k] * m[k]) / total;
+            }
+        }
+        let std = square
+            .iter()
+            .zip(&mean)
+            .map(|(s, m)| ((s - m * m).max(0.0).sqrt() as f32).max(MIN_STD))
+            .collect();
+        Self {
+            mean: mean.into_iter().map(|m| m as f32).collect(),
+            std,
+        }
+    }
+}
+
+/// The normalisation of a policy's inputs and outputs.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Normalisation {
+    /// `observation.state`.
+    pub state: MeanStd,
+    /// `observation.environment_state`.
+    pub environment: MeanStd,
+    /// `action`.
+    pub action: MeanStd,
+}
+
+/// Episodes of one or more datasets, with the keypoints' size and the
+/// normalisation their `stats.json` files give, pooled.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainingData {
+    /// Every episode, the datasets' in the order given.
+    pub episodes: Vec<TrainingEpisode>,
+    /// Components of the environment state.
+    pub environment_dim: usize,
+    /// Mean and standard deviation of each feature.
+    pub normalisation: Normalisation,
+}
+
+/// A feature's `(mean, std, count)` in `stats.json`.
+type FeatureMoments = (Vec<f64>, Vec<f64>, f64);
+
+impl TrainingData {
+    /// Reads the LeRobot v3.0 datasets `roots` for a policy of kind
+    /// `policy`, which needs the state, the keypoints and the action.
+    pub fn read(roots: &[PathBuf], policy: &str) -> Result<Self, DatasetReadError> {
+        let mut episodes_all = Vec::new();
+        let mut environment_dim = 0;
+        let mut moments: [Vec<FeatureMoments>; 3] = Default::default();
+        for (k, root) in roots.iter().enumerate() {
+            let (episodes, dim) = read_dataset(root, policy)?;
+            for (part, key) in moments
+                .iter_mut()
+                .zip([STATE_KEY, ENVIRONMENT_KEY, ACTION_KEY])
+            {
+                part.push(read_moments(root, key)?);
+            }
+            if k > 0 && dim != environment_dim {
+                return Err(DatasetReadError::Mismatch {
+                    path: root.clone(),
+                    key: ENVIRONMENT_KEY.into(),
+                    found: dim,
+                    expected: environment_dim,
+                });
+            }
+            environment_dim = dim;
+            episodes_all.extend(episodes);
+        }
+        let [state, environment, action] = moments.map(|parts| MeanStd::pooled(&parts));
+        Ok(Self {
+            episodes: episodes_all,
+            environment_dim,
+            normalisation: Normalisation {
+                state,
+                environment,
+                action,
+            },
+        })
+    }
+
+    /// Frames in all.
+    pub fn frames(&self) -> usize {
+        self.episodes.iter().map(TrainingEpisode::len).sum()
+    }
+}
+
+fn read_error(path: &Path) -> impl Fn(String) -> DatasetReadError + '_ {
+    move |reason| DatasetReadError::Read {
+        path: path.into(),
+        reason,
+    }
+}
+
+/// The mean, standard deviation and count of feature `key` in the stats.json of `root`.
+fn read_moments(root: &Path, key: &str) -> Result<FeatureMoments, DatasetReadError> {
+    let path = root.join("meta/stats.json");
+    let fail = read_error(&path);
+    let text = std::fs::read_to_string(&path).map_err(|e| fail(e.to_string()))?;
+    let stats: serde_json::Value = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
+    let numbers = |stat: &str| -> Result<Vec<f64>, DatasetReadError> {
+        stats[key][stat]
+            .as_array()
+            .and_then(|a| a.iter().map(serde_json::Value::as_f64).collect())
+            .ok_or_else(|| fail(format!("no `{key}` {stat}")))
+    };
+    let count = numbers("count")?.first().copied().unwrap_or(0.0);
+    Ok((numbers("mean")?, numbers("std")?, count))
+}
+
+/// The episodes of one dataset and its environment state's size.
+fn read_dataset(
+    root: &Path,
+    policy: &str,
+) -> Result<(Vec<TrainingEpisode>, usize), DatasetReadError> {
+    let info_path = root.join("meta/info.json");
+    let text = std::fs::read_to_string(&info_path).map_err(|e| DatasetReadError::NotV3 {
+        path: root.into(),
+        reason: format!("no meta/info.json ({e})"),
+    })?;
+    let info: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| read_error(&info_path)(e.to_string()))?;
+    if info["codebase_version"] != "v3.0" {
+        return Err(DatasetReadError::NotV3 {
+            path: root.into(),
+            reason: format!("codebase_version is {}", info["codebase_version"]),
+        });
+    }
+    for key in [STATE_KEY, ACTION_KEY, ENVIRONMENT_KEY] {
+        if info["features"].get(key).is_none() {
+            return Err(DatasetReadError::MissingFeature {
+                path: root.into(),
+                key: key.into(),
+                policy: policy.into(),
+            });
+        }
+    }
+    let mut files: Vec<PathBuf> = glob_data_files(root)?;
+    files.sort();
+    if files.is_empty() {
+        return Err(DatasetReadError::NotV3 {
+            path: root.into(),
+            reason: "no data/chunk-*/file-*.parquet".into(),
+        });
+    }
+    let mut episodes: Vec<TrainingEpisode> = Vec::new();
+    let mut dim = 0;
+    let mut last_episode = None;
+    for file in &files {
+        for batch in read_batches(file)? {
+            let fail = read_error(file);
+            let states = fixed_rows(&batch, STATE_KEY, 8).map_err(&fail)?;
+            let actions = fixed_rows(&batch, ACTION_KEY, 8).map_err(&fail)?;
+            let environment = fixed_rows(&batch, ENVIRONMENT_KEY, 0).map_err(&fail)?;
+            let episode = int_column(&batch, "episode_index").map_err(&fail)?;
+            dim = environment.len() / batch.num_rows().max(1);
+            for row in 0..batch.num_rows() {
+                if last_episode != Some(episode[row]) {
+                    episodes.push(TrainingEpisode::default());
+                    last_episode = Some(episode[row]);
+                }
+                let e = episodes.last_mut().expect("pushed above");
+                e.states
+                    .push(states[row * 8..row * 8 + 8].try_into().expect("8 wide"));
+                e.actions
+                    .push(actions[row * 8..row * 8 + 8].try_into().expect("8 wide"));
+                e.environment
+                    .extend_from_slice(&environment[row * dim..(row + 1) * dim]);
+            }
+        }
+    }
+    Ok((episodes, dim))
+}
+
+/// The dataset's data files.
+fn glob_data_files(root: &Path) -> Result<Vec<PathBuf>, DatasetReadError> {
+    let data = root.join("data");
+    let mut out = Vec::new();
+    let chunks = std::fs::read_dir(&data).map_err(|e| DatasetReadError::NotV3 {
+        path: root.into(),
+        reason: format!("no data/ folder ({e})"),
+    })?;
+    for chunk in chunks.flatten() {
+        let Ok(files) = std::fs::read_dir(chunk.path()) else {
+            continue;
+        };
+        out.extend(
+            files
+                .flatten()
+                .map(|f| f.path())
+                .filter(|p| p.extension().is_some_and(|e| e == "parquet")),
+        );
+    }
+    Ok(out)
+}
+
+fn read_batches(path: &Path) -> Result<Vec<RecordBatch>, DatasetReadError> {
+    let fail = read_error(path);
+    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .and_then(|b| b.build())
+        .map_err(|e| fail(e.to_string()))?;
+    reader.map(|b| b.map_err(|e| fail(e.to_string()))).collect()
+}
+
+/// The values of the fixed-size float32 list column `name`, row after row
+/// (`width` components each, or any if 0).
+fn fixed_rows(batch: &RecordBatch, name: &str, width: usize) -> Result<Vec<f32>, String> {
+    let column = batch
+        .column_by_name(name)
+        .ok_or_else(|| format!("no column `{name}`"))?;
+    let list = column
+        .as_any()
+        .downcast_ref::<FixedSizeListArray>()
+        .ok_or_else(|| format!("`{name}` is not a fixed-size list"))?;
+    if width > 0 && list.value_length() as usize != width {
+        return Err(format!(
+            "`{name}` has {} components, not {width}",
+            list.value_length()
+        ));
+    }
+    let values = list
+        .values()
+        .as_any()
+        .downcast_ref::<Float32Array>()
+        .ok_or_else(|| format!("`{name}` is not float32"))?;
+    let from = list.offset() * list.value_length() as usize;
+    Ok(values.values()[from..from + list.len() * list.value_length() as usize].to_vec())
+}
+
+fn int_column(batch: &RecordBatch, name: &str) -> Result<Vec<i64>, String> {
+    let column = batch
+        .column_by_name(name)
+        .ok_or_else(|| format!("no column `{name}`"))?;
+    let ints = column
+        .as_any()
+        .downcast_ref::<Int64Array>()
+        .ok_or_else(|| format!("`{name}` is not int64"))?;
+    Ok(ints.values().to_vec())
+}

@@ -1,0 +1,343 @@
+//! `deformgen train`: a policy learnt from LeRobot v3.0 datasets on the CPU
+//! with candle. The `keypoints` policy maps a short history of the 8-D
+//! state and the object keypoints to an action chunk through an MLP;
+//! inputs and outputs are normalised with the datasets' `stats.json`; the
+//! loss is L1 on the chunk, the optimiser AdamW; whole episodes are held
+//! out for validation. Batches are drawn from a generator seeded by the
+//! seed and the step, so a run resumed from a checkpoint draws what the
+//! uninterrupted run would have, and ends with the same weights.
+
+pub mod adamw;
+pub mod checkpoint;
+pub mod dataset;
+pub mod mlp;
+pub mod policy;
+pub mod samples;
+
+use candle_core::{Device, Tensor};
+use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use thiserror::Error;
+
+use adamw::{AdamW, AdamWSettings};
+use checkpoint::{Checkpoint, PolicyConfig, TrainRecord, Validation};
+use dataset::{DatasetReadError, STATE_KEY, TrainingData, TrainingEpisode};
+use mlp::Mlp;
+use samples::{SampleShape, samples};
+
+use crate::record::lerobot::ENVIRONMENT_KEY;
+
+/// The policies `train` makes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyKind {
+    /// The 8-D state and the object keypoints, with a short history, to an action chunk (an MLP).
+    Keypoints,
+}
+
+impl PolicyKind {
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Keypoints => "keypoints",
+        }
+    }
+}
+
+/// Why a policy could not be trained.
+#[derive(Debug, Error)]
+pub enum TrainError {
+    /// A dataset could not be read.
+    #[error(transparent)]
+    Dataset(#[from] DatasetReadError),
+    /// The settings cannot be trained with.
+    #[error("{0}")]
+    Settings(String),
+    /// The checkpoint folder holds a run with other settings.
+    #[error(
+        "{path} holds a training run with other settings ({existing}); use another --out, or the same settings to resume"
+    )]
+    OtherRun {
+        /// The folder.
+        path: PathBuf,
+        /// Its settings.
+        existing: String,
+    },
+    /// A checkpoint file could not be read.
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// A file could not be written.
+    #[error("cannot write {path}: {reason}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// A tensor operation failed.
+    #[error("tensor operation: {0}")]
+    Tensor(#[from] candle_core::Error),
+    /// An atomic write failed.
+    #[error(transparent)]
+    Atomic(#[from] crate::io::atomic::WriteError),
+}
+
+/// Everything a run depends on; a resumed run must have the same.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainSettings {
+    /// The policy.
+    pub policy: PolicyKind,
+    /// The datasets, in order.
+    pub datasets: Vec<PathBuf>,
+    /// Optimiser steps in all.
+    pub steps: usize,
+    /// Samples per step.
+    pub batch: usize,
+    /// Seed of the weights, the validation split and the batches.
+    pub seed: u64,
+    /// Worker threads of the tensor operations.
+    pub threads: usize,
+    /// Frames of observation history.
+    pub history: usize,
+    /// Actions per chunk.
+    pub chunk: usize,
+    /// Hidden layers' widths.
+    pub hidden: Vec<usize>,
+    /// The optimiser.
+    pub optimiser: AdamWSettings,
+    /// Steps between checkpoints (and validation losses).
+    pub checkpoint_every: usize,
+}
+
+/// What a finished (or stopped) run reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainSummary {
+    /// Steps done.
+    pub steps_done: usize,
+    /// Mean training loss of the first and the last ten steps.
+    pub first_and_last: [f64; 2],
+    /// The last validation loss, if there are held-out episodes.
+    pub validation: Option<f64>,
+    /// Steps per second in this process.
+    pub steps_per_second: f64,
+}
+
+/// Episodes held out for validation: a tenth, at least one when there are two or more.
+fn held_out(episodes: usize, seed: u64) -> Vec<usize> {
+    if episodes < 2 {
+        return Vec::new();
+    }
+    let count = (episodes / 10).max(1);
+    let mut order: Vec<usize> = (0..episodes).collect();
+    order.shuffle(&mut StdRng::seed_from_u64(seed ^ 0x005e_ed0f_7a11));
+    let mut out = order[..count].to_vec();
+    out.sort();
+    out
+}
+
+/// The batch rows of step `step`: drawn from a generator of the seed and the step alone.
+fn batch_rows(seed: u64, step: usize, samples: usize, batch: usize) -> Vec<u32> {
+    let mut rng =
+        StdRng::seed_from_u64(seed ^ (step as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    (0..batch)
+        .map(|_| rng.random_range(0..samples as u32))
+        .collect()
+}
+
+/// Mean L1 loss of `model` on every sample (normalised units).
+fn mean_loss(model: &Mlp, inputs: &Tensor, targets: &Tensor) -> Result<f64, TrainError> {
+    let predicted = model.forward(inputs)?;
+    Ok((predicted - targets)?
+        .abs()?
+        .mean_all()?
+        .to_scalar::<f32>()? as f64)
+}
+
+/// Trains the policy of `settings` into the folder `out`, resuming the
+/// run there if it has the same settings; `stop_after` ends it (as a kill
+/// would) after that step's checkpoint. `on_step` sees every step done.
+pub fn train(
+    settings: &TrainSettings,
+    out: &Path,
+    stop_after: Option<usize>,
+    mut on_step: impl FnMut(usize) + Send,
+) -> Result<TrainSummary, TrainError> {
+    if settings.steps == 0 || settings.batch == 0 || settings.history == 0 || settings.chunk == 0 {
+        return Err(TrainError::Settings(
+            "--steps, --batch, --history and --chunk must be at least 1".into(),
+        ));
+    }
+    let resume = checkpoint::resumable(out);
+    let prior = match &resume {
+        Some(dir) => {
+            let resumed = checkpoint::read_checkpoint::<TrainSettings>(dir)?;
+            if resumed.record.settings != *settings {
+                return Err(TrainError::OtherRun {
+                    path: out.into(),
+                    existing: serde_json::to_string(&resumed.record.settings).unwrap_or_default(),
+                });
+            }
+            Some(resumed)
+        }
+        None if out.join(checkpoint::CONFIG_FILE).exists() => {
+            return Err(TrainError::OtherRun {
+                path: out.into(),
+                existing: "a finished checkpoint without its resume state".into(),
+            });
+        }
+        None => None,
+    };
+    let data = TrainingData::read(&settings.datasets, settings.policy.name())?;
+    let validation_episodes = held_out(data.episodes.len(), settings.seed);
+    let (train_set, validation_set): (Vec<&TrainingEpisode>, Vec<&TrainingEpisode>) = {
+        let (mut t, mut v) = (Vec::new(), Vec::new());
+        for (k, e) in data.episodes.iter().enumerate() {
+            match validation_episodes.contains(&k) {
+                true => v.push(e),
+                false => t.push(e),
+            }
+        }
+        (t, v)
+    };
+    let shape = SampleShape {
+        history: settings.history,
+        chunk: settings.chunk,
+        environment_dim: data.environment_dim,
+    };
+    let config = PolicyConfig {
+        policy: settings.policy.name().into(),
+        observation_keys: vec![STATE_KEY.into(), ENVIRONMENT_KEY.into()],
+        shape,
+        hidden: settings.hidden.clone(),
+        normalisation: data.normalisation.clone(),
+    };
+    let (inputs, targets) = samples(&train_set, &shape, &data.normalisation);
+    let rows = inputs.len() / shape.inputs();
+    if rows == 0 {
+        return Err(TrainError::Settings("the datasets have no frames".into()));
+    }
+    let validation = match validation_set.is_empty() {
+        true => None,
+        false => {
+            let (vi, vt) = samples(&validation_set, &shape, &data.normalisation);
+            let n = vi.len() / shape.inputs();
+            Some((
+                Tensor::from_vec(vi, (n, shape.inputs()), &Device::Cpu)?,
+                Tensor::from_vec(vt, (n, shape.outputs()), &Device::Cpu)?,
+            ))
+        }
+    };
+    std::fs::create_dir_all(out).map_err(|e| TrainError::Write {
+        path: out.into(),
+        reason: e.to_string(),
+    })?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads.max(1))
+        .build()
+        .map_err(|e| TrainError::Settings(e.to_string()))?;
+    pool.install(|| {
+        let (model, mut optimiser, mut record) = match prior {
+            Some(checkpoint::Resumed {
+                model,
+                optimiser,
+                record,
+            }) => {
+                let model = Mlp::from_named(&config.layer_sizes(), &model).map_err(|reason| {
+                    TrainError::Checkpoint {
+                        path: out.into(),
+                        reason,
+                    }
+                })?;
+                let optimiser = AdamW::from_named(&model.vars(), settings.optimiser, &optimiser)
+                    .map_err(|reason| TrainError::Checkpoint {
+                        path: out.into(),
+                        reason,
+                    })?;
+                (model, optimiser, record)
+            }
+            None => {
+                let model = Mlp::new(&config.layer_sizes(), settings.seed)?;
+                let optimiser = AdamW::new(&model.vars(), settings.optimiser)?;
+                let record = TrainRecord {
+                    settings: settings.clone(),
+                    steps_done: 0,
+                    loss: Vec::new(),
+                    validation: Vec::new(),
+                    episodes: [train_set.len(), validation_set.len()],
+                    seconds: 0.0,
+                };
+                (model, optimiser, record)
+            }
+        };
+        let started = Instant::now();
+        let seconds_before = record.seconds;
+        let from = record.steps_done;
+        let (d_in, d_out) = (shape.inputs(), shape.outputs());
+        let mut batch_in = vec![0f32; settings.batch * d_in];
+        let mut batch_out = vec![0f32; settings.batch * d_out];
+        for step in from..settings.steps {
+            for (k, &row) in batch_rows(settings.seed, step, rows, settings.batch)
+                .iter()
+                .enumerate()
+            {
+                let row = row as usize;
+                batch_in[k * d_in..(k + 1) * d_in]
+                    .copy_from_slice(&inputs[row * d_in..(row + 1) * d_in]);
+                batch_out[k * d_out..(k + 1) * d_out]
+                    .copy_from_slice(&targets[row * d_out..(row + 1) * d_out]);
+            }
+            let x = Tensor::from_slice(&batch_in, (settings.batch, d_in), &Device::Cpu)?;
+            let y = Tensor::from_slice(&batch_out, (settings.batch, d_out), &Device::Cpu)?;
+            let loss = (model.forward(&x)? - y)?.abs()?.mean_all()?;
+            let grads = loss.backward()?;
+            optimiser.update(&model.vars(), &grads)?;
+            record.loss.push(loss.to_scalar::<f32>()? as f64);
+            record.steps_done = step + 1;
+            on_step(record.steps_done);
+            let done = record.steps_done == settings.steps;
+            let stop = stop_after == Some(record.steps_done);
+            if done || stop || record.steps_done % settings.checkpoint_every.max(1) == 0 {
+                if let Some((vi, vt)) = &validation {
+                    record.validation.push(Validation {
+                        step: record.steps_done,
+                        loss: mean_loss(&model, vi, vt)?,
+                    });
+                }
+                record.seconds = seconds_before + started.elapsed().as_secs_f64();
+                checkpoint::write_checkpoint(
+                    out,
+                    &Checkpoint {
+                        config: &config,
+                        model: model.named(),
+                        optimiser: optimiser.named()?,
+                        record: &record,
+                    },
+                )?;
+            }
+            if stop {
+                break;
+            }
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        let ten = record.loss.len().min(10);
+        let elapsed = started.elapsed().as_secs_f64().max(1e-9);
+        Ok(TrainSummary {
+            steps_done: record.steps_done,
+            first_and_last: [
+                mean(&record.loss[..ten]),
+                mean(&record.loss[record.loss.len() - ten..]),
+            ],
+            validation: record.validation.last().map(|v| v.loss),
+            steps_per_second: (record.steps_done - from) as f64 / elapsed,
+        })
+    })
+}

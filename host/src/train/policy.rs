@@ -1,0 +1,140 @@
+//! A trained checkpoint as a policy: each observation (the 8-D state and
+//! the keypoints) goes into its episode's history, the network plans a
+//! chunk every `replan` frames, and each observation is answered with the
+//! rest of the current chunk. Episodes keep their own history and plan,
+//! so parallel evaluation workers do not disturb each other. Actions come
+//! out with unit quaternions and the gripper in [0, 1], and pass the
+//! evaluation's chunk check before they leave.
+
+use candle_core::{Device, Tensor};
+use std::collections::{BTreeMap, VecDeque};
+use std::path::Path;
+
+use super::PolicyKind;
+use super::TrainError;
+use super::checkpoint::{MODEL_FILE, PolicyConfig, load_tensors, read_config};
+use super::mlp::Mlp;
+use super::samples::observation_input;
+use crate::eval::policy::check_chunk;
+
+/// Episodes whose history a policy keeps at once (the oldest goes first).
+const EPISODES_KEPT: usize = 64;
+
+/// One episode's observations and current chunk.
+#[derive(Default)]
+struct EpisodeMemory {
+    /// Observations, the most recent first.
+    history: VecDeque<([f32; 8], Vec<f32>)>,
+    /// The frame the current chunk was planned at, and the chunk.
+    plan: Option<(u64, Vec<[f32; 8]>)>,
+}
+
+/// A loaded checkpoint with each episode's history and plan.
+pub struct TrainedPolicy {
+    config: PolicyConfig,
+    model: Mlp,
+    replan: usize,
+    episodes: BTreeMap<u64, EpisodeMemory>,
+}
+
+impl TrainedPolicy {
+    /// The checkpoint in `dir`, planning anew every `replan` frames (1 to its chunk).
+    pub fn load(dir: &Path, replan: usize) -> Result<Self, TrainError> {
+        let config = read_config(dir)?;
+        if config.policy != PolicyKind::Keypoints.name() {
+            return Err(TrainError::Checkpoint {
+                path: dir.join(super::checkpoint::CONFIG_FILE),
+                reason: format!(
+                    "a `{}` policy; this server runs `keypoints` policies",
+                    config.policy
+                ),
+            });
+        }
+        if replan == 0 || replan > config.shape.chunk {
+            return Err(TrainError::Settings(format!(
+                "--replan {replan}: give 1 to the checkpoint's chunk of {}",
+                config.shape.chunk
+            )));
+        }
+        let path = dir.join(MODEL_FILE);
+        let model = Mlp::from_named(&config.layer_sizes(), &load_tensors(&path)?)
+            .map_err(|reason| TrainError::Checkpoint { path, reason })?;
+        Ok(Self {
+            config,
+            model,
+            replan,
+            episodes: BTreeMap::new(),
+        })
+    }
+
+    /// The policy's description.
+    pub fn config(&self) -> &PolicyConfig {
+        &self.config
+    }
+
+    /// The actions for the observation of `frame` of `episode`: the rest of
+    /// the chunk planned at this frame or up to `replan - 1` frames before.
+    pub fn act(
+        &mut self,
+        episode: u64,
+        frame: u64,
+        state: [f32; 8],
+        environment: &[f32],
+    ) -> Result<Vec<[f32; 8]>, String> {
+        let shape = self.config.shape;
+        if environment.len() != shape.environment_dim {
+            return Err(format!(
+                "the observation has {} keypoint values; the checkpoint was trained on {}",
+                environment.len(),
+                shape.environment_dim
+            ));
+        }
+        if frame == 0 {
+            self.episodes.remove(&episode);
+        }
+        if !self.episodes.contains_key(&episode) && self.episodes.len() >= EPISODES_KEPT {
+            self.episodes.pop_first();
+        }
+        let mut memory = self.episodes.remove(&episode).unwrap_or_default();
+        memory.history.push_front((state, environment.to_vec()));
+        memory.history.truncate(shape.history);
+        let stale = match &memory.plan {
+            Some((planned, _)) => frame < *planned || frame >= planned + self.replan as u64,
+            None => true,
+        };
+        if stale {
+            memory.plan = Some((frame, self.plan_chunk(&memory.history)?));
+        }
+        let (planned, chunk) = memory.plan.as_ref().expect("planned above");
+        let rest = chunk[(frame - planned) as usize..].to_vec();
+        self.episodes.insert(episode, memory);
+        Ok(rest)
+    }
+
+    /// A chunk from `history`: the network's output in robot units, made valid, checked.
+    fn plan_chunk(
+        &self,
+        history: &VecDeque<([f32; 8], Vec<f32>)>,
+    ) -> Result<Vec<[f32; 8]>, String> {
+        let shape = self.config.shape;
+        let frames: Vec<([f32; 8], &[f32])> = history.iter().map(|(s, e)| (*s, &e[..])).collect();
+        let input = observation_input(&shape, &self.config.normalisation, &frames);
+        let fail = |e: candle_core::Error| e.to_string();
+        let x = Tensor::from_vec(input, (1, shape.inputs()), &Device::Cpu).map_err(fail)?;
+        let mut out: Vec<f32> = self
+            .model
+            .forward(&x)
+            .and_then(|y| y.flatten_all())
+            .and_then(|y| y.to_vec1())
+            .map_err(fail)?;
+        self.config.normalisation.action.denormalise(&mut out);
+        for action in out.chunks_exact_mut(8) {
+            let norm = action[3..7].iter().map(|q| q * q).sum::<f32>().sqrt();
+            if norm > 0.0 {
+                action[3..7].iter_mut().for_each(|q| *q /= norm);
+            }
+            action[7] = action[7].clamp(0.0, 1.0);
+        }
+        check_chunk(&out, shape.chunk, 8).map_err(|e| e.to_string())
+    }
+}

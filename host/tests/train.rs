@@ -1,0 +1,328 @@
+//! `deformgen train` as a user runs it, on the source demonstration's
+//! dataset (state, action and keypoints, no cameras): the loss falls, the
+//! same seed gives the same weights on any thread count, a run stopped at
+//! a checkpoint resumes to the uninterrupted run's weights, and bad input
+//! is refused with what was wrong and nothing lost.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use common::{deformgen, generate_source, output_text as text};
+use deformgen::train::policy::TrainedPolicy;
+
+/// The source demonstration as a camera-less LeRobot v3.0 dataset, made once.
+fn dataset() -> &'static Path {
+    static DATASET: OnceLock<PathBuf> = OnceLock::new();
+    DATASET.get_or_init(|| {
+        let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("train-source");
+        let _ = std::fs::remove_dir_all(&out);
+        let run = generate_source(&out, &["--cameras", "none"]);
+        assert!(run.status.success(), "{}", text(&run));
+        out.join("train/lerobot-v3")
+    })
+}
+
+/// Trains on the dataset twice over (two episodes, one held out) into `out`.
+fn train(out: &Path, extra: &[&str]) -> Output {
+    let data = dataset().to_str().unwrap();
+    let mut args = vec![
+        "train",
+        "--dataset",
+        data,
+        "--dataset",
+        data,
+        "--policy",
+        "keypoints",
+        "--steps",
+        "200",
+        "--checkpoint-every",
+        "50",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    deformgen(&args)
+}
+
+fn trained(out: &Path, extra: &[&str]) -> serde_json::Value {
+    let run = train(out, extra);
+    assert!(run.status.success(), "{}", text(&run));
+    serde_json::from_str(&std::fs::read_to_string(out.join("train.json")).unwrap()).unwrap()
+}
+
+fn weights(out: &Path) -> Vec<u8> {
+    std::fs::read(out.join("model.safetensors")).unwrap()
+}
+
+#[test]
+fn the_loss_falls_and_the_same_seed_gives_the_same_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let record = trained(&a, &["--threads", "2"]);
+    let loss: Vec<f64> = serde_json::from_value(record["loss"].clone()).unwrap();
+    assert_eq!(loss.len(), 200);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (first, last) = (mean(&loss[..10]), mean(&loss[190..]));
+    assert!(last < 0.5 * first, "loss {first} -> {last}");
+    let validation = record["validation"].as_array().unwrap();
+    assert_eq!(validation.len(), 4, "a validation loss at every checkpoint");
+    assert_eq!(record["episodes"], serde_json::json!([1, 1]));
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["policy"], "keypoints");
+    assert_eq!(
+        config["observation_keys"],
+        serde_json::json!(["observation.state", "observation.environment_state"])
+    );
+    assert_eq!(config["shape"]["environment_dim"], 96);
+    assert!(std::fs::metadata(a.join("loss.png")).unwrap().len() > 1000);
+    trained(&b, &["--threads", "1"]);
+    assert_eq!(weights(&a), weights(&b), "same seed, same weights");
+    let c = dir.path().join("c");
+    trained(&c, &["--threads", "2", "--seed", "1"]);
+    assert_ne!(weights(&a), weights(&c), "another seed, other weights");
+}
+
+#[test]
+fn a_run_stopped_at_a_checkpoint_resumes_to_the_same_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    trained(&whole, &["--threads", "2"]);
+    let stopped = trained(&parts, &["--threads", "2", "--stop-after", "100"]);
+    assert_eq!(stopped["steps_done"], 100);
+    let resumed = trained(&parts, &["--threads", "2"]);
+    assert_eq!(resumed["steps_done"], 200);
+    assert_eq!(weights(&whole), weights(&parts));
+    let first: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(whole.join("train.json")).unwrap()).unwrap();
+    assert_eq!(
+        first["loss"], resumed["loss"],
+        "the same loss at every step"
+    );
+    // A finished run asked again does nothing and keeps its weights.
+    let before = weights(&parts);
+    trained(&parts, &["--threads", "2"]);
+    assert_eq!(weights(&parts), before);
+}
+
+#[test]
+fn bad_input_is_refused_and_nothing_is_lost() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    trained(&out, &["--threads", "2", "--stop-after", "50"]);
+    let before = weights(&out);
+    // Other settings in the same folder.
+    let run = train(&out, &["--threads", "2", "--seed", "9"]);
+    assert!(!run.status.success());
+    assert!(
+        text(&run).contains("holds a training run with other settings"),
+        "{}",
+        text(&run)
+    );
+    assert_eq!(weights(&out), before);
+    // A dataset without the keypoints the policy reads.
+    let old = dir.path().join("old");
+    copy_tree(dataset(), &old);
+    let info_path = old.join("meta/info.json");
+    let mut info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&info_path).unwrap()).unwrap();
+    info["features"]
+        .as_object_mut()
+        .unwrap()
+        .remove("observation.environment_state");
+    std::fs::write(&info_path, info.to_string()).unwrap();
+    let fresh = dir.path().join("fresh");
+    let run = deformgen(&[
+        "train",
+        "--dataset",
+        old.to_str().unwrap(),
+        "--policy",
+        "keypoints",
+        "--steps",
+        "5",
+        "--out",
+        fresh.to_str().unwrap(),
+    ]);
+    assert!(!run.status.success());
+    assert!(
+        text(&run).contains(
+            "has no feature `observation.environment_state`, which the keypoints policy reads"
+        ),
+        "{}",
+        text(&run)
+    );
+    assert!(!fresh.exists(), "nothing written");
+    // Not a dataset at all, and zero steps.
+    for (args, says) in [
+        (
+            vec!["--dataset", dir.path().to_str().unwrap(), "--steps", "5"],
+            "is not a LeRobot v3.0 dataset",
+        ),
+        (
+            vec!["--dataset", dataset().to_str().unwrap(), "--steps", "0"],
+            "must be at least 1",
+        ),
+    ] {
+        let mut all = vec![
+            "train",
+            "--policy",
+            "keypoints",
+            "--out",
+            fresh.to_str().unwrap(),
+        ];
+        all.extend(args);
+        let run = deformgen(&all);
+        assert!(!run.status.success());
+        assert!(text(&run).contains(says), "{}", text(&run));
+        assert!(!fresh.exists(), "nothing written");
+    }
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap().flatten() {
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
+}
+
+/// The (state, keypoints, action) of every frame of an evaluation's recording.
+fn recorded_frames(mcap: &Path) -> Vec<([f32; 8], Vec<f32>, [f32; 8])> {
+    let bytes = std::fs::read(mcap).unwrap();
+    let mut by_topic: std::collections::BTreeMap<String, Vec<Vec<f32>>> = Default::default();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        let topic = message.channel.topic.clone();
+        if topic.starts_with("/observation") || topic == "/action" {
+            let value: serde_json::Value = serde_json::from_slice(&message.data).unwrap();
+            let values = value["value"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap() as f32)
+                .collect();
+            by_topic.entry(topic).or_default().push(values);
+        }
+    }
+    let eight = |v: &Vec<f32>| -> [f32; 8] { v[..].try_into().unwrap() };
+    let states = &by_topic["/observation/state"];
+    (0..states.len())
+        .map(|f| {
+            (
+                eight(&states[f]),
+                by_topic["/observation/environment_state"][f].clone(),
+                eight(&by_topic["/action"][f]),
+            )
+        })
+        .collect()
+}
+
+/// A checkpoint served by `policy serve` through `eval` (shared memory, no
+/// cameras, an observation every frame, a new chunk every 5) executes
+/// exactly the actions the same policy computes in process from the
+/// observations the rollout recorded; two episodes evaluated at once on
+/// the one server each get those same actions.
+#[test]
+fn a_served_checkpoint_acts_as_the_policy_in_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = dir.path().join("checkpoint");
+    trained(&checkpoint, &["--threads", "2"]);
+    let service = format!("deformgen/{}/policy", common::unique("trained"));
+    let mut server = Command::new(env!("CARGO_BIN_EXE_deformgen"));
+    server.args([
+        "policy",
+        "serve",
+        "--checkpoint",
+        checkpoint.to_str().unwrap(),
+        "--service",
+        &service,
+        "--replan",
+        "5",
+    ]);
+    let _server = common::Background::start(server, "serving the keypoints policy");
+    let policy_address = format!("iox2:{service}");
+    let evaluate = |out: &Path, episodes: &str| {
+        let extra = [
+            "--cameras",
+            "none",
+            "--max-frames",
+            "30",
+            "--replan",
+            "1",
+            "--episodes",
+            episodes,
+            "--workers",
+            episodes,
+            "--mcap",
+            "--fail-fast",
+        ];
+        let run = common::eval_source(&policy_address, out, &extra);
+        assert!(run.status.success(), "{}", text(&run));
+    };
+    let out = dir.path().join("eval");
+    evaluate(&out, "1");
+    let frames = recorded_frames(&out.join("rollouts/episode_000000.mcap"));
+    assert_eq!(frames.len(), 30);
+    let mut policy = TrainedPolicy::load(&checkpoint, 5).unwrap();
+    for (f, (state, environment, action)) in frames.iter().enumerate() {
+        let chunk = policy.act(0, f as u64, *state, environment).unwrap();
+        assert_eq!(chunk.len(), 50 - f % 5, "frame {f}: the rest of the chunk");
+        assert_eq!(chunk[0], *action, "frame {f}");
+    }
+    assert_ne!(frames[0].2, frames[29].2, "the policy moves the arm");
+    let both = dir.path().join("both");
+    evaluate(&both, "2");
+    for episode in 0..2 {
+        let again = recorded_frames(&both.join(format!("rollouts/episode_{episode:06}.mcap")));
+        assert_eq!(again, frames, "episode {episode} of two at once");
+    }
+}
+
+#[test]
+fn policy_serve_refuses_what_it_cannot_serve() {
+    let dir = tempfile::tempdir().unwrap();
+    let serve = |checkpoint: &Path, replan: &str| {
+        deformgen(&[
+            "policy",
+            "serve",
+            "--checkpoint",
+            checkpoint.to_str().unwrap(),
+            "--service",
+            "deformgen/nobody/policy",
+            "--replan",
+            replan,
+        ])
+    };
+    let missing = dir.path().join("missing");
+    let run = serve(&missing, "5");
+    assert!(!run.status.success());
+    assert!(text(&run).contains("missing/config.json"), "{}", text(&run));
+    let checkpoint = dir.path().join("checkpoint");
+    trained(&checkpoint, &["--threads", "2", "--stop-after", "50"]);
+    let run = serve(&checkpoint, "51");
+    assert!(
+        text(&run).contains("--replan 51: give 1 to the checkpoint's chunk of 50"),
+        "{}",
+        text(&run)
+    );
+    let config_path = checkpoint.join("config.json");
+    let mut config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&config_path).unwrap()).unwrap();
+    config["policy"] = "image".into();
+    std::fs::write(&config_path, config.to_string()).unwrap();
+    let run = serve(&checkpoint, "5");
+    assert!(!run.status.success());
+    assert!(
+        text(&run).contains("a `image` policy; this server runs `keypoints` policies"),
+        "{}",
+        text(&run)
+    );
+}
