@@ -184,7 +184,7 @@ pub(super) fn execute(
         size: args.size,
         cameras: args.cameras,
     };
-    args.cameras.renderer(&task, args.size)?;
+    args.cameras.check(args.size)?;
     let workers = args.workers.unwrap_or_else(default_threads);
     if announce {
         println!(

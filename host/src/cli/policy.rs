@@ -53,20 +53,7 @@ pub fn run(command: &PolicyCommand) -> Result<(), String> {
         &never,
         ready,
         |header, payload| {
-            let bytes = header.environment_bytes();
-            let from = header.images_bytes();
-            let environment: Vec<f32> = payload
-                .get(from..from + bytes)
-                .ok_or_else(|| {
-                    format!(
-                        "the payload holds {} bytes, not {}",
-                        payload.len(),
-                        from + bytes
-                    )
-                })?
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect();
+            let environment = header.read_environment(payload)?;
             policy
                 .act(header.episode, header.frame, header.state, &environment)
                 .map(PolicyAnswer::Actions)

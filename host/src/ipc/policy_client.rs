@@ -137,14 +137,13 @@ impl PolicyClient for Iox2Policy {
             .loan_slice(header.payload_bytes())
             .map_err(|e| transport(&e))?;
         *request.user_header_mut() = *header;
-        let (images, keypoints) = request.payload_mut().split_at_mut(header.images_bytes());
+        let payload = request.payload_mut();
         if header.camera_count > 0 {
-            let (front, wrist) = images.split_at_mut(header.image_bytes());
+            let (front, wrist) =
+                payload[..header.images_bytes()].split_at_mut(header.image_bytes());
             draw(front, wrist);
         }
-        for (bytes, value) in keypoints.chunks_exact_mut(4).zip(environment) {
-            bytes.copy_from_slice(&value.to_le_bytes());
-        }
+        header.write_environment(payload, environment);
         let started = Instant::now();
         let pending = request.send().map_err(|e| transport(&e))?;
         loop {

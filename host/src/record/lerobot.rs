@@ -139,11 +139,7 @@ pub fn features(info: &DatasetInfo) -> serde_json::Value {
         );
     }
     if !info.keypoints.is_empty() {
-        let names: Vec<String> = info
-            .keypoints
-            .iter()
-            .flat_map(|i| ["x", "y", "z"].map(|c| format!("p{i}.{c}")))
-            .collect();
+        let names = crate::task::keypoints::feature_names(&info.keypoints);
         map.insert(
             ENVIRONMENT_KEY.into(),
             serde_json::json!({"dtype": "float32", "shape": [info.environment_dim()], "names": names, "fps": info.fps}),
@@ -212,11 +208,10 @@ impl FrameTable {
         self.states.extend_from_slice(&frames.states);
         self.actions.extend_from_slice(&frames.actions);
         self.environment.extend_from_slice(&frames.environment);
-        let states = &frames.states;
-        self.frame_index
-            .extend((0..states.len() as i64).collect::<Vec<_>>());
+        let length = frames.states.len();
+        self.frame_index.extend(0..length as i64);
         self.episode_index
-            .extend(std::iter::repeat_n(episode as i64, states.len()));
+            .extend(std::iter::repeat_n(episode as i64, length));
         from..self.states.len()
     }
 

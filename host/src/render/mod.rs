@@ -53,6 +53,16 @@ pub enum Cameras {
 }
 
 impl Cameras {
+    /// Refuses an image size without cameras.
+    pub fn check(self, size: Option<(usize, usize)>) -> Result<(), String> {
+        match (self, size) {
+            (Self::None, Some((w, h))) => Err(format!(
+                "--size {w}x{h} sets the image size, but --cameras none renders no images: drop one of them"
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// The renderer of `task` at `size` (the cameras' own when `None`), if
     /// there are cameras; a size without cameras is refused.
     pub fn renderer(
@@ -60,16 +70,9 @@ impl Cameras {
         task: &Task,
         size: Option<(usize, usize)>,
     ) -> Result<Option<Renderer>, String> {
-        match (self, size) {
-            (Self::None, Some((w, h))) => Err(format!(
-                "--size {w}x{h} sets the image size, but --cameras none renders no images: drop one of them"
-            )),
-            (Self::None, None) => Ok(None),
-            (Self::Both, size) => Ok(Some(Renderer::new(
-                task,
-                RenderOptions { size, depth: false },
-            ))),
-        }
+        self.check(size)?;
+        let options = RenderOptions { size, depth: false };
+        Ok((self == Self::Both).then(|| Renderer::new(task, options)))
     }
 }
 

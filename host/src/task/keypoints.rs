@@ -58,14 +58,15 @@ impl Keypoints {
             .flat_map(|&i| state.x[i].to_array())
             .collect()
     }
+}
 
-    /// Feature names of the positions: `p<index>.x`, `p<index>.y`, `p<index>.z`.
-    pub fn names(&self) -> Vec<String> {
-        self.indices
-            .iter()
-            .flat_map(|i| ["x", "y", "z"].map(|c| format!("p{i}.{c}")))
-            .collect()
-    }
+/// Feature names of the positions of the keypoints `indices`:
+/// `p<index>.x`, `p<index>.y`, `p<index>.z` of each in turn.
+pub fn feature_names(indices: &[u32]) -> Vec<String> {
+    indices
+        .iter()
+        .flat_map(|i| ["x", "y", "z"].map(|c| format!("p{i}.{c}")))
+        .collect()
 }
 
 /// Greedy farthest-point sampling of `k` of `points`.

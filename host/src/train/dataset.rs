@@ -198,11 +198,6 @@ impl TrainingData {
             },
         })
     }
-
-    /// Frames in all.
-    pub fn frames(&self) -> usize {
-        self.episodes.iter().map(TrainingEpisode::len).sum()
-    }
 }
 
 fn read_error(path: &Path) -> impl Fn(String) -> DatasetReadError + '_ {
@@ -323,38 +318,35 @@ fn read_batches(path: &Path) -> Result<Vec<RecordBatch>, DatasetReadError> {
     reader.map(|b| b.map_err(|e| fail(e.to_string()))).collect()
 }
 
+/// Column `name` of `batch` as an array of type `A` (`what` names the type for the message).
+fn column<'b, A: 'static>(batch: &'b RecordBatch, name: &str, what: &str) -> Result<&'b A, String> {
+    batch
+        .column_by_name(name)
+        .ok_or_else(|| format!("no column `{name}`"))?
+        .as_any()
+        .downcast_ref::<A>()
+        .ok_or_else(|| format!("`{name}` is not {what}"))
+}
+
 /// The values of the fixed-size float32 list column `name`, row after row
 /// (`width` components each, or any if 0).
 fn fixed_rows(batch: &RecordBatch, name: &str, width: usize) -> Result<Vec<f32>, String> {
-    let column = batch
-        .column_by_name(name)
-        .ok_or_else(|| format!("no column `{name}`"))?;
-    let list = column
-        .as_any()
-        .downcast_ref::<FixedSizeListArray>()
-        .ok_or_else(|| format!("`{name}` is not a fixed-size list"))?;
-    if width > 0 && list.value_length() as usize != width {
-        return Err(format!(
-            "`{name}` has {} components, not {width}",
-            list.value_length()
-        ));
+    let list: &FixedSizeListArray = column(batch, name, "a fixed-size list")?;
+    let d = list.value_length() as usize;
+    if width > 0 && d != width {
+        return Err(format!("`{name}` has {d} components, not {width}"));
     }
     let values = list
         .values()
         .as_any()
         .downcast_ref::<Float32Array>()
         .ok_or_else(|| format!("`{name}` is not float32"))?;
-    let from = list.offset() * list.value_length() as usize;
-    Ok(values.values()[from..from + list.len() * list.value_length() as usize].to_vec())
+    let from = list.offset() * d;
+    Ok(values.values()[from..from + list.len() * d].to_vec())
 }
 
 fn int_column(batch: &RecordBatch, name: &str) -> Result<Vec<i64>, String> {
-    let column = batch
-        .column_by_name(name)
-        .ok_or_else(|| format!("no column `{name}`"))?;
-    let ints = column
-        .as_any()
-        .downcast_ref::<Int64Array>()
-        .ok_or_else(|| format!("`{name}` is not int64"))?;
-    Ok(ints.values().to_vec())
+    Ok(column::<Int64Array>(batch, name, "int64")?
+        .values()
+        .to_vec())
 }

@@ -122,6 +122,31 @@ impl PolicyRequestHeader {
         self.images_bytes() + self.environment_bytes()
     }
 
+    /// Writes the keypoints' positions `values` into their place in `payload`, after the images.
+    pub fn write_environment(&self, payload: &mut [u8], values: &[f32]) {
+        let place = &mut payload[self.images_bytes()..self.payload_bytes()];
+        for (bytes, value) in place.chunks_exact_mut(4).zip(values) {
+            bytes.copy_from_slice(&value.to_le_bytes());
+        }
+    }
+
+    /// The keypoints' positions in `payload`, or why the payload cannot hold them.
+    pub fn read_environment(&self, payload: &[u8]) -> Result<Vec<f32>, String> {
+        let place = payload
+            .get(self.images_bytes()..self.payload_bytes())
+            .ok_or_else(|| {
+                format!(
+                    "the payload holds {} bytes; the header says {}",
+                    payload.len(),
+                    self.payload_bytes()
+                )
+            })?;
+        Ok(place
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect())
+    }
+
     /// The task instruction.
     pub fn task(&self) -> String {
         read_text(&self.task, self.task_len)
@@ -206,6 +231,16 @@ mod tests {
         assert_eq!(h.payload_bytes(), 2 * 848 * 480 * 3 + 32 * 12);
         let blind = PolicyRequestHeader::new(1, 2, 0.5, [0.0; 8], (0, 0), "").with_keypoints(4);
         assert_eq!((blind.camera_count, blind.payload_bytes()), (0, 48));
+        let values: Vec<f32> = (0..12).map(|v| v as f32 * 0.25).collect();
+        let mut payload = vec![0u8; 48];
+        blind.write_environment(&mut payload, &values);
+        assert_eq!(blind.read_environment(&payload).unwrap(), values);
+        assert!(
+            blind
+                .read_environment(&payload[..40])
+                .unwrap_err()
+                .contains("40 bytes")
+        );
     }
 
     #[test]

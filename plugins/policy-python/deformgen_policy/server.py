@@ -77,16 +77,8 @@ def observation(header: PolicyRequestHeader, payload_address: int) -> Observatio
         state=_view(state_address, 8, ctypes.c_float, np.float32, (8,)),
         front=image(0) if cameras else None,
         wrist=image(1) if cameras else None,
-        environment_state=_environment(environment_address, keypoints),
+        environment_state=_view(environment_address, keypoints, ctypes.c_float, np.float32, (keypoints,)),
     )
-
-
-def _environment(address: int, count: int) -> np.ndarray:
-    """The keypoints' float32 values at ``address``, which need not be 4-byte aligned."""
-    buffer = (ctypes.c_uint8 * (4 * count)).from_address(address)
-    array = np.frombuffer(buffer, dtype="<f4", count=count)
-    array.flags.writeable = False
-    return array
 
 
 class PolicyServer:
