@@ -6,6 +6,7 @@ pub mod bench;
 pub mod cli;
 pub mod episode;
 pub mod eval;
+pub mod experiment;
 pub mod fidelity;
 pub mod io;
 pub mod ipc;

@@ -88,6 +88,30 @@ fn the_loss_falls_and_the_same_seed_gives_the_same_weights() {
 }
 
 #[test]
+fn episodes_limits_training_to_the_first_ones_and_too_many_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dir.path().join("one");
+    let record = trained(&one, &["--threads", "1", "--episodes", "1"]);
+    assert_eq!(
+        record["episodes"],
+        serde_json::json!([1, 0]),
+        "one episode, none held out"
+    );
+    assert_eq!(record["settings"]["episodes"], 1);
+    let run = train(&dir.path().join("three"), &["--episodes", "3"]);
+    assert!(!run.status.success());
+    assert!(
+        text(&run).contains("--episodes 3: give 1 to the 2 episodes"),
+        "{}",
+        text(&run)
+    );
+    assert!(
+        !dir.path().join("three").exists(),
+        "a refused run wrote its folder"
+    );
+}
+
+#[test]
 fn a_run_stopped_at_a_checkpoint_resumes_to_the_same_weights() {
     let dir = tempfile::tempdir().unwrap();
     let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));

@@ -5,6 +5,7 @@ mod bench;
 mod bench_ipc;
 mod demo;
 mod eval;
+mod experiment;
 mod fidelity;
 mod generate;
 mod perturb;
@@ -88,6 +89,8 @@ enum Command {
     /// Serve a trained policy.
     #[command(subcommand)]
     Policy(policy::PolicyCommand),
+    /// The paper's comparison in one command: generate, train and evaluate every method, and tabulate.
+    Experiment(experiment::ExperimentArgs),
 }
 
 /// The task file a `--task` argument names: a path when it has a folder or
@@ -167,6 +170,7 @@ pub fn main() -> ExitCode {
         Command::Fidelity(args) => fidelity::run_command(&assets, &args),
         Command::Train(args) => train::run(&args),
         Command::Policy(command) => policy::run(&command),
+        Command::Experiment(args) => experiment::run(&assets, &args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

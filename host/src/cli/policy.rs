@@ -4,7 +4,6 @@ use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
-use crate::eval::policy::PolicyAnswer;
 use crate::ipc::policy_server::serve_policy;
 use crate::train::policy::TrainedPolicy;
 
@@ -52,12 +51,7 @@ pub fn run(command: &PolicyCommand) -> Result<(), String> {
         shape.chunk,
         &never,
         ready,
-        |header, payload| {
-            let environment = header.read_environment(payload)?;
-            policy
-                .act(header.episode, header.frame, header.state, &environment)
-                .map(PolicyAnswer::Actions)
-        },
+        |header, payload| policy.answer(header, payload),
     )
     .map(|_| ())
 }

@@ -44,6 +44,9 @@ pub struct TrainArgs {
     /// Steps between checkpoints (a killed run resumes from the last).
     #[arg(long, default_value_t = 100)]
     checkpoint_every: usize,
+    /// Train on the first K episodes of the datasets only, in order (for data-scale runs).
+    #[arg(long)]
+    episodes: Option<usize>,
     /// Stop after this step's checkpoint, as if killed there (the next run resumes).
     #[arg(long)]
     stop_after: Option<usize>,
@@ -76,6 +79,7 @@ pub fn run(args: &TrainArgs) -> Result<(), String> {
             ..AdamWSettings::default()
         },
         checkpoint_every: args.checkpoint_every,
+        episodes: args.episodes,
     };
     let bar = stage_bar("train", "steps", args.steps as u64, !args.quiet);
     let summary = train(&settings, &args.out, args.stop_after, |done| {

@@ -116,6 +116,9 @@ pub struct TrainSettings {
     pub optimiser: AdamWSettings,
     /// Steps between checkpoints (and validation losses).
     pub checkpoint_every: usize,
+    /// Only the first this many episodes of the datasets, in order (all when none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub episodes: Option<usize>,
 }
 
 /// What a finished (or stopped) run reports.
@@ -196,7 +199,16 @@ pub fn train(
         }
         None => None,
     };
-    let data = TrainingData::read(&settings.datasets, settings.policy.name())?;
+    let mut data = TrainingData::read(&settings.datasets, settings.policy.name())?;
+    if let Some(wanted) = settings.episodes {
+        if wanted == 0 || wanted > data.episodes.len() {
+            return Err(TrainError::Settings(format!(
+                "--episodes {wanted}: give 1 to the {} episodes the datasets hold",
+                data.episodes.len()
+            )));
+        }
+        data.episodes.truncate(wanted);
+    }
     let validation_episodes = held_out(data.episodes.len(), settings.seed);
     let (train_set, validation_set): (Vec<&TrainingEpisode>, Vec<&TrainingEpisode>) = {
         let (mut t, mut v) = (Vec::new(), Vec::new());

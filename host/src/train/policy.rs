@@ -15,7 +15,8 @@ use super::TrainError;
 use super::checkpoint::{MODEL_FILE, PolicyConfig, load_tensors, read_config};
 use super::mlp::Mlp;
 use super::samples::observation_input;
-use crate::eval::policy::check_chunk;
+use crate::eval::policy::{PolicyAnswer, check_chunk};
+use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 
 /// Episodes whose history a policy keeps at once (the oldest goes first).
 const EPISODES_KEPT: usize = 64;
@@ -70,6 +71,18 @@ impl TrainedPolicy {
     /// The policy's description.
     pub fn config(&self) -> &PolicyConfig {
         &self.config
+    }
+
+    /// The answer to a request of the iceoryx2 policy service: the actions
+    /// for the observation in its header and payload.
+    pub fn answer(
+        &mut self,
+        header: &PolicyRequestHeader,
+        payload: &[u8],
+    ) -> Result<PolicyAnswer, String> {
+        let environment = header.read_environment(payload)?;
+        self.act(header.episode, header.frame, header.state, &environment)
+            .map(PolicyAnswer::Actions)
     }
 
     /// The actions for the observation of `frame` of `episode`: the rest of

@@ -1,0 +1,204 @@
+//! `deformgen experiment`: generate, train, evaluate and tabulate the
+//! paper's comparison; `deformgen experiment eval`: one external policy
+//! as a row of an experiment's table.
+
+use clap::{Args, Subcommand};
+use std::path::{Path, PathBuf};
+
+use super::{default_threads, parse_size, task_path};
+use crate::experiment::method::MethodSpec;
+use crate::experiment::plan::Seeds;
+use crate::experiment::stage::Runner;
+use crate::experiment::table::{TABLE_MD, Table};
+use crate::experiment::{ExperimentSettings, ExternalPolicy, evaluate_external, run_experiment};
+use crate::render::Cameras;
+use crate::train::PolicyKind;
+
+/// Options of `experiment`.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct ExperimentArgs {
+    #[command(subcommand)]
+    command: Option<ExperimentCommand>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// `experiment` subcommands.
+#[derive(Debug, Subcommand)]
+enum ExperimentCommand {
+    /// Evaluate an external policy on a suite of an experiment and add it to its table.
+    Eval(ExternalArgs),
+}
+
+/// Options of an experiment run.
+#[derive(Debug, Args)]
+struct RunArgs {
+    /// Task name (a file in `<assets>/tasks/`) or a task file's path.
+    #[arg(long, required = true)]
+    task: Option<String>,
+    /// Methods, comma-separated, in the table's order: src, smg-star, dg-star, dg, each optionally @PRESET (dg@released).
+    #[arg(long, value_delimiter = ',', default_value = "src,smg-star,dg-star,dg")]
+    methods: Vec<MethodSpec>,
+    /// Training demonstrations asked of each method.
+    #[arg(long, default_value_t = 200)]
+    train: usize,
+    /// States asked of the DG suite (held-out dynamics states).
+    #[arg(long, default_value_t = 100)]
+    test: usize,
+    /// States asked of the SMG* suite (default: half of --test).
+    #[arg(long)]
+    test_others: Option<usize>,
+    /// States perturbed per demonstration asked (synthesis fails on some).
+    #[arg(long, default_value_t = 1.5)]
+    states_per_demo: f64,
+    /// The policy trained for every method.
+    #[arg(long, value_enum, default_value_t = PolicyKind::Keypoints)]
+    policy: PolicyKind,
+    /// Optimiser steps of each policy.
+    #[arg(long, default_value_t = 3000)]
+    steps: usize,
+    /// Samples per step.
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
+    /// Seed of the weights and batches.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Training threads (default: all cores; the weights depend on them).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Frames between the served policies' new chunks.
+    #[arg(long, default_value_t = 10)]
+    replan: usize,
+    /// DG's data-scale policies: demonstration counts, comma-separated, each a row trained on the first K of DG's.
+    #[arg(long, value_delimiter = ',')]
+    scale: Vec<usize>,
+    /// Parallel jobs in generation and evaluation (default: all cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// The experiment folder.
+    #[arg(long, required = true)]
+    out: Option<PathBuf>,
+}
+
+/// Options of `experiment eval`.
+#[derive(Debug, Args)]
+struct ExternalArgs {
+    /// A suite of an experiment: EXPERIMENT/suites/dg-test, smg-test or hard.
+    #[arg(long)]
+    suite: PathBuf,
+    /// The policy: `iox2:SERVICE` or `ws://HOST:PORT`.
+    #[arg(long)]
+    policy: String,
+    /// The row's label in the table.
+    #[arg(long = "as")]
+    label: String,
+    /// Actions executed from each answer before the next observation.
+    #[arg(long, default_value_t = 10)]
+    replan: usize,
+    /// `both` (front and wrist images) or `none` (state and keypoints only).
+    #[arg(long, value_enum, default_value_t = Cameras::Both)]
+    cameras: Cameras,
+    /// Image size WIDTHxHEIGHT (default: the cameras').
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(usize, usize)>,
+    /// Parallel episodes (default: all cores).
+    #[arg(long)]
+    workers: Option<usize>,
+}
+
+/// The running binary, which every stage runs.
+fn this_binary() -> Result<PathBuf, String> {
+    std::env::current_exe().map_err(|e| format!("cannot find the deformgen binary: {e}"))
+}
+
+fn print_table(table: &Table, root: &Path) {
+    println!("{}", table.markdown());
+    println!("table in {}", root.join(TABLE_MD).display());
+}
+
+/// Runs `experiment`.
+pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
+    if let Some(ExperimentCommand::Eval(external)) = &args.command {
+        return run_external(assets, external);
+    }
+    let run = &args.run;
+    let (Some(task_name), Some(out)) = (&run.task, &run.out) else {
+        return Err("experiment needs --task and --out".into());
+    };
+    if run.workers == Some(0) {
+        return Err("--workers must be at least 1".into());
+    }
+    let task = crate::task::spec::Task::from_file(&task_path(assets, task_name))
+        .map_err(|e| e.to_string())?;
+    let settings = ExperimentSettings {
+        task: task_name.clone(),
+        methods: run.methods.clone(),
+        train: run.train,
+        test: run.test,
+        test_others: run.test_others.unwrap_or(run.test / 2),
+        states_per_demo: run.states_per_demo,
+        policy: run.policy,
+        steps: run.steps,
+        batch: run.batch,
+        seed: run.seed,
+        threads: run.threads.unwrap_or_else(default_threads),
+        replan: run.replan,
+        scale: run.scale.clone(),
+    };
+    let seeds = Seeds {
+        base: task.spec.augmentation.seed_base,
+        stride: task.spec.augmentation.seed_stride,
+    };
+    let runner = Runner {
+        exe: this_binary()?,
+        assets: std::path::absolute(assets).unwrap_or_else(|_| assets.into()),
+        root: std::path::absolute(out).unwrap_or_else(|_| out.clone()),
+    };
+    let workers = run.workers.unwrap_or_else(default_threads);
+    let mut started = 0;
+    let table = run_experiment(&runner, &settings, seeds, workers, |line| {
+        started += 1;
+        println!("{line}");
+    })
+    .map_err(|e| e.to_string())?;
+    if started == 0 {
+        println!("every stage is done already");
+    }
+    print_table(&table, &runner.root);
+    Ok(())
+}
+
+/// Runs `experiment eval`.
+fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
+    args.cameras.check(args.size)?;
+    let mut cameras = vec![
+        "--cameras".to_string(),
+        clap::ValueEnum::to_possible_value(&args.cameras)
+            .map_or("both".into(), |v| v.get_name().to_string()),
+    ];
+    if let Some((w, h)) = args.size {
+        cameras.extend(["--size".into(), format!("{w}x{h}")]);
+    }
+    let external = ExternalPolicy {
+        policy: args.policy.clone(),
+        label: args.label.clone(),
+        replan: args.replan,
+        cameras,
+    };
+    let assets = std::path::absolute(assets).unwrap_or_else(|_| assets.into());
+    let suite = std::path::absolute(&args.suite).unwrap_or_else(|_| args.suite.clone());
+    let workers = args.workers.unwrap_or_else(default_threads);
+    let table = evaluate_external(
+        &this_binary()?,
+        &assets,
+        &suite,
+        &external,
+        workers,
+        |line| println!("{line}"),
+    )
+    .map_err(|e| e.to_string())?;
+    let root = suite.parent().and_then(Path::parent).unwrap_or(&suite);
+    print_table(&table, root);
+    Ok(())
+}

@@ -1,0 +1,463 @@
+//! `deformgen experiment`: the paper's comparison in one command. Each
+//! method's data is generated, one policy per method is trained with the
+//! same architecture, steps and seed, and each is evaluated on every test
+//! suite under the released protocol; `table.md` and `table.json` gather
+//! the success rates with their intervals, the stages' wall times and the
+//! paper's figures.
+//!
+//! Every stage is a `deformgen` command of its own (logged in `logs/`),
+//! and `stages.json` records those that finished: a rerun skips them and
+//! resumes the one that was cut (generation and training resume
+//! themselves; an evaluation cut short is run again). `experiment.json`
+//! holds the settings; other settings in the same folder are refused.
+
+pub mod ledger;
+pub mod method;
+pub mod paper;
+pub mod plan;
+pub mod served;
+pub mod stage;
+pub mod suites;
+pub mod table;
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use thiserror::Error;
+
+use crate::io::atomic::write_json;
+use crate::train::PolicyKind;
+use ledger::{Ledger, StageRecord};
+use method::MethodSpec;
+use plan::{
+    EvalTarget, Plan, Seeds, eval_args, eval_folder, eval_stage, policy_folder, policy_rows,
+};
+use served::ServedPolicy;
+use stage::Runner;
+use suites::{SUITES_DIR, Suite, read_suite, write_suite};
+use table::Table;
+
+/// The settings file of an experiment.
+pub const SETTINGS_FILE: &str = "experiment.json";
+
+/// Everything the results depend on; a rerun must give the same.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentSettings {
+    /// The task, as `--task` names it.
+    pub task: String,
+    /// The methods, in the table's order.
+    pub methods: Vec<MethodSpec>,
+    /// Training demonstrations asked of each method (1 Src has one).
+    pub train: usize,
+    /// States asked of the DG suite.
+    pub test: usize,
+    /// States asked of the SMG* suite.
+    pub test_others: usize,
+    /// States perturbed per demonstration asked.
+    pub states_per_demo: f64,
+    /// The policy trained for every method.
+    pub policy: PolicyKind,
+    /// Optimiser steps.
+    pub steps: usize,
+    /// Samples per step.
+    pub batch: usize,
+    /// Seed of the weights and batches.
+    pub seed: u64,
+    /// Training threads (the weights depend on them).
+    pub threads: usize,
+    /// Frames between the served policies' new chunks.
+    pub replan: usize,
+    /// Demonstration counts of DG's data-scale policies (each trained on
+    /// the first K of DG's demonstrations).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub scale: Vec<usize>,
+}
+
+/// Why an experiment could not run.
+#[derive(Debug, Error)]
+pub enum ExperimentError {
+    /// The settings cannot be run.
+    #[error("{0}")]
+    Settings(String),
+    /// The folder holds an experiment with other settings.
+    #[error(
+        "{path} holds an experiment with other settings ({differences}); use another --out, or its settings to resume it"
+    )]
+    OtherSettings {
+        /// The folder.
+        path: PathBuf,
+        /// Which settings differ, with both values.
+        differences: String,
+    },
+    /// A stage's command failed.
+    #[error("stage `{stage}` failed ({status}); its log is {log}:\n{tail}")]
+    Stage {
+        /// The stage.
+        stage: String,
+        /// How the command ended.
+        status: String,
+        /// Its log.
+        log: PathBuf,
+        /// The log's last lines.
+        tail: String,
+    },
+    /// A stage's command could not be started.
+    #[error("stage `{stage}` could not start: {detail}")]
+    Spawn {
+        /// The stage.
+        stage: String,
+        /// Why.
+        detail: String,
+    },
+    /// A trained policy could not be served.
+    #[error("cannot serve the checkpoint {checkpoint}: {detail}")]
+    Policy {
+        /// The checkpoint folder.
+        checkpoint: PathBuf,
+        /// Why.
+        detail: String,
+    },
+    /// A folder given as a suite is not one.
+    #[error(
+        "{0} is not a suite of an experiment (no suite.json): give EXPERIMENT/suites/dg-test, smg-test or hard"
+    )]
+    NotASuite(PathBuf),
+    /// A suite has no states to evaluate on.
+    #[error("suite {0} has no states: its synthesis gave none")]
+    EmptySuite(PathBuf),
+    /// A row label cannot be used.
+    #[error("{0}")]
+    Label(String),
+    /// A file could not be read or written.
+    #[error("{path}: {detail}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// Why.
+        detail: String,
+    },
+}
+
+impl ExperimentSettings {
+    /// Refuses settings that cannot be run.
+    pub fn check(&self) -> Result<(), ExperimentError> {
+        let refuse = |m: &str| Err(ExperimentError::Settings(m.into()));
+        if self.methods.is_empty() {
+            return refuse("--methods names no method");
+        }
+        for (i, m) in self.methods.iter().enumerate() {
+            if self.methods[..i].contains(m) {
+                return refuse(&format!("--methods names {m} twice"));
+            }
+        }
+        if self.train == 0 || self.steps == 0 || self.batch == 0 || self.threads == 0 {
+            return refuse("--train, --steps, --batch and --threads must be at least 1");
+        }
+        if self.replan == 0 {
+            return refuse("--replan must be at least 1");
+        }
+        if !(self.states_per_demo >= 1.0 && self.states_per_demo.is_finite()) {
+            return refuse("--states-per-demo must be a number of at least 1");
+        }
+        if !self.scale.is_empty() && !self.methods.contains(&plan::DG) {
+            return refuse("--scale trains DG on fewer demonstrations: put dg in --methods");
+        }
+        for (i, &k) in self.scale.iter().enumerate() {
+            if k == 0 || k >= self.train || self.scale[..i].contains(&k) {
+                return refuse(&format!(
+                    "--scale {k}: give distinct counts from 1 to under --train {} (DG's own row has all of them)",
+                    self.train
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The settings that differ from `other`, each with both values.
+    fn differences(&self, other: &Self) -> String {
+        let (a, b) = (serde_json::to_value(self), serde_json::to_value(other));
+        let (Ok(serde_json::Value::Object(a)), Ok(serde_json::Value::Object(b))) = (a, b) else {
+            return "unreadable".into();
+        };
+        a.iter()
+            .filter(|(k, v)| b.get(*k) != Some(v))
+            .map(|(k, v)| {
+                let was = b.get(k).map_or("none".into(), |w| w.to_string());
+                format!("{k}: {was} there, {v} given")
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+}
+
+/// Writes the settings into `root`, or checks them against those there.
+fn claim(root: &Path, settings: &ExperimentSettings) -> Result<(), ExperimentError> {
+    let path = root.join(SETTINGS_FILE);
+    let io = |detail: String| ExperimentError::Io {
+        path: path.clone(),
+        detail,
+    };
+    match std::fs::read_to_string(&path) {
+        Ok(text) => {
+            let existing: ExperimentSettings = serde_json::from_str(&text)
+                .map_err(|e| io(format!("not an experiment's settings: {e}")))?;
+            if &existing != settings {
+                return Err(ExperimentError::OtherSettings {
+                    path: root.into(),
+                    differences: settings.differences(&existing),
+                });
+            }
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            std::fs::create_dir_all(root).map_err(|e| io(e.to_string()))?;
+            write_json(&path, settings).map_err(|e| io(e.to_string()))
+        }
+        Err(e) => Err(io(e.to_string())),
+    }
+}
+
+/// The `--cameras` arguments of `policy`'s evaluations.
+fn cameras_of(policy: PolicyKind) -> Vec<String> {
+    match policy {
+        PolicyKind::Keypoints => vec!["--cameras".into(), "none".into()],
+    }
+}
+
+/// Runs `stage` unless the ledger has it; says what it does.
+fn run_stage(
+    runner: &Runner,
+    ledger: &mut Ledger,
+    stage: &plan::CommandStage,
+    say: &mut impl FnMut(&str),
+) -> Result<(), ExperimentError> {
+    if ledger.done(&stage.stage) {
+        return Ok(());
+    }
+    say(&format!(
+        "{}: deformgen {}",
+        stage.stage,
+        stage.args.join(" ")
+    ));
+    let record = runner.run(&stage.stage, &stage.args)?;
+    ledger.finish(record)
+}
+
+/// Runs evaluation stage `stage` into `root/final_dir`: into a `.partial`
+/// folder first (one left by a cut run is removed), renamed when done.
+fn run_eval(
+    runner: &Runner,
+    ledger: &mut Ledger,
+    stage: &str,
+    final_dir: &Path,
+    args: impl FnOnce(&Path) -> Vec<String>,
+    say: &mut impl FnMut(&str),
+) -> Result<(), ExperimentError> {
+    let partial = final_dir.with_extension("partial");
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |e: std::io::Error| ExperimentError::Io {
+            path,
+            detail: e.to_string(),
+        }
+    };
+    for dir in [&partial, &final_dir.to_path_buf()] {
+        if dir.exists() {
+            std::fs::remove_dir_all(dir).map_err(io(dir))?;
+        }
+    }
+    if let Some(parent) = partial.parent() {
+        std::fs::create_dir_all(parent).map_err(io(parent))?;
+    }
+    let args = args(&partial);
+    say(&format!("{stage}: deformgen {}", args.join(" ")));
+    let record = runner.run(stage, &args)?;
+    std::fs::rename(&partial, final_dir).map_err(io(final_dir))?;
+    ledger.finish(record)
+}
+
+/// Runs the experiment of `settings` in `runner.root` (`seeds`: the
+/// task's), skipping what its ledger has; `workers` parallel jobs in
+/// generation and evaluation; `say` hears each stage as it starts. Gives
+/// the table, also written to `table.md` and `table.json`.
+pub fn run_experiment(
+    runner: &Runner,
+    settings: &ExperimentSettings,
+    seeds: Seeds,
+    workers: usize,
+    mut say: impl FnMut(&str),
+) -> Result<Table, ExperimentError> {
+    settings.check()?;
+    let root = &runner.root;
+    claim(root, settings)?;
+    let mut ledger = Ledger::open(root)?;
+    let plan = Plan::new(settings, seeds, root, workers);
+    for stage in &plan.data {
+        run_stage(runner, &mut ledger, stage, &mut say)?;
+    }
+    if !ledger.done("suites") {
+        let started = Instant::now();
+        for (suite, from) in &plan.suites {
+            write_suite(root, *suite, from)?;
+        }
+        ledger.finish(StageRecord {
+            stage: "suites".into(),
+            command: Vec::new(),
+            wall_s: started.elapsed().as_secs_f64(),
+        })?;
+    }
+    // A data run without a single success gives no policy to train or evaluate.
+    let trainable = |row: &plan::PolicyRow| {
+        table::training(root, &row.method.folder()).is_ok_and(|t| t.demos > 0)
+    };
+    for (row, stage) in &plan.train {
+        if trainable(row) {
+            run_stage(runner, &mut ledger, stage, &mut say)?;
+        }
+    }
+    let cameras = cameras_of(settings.policy);
+    for (row, _) in plan.train.iter().filter(|(row, _)| trainable(row)) {
+        let label = &row.label;
+        let pending: Vec<Suite> = Suite::ALL
+            .into_iter()
+            .filter(|s| !ledger.done(&eval_stage(label, *s)))
+            .filter(|s| {
+                read_suite(&root.join(SUITES_DIR).join(s.name())).is_ok_and(|i| i.states > 0)
+            })
+            .collect();
+        if pending.is_empty() {
+            continue;
+        }
+        let service = format!("deformgen/experiment-{}/{}", std::process::id(), row.folder);
+        let served = ServedPolicy::start(
+            &root.join(policy_folder(&row.folder)),
+            &service,
+            settings.replan,
+        )?;
+        let policy = format!("iox2:{service}");
+        let target = EvalTarget {
+            policy: &policy,
+            replan: 1,
+            workers,
+            cameras: &cameras,
+        };
+        for suite in pending {
+            let suite_dir = root.join(SUITES_DIR).join(suite.name());
+            let stage = eval_stage(label, suite);
+            let out = root.join(eval_folder(&row.folder, suite));
+            run_eval(
+                runner,
+                &mut ledger,
+                &stage,
+                &out,
+                |partial| eval_args(&settings.task, &suite_dir, &target, partial),
+                &mut say,
+            )?;
+        }
+        drop(served);
+    }
+    let table = Table::gather(root, settings, &ledger)?;
+    table.write(root)?;
+    Ok(table)
+}
+
+/// An external policy to add to an experiment's table.
+#[derive(Clone, Debug)]
+pub struct ExternalPolicy {
+    /// Its `eval --policy` address.
+    pub policy: String,
+    /// Its row label.
+    pub label: String,
+    /// Actions executed from each answer.
+    pub replan: usize,
+    /// `--cameras` and `--size` arguments.
+    pub cameras: Vec<String>,
+}
+
+/// Evaluates `external` on the suite in `suite_dir` (a folder
+/// `EXPERIMENT/suites/<name>`) and rewrites the experiment's table with its
+/// row. Does nothing when that evaluation is done already.
+pub fn evaluate_external(
+    exe: &Path,
+    assets: &Path,
+    suite_dir: &Path,
+    external: &ExternalPolicy,
+    workers: usize,
+    mut say: impl FnMut(&str),
+) -> Result<Table, ExperimentError> {
+    let info = read_suite(suite_dir)?;
+    let root = suite_dir
+        .parent()
+        .and_then(Path::parent)
+        .filter(|r| r.join(SETTINGS_FILE).is_file())
+        .ok_or_else(|| ExperimentError::NotASuite(suite_dir.into()))?
+        .to_path_buf();
+    let text =
+        std::fs::read_to_string(root.join(SETTINGS_FILE)).map_err(|e| ExperimentError::Io {
+            path: root.join(SETTINGS_FILE),
+            detail: e.to_string(),
+        })?;
+    let settings: ExperimentSettings =
+        serde_json::from_str(&text).map_err(|e| ExperimentError::Io {
+            path: root.join(SETTINGS_FILE),
+            detail: e.to_string(),
+        })?;
+    check_label(&external.label, &settings)?;
+    if info.states == 0 {
+        return Err(ExperimentError::EmptySuite(suite_dir.into()));
+    }
+    let runner = Runner {
+        exe: exe.into(),
+        assets: assets.into(),
+        root: root.clone(),
+    };
+    let mut ledger = Ledger::open(&root)?;
+    let stage = eval_stage(&external.label, info.suite);
+    if !ledger.done(&stage) {
+        let target = EvalTarget {
+            policy: &external.policy,
+            replan: external.replan,
+            workers,
+            cameras: &external.cameras,
+        };
+        let out = root.join(eval_folder(&external.label, info.suite));
+        let suite = root.join(SUITES_DIR).join(info.suite.name());
+        run_eval(
+            &runner,
+            &mut ledger,
+            &stage,
+            &out,
+            |partial| eval_args(&settings.task, &suite, &target, partial),
+            &mut say,
+        )?;
+    } else {
+        say(&format!("{stage}: done already"));
+    }
+    let table = Table::gather(&root, &settings, &ledger)?;
+    table.write(&root)?;
+    Ok(table)
+}
+
+/// Refuses a row label that is empty, not a folder name, or a method's.
+fn check_label(label: &str, settings: &ExperimentSettings) -> Result<(), ExperimentError> {
+    let fit = !label.is_empty()
+        && label
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        && !label.starts_with('.');
+    if !fit {
+        return Err(ExperimentError::Label(format!(
+            "--as `{label}`: a label is letters, digits, `-`, `_` and `.`"
+        )));
+    }
+    if policy_rows(settings)
+        .iter()
+        .any(|r| r.label == label || r.folder == label)
+    {
+        return Err(ExperimentError::Label(format!(
+            "--as `{label}` is one of the experiment's own policies: give the external policy another label"
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,428 @@
+//! The stages of an experiment and the `deformgen` command of each, from
+//! its settings: the data runs (the suites' states and each method's
+//! training data), one training run per method, and one evaluation per
+//! method and suite.
+//!
+//! The paper's design: DG and DG* (and DG under another preset) perturb
+//! one stream of dynamics states (the task's seeds), so they train on the
+//! same states; SMG* trains on its own rigid-grid states; 1 Src on the
+//! source demonstration alone. The DG suite and the hard samples come from
+//! a second stream of dynamics states that no method trains on (seeds as
+//! if of states 1,000,000 on): its DG successes are the DG suite, its
+//! failures the hard samples. The SMG* suite is the test split of the
+//! SMG* run (the successes after its training ones), or of a run of its
+//! own when SMG* is not among the methods.
+
+use std::path::{Path, PathBuf};
+
+use super::ExperimentSettings;
+use super::method::MethodSpec;
+use super::suites::Suite;
+use crate::pipeline::generate::GenerateMethod;
+use crate::pipeline::preset::Preset;
+
+/// Where the suites' stream of states starts, in states of the training stream.
+pub const SUITE_STREAM_OFFSET: u64 = 1_000_000;
+/// The folder of the data runs.
+pub const DATA_DIR: &str = "data";
+/// The folder of the checkpoints.
+pub const POLICIES_DIR: &str = "policies";
+/// The folder of the evaluations.
+pub const EVALS_DIR: &str = "evals";
+/// The data run of the DG suite and the hard samples.
+const SUITE_DG_RUN: &str = "suite-dg";
+/// The data run of the SMG* suite when SMG* is not a method.
+const SUITE_SMG_RUN: &str = "suite-smg-star";
+
+/// A stage that runs one `deformgen` command.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CommandStage {
+    /// Its name in the ledger and the logs.
+    pub stage: String,
+    /// The command's arguments.
+    pub args: Vec<String>,
+}
+
+/// A policy the experiment trains: a method's, or one of DG's data-scale
+/// policies (DG on its first K demonstrations).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicyRow {
+    /// Its label in the table and the ledger.
+    pub label: String,
+    /// Its folder name under `policies/` and `evals/`.
+    pub folder: String,
+    /// The method whose data it trains on.
+    pub method: MethodSpec,
+    /// Only the first this many of those demonstrations (all when none).
+    pub episodes: Option<usize>,
+}
+
+/// The method DG under our default preset, whose data the data-scale policies share.
+pub const DG: MethodSpec = MethodSpec {
+    method: GenerateMethod::Dg,
+    preset: Preset::Default,
+};
+
+/// The policies of `settings`, in the table's order: each method's, then
+/// DG's data-scale ones.
+pub fn policy_rows(settings: &ExperimentSettings) -> Vec<PolicyRow> {
+    let methods = settings.methods.iter().map(|&method| PolicyRow {
+        label: method.to_string(),
+        folder: method.folder(),
+        method,
+        episodes: None,
+    });
+    let scale = settings.scale.iter().map(|&k| PolicyRow {
+        label: format!("dg N={k}"),
+        folder: format!("dg-n{k}"),
+        method: DG,
+        episodes: Some(k),
+    });
+    methods.chain(scale).collect()
+}
+
+/// The experiment's stages and folders.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// The data runs, in order.
+    pub data: Vec<CommandStage>,
+    /// Each suite and the folder (relative to the experiment) its states come from.
+    pub suites: Vec<(Suite, PathBuf)>,
+    /// Each policy's training run.
+    pub train: Vec<(PolicyRow, CommandStage)>,
+}
+
+/// The task's seed of state 0 and stride, which the suites' stream offsets.
+#[derive(Clone, Copy, Debug)]
+pub struct Seeds {
+    /// Seed of state 0.
+    pub base: u64,
+    /// Between states.
+    pub stride: u64,
+}
+
+/// States to perturb for `demos` successes at `per_demo` states each.
+fn states_for(demos: usize, per_demo: f64) -> u64 {
+    (demos as f64 * per_demo).ceil().max(1.0) as u64
+}
+
+/// A data run's folder relative to the experiment.
+pub fn data_folder(run: &str) -> PathBuf {
+    Path::new(DATA_DIR).join(run)
+}
+
+/// The checkpoint folder of the policy in `folder`, relative to the experiment.
+pub fn policy_folder(folder: &str) -> PathBuf {
+    Path::new(POLICIES_DIR).join(folder)
+}
+
+/// The evaluation folder of row `label` on `suite`, relative to the experiment.
+pub fn eval_folder(label: &str, suite: Suite) -> PathBuf {
+    Path::new(EVALS_DIR).join(label).join(suite.name())
+}
+
+/// The ledger name of the evaluation of row `label` on `suite`.
+pub fn eval_stage(label: &str, suite: Suite) -> String {
+    format!("eval {label} on {}", suite.name())
+}
+
+/// `path` as a command argument.
+fn arg(path: &Path) -> String {
+    path.to_string_lossy().into_owned()
+}
+
+impl Plan {
+    /// The stages of `settings` in experiment `root`, with `workers`
+    /// parallel jobs in generation.
+    pub fn new(settings: &ExperimentSettings, seeds: Seeds, root: &Path, workers: usize) -> Self {
+        let generate = |run: &str, method: MethodSpec, states: u64, train: usize, test: usize| {
+            let mut args: Vec<String> = [
+                "generate",
+                "--task",
+                &settings.task,
+                "--method",
+                method.method_name(),
+                "--preset",
+                method.preset.name(),
+                "--states",
+                &states.to_string(),
+                "--train",
+                &train.to_string(),
+                "--test",
+                &test.to_string(),
+                "--cameras",
+                "none",
+                "--workers",
+                &workers.to_string(),
+                "--quiet",
+                "--out",
+                &arg(&root.join(data_folder(run))),
+            ]
+            .map(String::from)
+            .to_vec();
+            if run.starts_with("suite-") {
+                let seed = seeds.base + seeds.stride * SUITE_STREAM_OFFSET;
+                args.extend(["--seed".into(), seed.to_string()]);
+            }
+            CommandStage {
+                stage: format!("generate {run}"),
+                args,
+            }
+        };
+        let per_demo = settings.states_per_demo;
+        let mut data = Vec::new();
+        let mut suites = Vec::new();
+        if settings.test > 0 {
+            let states = states_for(settings.test, per_demo);
+            data.push(generate(SUITE_DG_RUN, DG, states, 0, settings.test));
+        }
+        suites.push((Suite::DgTest, data_folder(SUITE_DG_RUN).join("test")));
+        let first_smg = settings
+            .methods
+            .iter()
+            .find(|m| m.method == GenerateMethod::SmgStar);
+        let mut smg_suite = None;
+        for &method in &settings.methods {
+            let run = method.folder();
+            let stage = match method.method {
+                GenerateMethod::Src => generate(&run, method, 1, 1, 0),
+                GenerateMethod::SmgStar => {
+                    let wanted = settings.train + settings.test_others;
+                    let test = settings.test_others;
+                    if Some(&method) == first_smg {
+                        smg_suite = Some(data_folder(&run).join("test"));
+                    }
+                    generate(
+                        &run,
+                        method,
+                        states_for(wanted, per_demo),
+                        settings.train,
+                        test,
+                    )
+                }
+                _ => generate(
+                    &run,
+                    method,
+                    states_for(settings.train, per_demo),
+                    settings.train,
+                    0,
+                ),
+            };
+            data.push(stage);
+        }
+        let train = policy_rows(settings)
+            .into_iter()
+            .map(|row| {
+                let stage = train_stage(settings, &row, root);
+                (row, stage)
+            })
+            .collect();
+        if smg_suite.is_none() && settings.test_others > 0 {
+            let smg = MethodSpec {
+                method: GenerateMethod::SmgStar,
+                preset: Preset::Default,
+            };
+            let states = states_for(settings.test_others, per_demo);
+            data.push(generate(
+                SUITE_SMG_RUN,
+                smg,
+                states,
+                0,
+                settings.test_others,
+            ));
+            smg_suite = Some(data_folder(SUITE_SMG_RUN).join("test"));
+        }
+        suites.push((
+            Suite::SmgTest,
+            smg_suite.unwrap_or_else(|| data_folder(SUITE_SMG_RUN).join("test")),
+        ));
+        suites.push((Suite::Hard, data_folder(SUITE_DG_RUN).join("hard")));
+        Self {
+            data,
+            suites,
+            train,
+        }
+    }
+}
+
+/// The training run of `row`.
+fn train_stage(settings: &ExperimentSettings, row: &PolicyRow, root: &Path) -> CommandStage {
+    let dataset = root
+        .join(data_folder(&row.method.folder()))
+        .join("train/lerobot-v3");
+    let mut args: Vec<String> = [
+        "train",
+        "--dataset",
+        &arg(&dataset),
+        "--policy",
+        settings.policy.name(),
+        "--steps",
+        &settings.steps.to_string(),
+        "--batch",
+        &settings.batch.to_string(),
+        "--seed",
+        &settings.seed.to_string(),
+        "--threads",
+        &settings.threads.to_string(),
+        "--quiet",
+        "--out",
+        &arg(&root.join(policy_folder(&row.folder))),
+    ]
+    .map(String::from)
+    .to_vec();
+    if let Some(k) = row.episodes {
+        args.extend(["--episodes".into(), k.to_string()]);
+    }
+    CommandStage {
+        stage: format!("train {}", row.label),
+        args,
+    }
+}
+
+/// How an evaluation stage reaches and runs its policy.
+#[derive(Clone, Debug)]
+pub struct EvalTarget<'a> {
+    /// The `eval --policy` address.
+    pub policy: &'a str,
+    /// Actions executed from each answer before the next observation.
+    pub replan: usize,
+    /// Parallel episodes.
+    pub workers: usize,
+    /// `--cameras` and `--size` arguments.
+    pub cameras: &'a [String],
+}
+
+/// The evaluation of `target` on the suite in `suite_dir` under the
+/// released protocol, written to `out`.
+pub fn eval_args(task: &str, suite_dir: &Path, target: &EvalTarget, out: &Path) -> Vec<String> {
+    let mut args: Vec<String> = [
+        "eval",
+        "--task",
+        task,
+        "--states",
+        &arg(suite_dir),
+        "--policy",
+        target.policy,
+        "--protocol",
+        "released",
+        "--replan",
+        &target.replan.to_string(),
+        "--workers",
+        &target.workers.to_string(),
+        "--out",
+        &arg(out),
+    ]
+    .map(String::from)
+    .to_vec();
+    args.extend_from_slice(target.cameras);
+    args
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::train::PolicyKind;
+
+    fn settings(methods: &str, scale: Vec<usize>) -> ExperimentSettings {
+        ExperimentSettings {
+            task: "rope".into(),
+            methods: methods.split(',').map(|m| m.parse().unwrap()).collect(),
+            train: 200,
+            test: 100,
+            test_others: 50,
+            states_per_demo: 1.5,
+            policy: PolicyKind::Keypoints,
+            steps: 10,
+            batch: 8,
+            seed: 0,
+            threads: 1,
+            replan: 10,
+            scale,
+        }
+    }
+
+    const SEEDS: Seeds = Seeds {
+        base: 1600,
+        stride: 1,
+    };
+
+    fn value_after<'a>(args: &'a [String], flag: &str) -> Option<&'a str> {
+        let i = args.iter().position(|a| a == flag)?;
+        args.get(i + 1).map(String::as_str)
+    }
+
+    #[test]
+    fn dg_and_dg_star_share_the_training_stream_and_the_suites_have_their_own() {
+        let plan = Plan::new(
+            &settings("src,smg-star,dg-star,dg", vec![]),
+            SEEDS,
+            Path::new("/x"),
+            2,
+        );
+        let stages: Vec<&str> = plan.data.iter().map(|s| s.stage.as_str()).collect();
+        assert_eq!(
+            stages,
+            [
+                "generate suite-dg",
+                "generate src",
+                "generate smg-star",
+                "generate dg-star",
+                "generate dg"
+            ]
+        );
+        let seed = |stage: &CommandStage| value_after(&stage.args, "--seed").map(String::from);
+        assert_eq!(seed(&plan.data[0]).as_deref(), Some("1001600"));
+        assert_eq!(seed(&plan.data[3]), None, "DG* on the task's own seeds");
+        assert_eq!(seed(&plan.data[4]), None, "DG on the task's own seeds");
+        assert_eq!(value_after(&plan.data[3].args, "--states"), Some("300"));
+        // SMG*'s own run holds its suite: 200 to train on, 50 to test.
+        assert_eq!(value_after(&plan.data[2].args, "--states"), Some("375"));
+        assert_eq!(value_after(&plan.data[2].args, "--test"), Some("50"));
+        let suites: Vec<(Suite, PathBuf)> = plan.suites.clone();
+        assert_eq!(
+            suites[0],
+            (Suite::DgTest, PathBuf::from("data/suite-dg/test"))
+        );
+        assert_eq!(
+            suites[1],
+            (Suite::SmgTest, PathBuf::from("data/smg-star/test"))
+        );
+        assert_eq!(
+            suites[2],
+            (Suite::Hard, PathBuf::from("data/suite-dg/hard"))
+        );
+    }
+
+    #[test]
+    fn data_scale_policies_train_on_the_first_k_of_dg() {
+        let plan = Plan::new(&settings("src,dg", vec![50]), SEEDS, Path::new("/x"), 2);
+        let labels: Vec<&str> = plan.train.iter().map(|(r, _)| r.label.as_str()).collect();
+        assert_eq!(labels, ["src", "dg", "dg N=50"]);
+        let (_, stage) = &plan.train[2];
+        assert_eq!(value_after(&stage.args, "--episodes"), Some("50"));
+        assert_eq!(
+            value_after(&stage.args, "--dataset"),
+            Some("/x/data/dg/train/lerobot-v3")
+        );
+        assert_eq!(
+            value_after(&stage.args, "--out"),
+            Some("/x/policies/dg-n50")
+        );
+        assert_eq!(value_after(&plan.train[1].1.args, "--episodes"), None);
+        // The SMG* suite gets a run of its own when SMG* is not a method.
+        assert!(
+            plan.data
+                .iter()
+                .any(|s| s.stage == "generate suite-smg-star")
+        );
+    }
+
+    #[test]
+    fn scales_without_dg_or_beyond_train_are_refused() {
+        assert!(settings("src,dg", vec![50, 100]).check().is_ok());
+        let refused = |s: ExperimentSettings| s.check().unwrap_err().to_string();
+        assert!(refused(settings("src,dg-star", vec![50])).contains("put dg in --methods"));
+        assert!(refused(settings("dg", vec![200])).contains("--scale 200"));
+        assert!(refused(settings("dg", vec![50, 50])).contains("--scale 50"));
+    }
+}

@@ -1,0 +1,345 @@
+//! The experiment's table, gathered from its files: per row (a method's
+//! policy or an external one) and suite, the successes of n with the 95 %
+//! Wilson interval and the rule that decided; each method's training data;
+//! the stages' wall times; the paper's ACT figures beside ours.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::ledger::Ledger;
+use super::paper::{PAPER_NOTE, act_success};
+use super::plan::{EVALS_DIR, data_folder, eval_folder, policy_rows};
+use super::suites::{SUITES_DIR, Suite, read_suite};
+use super::{ExperimentError, ExperimentSettings};
+use crate::eval::results::{Summary, wilson_95};
+use crate::eval::{EPISODES_FILE, SUMMARY_FILE};
+use crate::io::atomic::{write_atomically, write_json};
+
+/// The table files in an experiment.
+pub const TABLE_JSON: &str = "table.json";
+/// See [`TABLE_JSON`].
+pub const TABLE_MD: &str = "table.md";
+
+/// One suite's size.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SuiteSize {
+    /// The suite.
+    pub suite: Suite,
+    /// Its states (0: empty).
+    pub states: usize,
+}
+
+/// A row's training data (methods only).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Training {
+    /// Training demonstrations.
+    pub demos: u64,
+    /// States perturbed for them.
+    pub states_perturbed: u64,
+    /// Synthesis successes over states perturbed.
+    pub synthesis_success_rate: f64,
+}
+
+/// One row's result on one suite.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Cell {
+    /// Successful episodes.
+    pub successes: u64,
+    /// Episodes.
+    pub n: u64,
+    /// Successes over episodes.
+    pub rate: f64,
+    /// Its 95 % Wilson interval.
+    pub wilson_95: [f64; 2],
+    /// The rule that decided the episodes (none when no episode ran to its end).
+    pub rule: Option<String>,
+}
+
+/// A row of the table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// The method (`dg`, `dg@released`) or the external policy's label.
+    pub label: String,
+    /// Whether the experiment trained it (else it was added by `experiment eval`).
+    pub trained: bool,
+    /// Its training data, for a method.
+    pub training: Option<Training>,
+    /// Its result per suite evaluated.
+    pub cells: BTreeMap<Suite, Cell>,
+    /// The paper's ACT success rate (percent) per suite, where the paper has one.
+    pub paper: BTreeMap<Suite, f64>,
+}
+
+/// A stage's wall time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StageTime {
+    /// The stage.
+    pub stage: String,
+    /// Seconds.
+    pub wall_s: f64,
+}
+
+/// The whole table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Table {
+    /// The experiment's settings.
+    pub settings: ExperimentSettings,
+    /// The evaluation protocol.
+    pub protocol: String,
+    /// The suites.
+    pub suites: Vec<SuiteSize>,
+    /// The rows.
+    pub rows: Vec<Row>,
+    /// What the paper's figures are.
+    pub paper: String,
+    /// The finished stages' wall times.
+    pub stages: Vec<StageTime>,
+    /// Their sum.
+    pub wall_s: f64,
+}
+
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, ExperimentError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::Io {
+        path: path.into(),
+        detail: e.to_string(),
+    })?;
+    serde_json::from_str(&text).map_err(|e| ExperimentError::Io {
+        path: path.into(),
+        detail: e.to_string(),
+    })
+}
+
+/// The cell of the evaluation in `dir`.
+fn cell(dir: &Path) -> Result<Cell, ExperimentError> {
+    let summary: Summary = read_json(&dir.join(SUMMARY_FILE))?;
+    let episodes = dir.join(EPISODES_FILE);
+    let text = std::fs::read_to_string(&episodes).map_err(|e| ExperimentError::Io {
+        path: episodes.clone(),
+        detail: e.to_string(),
+    })?;
+    let rule = text
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find_map(|v| v["outcome"]["rule"].as_str().map(String::from));
+    Ok(Cell {
+        successes: summary.successes,
+        n: summary.episodes,
+        rate: summary.success_rate,
+        wilson_95: wilson_95(summary.successes, summary.episodes),
+        rule,
+    })
+}
+
+/// The training data of the data run `run`.
+pub(super) fn training(root: &Path, run: &str) -> Result<Training, ExperimentError> {
+    let stats: serde_json::Value = read_json(&root.join(data_folder(run)).join("stats.json"))?;
+    let number = |key: &str| stats[key].as_u64().unwrap_or(0);
+    Ok(Training {
+        demos: number("train"),
+        states_perturbed: number("states_perturbed"),
+        synthesis_success_rate: stats["synthesis_success_rate"].as_f64().unwrap_or(0.0),
+    })
+}
+
+/// The row labels that evaluations in the ledger name, in order, other than `methods`.
+fn external_labels(ledger: &Ledger, methods: &[String]) -> Vec<String> {
+    let mut labels: Vec<String> = Vec::new();
+    for record in ledger.records() {
+        let Some((label, _)) = record
+            .stage
+            .strip_prefix("eval ")
+            .and_then(|r| r.rsplit_once(" on "))
+        else {
+            continue;
+        };
+        if !methods.iter().any(|m| m == label) && !labels.iter().any(|l| l == label) {
+            labels.push(label.into());
+        }
+    }
+    labels
+}
+
+impl Table {
+    /// The table of experiment `root` as its files and ledger stand.
+    pub fn gather(
+        root: &Path,
+        settings: &ExperimentSettings,
+        ledger: &Ledger,
+    ) -> Result<Self, ExperimentError> {
+        let task = Path::new(&settings.task)
+            .file_stem()
+            .map_or(settings.task.clone(), |s| s.to_string_lossy().into_owned());
+        let suites: Vec<SuiteSize> = Suite::ALL
+            .into_iter()
+            .map(|suite| SuiteSize {
+                suite,
+                states: read_suite(&root.join(SUITES_DIR).join(suite.name()))
+                    .map_or(0, |i| i.states),
+            })
+            .collect();
+        let cells = |folder: &str| -> Result<BTreeMap<Suite, Cell>, ExperimentError> {
+            let mut cells = BTreeMap::new();
+            for suite in Suite::ALL {
+                let dir = root.join(eval_folder(folder, suite));
+                if dir.join(SUMMARY_FILE).is_file() {
+                    cells.insert(suite, cell(&dir)?);
+                }
+            }
+            Ok(cells)
+        };
+        let mut rows = Vec::new();
+        let own = policy_rows(settings);
+        for row in &own {
+            let paper = match (row.method.paper_method(), row.episodes) {
+                (Some(m), None) => Suite::ALL
+                    .into_iter()
+                    .filter_map(|s| act_success(&task, s, m).map(|v| (s, v)))
+                    .collect(),
+                _ => BTreeMap::new(),
+            };
+            let mut training = training(root, &row.method.folder())?;
+            if let Some(k) = row.episodes {
+                training.demos = training.demos.min(k as u64);
+            }
+            rows.push(Row {
+                label: row.label.clone(),
+                trained: true,
+                training: Some(training),
+                cells: cells(&row.folder)?,
+                paper,
+            });
+        }
+        let methods: Vec<String> = own.into_iter().map(|r| r.label).collect();
+        for label in external_labels(ledger, &methods) {
+            if root.join(EVALS_DIR).join(&label).is_dir() {
+                rows.push(Row {
+                    cells: cells(&label)?,
+                    label,
+                    trained: false,
+                    training: None,
+                    paper: BTreeMap::new(),
+                });
+            }
+        }
+        let stages: Vec<StageTime> = ledger
+            .records()
+            .iter()
+            .map(|r| StageTime {
+                stage: r.stage.clone(),
+                wall_s: r.wall_s,
+            })
+            .collect();
+        Ok(Self {
+            settings: settings.clone(),
+            protocol: "released (30 settling frames, 900 policy frames, one rollout per state)"
+                .into(),
+            suites,
+            rows,
+            paper: PAPER_NOTE.into(),
+            wall_s: stages.iter().map(|s| s.wall_s).sum(),
+            stages,
+        })
+    }
+
+    /// The table as Markdown.
+    pub fn markdown(&self) -> String {
+        let s = &self.settings;
+        let mut md = String::new();
+        let _ = writeln!(
+            md,
+            "# Experiment: {}, {} policy\n\n{} training demonstrations asked per method, {} steps, batch {}, seed {}; evaluation protocol: {}.\nEach cell: successes of n (rate, 95 % Wilson interval). Columns marked \"paper\" are {}, not ours.\n",
+            s.task,
+            s.policy.name(),
+            s.train,
+            s.steps,
+            s.batch,
+            s.seed,
+            self.protocol,
+            self.paper
+        );
+        md.push_str("| row | training demonstrations (synthesis yield) |");
+        for size in &self.suites {
+            let _ = write!(md, " {} ({} states) |", size.suite.name(), size.states);
+        }
+        for size in &self.suites {
+            let _ = write!(md, " paper: {} |", size.suite.name());
+        }
+        md.push_str("\n|---|---|");
+        md.push_str(&"---|".repeat(2 * self.suites.len()));
+        md.push('\n');
+        for row in &self.rows {
+            let training = match &row.training {
+                Some(t) if t.states_perturbed == 0 => {
+                    format!("{} (the source demonstration)", t.demos)
+                }
+                Some(t) => format!(
+                    "{} ({:.0} % of {} states)",
+                    t.demos,
+                    100.0 * t.synthesis_success_rate,
+                    t.states_perturbed
+                ),
+                None => "external".into(),
+            };
+            let _ = write!(md, "| {} | {training} |", row.label);
+            let untrained = row.training.as_ref().is_some_and(|t| t.demos == 0);
+            for size in &self.suites {
+                let text = match (row.cells.get(&size.suite), size.states) {
+                    (None, _) if untrained => "no policy: no training demonstrations".into(),
+                    (Some(c), _) => format!(
+                        "{} of {} ({:.1} %, {:.1}-{:.1} %)",
+                        c.successes,
+                        c.n,
+                        100.0 * c.rate,
+                        100.0 * c.wilson_95[0],
+                        100.0 * c.wilson_95[1]
+                    ),
+                    (None, 0) => "empty suite".into(),
+                    (None, _) => "not evaluated".into(),
+                };
+                let _ = write!(md, " {text} |");
+            }
+            for size in &self.suites {
+                let text = row
+                    .paper
+                    .get(&size.suite)
+                    .map_or("-".into(), |v| format!("{v:.1} %"));
+                let _ = write!(md, " {text} |");
+            }
+            md.push('\n');
+        }
+        let mut rules: Vec<&str> = self
+            .rows
+            .iter()
+            .flat_map(|r| r.cells.values().filter_map(|c| c.rule.as_deref()))
+            .collect();
+        rules.sort_unstable();
+        rules.dedup();
+        let rules = match rules.is_empty() {
+            true => "none (no episode ran to its end)".to_string(),
+            false => rules.join(", "),
+        };
+        let _ = writeln!(md, "\nRule deciding success: {rules}.\n");
+        md.push_str("| stage | wall time (s) |\n|---|---|\n");
+        for stage in &self.stages {
+            let _ = writeln!(md, "| {} | {:.1} |", stage.stage, stage.wall_s);
+        }
+        let _ = writeln!(md, "| all stages | {:.1} |", self.wall_s);
+        md
+    }
+
+    /// Writes `table.json` and `table.md` into `root`.
+    pub fn write(&self, root: &Path) -> Result<(), ExperimentError> {
+        let io = |path: &Path, e: crate::io::atomic::WriteError| ExperimentError::Io {
+            path: path.into(),
+            detail: e.to_string(),
+        };
+        let json = root.join(TABLE_JSON);
+        write_json(&json, self).map_err(|e| io(&json, e))?;
+        let md = root.join(TABLE_MD);
+        let text = self.markdown();
+        write_atomically(&md, |w| std::io::Write::write_all(w, text.as_bytes()))
+            .map_err(|e| io(&md, e))
+    }
+}

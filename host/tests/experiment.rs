@@ -1,0 +1,271 @@
+//! `deformgen experiment` as a user runs it, tiny: two methods on the
+//! rope, one training demonstration each, one state per suite, a few
+//! training steps. The table is complete; a rerun does nothing; other
+//! settings are refused; an external policy joins the table as a row and
+//! gives what the same checkpoint gave inside the experiment; bad input is
+//! refused with what was wrong.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard, OnceLock};
+
+use common::{Background, deformgen, output_text as text, unique};
+
+/// The arguments of the tiny experiment into `out`, with `extra`.
+fn experiment_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "experiment",
+        "--task",
+        "rope",
+        "--methods",
+        "src,dg",
+        "--train",
+        "1",
+        "--test",
+        "1",
+        "--test-others",
+        "0",
+        "--states-per-demo",
+        "2",
+        "--steps",
+        "40",
+        "--batch",
+        "16",
+        "--threads",
+        "1",
+        "--workers",
+        "2",
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
+/// The tiny experiment, run once per test binary; its folder and first
+/// output, with a guard: the tests that run it again or add to it take
+/// turns, so none sees another's writes mid-way.
+fn experiment() -> (MutexGuard<'static, ()>, &'static (PathBuf, String)) {
+    static TURN: Mutex<()> = Mutex::new(());
+    let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    (turn, tiny_experiment())
+}
+
+fn tiny_experiment() -> &'static (PathBuf, String) {
+    static RUN: OnceLock<(PathBuf, String)> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("experiment-tiny");
+        let _ = std::fs::remove_dir_all(&out);
+        let run = deformgen(&experiment_args(out.to_str().unwrap(), &[]));
+        assert!(run.status.success(), "{}", text(&run));
+        (out, text(&run))
+    })
+}
+
+fn table(root: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(root.join("table.json")).unwrap()).unwrap()
+}
+
+fn suite_states(table: &serde_json::Value, suite: &str) -> u64 {
+    table["suites"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["suite"] == suite)
+        .unwrap_or_else(|| panic!("no suite {suite} in {table}"))["states"]
+        .as_u64()
+        .unwrap()
+}
+
+#[test]
+fn a_tiny_experiment_writes_a_complete_table_and_a_rerun_does_nothing() {
+    let (_turn, (root, output)) = experiment();
+    let table = table(root);
+    let rows = table["rows"].as_array().unwrap();
+    // The trained rows first (an external one may follow, added by another test).
+    let rows: Vec<&serde_json::Value> = rows.iter().filter(|r| r["trained"] == true).collect();
+    let labels: Vec<&str> = rows.iter().map(|r| r["label"].as_str().unwrap()).collect();
+    assert_eq!(labels, ["src", "dg"], "{output}");
+    assert_eq!(suite_states(&table, "dg-test"), 1);
+    assert_eq!(
+        suite_states(&table, "smg-test"),
+        0,
+        "no SMG* states were asked"
+    );
+    for row in &rows {
+        assert_eq!(row["training"]["demos"], 1, "{row}");
+        for suite in ["dg-test", "smg-test", "hard"] {
+            let states = suite_states(&table, suite);
+            match row["cells"].get(suite) {
+                Some(cell) => assert_eq!(cell["n"].as_u64(), Some(states), "{row}"),
+                None => assert_eq!(states, 0, "{} was not evaluated on {suite}", row["label"]),
+            }
+        }
+    }
+    assert_eq!(
+        rows[1]["paper"]["dg-test"], 90.5,
+        "the paper's DG figure on the rope"
+    );
+    let markdown = std::fs::read_to_string(root.join("table.md")).unwrap();
+    assert!(markdown.contains("empty suite"), "{markdown}");
+    assert!(markdown.contains("train dg"), "stage times: {markdown}");
+    let stages = ["generate suite-dg", "generate src", "generate dg", "suites"];
+    for stage in stages {
+        assert!(output.contains(stage) || stage == "suites", "{output}");
+    }
+    // A rerun finds every stage done and leaves every file as it was.
+    let files = ["table.json", "table.md", "stages.json", "experiment.json"];
+    let read = || files.map(|f| std::fs::read_to_string(root.join(f)).unwrap());
+    let before = read();
+    let rerun = deformgen(&experiment_args(root.to_str().unwrap(), &[]));
+    assert!(rerun.status.success(), "{}", text(&rerun));
+    assert!(
+        text(&rerun).contains("every stage is done already"),
+        "{}",
+        text(&rerun)
+    );
+    for ((file, before), after) in files.iter().zip(before).zip(read()) {
+        assert_eq!(before, after, "a rerun changed {file}");
+    }
+}
+
+#[test]
+fn a_rerun_with_other_settings_is_refused_and_nothing_is_touched() {
+    let (_turn, (root, _)) = experiment();
+    let settings = std::fs::read(root.join("experiment.json")).unwrap();
+    let ledger = std::fs::read(root.join("stages.json")).unwrap();
+    let args: Vec<&str> = experiment_args(root.to_str().unwrap(), &[])
+        .into_iter()
+        .map(|a| if a == "40" { "41" } else { a })
+        .collect();
+    let run = deformgen(&args);
+    assert!(!run.status.success());
+    let message = text(&run);
+    assert!(
+        message.contains("other settings") && message.contains("steps: 40 there, 41 given"),
+        "{message}"
+    );
+    assert_eq!(
+        std::fs::read(root.join("experiment.json")).unwrap(),
+        settings
+    );
+    assert_eq!(std::fs::read(root.join("stages.json")).unwrap(), ledger);
+}
+
+#[test]
+fn an_external_policy_joins_the_table_with_what_the_same_checkpoint_gave() {
+    let (_turn, (root, _)) = experiment();
+    let service = format!("deformgen/{}/policy", unique("external"));
+    let checkpoint = root.join("policies/dg");
+    let mut serve = std::process::Command::new(env!("CARGO_BIN_EXE_deformgen"));
+    serve.args(["policy", "serve", "--checkpoint"]);
+    serve.arg(&checkpoint).args(["--service", &service]);
+    let _server = Background::start(serve, "serving");
+    let suite = root.join("suites/dg-test");
+    let policy = format!("iox2:{service}");
+    let args = [
+        "experiment",
+        "eval",
+        "--suite",
+        suite.to_str().unwrap(),
+        "--policy",
+        &policy,
+        "--as",
+        "served-dg",
+        "--cameras",
+        "none",
+        "--replan",
+        "1",
+        "--workers",
+        "1",
+    ];
+    let run = deformgen(&args);
+    assert!(run.status.success(), "{}", text(&run));
+    let table = table(root);
+    let rows = table["rows"].as_array().unwrap();
+    let row = |label: &str| rows.iter().find(|r| r["label"] == label).cloned();
+    let external = row("served-dg").expect("the external row");
+    assert_eq!(external["trained"], false);
+    let inside = row("dg").unwrap();
+    assert_eq!(external["cells"]["dg-test"], inside["cells"]["dg-test"]);
+    let episodes = |label: &str| -> Vec<serde_json::Value> {
+        let path = root
+            .join("evals")
+            .join(label)
+            .join("dg-test/episodes.jsonl");
+        std::fs::read_to_string(path)
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+                v["wall_s"] = 0.into();
+                v["policy_s"] = 0.into();
+                v
+            })
+            .collect()
+    };
+    assert_eq!(
+        episodes("served-dg"),
+        episodes("dg"),
+        "the same policy on the same state"
+    );
+    let again = deformgen(&args);
+    assert!(again.status.success(), "{}", text(&again));
+    assert!(text(&again).contains("done already"), "{}", text(&again));
+}
+
+#[test]
+fn bad_input_is_refused_with_what_was_wrong() {
+    let (_turn, (root, _)) = experiment();
+    let missing = root.join("suites/nowhere");
+    let cases: [(Vec<String>, &str); 4] = [
+        (
+            ["experiment", "eval", "--suite", missing.to_str().unwrap()]
+                .into_iter()
+                .chain(["--policy", "iox2:x/y", "--as", "mine"])
+                .map(String::from)
+                .collect(),
+            "is not a suite of an experiment",
+        ),
+        (
+            [
+                "experiment",
+                "eval",
+                "--suite",
+                root.join("suites/dg-test").to_str().unwrap(),
+            ]
+            .into_iter()
+            .chain(["--policy", "iox2:x/y", "--as", "dg"])
+            .map(String::from)
+            .collect(),
+            "is one of the experiment's own policies",
+        ),
+        (
+            experiment_args("unused", &[])
+                .into_iter()
+                .map(String::from)
+                .map(|a| if a == "src,dg" { "src,rigid".into() } else { a })
+                .collect(),
+            "the methods are src, smg-star, dg-star and dg",
+        ),
+        (
+            experiment_args("unused", &[])
+                .into_iter()
+                .map(String::from)
+                .map(|a| if a == "src,dg" { "dg,dg".into() } else { a })
+                .collect(),
+            "names dg twice",
+        ),
+    ];
+    for (args, expected) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let run = deformgen(&args);
+        assert!(!run.status.success(), "{args:?} was accepted");
+        assert!(text(&run).contains(expected), "{args:?}: {}", text(&run));
+    }
+    assert!(
+        !Path::new("unused").exists(),
+        "a refused experiment wrote its folder"
+    );
+}
