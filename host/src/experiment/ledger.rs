@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-use super::ExperimentError;
+use super::{ExperimentError, io_error};
 use crate::io::atomic::write_json;
 
 /// The ledger's file in an experiment.
@@ -35,17 +35,10 @@ impl Ledger {
     pub fn open(root: &Path) -> Result<Self, ExperimentError> {
         let path = root.join(LEDGER_FILE);
         let records = match std::fs::read_to_string(&path) {
-            Ok(text) => serde_json::from_str(&text).map_err(|e| ExperimentError::Io {
-                path: path.clone(),
-                detail: format!("not a stage ledger: {e}"),
-            })?,
+            Ok(text) => serde_json::from_str(&text)
+                .map_err(|e| io_error(&path)(format!("not a stage ledger: {e}")))?,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
-            Err(e) => {
-                return Err(ExperimentError::Io {
-                    path,
-                    detail: e.to_string(),
-                });
-            }
+            Err(e) => return Err(io_error(&path)(e)),
         };
         Ok(Self { path, records })
     }
@@ -63,9 +56,6 @@ impl Ledger {
     /// Records a finished stage and writes the ledger.
     pub fn finish(&mut self, record: StageRecord) -> Result<(), ExperimentError> {
         self.records.push(record);
-        write_json(&self.path, &self.records).map_err(|e| ExperimentError::Io {
-            path: self.path.clone(),
-            detail: e.to_string(),
-        })
+        write_json(&self.path, &self.records).map_err(io_error(&self.path))
     }
 }

@@ -139,6 +139,23 @@ pub enum ExperimentError {
     },
 }
 
+/// A closure that turns an error about `path` into [`ExperimentError::Io`].
+pub(crate) fn io_error<E: std::fmt::Display>(
+    path: &Path,
+) -> impl Fn(E) -> ExperimentError + use<E> {
+    let path = path.to_path_buf();
+    move |e| ExperimentError::Io {
+        path: path.clone(),
+        detail: e.to_string(),
+    }
+}
+
+/// The JSON file at `path`, read into `T`.
+pub(crate) fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, ExperimentError> {
+    let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+    serde_json::from_str(&text).map_err(io_error(path))
+}
+
 impl ExperimentSettings {
     /// Refuses settings that cannot be run.
     pub fn check(&self) -> Result<(), ExperimentError> {
@@ -194,14 +211,10 @@ impl ExperimentSettings {
 /// Writes the settings into `root`, or checks them against those there.
 fn claim(root: &Path, settings: &ExperimentSettings) -> Result<(), ExperimentError> {
     let path = root.join(SETTINGS_FILE);
-    let io = |detail: String| ExperimentError::Io {
-        path: path.clone(),
-        detail,
-    };
     match std::fs::read_to_string(&path) {
         Ok(text) => {
             let existing: ExperimentSettings = serde_json::from_str(&text)
-                .map_err(|e| io(format!("not an experiment's settings: {e}")))?;
+                .map_err(|e| io_error(&path)(format!("not an experiment's settings: {e}")))?;
             if &existing != settings {
                 return Err(ExperimentError::OtherSettings {
                     path: root.into(),
@@ -211,10 +224,10 @@ fn claim(root: &Path, settings: &ExperimentSettings) -> Result<(), ExperimentErr
             Ok(())
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            std::fs::create_dir_all(root).map_err(|e| io(e.to_string()))?;
-            write_json(&path, settings).map_err(|e| io(e.to_string()))
+            std::fs::create_dir_all(root).map_err(io_error(root))?;
+            write_json(&path, settings).map_err(io_error(&path))
         }
-        Err(e) => Err(io(e.to_string())),
+        Err(e) => Err(io_error(&path)(e)),
     }
 }
 
@@ -255,13 +268,7 @@ fn run_eval(
     say: &mut impl FnMut(&str),
 ) -> Result<(), ExperimentError> {
     let partial = final_dir.with_extension("partial");
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |e: std::io::Error| ExperimentError::Io {
-            path,
-            detail: e.to_string(),
-        }
-    };
+    let io = io_error::<std::io::Error>;
     for dir in [&partial, &final_dir.to_path_buf()] {
         if dir.exists() {
             std::fs::remove_dir_all(dir).map_err(io(dir))?;
@@ -393,16 +400,7 @@ pub fn evaluate_external(
         .filter(|r| r.join(SETTINGS_FILE).is_file())
         .ok_or_else(|| ExperimentError::NotASuite(suite_dir.into()))?
         .to_path_buf();
-    let text =
-        std::fs::read_to_string(root.join(SETTINGS_FILE)).map_err(|e| ExperimentError::Io {
-            path: root.join(SETTINGS_FILE),
-            detail: e.to_string(),
-        })?;
-    let settings: ExperimentSettings =
-        serde_json::from_str(&text).map_err(|e| ExperimentError::Io {
-            path: root.join(SETTINGS_FILE),
-            detail: e.to_string(),
-        })?;
+    let settings: ExperimentSettings = read_json(&root.join(SETTINGS_FILE))?;
     check_label(&external.label, &settings)?;
     if info.states == 0 {
         return Err(ExperimentError::EmptySuite(suite_dir.into()));

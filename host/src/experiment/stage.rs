@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use super::ExperimentError;
 use super::ledger::StageRecord;
+use super::{ExperimentError, io_error};
 
 /// The folder of the stages' logs in an experiment.
 pub const LOGS_DIR: &str = "logs";
@@ -32,29 +32,23 @@ impl Runner {
     /// the stage's error with the tail of its log.
     pub fn run(&self, stage: &str, args: &[String]) -> Result<StageRecord, ExperimentError> {
         let logs = self.root.join(LOGS_DIR);
-        std::fs::create_dir_all(&logs).map_err(|e| ExperimentError::Io {
-            path: logs.clone(),
-            detail: e.to_string(),
-        })?;
+        std::fs::create_dir_all(&logs).map_err(io_error(&logs))?;
         let log_path = logs.join(format!("{}.log", stage.replace([' ', '/', '@'], "-")));
-        let log_error = |e: std::io::Error| ExperimentError::Io {
-            path: log_path.clone(),
-            detail: e.to_string(),
-        };
+        let log_error = io_error::<std::io::Error>(&log_path);
         let mut log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
             .open(&log_path)
-            .map_err(log_error)?;
-        writeln!(log, "$ deformgen {}", args.join(" ")).map_err(log_error)?;
+            .map_err(&log_error)?;
+        writeln!(log, "$ deformgen {}", args.join(" ")).map_err(&log_error)?;
         let started = Instant::now();
         let status = Command::new(&self.exe)
             .arg("--assets")
             .arg(&self.assets)
             .args(args)
             .stdin(Stdio::null())
-            .stdout(log.try_clone().map_err(log_error)?)
-            .stderr(log.try_clone().map_err(log_error)?)
+            .stdout(log.try_clone().map_err(&log_error)?)
+            .stderr(log.try_clone().map_err(&log_error)?)
             .status()
             .map_err(|e| ExperimentError::Spawn {
                 stage: stage.into(),

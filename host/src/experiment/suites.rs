@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-use super::ExperimentError;
+use super::{ExperimentError, io_error, read_json};
 use crate::io::atomic::write_json;
 use crate::pipeline::state_index::read_written;
 
@@ -62,13 +62,7 @@ pub struct SuiteInfo {
 /// an empty suite), replacing what was there.
 pub fn write_suite(root: &Path, suite: Suite, from: &Path) -> Result<SuiteInfo, ExperimentError> {
     let dir = root.join(SUITES_DIR).join(suite.name());
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |e: std::io::Error| ExperimentError::Io {
-            path,
-            detail: e.to_string(),
-        }
-    };
+    let io = io_error::<std::io::Error>;
     if dir.exists() {
         std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
     }
@@ -91,20 +85,15 @@ pub fn write_suite(root: &Path, suite: Suite, from: &Path) -> Result<SuiteInfo, 
         from: from.to_path_buf(),
     };
     let file = dir.join(SUITE_FILE);
-    write_json(&file, &info).map_err(|e| ExperimentError::Io {
-        path: file,
-        detail: e.to_string(),
-    })?;
+    write_json(&file, &info).map_err(io_error(&file))?;
     Ok(info)
 }
 
 /// The description of suite folder `dir`.
 pub fn read_suite(dir: &Path) -> Result<SuiteInfo, ExperimentError> {
     let file = dir.join(SUITE_FILE);
-    let text =
-        std::fs::read_to_string(&file).map_err(|_| ExperimentError::NotASuite(dir.into()))?;
-    serde_json::from_str(&text).map_err(|e| ExperimentError::Io {
-        path: file,
-        detail: e.to_string(),
-    })
+    if !file.is_file() {
+        return Err(ExperimentError::NotASuite(dir.into()));
+    }
+    read_json(&file)
 }

@@ -12,7 +12,7 @@ use super::ledger::Ledger;
 use super::paper::{PAPER_NOTE, act_success};
 use super::plan::{EVALS_DIR, data_folder, eval_folder, policy_rows};
 use super::suites::{SUITES_DIR, Suite, read_suite};
-use super::{ExperimentError, ExperimentSettings};
+use super::{ExperimentError, ExperimentSettings, io_error, read_json};
 use crate::eval::results::{Summary, wilson_95};
 use crate::eval::{EPISODES_FILE, SUMMARY_FILE};
 use crate::io::atomic::{write_atomically, write_json};
@@ -100,25 +100,11 @@ pub struct Table {
     pub wall_s: f64,
 }
 
-fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, ExperimentError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::Io {
-        path: path.into(),
-        detail: e.to_string(),
-    })?;
-    serde_json::from_str(&text).map_err(|e| ExperimentError::Io {
-        path: path.into(),
-        detail: e.to_string(),
-    })
-}
-
 /// The cell of the evaluation in `dir`.
 fn cell(dir: &Path) -> Result<Cell, ExperimentError> {
     let summary: Summary = read_json(&dir.join(SUMMARY_FILE))?;
     let episodes = dir.join(EPISODES_FILE);
-    let text = std::fs::read_to_string(&episodes).map_err(|e| ExperimentError::Io {
-        path: episodes.clone(),
-        detail: e.to_string(),
-    })?;
+    let text = std::fs::read_to_string(&episodes).map_err(io_error(&episodes))?;
     let rule = text
         .lines()
         .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
@@ -331,15 +317,11 @@ impl Table {
 
     /// Writes `table.json` and `table.md` into `root`.
     pub fn write(&self, root: &Path) -> Result<(), ExperimentError> {
-        let io = |path: &Path, e: crate::io::atomic::WriteError| ExperimentError::Io {
-            path: path.into(),
-            detail: e.to_string(),
-        };
         let json = root.join(TABLE_JSON);
-        write_json(&json, self).map_err(|e| io(&json, e))?;
+        write_json(&json, self).map_err(io_error(&json))?;
         let md = root.join(TABLE_MD);
         let text = self.markdown();
         write_atomically(&md, |w| std::io::Write::write_all(w, text.as_bytes()))
-            .map_err(|e| io(&md, e))
+            .map_err(io_error(&md))
     }
 }
