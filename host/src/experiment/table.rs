@@ -325,3 +325,95 @@ impl Table {
             .map_err(io_error(&md))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::train::PolicyKind;
+
+    fn settings() -> ExperimentSettings {
+        ExperimentSettings {
+            task: "rope".into(),
+            methods: vec!["src".parse().unwrap(), "dg@released".parse().unwrap()],
+            train: 2,
+            test: 1,
+            test_others: 0,
+            states_per_demo: 1.5,
+            policy: PolicyKind::Keypoints,
+            steps: 10,
+            batch: 8,
+            seed: 0,
+            threads: 1,
+            replan: 10,
+            scale: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_markdown_says_which_cells_are_empty_untrained_or_measured() {
+        let cell = Cell {
+            successes: 1,
+            n: 4,
+            rate: 0.25,
+            wilson_95: wilson_95(1, 4),
+            rule: Some("released-eval".into()),
+        };
+        let training = |demos| Training {
+            demos,
+            states_perturbed: 3,
+            synthesis_success_rate: demos as f64 / 3.0,
+        };
+        let table = Table {
+            settings: settings(),
+            protocol: "released".into(),
+            suites: vec![
+                SuiteSize {
+                    suite: Suite::DgTest,
+                    states: 4,
+                },
+                SuiteSize {
+                    suite: Suite::SmgTest,
+                    states: 0,
+                },
+            ],
+            rows: vec![
+                Row {
+                    label: "src".into(),
+                    trained: true,
+                    training: Some(training(1)),
+                    cells: BTreeMap::from([(Suite::DgTest, cell)]),
+                    paper: BTreeMap::from([(Suite::DgTest, 0.0)]),
+                },
+                Row {
+                    label: "dg@released".into(),
+                    trained: true,
+                    training: Some(training(0)),
+                    cells: BTreeMap::new(),
+                    paper: BTreeMap::new(),
+                },
+            ],
+            paper: PAPER_NOTE.into(),
+            stages: vec![StageTime {
+                stage: "generate src".into(),
+                wall_s: 2.0,
+            }],
+            wall_s: 2.0,
+        };
+        let md = table.markdown();
+        let line = |label: &str| {
+            md.lines()
+                .find(|l| l.starts_with(&format!("| {label} |")))
+                .unwrap_or_else(|| panic!("no row {label} in\n{md}"))
+                .to_string()
+        };
+        assert!(line("src").contains("1 of 4 (25.0 %, 4.6-69.9 %)"), "{md}");
+        assert!(line("src").contains("empty suite"), "{md}");
+        assert!(
+            line("src").contains("| 0.0 % |"),
+            "the paper's figure: {md}"
+        );
+        assert!(line("dg@released").contains("no policy: no training demonstrations"));
+        assert!(md.contains("Rule deciding success: released-eval."), "{md}");
+        assert!(md.contains("| all stages | 2.0 |"), "{md}");
+    }
+}
