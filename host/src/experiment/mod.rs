@@ -459,3 +459,24 @@ fn check_label(label: &str, settings: &ExperimentSettings) -> Result<(), Experim
     }
     Ok(())
 }
+
+/// Settings for unit tests: the rope, `methods` (comma-separated) and
+/// `scale`, 200 training demonstrations asked, 100 and 50 test states.
+#[cfg(test)]
+pub(crate) fn test_settings(methods: &str, scale: Vec<usize>) -> ExperimentSettings {
+    ExperimentSettings {
+        task: "rope".into(),
+        methods: methods.split(',').map(|m| m.parse().unwrap()).collect(),
+        train: 200,
+        test: 100,
+        test_others: 50,
+        states_per_demo: 1.5,
+        policy: PolicyKind::Keypoints,
+        steps: 10,
+        batch: 8,
+        seed: 0,
+        threads: 1,
+        replan: 10,
+        scale,
+    }
+}

@@ -321,25 +321,7 @@ pub fn eval_args(task: &str, suite_dir: &Path, target: &EvalTarget, out: &Path) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::PolicyKind;
-
-    fn settings(methods: &str, scale: Vec<usize>) -> ExperimentSettings {
-        ExperimentSettings {
-            task: "rope".into(),
-            methods: methods.split(',').map(|m| m.parse().unwrap()).collect(),
-            train: 200,
-            test: 100,
-            test_others: 50,
-            states_per_demo: 1.5,
-            policy: PolicyKind::Keypoints,
-            steps: 10,
-            batch: 8,
-            seed: 0,
-            threads: 1,
-            replan: 10,
-            scale,
-        }
-    }
+    use crate::experiment::test_settings as settings;
 
     const SEEDS: Seeds = Seeds {
         base: 1600,

@@ -329,25 +329,7 @@ impl Table {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::PolicyKind;
-
-    fn settings() -> ExperimentSettings {
-        ExperimentSettings {
-            task: "rope".into(),
-            methods: vec!["src".parse().unwrap(), "dg@released".parse().unwrap()],
-            train: 2,
-            test: 1,
-            test_others: 0,
-            states_per_demo: 1.5,
-            policy: PolicyKind::Keypoints,
-            steps: 10,
-            batch: 8,
-            seed: 0,
-            threads: 1,
-            replan: 10,
-            scale: Vec::new(),
-        }
-    }
+    use crate::experiment::test_settings;
 
     #[test]
     fn the_markdown_says_which_cells_are_empty_untrained_or_measured() {
@@ -364,7 +346,7 @@ mod tests {
             synthesis_success_rate: demos as f64 / 3.0,
         };
         let table = Table {
-            settings: settings(),
+            settings: test_settings("src,dg@released", Vec::new()),
             protocol: "released".into(),
             suites: vec![
                 SuiteSize {
