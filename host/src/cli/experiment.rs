@@ -10,7 +10,9 @@ use crate::experiment::method::MethodSpec;
 use crate::experiment::plan::Seeds;
 use crate::experiment::stage::Runner;
 use crate::experiment::table::{TABLE_MD, Table};
-use crate::experiment::{ExperimentSettings, ExternalPolicy, evaluate_external, run_experiment};
+use crate::experiment::{
+    ExperimentSettings, ExternalPolicy, evaluate_external, experiment_root, run_experiment,
+};
 use crate::render::Cameras;
 use crate::train::PolicyKind;
 
@@ -198,7 +200,6 @@ fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
         |line| println!("{line}"),
     )
     .map_err(|e| e.to_string())?;
-    let root = suite.parent().and_then(Path::parent).unwrap_or(&suite);
-    print_table(&table, root);
+    print_table(&table, &experiment_root(&suite).map_err(|e| e.to_string())?);
     Ok(())
 }

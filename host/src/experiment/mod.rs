@@ -382,6 +382,16 @@ pub struct ExternalPolicy {
     pub cameras: Vec<String>,
 }
 
+/// The experiment a suite folder `EXPERIMENT/suites/<name>` belongs to.
+pub fn experiment_root(suite_dir: &Path) -> Result<PathBuf, ExperimentError> {
+    suite_dir
+        .parent()
+        .and_then(Path::parent)
+        .filter(|r| r.join(SETTINGS_FILE).is_file())
+        .map(Path::to_path_buf)
+        .ok_or_else(|| ExperimentError::NotASuite(suite_dir.into()))
+}
+
 /// Evaluates `external` on the suite in `suite_dir` (a folder
 /// `EXPERIMENT/suites/<name>`) and rewrites the experiment's table with its
 /// row. Does nothing when that evaluation is done already.
@@ -394,12 +404,7 @@ pub fn evaluate_external(
     mut say: impl FnMut(&str),
 ) -> Result<Table, ExperimentError> {
     let info = read_suite(suite_dir)?;
-    let root = suite_dir
-        .parent()
-        .and_then(Path::parent)
-        .filter(|r| r.join(SETTINGS_FILE).is_file())
-        .ok_or_else(|| ExperimentError::NotASuite(suite_dir.into()))?
-        .to_path_buf();
+    let root = experiment_root(suite_dir)?;
     let settings: ExperimentSettings = read_json(&root.join(SETTINGS_FILE))?;
     check_label(&external.label, &settings)?;
     if info.states == 0 {
@@ -420,13 +425,12 @@ pub fn evaluate_external(
             cameras: &external.cameras,
         };
         let out = root.join(eval_folder(&external.label, info.suite));
-        let suite = root.join(SUITES_DIR).join(info.suite.name());
         run_eval(
             &runner,
             &mut ledger,
             &stage,
             &out,
-            |partial| eval_args(&settings.task, &suite, &target, partial),
+            |partial| eval_args(&settings.task, suite_dir, &target, partial),
             &mut say,
         )?;
     } else {

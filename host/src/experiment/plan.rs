@@ -135,7 +135,13 @@ impl Plan {
     /// The stages of `settings` in experiment `root`, with `workers`
     /// parallel jobs in generation.
     pub fn new(settings: &ExperimentSettings, seeds: Seeds, root: &Path, workers: usize) -> Self {
-        let generate = |run: &str, method: MethodSpec, states: u64, train: usize, test: usize| {
+        // The suites' stream of states, apart from the training one.
+        let suite_seed = Some(seeds.base + seeds.stride * SUITE_STREAM_OFFSET);
+        let generate = |run: &str,
+                        method: MethodSpec,
+                        states: u64,
+                        (train, test): (usize, usize),
+                        seed: Option<u64>| {
             let mut args: Vec<String> = [
                 "generate",
                 "--task",
@@ -160,8 +166,7 @@ impl Plan {
             ]
             .map(String::from)
             .to_vec();
-            if run.starts_with("suite-") {
-                let seed = seeds.base + seeds.stride * SUITE_STREAM_OFFSET;
+            if let Some(seed) = seed {
                 args.extend(["--seed".into(), seed.to_string()]);
             }
             CommandStage {
@@ -174,7 +179,13 @@ impl Plan {
         let mut suites = Vec::new();
         if settings.test > 0 {
             let states = states_for(settings.test, per_demo);
-            data.push(generate(SUITE_DG_RUN, DG, states, 0, settings.test));
+            data.push(generate(
+                SUITE_DG_RUN,
+                DG,
+                states,
+                (0, settings.test),
+                suite_seed,
+            ));
         }
         suites.push((Suite::DgTest, data_folder(SUITE_DG_RUN).join("test")));
         let first_smg = settings
@@ -185,7 +196,7 @@ impl Plan {
         for &method in &settings.methods {
             let run = method.folder();
             let stage = match method.method {
-                GenerateMethod::Src => generate(&run, method, 1, 1, 0),
+                GenerateMethod::Src => generate(&run, method, 1, (1, 0), None),
                 GenerateMethod::SmgStar => {
                     let wanted = settings.train + settings.test_others;
                     let test = settings.test_others;
@@ -196,16 +207,16 @@ impl Plan {
                         &run,
                         method,
                         states_for(wanted, per_demo),
-                        settings.train,
-                        test,
+                        (settings.train, test),
+                        None,
                     )
                 }
                 _ => generate(
                     &run,
                     method,
                     states_for(settings.train, per_demo),
-                    settings.train,
-                    0,
+                    (settings.train, 0),
+                    None,
                 ),
             };
             data.push(stage);
@@ -227,8 +238,8 @@ impl Plan {
                 SUITE_SMG_RUN,
                 smg,
                 states,
-                0,
-                settings.test_others,
+                (0, settings.test_others),
+                suite_seed,
             ));
             smg_suite = Some(data_folder(SUITE_SMG_RUN).join("test"));
         }
