@@ -11,7 +11,7 @@ mod common;
 use common::{WORKSPACE, library_name, probe_build};
 use deformgen::plugin::hot_swap::{HotPlugin, Refresh};
 use deformgen::plugin::library::{CallError, LoadError, PerturbAnswer, Plugin};
-use deformgen_ipc_schemas::plugin::abi::PluginKind;
+use deformgen_ipc_schemas::plugin::abi::{AbiLayout, PluginKind};
 use deformgen_ipc_schemas::plugin::author::PerturbInput;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -26,6 +26,7 @@ struct Builds {
     probe_v2: PathBuf,
     /// Probe built for ABI version 99.
     probe_abi: PathBuf,
+    probe_layout: PathBuf,
     /// Probe claiming to be a warp plugin.
     probe_warp: PathBuf,
 }
@@ -37,6 +38,7 @@ fn builds() -> &'static Builds {
         Builds {
             probe_v2: probe_build("v2", &[("DEFORMGEN_PROBE_VERSION", "2")]),
             probe_abi: probe_build("abi", &[("DEFORMGEN_PROBE_ABI", "99")]),
+            probe_layout: probe_build("layout", &[("DEFORMGEN_PROBE_LAYOUT", "wider-request")]),
             probe_warp: probe_build("warp", &[("DEFORMGEN_PROBE_KIND", "warp")]),
             folder: v1.parent().expect("a folder").into(),
         }
@@ -81,13 +83,37 @@ fn abi_version_and_kind_are_checked_with_both_named() {
         err,
         LoadError::AbiVersion {
             found: 99,
-            expected: 2,
+            expected: 3,
             ..
         }
     ));
     let message = err.to_string();
     assert!(
-        message.contains("built for plugin ABI version 99, but this host speaks version 2"),
+        message.contains("built for plugin ABI version 99, but this host speaks version 3"),
+        "{message}"
+    );
+    // Same version, a request one field wider: refused, both layouts named.
+    let err = Plugin::load(&builds().probe_layout, PluginKind::Perturb, scratch.path())
+        .err()
+        .unwrap();
+    let expected = AbiLayout::CURRENT;
+    match &err {
+        LoadError::AbiLayout {
+            found, expected: e, ..
+        } => {
+            assert_eq!(*e, expected);
+            assert_eq!(found.perturb_request, expected.perturb_request + 8);
+            assert_eq!(found.vtable, expected.vtable);
+        }
+        other => panic!("expected a layout refusal, got {other}"),
+    }
+    let message = err.to_string();
+    assert!(
+        message.contains(&format!(
+            "perturb request {} B",
+            expected.perturb_request + 8
+        )) && message.contains(&format!("perturb request {} B", expected.perturb_request))
+            && message.contains("under the same version"),
         "{message}"
     );
     let err = Plugin::load(&builds().probe_warp, PluginKind::Perturb, scratch.path())
@@ -121,6 +147,25 @@ fn abi_version_and_kind_are_checked_with_both_named() {
         .filter(|n| n.to_string_lossy().contains("probe"))
         .collect();
     assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn a_plan_filled_in_before_an_error_is_freed() {
+    let scratch = tempfile::tempdir().unwrap();
+    let plugin = Plugin::load(&probe_v1(), PluginKind::Perturb, scratch.path()).unwrap();
+    let params = r#"{"strategy": {"plan_then_fail_index": 3, "report_frees_index": 9}}"#;
+    let freed = |plugin: &Plugin| match call(plugin, 9, params) {
+        Err(CallError::Failed { message, .. }) => message,
+        other => panic!("expected the count of freed plans, got {other:?}"),
+    };
+    assert_eq!(freed(&plugin), "plans freed: 0");
+    match call(&plugin, 3, params) {
+        Err(CallError::Failed { message, .. }) => {
+            assert_eq!(message, "asked to fail after filling in a plan")
+        }
+        other => panic!("expected the plugin's error, got {other:?}"),
+    }
+    assert_eq!(freed(&plugin), "plans freed: 1");
 }
 
 #[test]
@@ -275,29 +320,43 @@ fn a_failing_or_panicking_job_is_recorded_and_the_run_goes_on() {
     }
 }
 
-/// Waits until `dir`'s index has at least `n` lines, while `run` is still going.
-fn wait_for_lines(dir: &Path, n: usize, run: &mut std::process::Child) {
-    while index_lines(dir).len() < n {
+/// The rope task whose probe holds state `index` until `dir/gate` exists,
+/// writing `dir/reached` when it starts to wait; gives the task and both paths.
+fn gated_task(dir: &Path, index: u64) -> (PathBuf, PathBuf, PathBuf) {
+    let (gate, reached) = (dir.join("gate"), dir.join("reached"));
+    let task = rope_task_with(
+        dir,
+        &format!(
+            "[strategies.probe]\ngate_index = {index}\ngate_file = {:?}\nreached_file = {:?}",
+            gate.display().to_string(),
+            reached.display().to_string()
+        ),
+    );
+    (task, gate, reached)
+}
+
+/// Waits until the probe's held call has started, while `run` is still going.
+fn wait_until_held(reached: &Path, run: &mut std::process::Child) {
+    while !reached.exists() {
         if let Some(status) = run.try_wait().unwrap() {
-            assert!(
-                index_lines(dir).len() >= n,
-                "the run ended ({status}) before {n} states"
-            );
+            panic!("the run ended ({status}) before the held state");
         }
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
 
 #[test]
 fn a_plugin_rebuilt_during_a_run_takes_over_between_two_states() {
     let dir = tempfile::tempdir().unwrap();
-    let task = rope_task_with(dir.path(), "");
+    // State 1 is held in version 1's call while the library is replaced.
+    let (task, gate, reached) = gated_task(dir.path(), 1);
     let library = dir.path().join(library_name("deformgen-plugin-probe"));
     std::fs::copy(probe_v1(), &library).unwrap();
     let out = dir.path().join("states");
     let mut child = perturb(&task, &library, 10, &out).spawn().unwrap();
-    wait_for_lines(&out, 2, &mut child);
+    wait_until_held(&reached, &mut child);
     replace(&library, &builds().probe_v2);
+    std::fs::write(&gate, b"").unwrap();
     let run = child.wait_with_output().unwrap();
     assert!(
         run.status.success(),
@@ -312,33 +371,26 @@ fn a_plugin_rebuilt_during_a_run_takes_over_between_two_states() {
         .iter()
         .map(|l| l["plugin"]["version"].as_str().unwrap())
         .collect();
-    println!("versions by index: {versions:?}");
-    let first_new = versions
-        .iter()
-        .position(|v| *v == "2")
-        .expect("version 2 ran");
-    assert!(
-        first_new >= 2,
-        "the first two states were made by version 1"
-    );
-    assert!(
-        versions[first_new..].iter().all(|v| *v == "2"),
-        "{versions:?}"
-    );
+    // One worker: states 0 and 1 began under version 1, every later one under 2.
+    let mut expected = vec!["1"; 2];
+    expected.extend(["2"; 8]);
+    assert_eq!(versions, expected);
     assert!(String::from_utf8_lossy(&run.stderr).contains("plugin swapped: version 1 -> 2"));
 }
 
 #[test]
 fn a_killed_run_resumes_to_exactly_the_states_asked_for() {
     let dir = tempfile::tempdir().unwrap();
-    let task = rope_task_with(dir.path(), "");
+    // Killed while state 2 is held: states 0 and 1 are written or being written.
+    let (task, gate, reached) = gated_task(dir.path(), 2);
     let out = dir.path().join("states");
     let mut child = perturb(&task, &probe_v1(), 6, &out).spawn().unwrap();
-    wait_for_lines(&out, 2, &mut child);
+    wait_until_held(&reached, &mut child);
     child.kill().unwrap();
     child.wait().unwrap();
     let before = index_lines(&out).len();
-    assert!(before < 6, "the run finished before it was killed");
+    assert!(before <= 2, "{before} states before the held one");
+    std::fs::write(&gate, b"").unwrap();
     let run = perturb(&task, &probe_v1(), 6, &out).output().unwrap();
     assert!(
         run.status.success(),

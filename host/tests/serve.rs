@@ -48,7 +48,9 @@ fn probes() -> &'static (std::path::PathBuf, std::path::PathBuf) {
 fn serve(run: &str, load: &Path) -> Background {
     let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
     command
-        .args(["serve", "--task", "rope", "--run", run, "--load"])
+        .args(["serve", "--task", "rope", "--run", run, "--jobs-root"])
+        .arg(std::env::temp_dir())
+        .arg("--load")
         .arg(load);
     Background::start(command, "serving")
 }
@@ -129,10 +131,45 @@ fn a_plugin_swapped_on_a_running_host_is_the_one_the_next_job_uses() {
         "job", "--run", &run, "perturb", "--plugin", "none", "--states", "1", "--out", "/tmp/x",
     ]);
     assert!(e.contains("no plugin is loaded as 'none'"), "{e}");
+    // Outside the jobs root (the temporary folder here): refused, nothing written.
+    let outside = Path::new(common::WORKSPACE).join("target/serve-outside-the-root");
+    let e = refused(&[
+        "job",
+        "--run",
+        &run,
+        "perturb",
+        "--plugin",
+        "probe",
+        "--states",
+        "1",
+        "--out",
+        outside.to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("outside the jobs root") && e.contains("serve --jobs-root"),
+        "{e}"
+    );
+    assert!(!outside.exists());
     ok(&["plugins", "list", "--run", &run]);
     ok(&["stop", "--run", &run]);
     let exit = host.child.wait().unwrap();
     assert!(exit.success());
+}
+
+#[test]
+fn a_host_killed_with_sigkill_leaves_nothing_that_stops_the_next() {
+    let (v1, _) = probes();
+    let run = unique("killed");
+    let mut host = serve(&run, v1);
+    ok(&["plugins", "list", "--run", &run]);
+    // SIGKILL: no destructor runs, so the services' files stay in shared memory.
+    host.child.kill().unwrap();
+    host.child.wait().unwrap();
+    let mut next = serve(&run, v1);
+    let listed = ok(&["plugins", "list", "--run", &run]);
+    assert!(listed.starts_with("probe\tperturb\tprobe 1\t"), "{listed}");
+    ok(&["stop", "--run", &run]);
+    assert!(next.child.wait().unwrap().success());
 }
 
 #[test]

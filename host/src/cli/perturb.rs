@@ -93,7 +93,7 @@ pub fn load_source(
 ) -> Result<(Source, SimulatorConfig), String> {
     let task = Task::from_file(&task_path(assets, task)).map_err(|e| e.to_string())?;
     let demo_file = demo.map_or_else(|| demo_path(assets, &task.spec.name), Path::to_path_buf);
-    Source::load(task, &demo_file, integrator, plugin, set)
+    Source::load(task, &demo_file, integrator, plugin, set).map_err(|e| e.to_string())
 }
 
 /// Runs `perturb`.

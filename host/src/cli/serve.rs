@@ -12,6 +12,7 @@ use super::{load_task_and_demo, task_path};
 use crate::ipc::control::send;
 use crate::plugin::default_dir;
 use crate::serve::jobs::JobContext;
+use crate::serve::jobs_root::JobsRoot;
 use crate::serve::{ServeConfig, serve};
 use crate::sim::integrator::IntegratorKind;
 
@@ -39,6 +40,9 @@ pub struct ServeArgs {
     /// Integrator (default: the task's).
     #[arg(long)]
     integrator: Option<IntegratorKind>,
+    /// The folder jobs may write under (default: the current folder); a job whose output lies outside it is refused.
+    #[arg(long)]
+    jobs_root: Option<PathBuf>,
 }
 
 /// Which host to talk to.
@@ -123,10 +127,12 @@ pub fn run_serve(assets: &Path, args: &ServeArgs) -> Result<(), String> {
         particles: task.body.len(),
         plugins_dir: args.plugins.clone().unwrap_or_else(default_dir),
         preload: args.load.clone(),
+        jobs_root: JobsRoot::new(args.jobs_root.as_deref().unwrap_or(Path::new(".")))?,
     };
+    let root = config.jobs_root.path().display().to_string();
     serve(config, |control| {
         println!(
-            "serving task {} as run '{}': control {control}, particles deformgen/{}/particles",
+            "serving task {} as run '{}': control {control}, particles deformgen/{}/particles, jobs under {root}",
             task.spec.name, args.run, args.run
         );
     })

@@ -39,7 +39,7 @@ pub fn run(
         plugin.name(),
         toml::Table::new(),
     )
-    .map_err(fail)?;
+    .map_err(|e| fail(e.to_string()))?;
     let params = task.spec.strategy_params(plugin.name());
     let a = &task.spec.augmentation;
     let mut sim = Simulator::new(config)?;

@@ -20,6 +20,20 @@ use crate::task::spec::Task;
 use deformgen_ipc_schemas::plugin::abi::PlanStep;
 use deformgen_ipc_schemas::plugin::author::PerturbInput;
 
+/// Why [`Source::load`] could not give a run's source.
+#[derive(Debug, Error)]
+pub enum SourceLoadError {
+    /// The demonstration file could not be read, or is not of the task.
+    #[error(transparent)]
+    Demo(#[from] crate::episode::demo::DemoError),
+    /// The simulator settings are invalid.
+    #[error(transparent)]
+    Simulator(#[from] crate::sim::simulator::SimulatorError),
+    /// Replaying the demonstration to the grasp failed.
+    #[error(transparent)]
+    Prepare(#[from] PrepareError),
+}
+
 /// Why the source of a perturbation run could not be prepared.
 #[derive(Debug, Error)]
 pub enum PrepareError {
@@ -125,20 +139,17 @@ impl Source {
         integrator: Option<IntegratorKind>,
         plugin: &str,
         set: toml::Table,
-    ) -> Result<(Self, SimulatorConfig), String> {
+    ) -> Result<(Self, SimulatorConfig), SourceLoadError> {
         task.spec
             .strategies
             .entry(plugin.to_string())
             .or_default()
             .extend(set);
-        let demo = Demo::from_file(demo_file).map_err(|e| e.to_string())?;
-        let initial = demo
-            .initial_state_for(demo_file, &task.spec.name, &task.body)
-            .map_err(|e| e.to_string())?;
+        let demo = Demo::from_file(demo_file)?;
+        let initial = demo.initial_state_for(demo_file, &task.spec.name, &task.body)?;
         let simulator = SimulatorConfig::new(integrator.unwrap_or(task.spec.integrator), 1);
-        let mut prepare = Simulator::new(simulator).map_err(|e| e.to_string())?;
-        let source =
-            Self::prepare(&task, &demo, initial, &mut prepare).map_err(|e| e.to_string())?;
+        let mut prepare = Simulator::new(simulator)?;
+        let source = Self::prepare(&task, &demo, initial, &mut prepare)?;
         Ok((source, simulator))
     }
 

@@ -60,6 +60,16 @@ pub struct HotPlugin {
 impl HotPlugin {
     /// Loads the library at `path` as a `kind` plugin.
     pub fn load(path: &Path, kind: PluginKind) -> Result<Self, LoadError> {
+        Self::open(path, Some(kind))
+    }
+
+    /// Loads the library at `path` as whichever kind it is; its rebuilds
+    /// must keep that kind.
+    pub fn load_any(path: &Path) -> Result<Self, LoadError> {
+        Self::open(path, None)
+    }
+
+    fn open(path: &Path, kind: Option<PluginKind>) -> Result<Self, LoadError> {
         let scratch = tempfile::Builder::new()
             .prefix("deformgen-plugins-")
             .tempdir()
@@ -69,10 +79,13 @@ impl HotPlugin {
                 source,
             })?;
         let stamp = FileStamp::of(path);
-        let plugin = Arc::new(Plugin::load(path, kind, scratch.path())?);
+        let plugin = Arc::new(match kind {
+            Some(kind) => Plugin::load(path, kind, scratch.path())?,
+            None => Plugin::load_any(path, scratch.path())?,
+        });
         Ok(Self {
             path: path.into(),
-            kind,
+            kind: plugin.kind(),
             scratch,
             current: Mutex::new(Current { plugin, stamp }),
         })

@@ -1,9 +1,9 @@
 //! One loaded plugin library: copied to a fresh path, opened, its vtable's
-//! ABI version and kind checked, and its functions called safely.
+//! ABI version, record layout and kind checked, and its functions called safely.
 
 use deformgen_ipc_schemas::plugin::abi::{
-    ABI_VERSION, CallStatus, ENTRY_SYMBOL, EntryFn, PerturbRequest, PerturbResponse, PlanStep,
-    PluginKind, PluginVTable, RawStr, RawVec, WarpRequest, response, status,
+    ABI_VERSION, AbiLayout, CallStatus, ENTRY_SYMBOL, EntryFn, PerturbRequest, PerturbResponse,
+    PlanStep, PluginKind, PluginVTable, RawStr, RawVec, WarpRequest, response, status,
 };
 use deformgen_ipc_schemas::plugin::author::{PerturbInput, WarpInput};
 use std::path::{Path, PathBuf};
@@ -65,12 +65,34 @@ pub enum LoadError {
         /// This host's.
         expected: u32,
     },
+    /// The plugin's ABI records differ from this host's under the same version.
+    #[error(
+        "plugin {path} was built with other ABI records than this host under the same version ({found} in the plugin; {expected} in this host); rebuild the plugin against this deformgen-ipc-schemas"
+    )]
+    AbiLayout {
+        /// The library.
+        path: PathBuf,
+        /// Its records' sizes.
+        found: AbiLayout,
+        /// This host's.
+        expected: AbiLayout,
+    },
+    /// The vtable's kind code is none this host knows.
+    #[error(
+        "plugin {path} declares kind code {code}, which is neither `perturb` nor `warp`; rebuild it against this deformgen-ipc-schemas"
+    )]
+    UnknownKind {
+        /// The library.
+        path: PathBuf,
+        /// The code it declares.
+        code: u32,
+    },
     /// The plugin is of another kind than the job needs.
     #[error("plugin {path} is a `{found}` plugin, but a `{expected}` plugin was asked for")]
     WrongKind {
         /// The library.
         path: PathBuf,
-        /// Its kind (or its code, when unknown).
+        /// Its kind.
         found: String,
         /// The kind asked for.
         expected: &'static str,
@@ -141,6 +163,20 @@ static COPIES: AtomicU64 = AtomicU64::new(0);
 impl Plugin {
     /// Loads the library at `path` as a `kind` plugin, from a fresh copy in `scratch`.
     pub fn load(path: &Path, kind: PluginKind, scratch: &Path) -> Result<Self, LoadError> {
+        let plugin = Self::load_any(path, scratch)?;
+        if plugin.kind != kind {
+            return Err(LoadError::WrongKind {
+                path: path.into(),
+                found: plugin.kind.name().into(),
+                expected: kind.name(),
+            });
+        }
+        Ok(plugin)
+    }
+
+    /// Loads the library at `path` as whichever kind of plugin it is, from
+    /// a fresh copy in `scratch`: one load that reads the kind.
+    pub fn load_any(path: &Path, scratch: &Path) -> Result<Self, LoadError> {
         if !path.is_file() {
             return Err(LoadError::NotFound {
                 path: path.into(),
@@ -187,14 +223,21 @@ impl Plugin {
                 expected: ABI_VERSION,
             });
         }
-        let found = PluginKind::from_code(code);
-        if found != Some(kind) {
-            return Err(LoadError::WrongKind {
+        // SAFETY: the third field is fixed from version 3 on, which was just checked.
+        let layout = unsafe { (*vtable).layout };
+        if layout != AbiLayout::CURRENT {
+            return Err(LoadError::AbiLayout {
                 path: path.into(),
-                found: found.map_or(format!("unknown ({code})"), |k| k.name().into()),
-                expected: kind.name(),
+                found: layout,
+                expected: AbiLayout::CURRENT,
             });
         }
+        let Some(kind) = PluginKind::from_code(code) else {
+            return Err(LoadError::UnknownKind {
+                path: path.into(),
+                code,
+            });
+        };
         // SAFETY: same ABI version, so the layout is ours; strings are static in the library.
         let (name, version) = unsafe {
             (
@@ -292,11 +335,12 @@ impl Plugin {
         };
         // SAFETY: the request's slices and `out` hold `particles` entries and outlive the call.
         let status = unsafe { perturb(&request, out.as_mut_ptr(), &mut answer) };
-        self.check(status)?;
+        // The plan goes back to be freed on every path, an error's included.
         // SAFETY: the plan is the plugin's, live until freed below.
         let plan = unsafe { answer.plan.as_slice() }.to_vec();
         // SAFETY: handed back once to the library that made it.
         unsafe { (self.vtable().free_plan)(answer.plan) };
+        self.check(status)?;
         match answer.kind {
             response::EDITED => Ok(PerturbAnswer::Edited),
             response::PLAN => Ok(PerturbAnswer::Plan(plan)),

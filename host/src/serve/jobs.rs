@@ -54,7 +54,8 @@ pub fn run_job(
                 context.integrator,
                 current.name(),
                 toml::Table::new(),
-            )?;
+            )
+            .map_err(|e| e.to_string())?;
             let config = RunConfig {
                 strategy: name.clone(),
                 count: *states,

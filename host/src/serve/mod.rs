@@ -3,9 +3,10 @@
 //! particle stream of its jobs, which run one at a time on a job thread.
 
 pub mod jobs;
+pub mod jobs_root;
 pub mod registry;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
@@ -19,6 +20,7 @@ use thiserror::Error;
 use crate::ipc::control::ControlServer;
 use crate::ipc::particle_stream::ParticleStream;
 use jobs::{JobContext, run_job};
+use jobs_root::JobsRoot;
 use registry::PluginRegistry;
 
 /// How long the host sleeps when no request is waiting.
@@ -38,6 +40,8 @@ pub struct ServeConfig {
     pub plugins_dir: PathBuf,
     /// Plugins to load at start (names or paths).
     pub preload: Vec<String>,
+    /// The folder jobs may write under.
+    pub jobs_root: JobsRoot,
 }
 
 /// Why the host could not serve.
@@ -63,6 +67,13 @@ pub enum ServeError {
     /// Receiving a request failed.
     #[error("control service: {0}")]
     Receive(String),
+}
+
+/// What the control loop answers with of the host's settings.
+struct Host {
+    task: String,
+    run: String,
+    jobs_root: JobsRoot,
 }
 
 /// What the control loop and the job thread share.
@@ -131,11 +142,16 @@ pub fn serve(config: ServeConfig, ready: impl FnOnce(&str)) -> Result<(), ServeE
         .recv()
         .unwrap_or_else(|_| Err(ServeError::Receive("the job thread did not start".into())))?;
     ready(&control_name);
+    let host = Host {
+        task: config.task,
+        run: config.run,
+        jobs_root: config.jobs_root,
+    };
     let mut shutting_down = false;
     while !shutting_down {
         let answered = control
             .answer_waiting(|request| {
-                let reply = answer(&config.task, &config.run, &shared, &jobs_in, request);
+                let reply = answer(&host, &shared, &jobs_in, request);
                 shutting_down |= reply == ControlReply::ShuttingDown;
                 reply
             })
@@ -155,8 +171,7 @@ fn lock(shared: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
 
 /// The reply to one control request.
 fn answer(
-    task: &str,
-    run: &str,
+    host: &Host,
     shared: &Mutex<Shared>,
     jobs: &mpsc::Sender<(u64, Job)>,
     request: ControlRequest,
@@ -165,8 +180,8 @@ fn answer(
     let error = |message: String| ControlReply::Error { message };
     match request {
         ControlRequest::Status => ControlReply::Status {
-            task: task.into(),
-            run: run.into(),
+            task: host.task.clone(),
+            run: host.run.clone(),
             plugins: shared.registry.list(),
             jobs: shared.jobs.clone(),
         },
@@ -190,10 +205,13 @@ fn answer(
             Err(e) => error(e),
         },
         ControlRequest::Run(job) => {
-            if let Job::Perturb { plugin, .. } = &job
-                && let Err(e) = shared.registry.get(plugin)
-            {
-                return error(e);
+            if let Job::Perturb { plugin, out, .. } = &job {
+                if let Err(e) = shared.registry.get(plugin) {
+                    return error(e);
+                }
+                if let Err(e) = host.jobs_root.check(Path::new(out)) {
+                    return error(e);
+                }
             }
             let id = shared.jobs.len() as u64 + 1;
             shared.jobs.push(JobEntry {

@@ -10,7 +10,6 @@ use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use deformgen_ipc_schemas::services::control::PluginEntry;
 
 use crate::plugin::hot_swap::HotPlugin;
-use crate::plugin::library::LoadError;
 use crate::plugin::resolve;
 
 /// The loaded plugins.
@@ -31,13 +30,7 @@ impl PluginRegistry {
     /// Loads `library` (a path or a bundled plugin's name) as a perturb or
     /// a warp plugin, whichever it is.
     fn open(&self, library: &str) -> Result<HotPlugin, String> {
-        let path = resolve(library, &self.dir);
-        match HotPlugin::load(&path, PluginKind::Perturb) {
-            Err(LoadError::WrongKind { .. }) => {
-                HotPlugin::load(&path, PluginKind::Warp).map_err(|e| e.to_string())
-            }
-            other => other.map_err(|e| e.to_string()),
-        }
+        HotPlugin::load_any(&resolve(library, &self.dir)).map_err(|e| e.to_string())
     }
 
     /// Loads `library` under `name` (the plugin's own name when `None`);

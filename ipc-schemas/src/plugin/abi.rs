@@ -2,14 +2,20 @@
 //! plugin library exports through one entry symbol.
 //!
 //! A library exports [`ENTRY_SYMBOL`], an `extern "C" fn() -> *const
-//! PluginVTable`. The host reads `abi_version` and `kind` (the first two
-//! fields, whose place never changes) before it trusts anything else.
+//! PluginVTable`. The host reads `abi_version`, `kind` and `layout` (the
+//! vtable's head, whose place never changes) before it trusts anything
+//! else: a plugin built with other records under the same version number
+//! is refused by its layout.
 //! Strings and buffers a plugin returns are owned by the plugin and handed
 //! back to it to free; slices the host passes are borrowed for the call.
+//! The host calls a plugin's functions from several threads at once, so
+//! they must be thread-safe, and no thread they start may outlive the call
+//! (`plugins/README.md`, "The contract a plugin keeps").
 
 /// The ABI version this crate describes. A plugin built against another is
-/// refused. Version 2 added the warp function.
-pub const ABI_VERSION: u32 = 2;
+/// refused. Version 2 added the warp function; version 3 the layout in the
+/// vtable's head.
+pub const ABI_VERSION: u32 = 3;
 
 /// The symbol every plugin library exports (NUL-terminated for the loader).
 pub const ENTRY_SYMBOL: &[u8] = b"deformgen_plugin_entry\0";
@@ -250,6 +256,53 @@ pub struct WarpRequest {
 pub type WarpFn =
     unsafe extern "C" fn(request: *const WarpRequest, out: *mut [f32; 8]) -> CallStatus;
 
+/// The sizes in bytes of the ABI's records, as the plugin was built: two
+/// builds whose layouts differ cannot call each other, whatever their
+/// version numbers say.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AbiLayout {
+    /// [`PluginVTable`].
+    pub vtable: u32,
+    /// [`PerturbRequest`].
+    pub perturb_request: u32,
+    /// [`PerturbResponse`].
+    pub perturb_response: u32,
+    /// [`WarpRequest`].
+    pub warp_request: u32,
+    /// [`PlanStep`].
+    pub plan_step: u32,
+    /// [`CallStatus`].
+    pub call_status: u32,
+}
+
+impl AbiLayout {
+    /// The layout of this crate's records.
+    pub const CURRENT: AbiLayout = AbiLayout {
+        vtable: size_of::<PluginVTable>() as u32,
+        perturb_request: size_of::<PerturbRequest>() as u32,
+        perturb_response: size_of::<PerturbResponse>() as u32,
+        warp_request: size_of::<WarpRequest>() as u32,
+        plan_step: size_of::<PlanStep>() as u32,
+        call_status: size_of::<CallStatus>() as u32,
+    };
+}
+
+impl std::fmt::Display for AbiLayout {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "vtable {} B, perturb request {} B, perturb response {} B, warp request {} B, plan step {} B, call status {} B",
+            self.vtable,
+            self.perturb_request,
+            self.perturb_response,
+            self.warp_request,
+            self.plan_step,
+            self.call_status
+        )
+    }
+}
+
 /// The table a plugin exports. Field order is part of the ABI.
 #[repr(C)]
 #[derive(Debug)]
@@ -258,6 +311,8 @@ pub struct PluginVTable {
     pub abi_version: u32,
     /// [`PluginKind::code`]. Always second.
     pub kind: u32,
+    /// [`AbiLayout::CURRENT`] of the crate the plugin was built with. Always third.
+    pub layout: AbiLayout,
     /// The plugin's name (static in the library).
     pub name: RawStr,
     /// The plugin's version (static in the library).

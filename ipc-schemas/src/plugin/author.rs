@@ -7,8 +7,8 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use super::abi::{
-    ABI_VERSION, CallStatus, PerturbRequest, PerturbResponse, PlanStep, PluginKind, PluginVTable,
-    RawStr, RawVec, WarpRequest, response, status,
+    ABI_VERSION, AbiLayout, CallStatus, PerturbRequest, PerturbResponse, PlanStep, PluginKind,
+    PluginVTable, RawStr, RawVec, WarpRequest, response, status,
 };
 
 /// What a perturbation plugin sees of one job. The slices are the host's
@@ -88,6 +88,7 @@ pub const fn perturb_vtable<T: Perturb>() -> PluginVTable {
     PluginVTable {
         abi_version: ABI_VERSION,
         kind: PluginKind::Perturb.code(),
+        layout: AbiLayout::CURRENT,
         name: RawStr::new(T::NAME),
         version: RawStr::new(T::VERSION),
         perturb: Some(perturb_shim::<T>),
@@ -217,6 +218,7 @@ pub const fn warp_vtable<T: Warp>() -> PluginVTable {
     PluginVTable {
         abi_version: ABI_VERSION,
         kind: PluginKind::Warp.code(),
+        layout: AbiLayout::CURRENT,
         name: RawStr::new(T::NAME),
         version: RawStr::new(T::VERSION),
         perturb: None,

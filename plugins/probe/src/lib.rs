@@ -1,14 +1,25 @@
-//! A plugin for the host's tests. Its version, ABI version and kind are set
-//! when it is built (`DEFORMGEN_PROBE_VERSION`, `DEFORMGEN_PROBE_ABI`,
-//! `DEFORMGEN_PROBE_KIND`), so tests can build a newer, an incompatible or a
-//! wrong-kind library. It shifts the state by 1 mm along x per index,
+//! A plugin for the host's tests. Its version, ABI version, record layout
+//! and kind are set when it is built (`DEFORMGEN_PROBE_VERSION`,
+//! `DEFORMGEN_PROBE_ABI`, `DEFORMGEN_PROBE_LAYOUT`, `DEFORMGEN_PROBE_KIND`),
+//! so tests can build a newer, an incompatible (by version or by layout) or
+//! a wrong-kind library. It shifts the state by 1 mm along x per index,
 //! touches a thread-local with a destructor on every call (the unloading
-//! pitfall), and fails or panics on the indices its parameters name.
+//! pitfall), and fails or panics on the indices its parameters name (or
+//! fails after filling in a plan, counting the plans the host frees, or
+//! holds a call until a file appears, for tests that act mid-run).
 
-use deformgen_ipc_schemas::plugin::abi::{PluginKind, PluginVTable};
-use deformgen_ipc_schemas::plugin::author::{Perturb, PerturbInput, Perturbation, perturb_vtable};
+use deformgen_ipc_schemas::plugin::abi::{
+    AbiLayout, CallStatus, PerturbRequest, PerturbResponse, PlanStep, PluginKind, PluginVTable,
+    RawVec,
+};
+use deformgen_ipc_schemas::plugin::author::{
+    Perturb, PerturbInput, Perturbation, guarded, perturb_vtable,
+};
 use serde::Deserialize;
 use std::cell::Cell;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(default)]
@@ -17,7 +28,27 @@ struct Faults {
     fail_index: Option<u64>,
     /// Panics on this index.
     panic_index: Option<u64>,
+    /// Fills in a plan and then reports an error on this index.
+    plan_then_fail_index: Option<u64>,
+    /// Reports, as its error, how many plans the host has handed back to free.
+    report_frees_index: Option<u64>,
+    /// Holds this index's call until `gate_file` exists, so a test can act
+    /// while the call is known to be running (after `reached_file` appears).
+    gate_index: Option<u64>,
+    /// The file whose existence opens the gate.
+    gate_file: Option<PathBuf>,
+    /// Written when the held call starts waiting.
+    reached_file: Option<PathBuf>,
 }
+
+/// How often a held call looks for its gate file.
+const GATE_POLL: Duration = Duration::from_millis(5);
+
+/// Marks the plan that [`probe_perturb`] turns into an error after it is filled in.
+const FAIL_AFTER_PLAN: f32 = -1.0;
+
+/// Plans handed back to [`counting_free_plan`].
+static PLANS_FREED: AtomicU64 = AtomicU64::new(0);
 
 /// Has a destructor, so keeping one in a thread-local registers it with the C library.
 struct Calls(Cell<u64>);
@@ -56,6 +87,32 @@ impl Perturb for Probe {
         if faults.panic_index == Some(input.index) {
             panic!("asked to panic on index {}", input.index);
         }
+        if faults.gate_index == Some(input.index) {
+            let gate = faults
+                .gate_file
+                .as_ref()
+                .ok_or("gate_index needs gate_file")?;
+            if let Some(reached) = &faults.reached_file {
+                std::fs::write(reached, b"").map_err(|e| format!("{}: {e}", reached.display()))?;
+            }
+            while !gate.exists() {
+                std::thread::sleep(GATE_POLL);
+            }
+        }
+        if faults.report_frees_index == Some(input.index) {
+            return Err(format!(
+                "plans freed: {}",
+                PLANS_FREED.load(Ordering::SeqCst)
+            ));
+        }
+        if faults.plan_then_fail_index == Some(input.index) {
+            let step = PlanStep {
+                translation: [0.0; 3],
+                yaw: 0.0,
+                gripper: FAIL_AFTER_PLAN,
+            };
+            return Ok(Perturbation::Plan(vec![step; 4]));
+        }
         for (o, p) in out.iter_mut().zip(input.positions) {
             *o = [p[0] + 0.001 * input.index as f32, p[1], p[2]];
         }
@@ -74,10 +131,54 @@ const fn parse_u32(s: &str) -> u32 {
     value
 }
 
+/// The author crate's functions, which the probe's own wrap.
+const AUTHORED: PluginVTable = perturb_vtable::<Probe>();
+
+/// The authored perturbation, except that a plan marked [`FAIL_AFTER_PLAN`]
+/// is left in the response and the call reports an error: a plugin that
+/// fails after filling in its answer.
+///
+/// # Safety
+/// As the ABI's perturbation function.
+unsafe extern "C" fn probe_perturb(
+    request: *const PerturbRequest,
+    positions_out: *mut [f32; 3],
+    response: *mut PerturbResponse,
+) -> CallStatus {
+    let authored = AUTHORED.perturb.expect("the probe perturbs");
+    // SAFETY: the host's arguments, passed on unchanged.
+    let status = unsafe { authored(request, positions_out, response) };
+    // SAFETY: the response is the host's, filled in by the call above.
+    let plan = unsafe { (*response).plan.as_slice() };
+    if plan.first().is_some_and(|s| s.gripper == FAIL_AFTER_PLAN) {
+        return guarded(|| Err("asked to fail after filling in a plan".into()));
+    }
+    status
+}
+
+/// Frees a plan through the author crate, counting it.
+unsafe extern "C" fn counting_free_plan(plan: RawVec<PlanStep>) {
+    if !plan.ptr.is_null() {
+        PLANS_FREED.fetch_add(1, Ordering::SeqCst);
+    }
+    // SAFETY: the host hands back a plan this library made, once.
+    unsafe { (AUTHORED.free_plan)(plan) }
+}
+
 static VTABLE: PluginVTable = {
     let mut vtable = perturb_vtable::<Probe>();
+    vtable.perturb = Some(probe_perturb);
+    vtable.free_plan = counting_free_plan;
     if let Some(abi) = option_env!("DEFORMGEN_PROBE_ABI") {
         vtable.abi_version = parse_u32(abi);
+    }
+    if option_env!("DEFORMGEN_PROBE_LAYOUT").is_some() {
+        vtable.layout = AbiLayout {
+            // The request with one more field, as a plugin built against a
+            // changed deformgen-ipc-schemas of the same version has it.
+            perturb_request: size_of::<(PerturbRequest, u64)>() as u32,
+            ..AbiLayout::CURRENT
+        };
     }
     if let Some(kind) = option_env!("DEFORMGEN_PROBE_KIND")
         && let b"warp" = kind.as_bytes()

@@ -1,0 +1,110 @@
+//! The folder a running host's jobs may write under: a job whose output
+//! lies outside it is refused before it starts.
+
+use std::path::{Component, Path, PathBuf};
+
+/// A canonical folder that job outputs must lie under.
+#[derive(Clone, Debug)]
+pub struct JobsRoot(PathBuf);
+
+impl JobsRoot {
+    /// The root at `folder`, which must exist.
+    pub fn new(folder: &Path) -> Result<Self, String> {
+        folder.canonicalize().map(Self).map_err(|e| {
+            format!(
+                "--jobs-root {}: {e}; give an existing folder",
+                folder.display()
+            )
+        })
+    }
+
+    /// The root folder.
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+
+    /// `out` as a path under the root, or why it is refused. `out` must be
+    /// absolute; it need not exist yet. Its longest existing part is
+    /// resolved as the system does (links and `..` included); the part that
+    /// does not exist yet may not hold a `..`.
+    pub fn check(&self, out: &Path) -> Result<PathBuf, String> {
+        let refused = |why: &str| {
+            format!(
+                "job output {} refused: {why}; this host writes only under {} (serve --jobs-root)",
+                out.display(),
+                self.0.display()
+            )
+        };
+        if !out.is_absolute() {
+            return Err(refused("not an absolute path"));
+        }
+        // The root folder always exists, so the search ends there at the latest.
+        let parts: Vec<Component> = out.components().collect();
+        let mut existing = parts.len();
+        while !parts[..existing].iter().collect::<PathBuf>().exists() {
+            existing -= 1;
+        }
+        let rest = &parts[existing..];
+        // A `..` in the part still to be made climbs from wherever its
+        // parents will lead, which cannot be checked now.
+        if rest.iter().any(|c| !matches!(c, Component::Normal(_))) {
+            return Err(refused(
+                "it climbs with `..` below a folder that does not exist yet",
+            ));
+        }
+        let mut resolved = parts[..existing]
+            .iter()
+            .collect::<PathBuf>()
+            .canonicalize()
+            .map_err(|e| refused(&e.to_string()))?;
+        resolved.extend(rest);
+        if resolved.starts_with(&self.0) {
+            Ok(resolved)
+        } else {
+            Err(refused("it lies outside the jobs root"))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outputs_under_the_root_pass_and_others_are_refused_with_the_root_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = JobsRoot::new(&dir.path().join(".")).unwrap();
+        let inside = dir.path().join("runs/new/folder");
+        assert_eq!(
+            root.check(&inside).unwrap(),
+            root.path().join("runs/new/folder")
+        );
+        assert_eq!(root.check(dir.path()).unwrap(), root.path());
+        let e = root.check(Path::new("/etc/deformgen")).unwrap_err();
+        assert!(
+            e.contains("/etc/deformgen refused: it lies outside the jobs root")
+                && e.contains(&root.path().display().to_string()),
+            "{e}"
+        );
+        let climbing = dir.path().join("runs/../../elsewhere");
+        assert!(root.check(&climbing).unwrap_err().contains("`..`"));
+        // A `..` through folders that exist is resolved as the system does.
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        let back_in = dir.path().join("sub/../inside");
+        assert_eq!(root.check(&back_in).unwrap(), root.path().join("inside"));
+        let e = root.check(&dir.path().join("sub/../..")).unwrap_err();
+        assert!(e.contains("outside the jobs root"), "{e}");
+        assert!(
+            root.check(Path::new("relative/out"))
+                .unwrap_err()
+                .contains("not an absolute path")
+        );
+        // A link inside the root that points out of it is followed, and refused.
+        let outside = tempfile::tempdir().unwrap();
+        std::os::unix::fs::symlink(outside.path(), dir.path().join("link")).unwrap();
+        let e = root.check(&dir.path().join("link/out")).unwrap_err();
+        assert!(e.contains("outside the jobs root"), "{e}");
+        let e = JobsRoot::new(Path::new("/no/such/root")).unwrap_err();
+        assert!(e.contains("--jobs-root /no/such/root"), "{e}");
+    }
+}
