@@ -89,7 +89,12 @@ fn bench_physics_prints_json_with_every_field() {
     assert_eq!(json["integrator"], "xpbd");
     assert_eq!(json["threads"], 1);
     assert!(json["particles"].as_u64().unwrap() > 1500);
-    assert!(json["frames_per_s"].as_f64().unwrap() > 0.0);
+    // The two rates are one measurement: frames/s x substeps x springs x ns = 1e9.
+    let per_second = json["frames_per_s"].as_f64().unwrap();
+    let ns = json["ns_per_spring_substep"].as_f64().unwrap();
+    let work = json["substeps"].as_f64().unwrap() * json["springs"].as_f64().unwrap();
+    let product = per_second * work * ns;
+    assert!((product / 1e9 - 1.0).abs() < 1e-6, "{json}");
 }
 
 #[test]

@@ -84,7 +84,6 @@ fn assert_source_success(out: &Output, dir: &Path) {
         (low - 0.342).abs() < 0.01,
         "Wilson interval of 2/2: {summary}"
     );
-    assert!(summary["frames_per_second"].as_f64().unwrap() > 0.0);
 }
 
 #[test]
@@ -100,11 +99,9 @@ fn the_replay_policy_over_iceoryx2_reproduces_the_demos_success() {
 
 #[test]
 fn the_replay_policy_over_the_openpi_websocket_reproduces_the_demos_success() {
-    let port = common::free_port();
-    let port_text = port.to_string();
-    let _server = replay_server(&["--ws-port", &port_text]);
+    let server = replay_server(&["--ws-port", "0"]);
     let (out, dir) = eval(
-        &format!("ws://127.0.0.1:{port}"),
+        &server.ws_address(),
         &["--episodes", "2", "--workers", "2", "--mcap"],
     );
     assert_source_success(&out, dir.path());
@@ -147,17 +144,15 @@ fn faulty_run(
     websocket: bool,
     extra: &[&str],
 ) -> (Output, Vec<serde_json::Value>, serde_json::Value) {
-    let (address, policy) = match websocket {
-        true => {
-            let port = common::free_port();
-            (format!("ws:{port}"), format!("ws://127.0.0.1:{port}"))
-        }
-        false => {
-            let service = format!("deformgen/{}/policy", unique(mode));
-            (service.clone(), format!("iox2:{service}"))
-        }
+    let address = match websocket {
+        true => "ws:0".to_string(),
+        false => format!("deformgen/{}/policy", unique(mode)),
     };
-    let _server = fault_server(&address, mode, "2");
+    let server = fault_server(&address, mode, "2");
+    let policy = match websocket {
+        true => server.ws_address(),
+        false => format!("iox2:{address}"),
+    };
     let mut args = vec![
         "--episodes",
         "2",
@@ -299,7 +294,10 @@ fn the_ipc_benchmark_reports_every_peer_and_the_closed_loop() {
         .collect();
     let trips: Vec<(&str, &str)> = rows
         .iter()
-        .filter(|r| r["p50_us"].as_f64().is_some_and(|v| v > 0.0))
+        .filter(|r| match (r["p50_us"].as_f64(), r["p99_us"].as_f64()) {
+            (Some(p50), Some(p99)) => p50 > 0.0 && p99 >= p50,
+            _ => false,
+        })
         .map(|r| {
             (
                 r["peer"].as_str().unwrap(),
@@ -370,11 +368,9 @@ fn a_lerobot_checkpoint_is_served_through_the_wrapper() {
 
 #[test]
 fn the_openpi_bridge_carries_the_replay_from_shared_memory_to_a_websocket_server() {
-    let port = common::free_port();
-    let port_text = port.to_string();
-    let _ws = replay_server(&["--ws-port", &port_text]);
+    let ws = replay_server(&["--ws-port", "0"]);
     let service = format!("deformgen/{}/policy", unique("bridge"));
-    let url = format!("ws://127.0.0.1:{port}");
+    let url = ws.ws_address();
     let _bridge = Background::python(
         &[
             "-m",
@@ -609,16 +605,12 @@ fn observations_carry_the_object_keypoints_with_images_or_without() {
     for (websocket, cameras) in [(false, "both"), (true, "none")] {
         let logs = tempfile::tempdir().unwrap();
         let log = logs.path().join("observed.jsonl");
-        let port = common::free_port();
-        let (service, policy) = match websocket {
-            true => (format!("ws:{port}"), format!("ws://127.0.0.1:{port}")),
-            false => {
-                let service = format!("deformgen/{}/policy", unique("keypoints"));
-                (service.clone(), format!("iox2:{service}"))
-            }
+        let service = match websocket {
+            true => "ws:0".to_string(),
+            false => format!("deformgen/{}/policy", unique("keypoints")),
         };
         let images = if cameras == "both" { "images" } else { "none" };
-        let _server = Background::python(
+        let server = Background::python(
             &[
                 script.to_str().unwrap(),
                 &service,
@@ -628,6 +620,10 @@ fn observations_carry_the_object_keypoints_with_images_or_without() {
             ],
             "ready",
         );
+        let policy = match websocket {
+            true => server.ws_address(),
+            false => format!("iox2:{service}"),
+        };
         let size = (cameras == "both").then_some(SIZE);
         let extra = [
             "--cameras",

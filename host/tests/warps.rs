@@ -145,6 +145,14 @@ fn a_translation_translates_and_leaves_rotations_alone() {
         "field, paper Jacobian: translation, position error {p:.2e} m, induced rotation {:.1} degrees",
         r.to_degrees()
     );
+    // The paper's intercept-free fit places the tool exactly but reads a
+    // pure translation as a turn (42 degrees here): why `affine` is ours.
+    assert!(p < 1e-4, "paper Jacobian position error {p} m");
+    assert!(
+        r.to_degrees() > 10.0,
+        "paper Jacobian induced {} degrees",
+        r.to_degrees()
+    );
     let identity = warp("identity", &target, "{}").unwrap();
     assert_eq!(identity, trajectory());
     // The issue's scene: a flat sheet moved 5 cm, the gripper 10 cm above it.
@@ -169,6 +177,9 @@ fn a_translation_translates_and_leaves_rotations_alone() {
         );
         if jacobian == "affine" {
             assert!(turned < 1e-3, "{turned}");
+        } else {
+            // 14 degrees measured: the paper's fit turns the gripper above a moved sheet.
+            assert!(turned > 5.0, "paper Jacobian turned {turned} degrees");
         }
     }
 }
@@ -184,6 +195,9 @@ fn a_rigid_turn_and_shift_moves_the_trajectory_rigidly() {
     let field = warp("field", &target, r#"{"jacobian": "affine"}"#).unwrap();
     let (p, r) = errors(&field, &expected);
     println!("field (affine): rigid move, IDW position error {p:.3} m, rotation {r:.2e} rad");
+    // Inverse-distance weights blend the turning field's displacements, so
+    // the position is off by a measured 2.5 cm here; the bound keeps it there.
+    assert!(p < 0.03, "field position error under a rigid move: {p} m");
     assert!(
         r < 1e-4,
         "the affine Jacobian of a rigid field is its rotation: {r}"
@@ -411,6 +425,12 @@ fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
             "{name}: grasp at {:?}, end moved {end_shift:.4} m in x",
             &c[120][..3]
         );
+        // The default profile's decay brings the offset back by the end: the
+        // rope is routed into the fixed clip where the demonstration put it.
+        for k in 0..3 {
+            let end = c[479][k] - last[k];
+            assert!(end.abs() < 1e-3, "{name}: the end moved {end} along {k}");
+        }
         assert!(c.iter().flatten().all(|v| v.is_finite()));
     }
 }

@@ -8,7 +8,7 @@ then, by MODE: `die` kills its own process, `hang` stops answering,
 `nan`, `length` and `quaternion` answer an invalid chunk, `raise` raises in
 act. `wrong-layout` offers the service with a request header of the wrong
 size and never answers. With `ws:PORT` it serves the OpenPI websocket
-protocol instead.
+protocol instead (port 0: any free one), and prints its address.
 """
 
 import ctypes
@@ -55,10 +55,10 @@ def main():
         raise SystemExit(f"unknown mode {mode}")
 
     if service.startswith("ws:"):
-        from deformgen_policy.openpi_server import serve_openpi
+        from deformgen_policy.openpi_server import bound_port, serve_openpi
 
         port = int(service[3:])
-        serve_openpi(act, "127.0.0.1", port, {}, lambda _: print("ready", flush=True))
+        serve_openpi(act, "127.0.0.1", port, {}, lambda server: print(f"ready on ws://127.0.0.1:{bound_port(server)}", flush=True))
         return
     server = PolicyServer(service, act)
     print("ready", flush=True)

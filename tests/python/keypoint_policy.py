@@ -36,9 +36,9 @@ def main():
         return np.tile(np.array(obs.state, dtype=np.float32), (5, 1))
 
     if service.startswith("ws:"):
-        from deformgen_policy.openpi_server import serve_openpi
+        from deformgen_policy.openpi_server import bound_port, serve_openpi
 
-        serve_openpi(act, "127.0.0.1", int(service[3:]), {}, lambda _: print("ready", flush=True))
+        serve_openpi(act, "127.0.0.1", int(service[3:]), {}, lambda server: print(f"ready on ws://127.0.0.1:{bound_port(server)}", flush=True))
         return
     server = PolicyServer(service, act)
     print("ready", flush=True)

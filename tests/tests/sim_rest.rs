@@ -29,6 +29,21 @@ fn pinned_rope_hangs_and_comes_to_rest() {
             _ => 150,
         };
         run(&mut sim, &body, &mut state, &mut world, frames);
+        // The pinned particles have not moved at all, and have no velocity.
+        let at_rest = body.rest_state();
+        let held: Vec<usize> = (0..body.len()).filter(|&i| body.is_pinned(i)).collect();
+        assert_eq!(held.len(), pinned.len(), "{kind}: pinned particles");
+        for &i in &held {
+            assert_eq!(
+                state.x[i], at_rest.x[i],
+                "{kind}: pinned particle {i} moved"
+            );
+            assert_eq!(
+                state.v[i],
+                Vec3::ZERO,
+                "{kind}: pinned particle {i} has a velocity"
+            );
+        }
         let energy = state.kinetic_energy(&body);
         let speed = (2.0 * energy / body.len() as f64).sqrt();
         let strain = max_strain(&body, &state);

@@ -65,8 +65,9 @@ impl Drop for Spawned {
     }
 }
 
-/// Starts `python -m deformgen_policy.echo ARGS` and waits for its first line.
-fn python_echo(python: &str, args: &[String]) -> Result<Spawned, String> {
+/// Starts `python -m deformgen_policy.echo ARGS` and waits for its first
+/// line ("echoing on ADDRESS"); gives the server and the address.
+fn python_echo(python: &str, args: &[String]) -> Result<(Spawned, String), String> {
     use std::io::BufRead as _;
     let mut child = Command::new(python)
         .args(["-m", "deformgen_policy.echo"])
@@ -79,20 +80,14 @@ fn python_echo(python: &str, args: &[String]) -> Result<Spawned, String> {
     std::io::BufReader::new(stdout)
         .read_line(&mut line)
         .map_err(|e| e.to_string())?;
-    if !line.contains("echoing") {
+    let Some(address) = line.trim().strip_prefix("echoing on ") else {
         let _ = child.kill();
         return Err(format!(
             "{python} -m deformgen_policy.echo did not start; install it with `pip install plugins/policy-python` (or pass --no-python)"
         ));
-    }
-    Ok(Spawned(child))
-}
-
-fn free_port() -> Result<u16, String> {
-    TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .map_err(|e| e.to_string())
+    };
+    let address = address.to_string();
+    Ok((Spawned(child), address))
 }
 
 /// Runs `bench ipc`.
@@ -165,7 +160,7 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
     if !args.no_python {
         let service = format!("deformgen/{run_name}/python-policy");
         let horizon = args.horizon.to_string();
-        let _server = python_echo(
+        let (_server, _) = python_echo(
             &args.python,
             &[
                 "--service".into(),
@@ -180,17 +175,11 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
             &mut Iox2Policy::connect(&service, header.payload_bytes(), timeout)
                 .map_err(|e| e.to_string())?,
         )?;
-        let port = free_port()?;
-        let _ws = python_echo(
+        // Port 0: the server takes a free port and prints its address.
+        let (_ws, url) = python_echo(
             &args.python,
-            &[
-                "--ws-port".into(),
-                port.to_string(),
-                "--horizon".into(),
-                horizon,
-            ],
+            &["--ws-port".into(), "0".into(), "--horizon".into(), horizon],
         )?;
-        let url = format!("ws://127.0.0.1:{port}");
         report(
             "python",
             "websocket",

@@ -34,6 +34,7 @@ pub fn cargo_build(packages: &[&str], env: &[(&str, &str)], into: &Path) {
     for var in [
         "DEFORMGEN_PROBE_VERSION",
         "DEFORMGEN_PROBE_ABI",
+        "DEFORMGEN_PROBE_LAYOUT",
         "DEFORMGEN_PROBE_KIND",
     ] {
         command.env_remove(var);
@@ -133,6 +134,8 @@ pub struct Background {
     pub child: std::process::Child,
     /// Its standard output, line by line.
     pub lines: std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
+    /// The line it printed when ready.
+    pub ready_line: String,
 }
 
 impl Background {
@@ -152,9 +155,9 @@ impl Background {
             .unwrap_or_else(|e| panic!("cannot start {command:?}: {e}"));
         let stdout = child.stdout.take().expect("piped stdout");
         let mut lines = std::io::BufReader::new(stdout).lines();
-        loop {
+        let ready_line = loop {
             match lines.next() {
-                Some(Ok(line)) if line.contains(ready) => break,
+                Some(Ok(line)) if line.contains(ready) => break line,
                 Some(Ok(_)) => {}
                 _ => {
                     let _ = child.kill();
@@ -165,8 +168,26 @@ impl Background {
                     );
                 }
             }
+        };
+        Self {
+            child,
+            lines,
+            ready_line,
         }
-        Self { child, lines }
+    }
+
+    /// The `ws://HOST:PORT` address its ready line names: a websocket
+    /// server started on port 0 says there which port it was given.
+    pub fn ws_address(&self) -> String {
+        let start = self
+            .ready_line
+            .find("ws://")
+            .unwrap_or_else(|| panic!("no ws:// address in '{}'", self.ready_line));
+        self.ready_line[start..]
+            .split_whitespace()
+            .next()
+            .expect("an address")
+            .to_string()
     }
 
     /// Starts the Python of `python()` on `args` (a module with `-m`, or a script).
@@ -188,12 +209,6 @@ impl Drop for Background {
 /// A name unique to this test process and `label`, for iceoryx2 services.
 pub fn unique(label: &str) -> String {
     format!("t{}-{label}", std::process::id())
-}
-
-/// A TCP port on 127.0.0.1 that was free a moment ago.
-pub fn free_port() -> u16 {
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a free port");
-    listener.local_addr().expect("its address").port()
 }
 
 /// Runs the `deformgen` binary with `args`.

@@ -24,7 +24,7 @@ def echo(horizon: int):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--service", help="serve this iceoryx2 service")
-    parser.add_argument("--ws-port", type=int, help="serve the OpenPI websocket protocol here")
+    parser.add_argument("--ws-port", type=int, help="serve the OpenPI websocket protocol here (0: any free port, printed)")
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--horizon", type=int, default=10)
     args = parser.parse_args(argv)
@@ -38,14 +38,14 @@ def main(argv=None):
         print(f"echoing on {args.service}", flush=True)
         server.serve()
     else:
-        from .openpi_server import serve_openpi
+        from .openpi_server import bound_port, serve_openpi
 
         serve_openpi(
             act,
             args.host,
             args.ws_port,
             {"policy": "echo"},
-            lambda _: print(f"echoing on ws://{args.host}:{args.ws_port}", flush=True),
+            lambda server: print(f"echoing on ws://{args.host}:{bound_port(server)}", flush=True),
         )
 
 

@@ -44,6 +44,11 @@ def _health(connection, request):
     return None
 
 
+def bound_port(server):
+    """The TCP port ``server`` listens on: the one the system chose when asked for port 0."""
+    return server.socket.getsockname()[1]
+
+
 def serve_openpi(act, host="127.0.0.1", port=8000, metadata=None, ready=None):
     """Serves ``act`` (taking an :class:`Observation`) until interrupted."""
     packer = msgpack_numpy.Packer()

@@ -55,7 +55,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("dataset", help="a LeRobot dataset folder")
     parser.add_argument("--service", help="serve this iceoryx2 service")
-    parser.add_argument("--ws-port", type=int, help="serve the OpenPI websocket protocol here")
+    parser.add_argument("--ws-port", type=int, help="serve the OpenPI websocket protocol here (0: any free port, printed)")
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--horizon", type=int, default=50, help="actions per answer")
     args = parser.parse_args(argv)
@@ -70,10 +70,10 @@ def main(argv=None):
         print(f"replaying {len(lengths)} episodes on {args.service}", flush=True)
         server.serve()
     else:
-        from .openpi_server import serve_openpi
+        from .openpi_server import bound_port, serve_openpi
 
-        def ready(_):
-            print(f"replaying {len(lengths)} episodes on ws://{args.host}:{args.ws_port}", flush=True)
+        def ready(server):
+            print(f"replaying {len(lengths)} episodes on ws://{args.host}:{bound_port(server)}", flush=True)
 
         serve_openpi(policy, args.host, args.ws_port, {"policy": "replay", "episodes": lengths}, ready)
 
