@@ -41,8 +41,10 @@ impl JobsRoot {
         // The root folder always exists, so the search ends there at the latest.
         let parts: Vec<Component> = out.components().collect();
         let mut existing = parts.len();
-        while !parts[..existing].iter().collect::<PathBuf>().exists() {
+        let mut prefix = out.to_path_buf();
+        while !prefix.exists() {
             existing -= 1;
+            prefix = parts[..existing].iter().collect();
         }
         let rest = &parts[existing..];
         // A `..` in the part still to be made climbs from wherever its
@@ -52,11 +54,7 @@ impl JobsRoot {
                 "it climbs with `..` below a folder that does not exist yet",
             ));
         }
-        let mut resolved = parts[..existing]
-            .iter()
-            .collect::<PathBuf>()
-            .canonicalize()
-            .map_err(|e| refused(&e.to_string()))?;
+        let mut resolved = prefix.canonicalize().map_err(|e| refused(&e.to_string()))?;
         resolved.extend(rest);
         if resolved.starts_with(&self.0) {
             Ok(resolved)
