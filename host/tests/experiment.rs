@@ -10,7 +10,12 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
-use common::{Background, deformgen, output_text as text, unique};
+use common::{Background, all_plugins, deformgen, output_text as text, unique};
+
+/// The plugin libraries the tests built, as an argument.
+fn plugins() -> &'static str {
+    all_plugins().to_str().expect("a UTF-8 target folder")
+}
 
 /// The arguments of the tiny experiment into `out`, with `extra`.
 fn experiment_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
@@ -38,6 +43,8 @@ fn experiment_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
         "2",
         "--out",
         out,
+        "--plugins",
+        plugins(),
     ];
     args.extend_from_slice(extra);
     args

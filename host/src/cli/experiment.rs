@@ -81,6 +81,9 @@ struct RunArgs {
     /// The experiment folder.
     #[arg(long, required = true)]
     out: Option<PathBuf>,
+    /// Folder of plugin libraries the generation stages load (default: the one holding this executable).
+    #[arg(long, env = "DEFORMGEN_PLUGINS")]
+    plugins: Option<PathBuf>,
 }
 
 /// Options of `experiment eval`.
@@ -156,6 +159,10 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
         exe: this_binary()?,
         assets: std::path::absolute(assets).unwrap_or_else(|_| assets.into()),
         root: std::path::absolute(out).unwrap_or_else(|_| out.clone()),
+        plugins: run
+            .plugins
+            .as_ref()
+            .map(|p| std::path::absolute(p).unwrap_or_else(|_| p.clone())),
     };
     let workers = run.workers.unwrap_or_else(default_threads);
     let mut started = 0;

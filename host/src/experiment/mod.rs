@@ -414,6 +414,7 @@ pub fn evaluate_external(
         exe: exe.into(),
         assets: assets.into(),
         root: root.clone(),
+        plugins: None,
     };
     let mut ledger = Ledger::open(&root)?;
     let stage = eval_stage(&external.label, info.suite);

@@ -13,6 +13,8 @@ use super::{ExperimentError, io_error};
 
 /// The folder of the stages' logs in an experiment.
 pub const LOGS_DIR: &str = "logs";
+/// The variable the commands' `--plugins` default to.
+const PLUGINS_ENV: &str = "DEFORMGEN_PLUGINS";
 /// Lines of a failed stage's log quoted in its error.
 const TAIL_LINES: usize = 12;
 
@@ -25,11 +27,15 @@ pub struct Runner {
     pub assets: PathBuf,
     /// The experiment folder (the commands' logs go to its `logs/`).
     pub root: PathBuf,
+    /// The plugin folder the commands load from, as `DEFORMGEN_PLUGINS`
+    /// (`None`: theirs by default, the one holding the binary).
+    pub plugins: Option<PathBuf>,
 }
 
 impl Runner {
-    /// Runs `deformgen --assets A <args>` for stage `stage`; its record, or
-    /// the stage's error with the tail of its log.
+    /// Runs `deformgen --assets A <args>` for stage `stage` (with
+    /// `DEFORMGEN_PLUGINS` set when `plugins` is); its record, or the
+    /// stage's error with the tail of its log.
     pub fn run(&self, stage: &str, args: &[String]) -> Result<StageRecord, ExperimentError> {
         let logs = self.root.join(LOGS_DIR);
         std::fs::create_dir_all(&logs).map_err(io_error(&logs))?;
@@ -40,9 +46,15 @@ impl Runner {
             .append(true)
             .open(&log_path)
             .map_err(&log_error)?;
-        writeln!(log, "$ deformgen {}", args.join(" ")).map_err(&log_error)?;
+        let mut command = Command::new(&self.exe);
+        let mut env = String::new();
+        if let Some(plugins) = &self.plugins {
+            command.env(PLUGINS_ENV, plugins);
+            env = format!("{PLUGINS_ENV}={} ", plugins.display());
+        }
+        writeln!(log, "$ {env}deformgen {}", args.join(" ")).map_err(&log_error)?;
         let started = Instant::now();
-        let status = Command::new(&self.exe)
+        let status = command
             .arg("--assets")
             .arg(&self.assets)
             .args(args)
