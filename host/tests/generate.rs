@@ -395,6 +395,22 @@ fn bad_settings_are_refused_and_change_nothing() {
         run.to_str().unwrap(),
     ]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("--states must be at least 1"));
+    let out = deformgen(&[
+        "generate",
+        "--task",
+        "rope",
+        "--states",
+        "100000000000",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("100000000000 states asked; a run holds at most 10000000"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(!run.exists());
 
     generate(&run, "1", &["--method", "src"]);

@@ -271,6 +271,23 @@ fn perturb(task: &Path, strategy: &Path, count: u64, out: &Path) -> Command {
 }
 
 #[test]
+fn a_run_of_more_states_than_a_run_holds_is_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = rope_task_with(dir.path(), "");
+    let out = dir.path().join("states");
+    let run = perturb(&task, &probe_v1(), 100_000_000_000, &out)
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("100000000000 states asked; a run holds at most 10000000"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "nothing is written");
+}
+
+#[test]
 fn a_failing_or_panicking_job_is_recorded_and_the_run_goes_on() {
     let dir = tempfile::tempdir().unwrap();
     let task = rope_task_with(

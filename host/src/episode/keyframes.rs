@@ -42,6 +42,9 @@ pub enum KeyframeError {
     Empty,
 }
 
+/// The last frame a script may reach: its commands are one per frame.
+pub const MAX_FRAME: usize = 108_000;
+
 /// The tool at one frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -116,6 +119,15 @@ impl Script {
             }
             if !(0.0..=1.0).contains(&k.gripper) {
                 return invalid(index, format!("gripper {} is outside [0, 1]", k.gripper));
+            }
+            if k.frame > MAX_FRAME {
+                return invalid(
+                    index,
+                    format!(
+                        "frame {} is past the last frame a script may have, {MAX_FRAME} (an hour at 30 Hz)",
+                        k.frame
+                    ),
+                );
             }
             if index > 0 && k.frame <= self.keyframes[index - 1].frame {
                 return invalid(
@@ -203,5 +215,11 @@ mod tests {
             script(vec![]).commands(),
             Err(KeyframeError::Empty)
         ));
+        let far = script(vec![key(0, 0.3, 0.0, 0.0), key(1 << 32, 0.3, 0.0, 0.0)]);
+        let far = far.commands().unwrap_err().to_string();
+        assert!(
+            far.contains("keyframe 1: frame 4294967296 is past the last frame"),
+            "{far}"
+        );
     }
 }

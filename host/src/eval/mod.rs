@@ -224,12 +224,13 @@ pub fn evaluate(
     };
     let (sender, receiver) = mpsc::channel::<EpisodeResult>();
     let mut results = Vec::new();
+    let simulators =
+        Simulator::for_workers(sim_config, config.workers.min(config.episodes as usize))
+            .map_err(|e| EvalError::Simulator(e.to_string()))?;
     std::thread::scope(|scope| -> Result<(), EvalError> {
-        for _ in 0..config.workers.min(config.episodes as usize) {
+        for mut simulator in simulators {
             let sender = sender.clone();
             let (queue, stop, stopped) = (&queue, &stop, &stopped);
-            let mut simulator =
-                Simulator::new(sim_config).map_err(|e| EvalError::Simulator(e.to_string()))?;
             scope.spawn(move || {
                 let mut client: Option<Box<dyn PolicyClient>> = None;
                 while !stop.load(Ordering::Relaxed) {

@@ -142,7 +142,7 @@ impl PolicyClient for OpenPiPolicy {
         loop {
             match self.socket.read().map_err(|e| self.transport(e))? {
                 Message::Binary(reply) => {
-                    let result = answer(&reply);
+                    let result = read_reply(&reply);
                     self.round_trip = started.elapsed();
                     return result;
                 }
@@ -190,8 +190,9 @@ pub(crate) fn get<'a>(map: &'a Value, key: &str) -> Option<&'a Value> {
     })
 }
 
-/// The action chunk of a reply.
-fn answer(reply: &[u8]) -> Result<PolicyAnswer, PolicyError> {
+/// The answer an OpenPI server's msgpack `reply` carries: its action chunk
+/// checked, the end of the episode, or what is wrong with it.
+pub fn read_reply(reply: &[u8]) -> Result<PolicyAnswer, PolicyError> {
     let malformed = PolicyError::Malformed;
     let value = decode(reply).map_err(malformed)?;
     let actions =
@@ -255,21 +256,24 @@ mod tests {
     fn replies_decode_into_checked_chunks() {
         let action = [0.4f32, 0.0, 0.2, 0.0, 1.0, 0.0, 0.0, 0.5];
         let good = reply(ndarray(&f32_bytes(&action), "<f4", &[1, 8]));
-        assert_eq!(answer(&good).unwrap(), PolicyAnswer::Actions(vec![action]));
+        assert_eq!(
+            read_reply(&good).unwrap(),
+            PolicyAnswer::Actions(vec![action])
+        );
         let wrong = reply(ndarray(&f32_bytes(&action[..7]), "<f4", &[1, 7]));
         assert!(
-            answer(&wrong)
+            read_reply(&wrong)
                 .unwrap_err()
                 .to_string()
                 .contains("7 components")
         );
         let ints = reply(ndarray(&[0; 8], "|u1", &[1, 8]));
         assert!(
-            answer(&ints)
+            read_reply(&ints)
                 .unwrap_err()
                 .to_string()
                 .contains("dtype '|u1'")
         );
-        assert!(answer(b"\xc1").is_err());
+        assert!(read_reply(b"\xc1").is_err());
     }
 }

@@ -104,7 +104,7 @@ pub fn check_chunk(
     if horizon == 0 {
         return Err(PolicyError::Malformed("the action chunk is empty".into()));
     }
-    if values.len() != horizon * action_dim {
+    if horizon.checked_mul(action_dim) != Some(values.len()) {
         return Err(PolicyError::Malformed(format!(
             "{} values for {horizon} actions of {action_dim}",
             values.len()

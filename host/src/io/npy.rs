@@ -28,10 +28,29 @@ pub fn write_f32(path: &Path, shape: &[u64], data: &[f32]) -> Result<(), WriteEr
     })
 }
 
+/// The `.npy` array in `bytes`, its header read and its shape checked
+/// against the bytes there are, so no header sizes an allocation past its
+/// file; the problem in words otherwise.
+pub fn open(bytes: &[u8]) -> Result<npyz::NpyFile<&[u8]>, String> {
+    let array = npyz::NpyFile::new(bytes).map_err(|e| e.to_string())?;
+    let shape = array.shape();
+    let needed = array
+        .dtype()
+        .num_bytes()
+        .and_then(|size| shape.iter().try_fold(size as u64, |n, &d| n.checked_mul(d)));
+    match needed {
+        Some(needed) if needed <= bytes.len() as u64 => Ok(array),
+        _ => Err(format!(
+            "its header's shape {shape:?} needs more data than the file's {} bytes",
+            bytes.len()
+        )),
+    }
+}
+
 /// Reads a float32 `.npy` array of exactly `shape`; the problem in words otherwise.
 pub fn read_f32(path: &Path, shape: &[usize]) -> Result<Vec<f32>, String> {
     let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
-    let array = npyz::NpyFile::new(&bytes[..]).map_err(|e| e.to_string())?;
+    let array = open(&bytes)?;
     let found: Vec<usize> = array.shape().iter().map(|&d| d as usize).collect();
     if found != shape {
         return Err(format!("shape {found:?}, expected {shape:?}"));

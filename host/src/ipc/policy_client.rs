@@ -152,21 +152,7 @@ impl PolicyClient for Iox2Policy {
             // disconnect is still received below.
             let connected = pending.is_connected();
             if let Some(response) = pending.receive().map_err(|e| transport(&e))? {
-                let answer = response.user_header();
-                let result = match PolicyStatus::from_code(answer.status) {
-                    Some(PolicyStatus::Actions) => check_chunk(
-                        response.payload(),
-                        answer.horizon as usize,
-                        answer.action_dim as usize,
-                    )
-                    .map(PolicyAnswer::Actions),
-                    Some(PolicyStatus::Done) => Ok(PolicyAnswer::Done),
-                    Some(PolicyStatus::Error) => Err(PolicyError::Server(answer.message())),
-                    None => Err(PolicyError::Malformed(format!(
-                        "unknown status code {}",
-                        answer.status
-                    ))),
-                };
+                let result = read_response(response.user_header(), response.payload());
                 self.round_trip = started.elapsed();
                 return result;
             }
@@ -186,5 +172,25 @@ impl PolicyClient for Iox2Policy {
                 std::thread::sleep(Duration::from_micros(50));
             }
         }
+    }
+}
+
+/// The answer a policy server's response carries: `header` and the
+/// `payload` of actions it describes, checked.
+pub fn read_response(
+    header: &PolicyResponseHeader,
+    payload: &[f32],
+) -> Result<PolicyAnswer, PolicyError> {
+    match PolicyStatus::from_code(header.status) {
+        Some(PolicyStatus::Actions) => {
+            check_chunk(payload, header.horizon as usize, header.action_dim as usize)
+                .map(PolicyAnswer::Actions)
+        }
+        Some(PolicyStatus::Done) => Ok(PolicyAnswer::Done),
+        Some(PolicyStatus::Error) => Err(PolicyError::Server(header.message())),
+        None => Err(PolicyError::Malformed(format!(
+            "unknown status code {}",
+            header.status
+        ))),
     }
 }

@@ -310,15 +310,17 @@ pub fn generate(
         mcap: config.formats.contains(&Format::Mcap),
     };
     let bar = stage_bar("replay", "episodes", todo.len() as u64, progress);
+    // No more workers than episodes to record.
+    let workers = workers.min(todo.len());
     let queue = Mutex::new(todo.into_iter());
     let one_thread = SimulatorConfig {
         threads: 1,
         ..inputs.simulator
     };
     let failure: Mutex<Option<RecordError>> = Mutex::new(None);
-    std::thread::scope(|scope| -> Result<(), GenerateError> {
-        for _ in 0..workers.max(1) {
-            let mut simulator = Simulator::new(one_thread)?;
+    let simulators = Simulator::for_workers(one_thread, workers)?;
+    std::thread::scope(|scope| {
+        for mut simulator in simulators {
             let (queue, failure, bar, renderer) = (&queue, &failure, &bar, renderer.as_ref());
             scope.spawn(move || {
                 loop {
@@ -347,8 +349,7 @@ pub fn generate(
                 }
             });
         }
-        Ok(())
-    })?;
+    });
     bar.finish_and_clear();
     times.episodes_s = started.elapsed().as_secs_f64();
     add_stage_times(out, times)?;

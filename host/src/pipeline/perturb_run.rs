@@ -91,7 +91,16 @@ pub enum RunError {
     /// Zero workers.
     #[error("workers must be at least 1")]
     NoWorkers,
+    /// More states than one run may hold.
+    #[error("{asked} states asked; a run holds at most {MAX_STATES}: split it into runs or shards")]
+    TooManyStates {
+        /// The states asked.
+        asked: u64,
+    },
 }
+
+/// States one run may hold (its index and queue are sized by the count).
+pub const MAX_STATES: u64 = 10_000_000;
 
 /// What a run did.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -130,6 +139,11 @@ pub fn run(
     if config.workers == 0 {
         return Err(RunError::NoWorkers);
     }
+    if config.count > MAX_STATES {
+        return Err(RunError::TooManyStates {
+            asked: config.count,
+        });
+    }
     let mut index = StateIndex::open(&config.out)?;
     let body = &source.task.body;
     let initial: Vec<f32> = source.initial.iter().flatten().copied().collect();
@@ -159,19 +173,21 @@ pub fn run(
         todo.len() as u64,
         config.progress,
     );
+    // No more workers than states to make.
+    let workers = config.workers.min(todo.len());
     let queue = Mutex::new(todo.into_iter());
     let bounds = Bounds::default();
     let sim_config = SimulatorConfig {
         threads: 1,
         ..config.simulator
     };
+    let simulators = Simulator::for_workers(sim_config, workers)?;
     let (sender, receiver) = mpsc::channel::<Report>();
     std::thread::scope(|scope| -> Result<(), RunError> {
         let mut handles = Vec::new();
-        for _ in 0..config.workers {
+        for mut simulator in simulators {
             let sender = sender.clone();
             let queue = &queue;
-            let mut simulator = Simulator::new(sim_config)?;
             handles.push(scope.spawn(move || {
                 loop {
                     let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);

@@ -191,6 +191,10 @@ fn check_positions(positions: &[Vec3]) -> Result<(), BodyError> {
     }
 }
 
+/// The most neighbours a particle's springs may be searched among (each
+/// search holds that many candidates).
+pub const MAX_NEIGHBOURS: usize = 1000;
+
 fn check_spring_params(params: &SpringParams) -> Result<(), BodyError> {
     let bad = |name, value, expected| {
         Err(BodyError::BadParameter {
@@ -202,11 +206,11 @@ fn check_spring_params(params: &SpringParams) -> Result<(), BodyError> {
     if !(params.radius.is_finite() && params.radius > 0.0) {
         return bad("spring radius", params.radius, "finite and positive");
     }
-    if params.max_neighbours < 2 {
+    if !(2..=MAX_NEIGHBOURS).contains(&params.max_neighbours) {
         return bad(
             "max_neighbours",
             params.max_neighbours as f32,
-            "at least 2 (the particle itself and one neighbour)",
+            "from 2 (the particle itself and one neighbour) to 1000",
         );
     }
     if !(params.stiffness.is_finite() && params.stiffness >= 0.0) {

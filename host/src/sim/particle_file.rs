@@ -65,7 +65,7 @@ fn read_npy<T: npyz::Deserialize>(
         format: "npy",
         reason,
     };
-    let npy = npyz::NpyFile::new(&bytes[..]).map_err(|e| format(e.to_string()))?;
+    let npy = crate::io::npy::open(&bytes).map_err(format)?;
     let shape = npy.shape().to_vec();
     let dtype = npy.dtype().descr();
     let data = npy.into_vec::<T>().map_err(|_| ParticleFileError::Shape {

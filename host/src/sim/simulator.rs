@@ -98,6 +98,13 @@ impl Simulator {
         Ok(Self { integrator, pool })
     }
 
+    /// `count` simulators as configured, one per parallel worker, every one
+    /// made before a worker starts, so one that cannot be made stops a run
+    /// before any job is computed.
+    pub fn for_workers(config: SimulatorConfig, count: usize) -> Result<Vec<Self>, SimulatorError> {
+        (0..count).map(|_| Self::new(config)).collect()
+    }
+
     /// Which integrator runs.
     pub fn kind(&self) -> IntegratorKind {
         self.integrator.kind()

@@ -25,6 +25,10 @@ struct Walk {
     hold_frames: usize,
 }
 
+/// The longest plan (frames, an hour at 30 Hz): the plan is allocated,
+/// and executed by the host, frame by frame.
+const MAX_FRAMES: usize = 108_000;
+
 /// The plugin.
 #[derive(Default)]
 pub struct Dynamics;
@@ -34,15 +38,22 @@ impl Dynamics {
         if walk.sizes.is_empty() {
             return Err("augmentation.sizes is empty".into());
         }
+        let frames = [walk.release_frames, walk.settle_after, walk.hold_frames]
+            .into_iter()
+            .try_fold(walk.steps, usize::checked_add)
+            .filter(|&n| n <= MAX_FRAMES)
+            .ok_or_else(|| {
+                format!(
+                    "augmentation.steps, release_frames, settle_after and hold_frames add up to more than {MAX_FRAMES} frames"
+                )
+            })?;
         let mut rng = StdRng::seed_from_u64(seed);
         let still = |gripper| PlanStep {
             translation: [0.0; 3],
             yaw: 0.0,
             gripper,
         };
-        let mut plan = Vec::with_capacity(
-            walk.steps + walk.release_frames + walk.settle_after + walk.hold_frames,
-        );
+        let mut plan = Vec::with_capacity(frames);
         for _ in 0..walk.steps {
             let mut step = still(1.0);
             if rng.random::<f32>() < walk.p_rot {
@@ -112,5 +123,14 @@ mod tests {
         assert!(plan[185].gripper > 0.0 && plan[185].gripper < 1.0);
         assert_eq!(plan, Dynamics::plan(&walk(), 1600).unwrap());
         assert_ne!(plan, Dynamics::plan(&walk(), 1601).unwrap());
+    }
+
+    #[test]
+    fn a_walk_longer_than_an_hour_is_refused_before_anything_is_allocated() {
+        for steps in [MAX_FRAMES, usize::MAX] {
+            let long = Walk { steps, ..walk() };
+            let err = Dynamics::plan(&long, 1).unwrap_err();
+            assert!(err.contains("more than 108000 frames"), "{err}");
+        }
     }
 }
