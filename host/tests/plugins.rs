@@ -13,10 +13,10 @@ use deformgen::plugin::hot_swap::{HotPlugin, Refresh};
 use deformgen::plugin::library::{CallError, LoadError, PerturbAnswer, Plugin};
 use deformgen_ipc_schemas::plugin::abi::{AbiLayout, PluginKind};
 use deformgen_ipc_schemas::plugin::author::PerturbInput;
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, ChildStderr, Command, Stdio};
 use std::sync::OnceLock;
-use std::time::Duration;
 
 /// The built libraries, by variant.
 struct Builds {
@@ -337,28 +337,50 @@ fn a_failing_or_panicking_job_is_recorded_and_the_run_goes_on() {
     }
 }
 
-/// The rope task whose probe holds state `index` until `dir/gate` exists,
-/// writing `dir/reached` when it starts to wait; gives the task and both paths.
-fn gated_task(dir: &Path, index: u64) -> (PathBuf, PathBuf, PathBuf) {
-    let (gate, reached) = (dir.join("gate"), dir.join("reached"));
-    let task = rope_task_with(
-        dir,
-        &format!(
-            "[strategies.probe]\ngate_index = {index}\ngate_file = {:?}\nreached_file = {:?}",
-            gate.display().to_string(),
-            reached.display().to_string()
-        ),
-    );
-    (task, gate, reached)
+/// The rope task whose probe holds state `index` (its `gate_index`).
+fn gated_task(dir: &Path, index: u64) -> PathBuf {
+    rope_task_with(dir, &format!("[strategies.probe]\ngate_index = {index}"))
 }
 
-/// Waits until the probe's held call has started, while `run` is still going.
-fn wait_until_held(reached: &Path, run: &mut std::process::Child) {
-    while !reached.exists() {
-        if let Some(status) = run.try_wait().unwrap() {
-            panic!("the run ended ({status}) before the held state");
+/// A run started from `command` and known to be inside the probe's held
+/// call: its standard error was read up to the probe's line saying so.
+/// Closing the run's standard input (dropping `child.stdin`) lets the call go on.
+struct Held {
+    child: Child,
+    stderr: BufReader<ChildStderr>,
+    /// The standard error read so far.
+    said: String,
+}
+
+impl Held {
+    // The child is handed back in `Held`: `release` waits for it, and a
+    // test that kills it waits too.
+    #[allow(clippy::zombie_processes)]
+    fn start(mut command: Command) -> Self {
+        let mut child = command.stdin(Stdio::piped()).spawn().unwrap();
+        let mut stderr = BufReader::new(child.stderr.take().unwrap());
+        let mut said = String::new();
+        loop {
+            let start = said.len();
+            if stderr.read_line(&mut said).unwrap() == 0 {
+                let status = child.wait().unwrap();
+                panic!("the run ended ({status}) before the held state: {said}");
+            }
+            if said[start..].starts_with("probe: holding index") {
+                return Self {
+                    child,
+                    stderr,
+                    said,
+                };
+            }
         }
-        std::thread::sleep(Duration::from_millis(5));
+    }
+
+    /// Lets the held call go on; the run's exit status and all it wrote to standard error.
+    fn release(mut self) -> (std::process::ExitStatus, String) {
+        drop(self.child.stdin.take());
+        self.stderr.read_to_string(&mut self.said).unwrap();
+        (self.child.wait().unwrap(), self.said)
     }
 }
 
@@ -366,20 +388,14 @@ fn wait_until_held(reached: &Path, run: &mut std::process::Child) {
 fn a_plugin_rebuilt_during_a_run_takes_over_between_two_states() {
     let dir = tempfile::tempdir().unwrap();
     // State 1 is held in version 1's call while the library is replaced.
-    let (task, gate, reached) = gated_task(dir.path(), 1);
+    let task = gated_task(dir.path(), 1);
     let library = dir.path().join(library_name("deformgen-plugin-probe"));
     std::fs::copy(probe_v1(), &library).unwrap();
     let out = dir.path().join("states");
-    let mut child = perturb(&task, &library, 10, &out).spawn().unwrap();
-    wait_until_held(&reached, &mut child);
+    let held = Held::start(perturb(&task, &library, 10, &out));
     replace(&library, &builds().probe_v2);
-    std::fs::write(&gate, b"").unwrap();
-    let run = child.wait_with_output().unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let (status, stderr) = held.release();
+    assert!(status.success(), "{stderr}");
     let mut lines = index_lines(&out);
     lines.sort_by_key(|l| l["index"].as_u64().unwrap());
     let indices: Vec<u64> = lines.iter().map(|l| l["index"].as_u64().unwrap()).collect();
@@ -392,22 +408,24 @@ fn a_plugin_rebuilt_during_a_run_takes_over_between_two_states() {
     let mut expected = vec!["1"; 2];
     expected.extend(["2"; 8]);
     assert_eq!(versions, expected);
-    assert!(String::from_utf8_lossy(&run.stderr).contains("plugin swapped: version 1 -> 2"));
+    assert!(
+        stderr.contains("plugin swapped: version 1 -> 2"),
+        "{stderr}"
+    );
 }
 
 #[test]
 fn a_killed_run_resumes_to_exactly_the_states_asked_for() {
     let dir = tempfile::tempdir().unwrap();
     // Killed while state 2 is held: states 0 and 1 are written or being written.
-    let (task, gate, reached) = gated_task(dir.path(), 2);
+    let task = gated_task(dir.path(), 2);
     let out = dir.path().join("states");
-    let mut child = perturb(&task, &probe_v1(), 6, &out).spawn().unwrap();
-    wait_until_held(&reached, &mut child);
-    child.kill().unwrap();
-    child.wait().unwrap();
+    let mut held = Held::start(perturb(&task, &probe_v1(), 6, &out));
+    held.child.kill().unwrap();
+    held.child.wait().unwrap();
     let before = index_lines(&out).len();
     assert!(before <= 2, "{before} states before the held one");
-    std::fs::write(&gate, b"").unwrap();
+    // The rerun's standard input is closed: its held call goes straight on.
     let run = perturb(&task, &probe_v1(), 6, &out).output().unwrap();
     assert!(
         run.status.success(),

@@ -6,7 +6,7 @@
 //! touches a thread-local with a destructor on every call (the unloading
 //! pitfall), and fails or panics on the indices its parameters name (or
 //! fails after filling in a plan, counting the plans the host frees, or
-//! holds a call until a file appears, for tests that act mid-run).
+//! holds a call until its standard input speaks or closes, for tests that act mid-run).
 
 use deformgen_ipc_schemas::plugin::abi::{
     AbiLayout, CallStatus, PerturbRequest, PerturbResponse, PlanStep, PluginKind, PluginVTable,
@@ -17,9 +17,8 @@ use deformgen_ipc_schemas::plugin::author::{
 };
 use serde::Deserialize;
 use std::cell::Cell;
-use std::path::PathBuf;
+use std::io::{Read, Write};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::Duration;
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(default)]
@@ -32,17 +31,15 @@ struct Faults {
     plan_then_fail_index: Option<u64>,
     /// Reports, as its error, how many plans the host has handed back to free.
     report_frees_index: Option<u64>,
-    /// Holds this index's call until `gate_file` exists, so a test can act
-    /// while the call is known to be running (after `reached_file` appears).
+    /// Holds this index's call: writes [`HOLDING`] and the index on the
+    /// process's standard error, then blocks until a byte or the end of its
+    /// standard input arrives, so a test acts while the call is known to
+    /// be running, and a test that dies lets it go.
     gate_index: Option<u64>,
-    /// The file whose existence opens the gate.
-    gate_file: Option<PathBuf>,
-    /// Written when the held call starts waiting.
-    reached_file: Option<PathBuf>,
 }
 
-/// How often a held call looks for its gate file.
-const GATE_POLL: Duration = Duration::from_millis(5);
+/// What a held call writes to standard error before it waits.
+const HOLDING: &str = "probe: holding index";
 
 /// Marks the plan that [`probe_perturb`] turns into an error after it is filled in.
 const FAIL_AFTER_PLAN: f32 = -1.0;
@@ -88,16 +85,13 @@ impl Perturb for Probe {
             panic!("asked to panic on index {}", input.index);
         }
         if faults.gate_index == Some(input.index) {
-            let gate = faults
-                .gate_file
-                .as_ref()
-                .ok_or("gate_index needs gate_file")?;
-            if let Some(reached) = &faults.reached_file {
-                std::fs::write(reached, b"").map_err(|e| format!("{}: {e}", reached.display()))?;
-            }
-            while !gate.exists() {
-                std::thread::sleep(GATE_POLL);
-            }
+            let mut stderr = std::io::stderr().lock();
+            writeln!(stderr, "{HOLDING} {}", input.index)
+                .and_then(|()| stderr.flush())
+                .map_err(|e| format!("cannot say the call is held: {e}"))?;
+            drop(stderr);
+            // A byte or the end of the input opens the gate; either is fine.
+            let _ = std::io::stdin().read(&mut [0u8; 1]);
         }
         if faults.report_frees_index == Some(input.index) {
             return Err(format!(
