@@ -13,7 +13,7 @@ use crate::pipeline::assemble::{Assembled, Format, assemble};
 use crate::pipeline::generate::{
     CONFIG_FILE, GenerateConfig, GenerateMethod, Inputs, assemble_config, generate,
 };
-use crate::pipeline::perturb_run::{MAX_STATES, RunError, Shard};
+use crate::pipeline::perturb_run::{Shard, check_count};
 use crate::render::Cameras;
 use crate::sim::simulator::SimulatorConfig;
 use crate::task::spec::Task;
@@ -122,9 +122,8 @@ pub(super) fn execute(
     if args.workers == Some(0) {
         return Err("--workers must be at least 1".into());
     }
-    if args.states > MAX_STATES {
-        return Err(RunError::TooManyStates { asked: args.states }.to_string());
-    }
+    // Before anything is written; the perturbation run checks it again.
+    check_count(args.states).map_err(|e| e.to_string())?;
     let (mut task, demo, demo_file) =
         super::load_task_and_demo(assets, &args.task, args.source.demo.as_deref())?;
     if args.preset == Preset::Released {

@@ -102,6 +102,14 @@ pub enum RunError {
 /// States one run may hold (its index and queue are sized by the count).
 pub const MAX_STATES: u64 = 10_000_000;
 
+/// Whether a run of `count` states may be made (at most [`MAX_STATES`]).
+pub fn check_count(count: u64) -> Result<(), RunError> {
+    if count > MAX_STATES {
+        return Err(RunError::TooManyStates { asked: count });
+    }
+    Ok(())
+}
+
 /// What a run did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunSummary {
@@ -139,11 +147,7 @@ pub fn run(
     if config.workers == 0 {
         return Err(RunError::NoWorkers);
     }
-    if config.count > MAX_STATES {
-        return Err(RunError::TooManyStates {
-            asked: config.count,
-        });
-    }
+    check_count(config.count)?;
     let mut index = StateIndex::open(&config.out)?;
     let body = &source.task.body;
     let initial: Vec<f32> = source.initial.iter().flatten().copied().collect();

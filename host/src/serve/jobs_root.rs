@@ -38,7 +38,7 @@ impl JobsRoot {
         if !out.is_absolute() {
             return Err(refused("not an absolute path"));
         }
-        // The root folder always exists, so the search ends there at the latest.
+        // `out` is absolute and `/` exists, so the search ends there at the latest.
         let parts: Vec<Component> = out.components().collect();
         let mut existing = parts.len();
         let mut prefix = out.to_path_buf();

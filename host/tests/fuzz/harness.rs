@@ -11,8 +11,7 @@ use proptest::sample::Index;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestError, TestRng, TestRunner};
 use std::path::{Path, PathBuf};
 
-/// The workspace root.
-pub const WORKSPACE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+use crate::common::WORKSPACE;
 
 /// Edited inputs per target and run: `DEFORMGEN_FUZZ_CASES`, default 256.
 fn cases() -> u32 {

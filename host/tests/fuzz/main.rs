@@ -11,6 +11,7 @@
 mod common;
 mod harness;
 
+use common::WORKSPACE;
 use deformgen::episode::demo::Demo;
 use deformgen::episode::keyframes::Script;
 use deformgen::eval::openpi::read_reply;
@@ -29,7 +30,7 @@ use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use deformgen_ipc_schemas::plugin::author::{PerturbInput, WarpInput};
 use deformgen_ipc_schemas::services::control::{ControlReply, ControlRequest, Job};
 use deformgen_ipc_schemas::services::policy::{MESSAGE_BYTES, PolicyResponseHeader};
-use harness::{WORKSPACE, corpus, fuzz, no_panic, read_all};
+use harness::{corpus, fuzz, no_panic, read_all};
 use std::path::{Path, PathBuf};
 
 const TASKS: [&str; 3] = ["rope", "toy", "cloth"];
