@@ -4,9 +4,9 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 
-use common::{all_plugins, run_python};
+use common::{Held, all_plugins, run_python};
 
 const SIZE: &str = "212x120";
 
@@ -59,10 +59,11 @@ fn generate_args<'a>(out: &'a Path, states: &'a str, extra: &[&'a str]) -> Vec<&
         "--quiet",
         "--workers",
         "2",
-        // From the rope's state 1 on: the default seed's state 0 pushes the
-        // rope over the clip and fails, and these tests need three successes.
+        // States 5 to 7 of the rope's default seed (1600): these tests need
+        // three successes, and these three succeed with room to spare (with
+        // the decay rate read as f32 too; state 3 does not).
         "--seed",
-        "1601",
+        "1605",
         "--out",
     ];
     args.push(out.to_str().unwrap());
@@ -314,23 +315,24 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
 fn a_killed_run_resumes_with_no_episode_lost_or_doubled() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_deformgen"))
-        .args(generate_args(&run, "3", &[]))
+    let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
+    command
+        .args(generate_args(&run, "3", &["--hold-after-episodes", "1"]))
         .arg("--plugins")
         .arg(all_plugins())
-        .spawn()
-        .unwrap();
-    // Kill it once the first episode is staged (fails if the run ends first).
-    let first = run.join("episodes/state_000000/episode.json");
-    while !first.exists() {
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the run ended before it could be killed"
-        );
-        std::thread::yield_now();
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
+        .stderr(Stdio::piped());
+    // Killed once the first episode is staged; the other worker may be
+    // anywhere in its own.
+    let mut held = Held::start(command, "generate: holding after 1 episodes");
+    let staged = |run: &Path| {
+        std::fs::read_dir(run.join("episodes"))
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().path().join("episode.json").exists())
+            .count()
+    };
+    assert!(staged(&run) >= 1, "held after an episode was staged");
+    held.child.kill().unwrap();
+    held.child.wait().unwrap();
     assert!(
         !run.join("train").exists(),
         "no dataset before the run is done"
@@ -355,8 +357,8 @@ fn a_killed_run_resumes_with_no_episode_lost_or_doubled() {
         "check_datasets.py",
         &["v3", run.join("train/lerobot-v3").to_str().unwrap()],
     );
-    let staged = std::fs::read_dir(run.join("episodes")).unwrap().count();
-    assert_eq!(staged, 3, "no partial episode left");
+    let folders = std::fs::read_dir(run.join("episodes")).unwrap().count();
+    assert_eq!((folders, staged(&run)), (3, 3), "no partial episode left");
 }
 
 #[test]

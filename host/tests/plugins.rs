@@ -8,15 +8,17 @@
 
 mod common;
 
-use common::{WORKSPACE, library_name, probe_build};
+use common::{Held, WORKSPACE, library_name, probe_build};
 use deformgen::plugin::hot_swap::{HotPlugin, Refresh};
 use deformgen::plugin::library::{CallError, LoadError, PerturbAnswer, Plugin};
 use deformgen_ipc_schemas::plugin::abi::{AbiLayout, PluginKind};
 use deformgen_ipc_schemas::plugin::author::PerturbInput;
-use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStderr, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::OnceLock;
+
+/// What the probe says on standard error when it holds a call.
+const PROBE_HOLDS: &str = "probe: holding index";
 
 /// The built libraries, by variant.
 struct Builds {
@@ -342,48 +344,6 @@ fn gated_task(dir: &Path, index: u64) -> PathBuf {
     rope_task_with(dir, &format!("[strategies.probe]\ngate_index = {index}"))
 }
 
-/// A run started from `command` and known to be inside the probe's held
-/// call: its standard error was read up to the probe's line saying so.
-/// Closing the run's standard input (dropping `child.stdin`) lets the call go on.
-struct Held {
-    child: Child,
-    stderr: BufReader<ChildStderr>,
-    /// The standard error read so far.
-    said: String,
-}
-
-impl Held {
-    // The child is handed back in `Held`: `release` waits for it, and a
-    // test that kills it waits too.
-    #[allow(clippy::zombie_processes)]
-    fn start(mut command: Command) -> Self {
-        let mut child = command.stdin(Stdio::piped()).spawn().unwrap();
-        let mut stderr = BufReader::new(child.stderr.take().unwrap());
-        let mut said = String::new();
-        loop {
-            let start = said.len();
-            if stderr.read_line(&mut said).unwrap() == 0 {
-                let status = child.wait().unwrap();
-                panic!("the run ended ({status}) before the held state: {said}");
-            }
-            if said[start..].starts_with("probe: holding index") {
-                return Self {
-                    child,
-                    stderr,
-                    said,
-                };
-            }
-        }
-    }
-
-    /// Lets the held call go on; the run's exit status and all it wrote to standard error.
-    fn release(mut self) -> (std::process::ExitStatus, String) {
-        drop(self.child.stdin.take());
-        self.stderr.read_to_string(&mut self.said).unwrap();
-        (self.child.wait().unwrap(), self.said)
-    }
-}
-
 #[test]
 fn a_plugin_rebuilt_during_a_run_takes_over_between_two_states() {
     let dir = tempfile::tempdir().unwrap();
@@ -392,7 +352,7 @@ fn a_plugin_rebuilt_during_a_run_takes_over_between_two_states() {
     let library = dir.path().join(library_name("deformgen-plugin-probe"));
     std::fs::copy(probe_v1(), &library).unwrap();
     let out = dir.path().join("states");
-    let held = Held::start(perturb(&task, &library, 10, &out));
+    let held = Held::start(perturb(&task, &library, 10, &out), PROBE_HOLDS);
     replace(&library, &builds().probe_v2);
     let (status, stderr) = held.release();
     assert!(status.success(), "{stderr}");
@@ -420,7 +380,7 @@ fn a_killed_run_resumes_to_exactly_the_states_asked_for() {
     // Killed while state 2 is held: states 0 and 1 are written or being written.
     let task = gated_task(dir.path(), 2);
     let out = dir.path().join("states");
-    let mut held = Held::start(perturb(&task, &probe_v1(), 6, &out));
+    let mut held = Held::start(perturb(&task, &probe_v1(), 6, &out), PROBE_HOLDS);
     held.child.kill().unwrap();
     held.child.wait().unwrap();
     let before = index_lines(&out).len();

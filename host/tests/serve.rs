@@ -1,10 +1,11 @@
 //! `deformgen serve` as a user drives it: plugins listed, loaded and
 //! swapped over the control service between jobs, and the particle stream
-//! watched by two Python subscribers at once.
+//! watched by two Python subscribers at once; a user other than the
+//! host's cannot attach.
 
 mod common;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
@@ -35,8 +36,8 @@ fn refused(args: &[&str]) -> String {
 }
 
 /// Probe versions 1 and 2.
-fn probes() -> &'static (std::path::PathBuf, std::path::PathBuf) {
-    static PROBES: OnceLock<(std::path::PathBuf, std::path::PathBuf)> = OnceLock::new();
+fn probes() -> &'static (PathBuf, PathBuf) {
+    static PROBES: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
     PROBES.get_or_init(|| {
         (
             probe_build("probe", &[]),
@@ -230,6 +231,102 @@ fn two_watchers_both_see_every_frame_of_a_replay() {
         assert!(particles > 100, "{particles}");
         assert!(seen.iter().all(|f| f["job"] == 1));
         assert!(watcher.child.wait().unwrap().success());
+    }
+    ok(&["stop", "--run", &run]);
+}
+
+/// `nobody`'s uid and gid on Debian and most Linux systems.
+const NOBODY: u32 = 65534;
+
+/// Whether this test process runs as root (a file it makes is root's).
+fn running_as_root() -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    let file = tempfile::NamedTempFile::new().unwrap();
+    file.as_file().metadata().unwrap().uid() == 0
+}
+
+/// The iceoryx2 files and folders root owns (other tests' included):
+/// each path, its permission bits, and whether it is a folder.
+fn roots_iceoryx2_files() -> Vec<(PathBuf, u32, bool)> {
+    fn visit(path: &Path, found: &mut Vec<(PathBuf, u32, bool)>) {
+        use std::os::unix::fs::MetadataExt as _;
+        // Another test's file may go while this one looks.
+        let Ok(meta) = std::fs::symlink_metadata(path) else {
+            return;
+        };
+        if meta.uid() != 0 {
+            return;
+        }
+        found.push((path.into(), meta.mode() & 0o777, meta.is_dir()));
+        if meta.is_dir() {
+            for entry in std::fs::read_dir(path).into_iter().flatten().flatten() {
+                visit(&entry.path(), found);
+            }
+        }
+    }
+    let mut found = Vec::new();
+    visit(Path::new("/tmp/iceoryx2"), &mut found);
+    for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        if entry.file_name().to_string_lossy().starts_with("iox2_") {
+            visit(&entry.path(), &mut found);
+        }
+    }
+    found
+}
+
+#[test]
+fn a_process_of_another_user_cannot_attach_to_the_hosts_services() {
+    use std::os::unix::fs::PermissionsExt as _;
+    use std::os::unix::process::CommandExt as _;
+    // Running a process as another uid takes root, which CI has.
+    if !running_as_root() {
+        eprintln!("skipped: starting a process as another user needs root");
+        return;
+    }
+    let (v1, _) = probes();
+    let run = unique("uid");
+    let _host = serve(&run, v1);
+    // The binary where `nobody` can run it, whatever the checkout's folders allow.
+    let bin = tempfile::tempdir().unwrap();
+    std::fs::set_permissions(bin.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+    let copy = bin.path().join("deformgen");
+    std::fs::copy(env!("CARGO_BIN_EXE_deformgen"), &copy).unwrap();
+    let as_nobody = |args: &[&str]| {
+        Command::new(&copy)
+            .args(args)
+            .uid(NOBODY)
+            .gid(NOBODY)
+            .output()
+            .expect("run deformgen as nobody")
+    };
+    let schemas = as_nobody(&["schemas"]);
+    assert!(schemas.status.success(), "nobody can run the binary");
+    let status = as_nobody(&["status", "--run", &run, "--timeout", "2"]);
+    let stderr = String::from_utf8_lossy(&status.stderr);
+    assert!(!status.status.success(), "nobody was let in:\n{stderr}");
+    assert!(
+        stderr.contains(&format!("control service 'deformgen/{run}/control'")),
+        "{stderr}"
+    );
+    // The same binary, as the host's user, is answered.
+    let owner = Command::new(&copy)
+        .args(["status", "--run", &run])
+        .output()
+        .unwrap();
+    assert!(owner.status.success(), "{owner:?}");
+    // What keeps others out: every file the services use is for the
+    // owner alone, and no folder lets others in. iceoryx2's node counter
+    // is shared by every user of the machine by design: it holds the next
+    // node number and none of a service's data.
+    let files = roots_iceoryx2_files();
+    assert!(files.iter().any(|(p, ..)| p.starts_with("/dev/shm")));
+    let counter = |path: &Path| path.to_string_lossy().ends_with(".global_mgmt");
+    for (path, mode, is_dir) in files.into_iter().filter(|(p, ..)| !counter(p)) {
+        let others = match is_dir {
+            true => mode & 0o007,
+            false => mode & 0o077,
+        };
+        assert_eq!(others, 0, "{} has mode {mode:o}", path.display());
     }
     ok(&["stop", "--run", &run]);
 }

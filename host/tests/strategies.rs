@@ -11,7 +11,8 @@ use deformgen::analysis::plausibility::Bounds;
 use deformgen::analysis::procrustes::split;
 use deformgen::episode::demo::Demo;
 use deformgen::pipeline::perturb::{Made, Source};
-use deformgen::pipeline::perturb_run::{RunConfig, Shard, run};
+use deformgen::pipeline::perturb_run::{RunConfig, RunError, Shard, run};
+use deformgen::pipeline::progress::{Progress, ignore};
 use deformgen::plugin::hot_swap::HotPlugin;
 use deformgen::plugin::library::Plugin;
 use deformgen::plugin::resolve;
@@ -93,27 +94,32 @@ fn every_strategy_on_every_task_makes_finite_states_of_the_object_deterministica
     }
 }
 
-#[test]
-fn a_run_writes_the_same_states_with_one_worker_or_two() {
-    let source = source("rope", true);
+/// The particle-noise plugin, and a run of 4 of its states into `out` on `workers`.
+fn particle_noise(source: &Source, out: &Path, workers: usize) -> (HotPlugin, RunConfig) {
     let hot = HotPlugin::load(
         &resolve("particle-noise", strategy_plugins()),
         PluginKind::Perturb,
     )
     .unwrap();
+    let config = RunConfig {
+        strategy: "particle-noise".into(),
+        count: 4,
+        out: out.to_path_buf(),
+        seed_base: Some(7),
+        shard: Shard::ALL,
+        workers,
+        simulator: SimulatorConfig::new(source.task.spec.integrator, 1),
+    };
+    (hot, config)
+}
+
+#[test]
+fn a_run_writes_the_same_states_with_one_worker_or_two() {
+    let source = source("rope", true);
     let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
     for (workers, dir) in [1, 2].into_iter().zip(&dirs) {
-        let config = RunConfig {
-            strategy: "particle-noise".into(),
-            count: 4,
-            out: dir.path().to_path_buf(),
-            seed_base: Some(7),
-            shard: Shard::ALL,
-            workers,
-            simulator: SimulatorConfig::new(source.task.spec.integrator, 1),
-            progress: false,
-        };
-        let summary = run(&source, &hot, &config).unwrap();
+        let (hot, config) = particle_noise(&source, dir.path(), workers);
+        let summary = run(&source, &hot, &config, &ignore).unwrap();
         assert_eq!(summary.written, 4);
     }
     for i in 0..4 {
@@ -121,6 +127,40 @@ fn a_run_writes_the_same_states_with_one_worker_or_two() {
         let [a, b] = [0, 1].map(|k| std::fs::read(dirs[k].path().join(&file)).unwrap());
         assert_eq!(a, b, "{file} differs between 1 and 2 workers");
     }
+}
+
+#[test]
+fn a_simulator_that_cannot_be_made_stops_the_run_before_any_state() {
+    let source = source("rope", true);
+    let dir = tempfile::tempdir().unwrap();
+    let (hot, mut config) = particle_noise(&source, dir.path(), 2);
+    config.simulator.substeps = Some(0);
+    let events = std::sync::Mutex::new(Vec::new());
+    let error = run(&source, &hot, &config, &|e| events.lock().unwrap().push(e)).unwrap_err();
+    assert!(matches!(error, RunError::Simulator(_)), "{error}");
+    assert!(
+        error.to_string().contains("substeps must be at least 1"),
+        "{error}"
+    );
+    // Nothing was computed: no state written, none reported done.
+    let states = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .starts_with("state_")
+        })
+        .count();
+    assert_eq!(states, 0);
+    let events = events.into_inner().unwrap();
+    assert!(
+        !events
+            .iter()
+            .any(|e| matches!(e, Progress::Advanced { .. })),
+        "{events:?}"
+    );
 }
 
 #[test]
@@ -197,9 +237,8 @@ fn analyze_compares_runs_in_a_table_json_and_two_plots() {
             shard: Shard::ALL,
             workers: 2,
             simulator: SimulatorConfig::new(source.task.spec.integrator, 1),
-            progress: false,
         };
-        run(&source, &hot, &config).unwrap();
+        run(&source, &hot, &config, &ignore).unwrap();
         args.extend(["--states".into(), out.display().to_string()]);
     }
     let report = root.path().join("report");

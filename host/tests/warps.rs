@@ -131,7 +131,7 @@ fn no_displacement_gives_the_trajectory_back() {
 fn a_translation_translates_and_leaves_rotations_alone() {
     let (target, expected) = moved(0.0, [0.05, -0.02, 0.0]);
     for (method, params) in [
-        ("field", r#"{"jacobian": "affine"}"#),
+        ("field", r#"{"method": {"jacobian": "affine"}}"#),
         ("local-rigid", "{}"),
         ("tps", "{}"),
     ] {
@@ -139,7 +139,7 @@ fn a_translation_translates_and_leaves_rotations_alone() {
         println!("{method}: translation, position error {p:.2e} m, rotation {r:.2e} rad");
         assert!(p < 1e-4 && r < 1e-3, "{method}: {p} m, {r} rad");
     }
-    let paper = warp("field", &target, r#"{"jacobian": "paper"}"#).unwrap();
+    let paper = warp("field", &target, r#"{"method": {"jacobian": "paper"}}"#).unwrap();
     let (p, r) = errors(&paper, &expected);
     println!(
         "field, paper Jacobian: translation, position error {p:.2e} m, induced rotation {:.1} degrees",
@@ -161,7 +161,7 @@ fn a_translation_translates_and_leaves_rotations_alone() {
     let above = [[0.45f32, 0.0, 0.105, 0.0, 1.0, 0.0, 0.0, 0.0]];
     for jacobian in ["paper", "affine"] {
         let mut out = above.to_vec();
-        let params = format!(r#"{{"jacobian": "{jacobian}"}}"#);
+        let params = format!(r#"{{"method": {{"jacobian": "{jacobian}"}}}}"#);
         let input = WarpInput {
             source: &flat,
             target: &shifted,
@@ -192,7 +192,7 @@ fn a_rigid_turn_and_shift_moves_the_trajectory_rigidly() {
         println!("{method}: rigid move, position error {p:.2e} m, rotation {r:.2e} rad");
         assert!(p < 1e-4 && r < 1e-3, "{method}: {p} m, {r} rad");
     }
-    let field = warp("field", &target, r#"{"jacobian": "affine"}"#).unwrap();
+    let field = warp("field", &target, r#"{"method": {"jacobian": "affine"}}"#).unwrap();
     let (p, r) = errors(&field, &expected);
     println!("field (affine): rigid move, IDW position error {p:.3} m, rotation {r:.2e} rad");
     // Inverse-distance weights blend the turning field's displacements, so
@@ -360,8 +360,17 @@ fn bare_warp_writes_the_warped_trajectory() {
     assert!(p < 1e-4 && r < 1e-3, "{p} {r}");
     let bad = run(&["--method", "field", "--decay", "exp:fast"]);
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--decay exp:fast"));
-    let wrong = run(&["--method", "local-rigid", "--rotation", "yaw"]);
-    assert!(String::from_utf8_lossy(&wrong.stderr).contains("unknown field `rotation`"));
+    // An option the method does not have is refused by the plugin, a
+    // rotation mode that does not exist by the host.
+    let wrong = run(&["--method", "tps", "--jacobian", "paper"]);
+    assert!(!wrong.status.success());
+    assert!(String::from_utf8_lossy(&wrong.stderr).contains("unknown field `jacobian`"));
+    let sideways = run(&["--method", "field", "--rotation", "sideways"]);
+    assert!(!sideways.status.success());
+    assert!(
+        String::from_utf8_lossy(&sideways.stderr)
+            .contains("--rotation sideways: write full, yaw or none")
+    );
     let perturb = run(&["--method", "nonexistent"]);
     assert!(String::from_utf8_lossy(&perturb.stderr).contains("no plugin library at"));
 }
@@ -384,10 +393,7 @@ fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
     let w = &task.spec.warping;
     let grasp = grasp_frame(&demo.commands).unwrap();
     for name in METHODS {
-        let method = Method {
-            name: name.into(),
-            preset: Preset::Default,
-        };
+        let method = Method::new(name, Preset::Default, w);
         let made = synthesise(&plugin(name), &method, w, &source, &target, &demo.commands).unwrap();
         let p = made.phases;
         assert_eq!(
@@ -566,12 +572,8 @@ fn the_flange_query_moves_the_tool_by_the_mean_displacement_and_the_tcp_query_by
     let trajectory = vec![tool; 3];
     let run_on = |trajectory: &[[f32; 8]], method: &str, query: &str, k: Option<usize>| {
         let k = k.map_or(String::new(), |k| format!(r#", "k": {k}"#));
-        let rotation = if method == "field" {
-            r#", "rotation": "none""#
-        } else {
-            ""
-        };
-        let params = format!(r#"{{"query": "{query}"{rotation}{k}}}"#);
+        // The rotation mode is the field's; the local rigid transfer turns about z only.
+        let params = format!(r#"{{"method": {{"query": "{query}"}}, "rotation": "none"{k}}}"#);
         let mut out = trajectory.to_vec();
         let input = WarpInput {
             source: &source,

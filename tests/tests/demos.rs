@@ -1,7 +1,9 @@
 //! The bundled source demonstrations: each is its scripted expert's
 //! keyframes expanded, starts from the task's object at rest, and succeeds
-//! when replayed with the task's default integrator. A demonstration that
-//! never closes the gripper fails, so the verdicts can go either way.
+//! when replayed with the task's default integrator (and, the rope's in the
+//! default run, all three on demand, with the reference integrator). A
+//! demonstration that never closes the gripper fails, so the verdicts can
+//! go either way.
 
 use deformgen::episode::demo::{Demo, Source};
 use deformgen::episode::replay::replay;
@@ -73,13 +75,27 @@ fn the_rope_demo_without_a_grasp_fails() {
     assert!(!episode.outcome.success());
 }
 
+/// Replays `name`'s bundled demonstration with the reference integrator and
+/// checks that it succeeds there too.
+fn succeeds_with_phystwin(name: &str) {
+    let (task, demo) = bundled(name);
+    let config = SimulatorConfig::new(IntegratorKind::Phystwin, 2);
+    let episode = replay(&task, task.body.rest_state(), &demo.commands, config).unwrap();
+    println!("{name}, phystwin: {}", episode.outcome);
+    assert!(episode.outcome.success(), "{name}: {}", episode.outcome);
+}
+
 #[test]
-fn every_demo_succeeds_on_replay_with_phystwin_too() {
-    for name in ["rope", "toy", "cloth"] {
-        let (task, demo) = bundled(name);
-        let config = SimulatorConfig::new(IntegratorKind::Phystwin, 2);
-        let episode = replay(&task, task.body.rest_state(), &demo.commands, config).unwrap();
-        println!("{name}, phystwin: {}", episode.outcome);
-        assert!(episode.outcome.success(), "{name}: {}", episode.outcome);
+fn the_rope_demo_succeeds_on_replay_with_phystwin_too() {
+    succeeds_with_phystwin("rope");
+}
+
+/// The reference integrator takes 667 sub-steps a frame: these two replays
+/// take about three minutes on two cores, so they run on demand.
+#[test]
+#[ignore = "3 minutes: cargo test -p deformgen-tests --test demos -- --ignored"]
+fn the_toy_and_cloth_demos_succeed_on_replay_with_phystwin_too() {
+    for name in ["toy", "cloth"] {
+        succeeds_with_phystwin(name);
     }
 }

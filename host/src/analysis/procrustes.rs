@@ -2,7 +2,8 @@
 //! least-squares rotation and translation (Kabsch) that best carry the
 //! source onto the state, and the RMS of what they leave.
 
-use nalgebra::{Matrix3, Vector3};
+use deformgen_warp_math::kabsch;
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// The rigid part of a state's change and its non-rigid residual.
@@ -19,43 +20,29 @@ pub struct RigidSplit {
     pub residual_rms: f64,
 }
 
-fn centroid(points: &[[f32; 3]]) -> Vector3<f64> {
-    let sum = points.iter().fold(Vector3::zeros(), |s: Vector3<f64>, p| {
-        s + Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
-    });
-    sum / points.len().max(1) as f64
-}
-
 fn vector(p: &[f32; 3]) -> Vector3<f64> {
     Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
 }
 
 /// Splits the change from `source` to `state` (same particles, same order).
 pub fn split(source: &[[f32; 3]], state: &[[f32; 3]]) -> RigidSplit {
-    let (cs, ct) = (centroid(source), centroid(state));
-    let mut h = Matrix3::zeros();
-    for (s, t) in source.iter().zip(state) {
-        h += (vector(s) - cs) * (vector(t) - ct).transpose();
-    }
-    let svd = h.svd(true, true);
-    let (u, v_t) = (svd.u.expect("asked for U"), svd.v_t.expect("asked for V^T"));
-    let mut d = Matrix3::identity();
-    if (v_t.transpose() * u.transpose()).determinant() < 0.0 {
-        d[(2, 2)] = -1.0;
-    }
-    let rotation = v_t.transpose() * d * u.transpose();
-    let cos = ((rotation.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+    let from: Vec<Vector3<f64>> = source.iter().map(vector).collect();
+    let to: Vec<Vector3<f64>> = state.iter().map(vector).collect();
+    let (rotation, translation) = kabsch(&from, &to);
+    let n = from.len().max(1) as f64;
+    let centroid = |points: &[Vector3<f64>]| points.iter().sum::<Vector3<f64>>() / n;
+    let cos = ((rotation.matrix().trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
     let (mut squared, mut carried) = (0.0, 0.0);
-    for (s, t) in source.iter().zip(state) {
-        let moved = rotation * (vector(s) - cs) + ct;
-        squared += (moved - vector(t)).norm_squared();
-        carried += (moved - vector(s)).norm_squared();
+    for (s, t) in from.iter().zip(&to) {
+        let moved = rotation * s + translation;
+        squared += (moved - t).norm_squared();
+        carried += (moved - s).norm_squared();
     }
     RigidSplit {
         rotation_deg: cos.acos().to_degrees(),
-        translation: (ct - cs).norm(),
-        rigid_rms: (carried / source.len().max(1) as f64).sqrt(),
-        residual_rms: (squared / source.len().max(1) as f64).sqrt(),
+        translation: (centroid(&to) - centroid(&from)).norm(),
+        rigid_rms: (carried / n).sqrt(),
+        residual_rms: (squared / n).sqrt(),
     }
 }
 

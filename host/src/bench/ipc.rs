@@ -9,7 +9,7 @@ use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 
 use crate::task::keypoints::DEFAULT_KEYPOINTS;
 
-use crate::eval::policy::{PolicyClient, PolicyError};
+use crate::policy::{PolicyClient, PolicyError};
 
 /// A valid state and action: the tool over the table, pointing down, half closed.
 pub const HOLD: [f32; 8] = [0.4, 0.0, 0.2, 0.0, 1.0, 0.0, 0.0, 0.5];

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use crate::pipeline::perturb::Source;
 use crate::pipeline::perturb_run::{RunConfig, Shard, run};
+use crate::pipeline::progress::ignore;
 use crate::plugin::hot_swap::HotPlugin;
 use crate::sim::simulator::SimulatorConfig;
 
@@ -44,10 +45,9 @@ pub fn bench(
         shard: Shard::ALL,
         workers,
         simulator,
-        progress: false,
     };
     let started = Instant::now();
-    let summary = run(source, plugin, &config).map_err(|e| e.to_string())?;
+    let summary = run(source, plugin, &config, &ignore).map_err(|e| e.to_string())?;
     let seconds = started.elapsed().as_secs_f64();
     Ok(PerturbBenchResult {
         task: source.task.spec.name.clone(),

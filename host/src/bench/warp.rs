@@ -1,7 +1,6 @@
 //! The warp benchmark: microseconds per trajectory of each warp method, on
 //! a constructed bent sheet of N particles and a trajectory of T frames.
 
-use crate::pipeline::preset::Preset;
 use deformgen_ipc_schemas::plugin::author::WarpInput;
 use serde::Serialize;
 use std::time::Instant;
@@ -71,11 +70,7 @@ pub fn bench(
 ) -> Result<WarpBenchResult, String> {
     let (source, target) = states(particles);
     let trajectory = trajectory(frames);
-    let method = Method {
-        name: plugin.name().to_string(),
-        preset: Preset::Default,
-    };
-    let params = method.params(k, &Decay::Exponential { rate: 0.02 }, RotationMode::Yaw);
+    let params = Method::default().params(k, Decay::Exponential { rate: 0.02 }, RotationMode::Yaw);
     let input = WarpInput {
         source: &source,
         target: &target,

@@ -3,6 +3,7 @@
 //! non-rigid residual against the source, PCA of all states, PNG plots and
 //! a JSON and Markdown table per strategy.
 
+use crate::error::chain;
 use clap::Args;
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -98,8 +99,8 @@ fn draw_trajectories(dir: &Path, count: usize, out: &Path) -> Result<(), String>
         let entry: TrajectoryLine = serde_json::from_str(line)
             .map_err(|e| format!("{} line {}: {e}", index.display(), n + 1))?;
         let warped = crate::sim::particle_file::read_trajectory(&dir.join(&entry.file))
-            .map_err(|e| e.to_string())?;
-        let demo = crate::episode::demo::Demo::from_file(&entry.demo).map_err(|e| e.to_string())?;
+            .map_err(|e| chain(&e))?;
+        let demo = crate::episode::demo::Demo::from_file(&entry.demo).map_err(|e| chain(&e))?;
         let top =
             |points: Vec<[f32; 3]>| points.iter().map(|p| (p[0] as f64, p[1] as f64)).collect();
         let path = |poses: &[[f32; 8]]| poses.iter().map(|p| (p[0] as f64, p[1] as f64)).collect();
@@ -164,12 +165,12 @@ fn coverage(args: &AnalyzeArgs) -> Result<(), String> {
     }
     let (_, source) = source.ok_or("give at least one --states folder")?;
     let coverage = analyse(&source, &groups);
-    write_json(&args.out.join("coverage.json"), &coverage).map_err(|e| e.to_string())?;
+    write_json(&args.out.join("coverage.json"), &coverage).map_err(|e| chain(&e))?;
     let table = markdown(&coverage);
     write_atomically(&args.out.join("coverage.md"), |w| {
         w.write_all(table.as_bytes())
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| chain(&e))?;
     let series = |f: fn(&crate::analysis::coverage::StatePoint) -> (f64, f64)| {
         groups
             .iter()

@@ -1,10 +1,12 @@
 //! `deformgen bench ...`.
 
+use crate::error::chain;
 use crate::pipeline::preset::Preset;
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::Path;
 
 use super::perturb::{load_plugin, load_source};
+use super::print_result;
 use crate::bench::{perturb, physics, warp};
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::object::ObjectSpec;
@@ -194,7 +196,7 @@ fn fidelity_row(
 ) -> Result<(), String> {
     use crate::fidelity::{FidelityConfig, SceneKind, allowed_scenes, run};
     let task = crate::task::spec::Task::from_file(&super::task_path(assets, task))
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| chain(&e))?;
     let scenes = allowed_scenes(&task.body, &SceneKind::OBJECT_ONLY);
     let report = run(&FidelityConfig {
         task: &task,
@@ -205,7 +207,7 @@ fn fidelity_row(
         plugin: None,
         seeds: 0,
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| chain(&e))?;
     let Some((scene, measure)) = report.worst() else {
         return Ok(());
     };
@@ -268,7 +270,7 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
     }
     for object in objects {
         let spec = ObjectSpec::from_file(&assets.join("objects").join(object.file()))
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| chain(&e))?;
         for &integrator in &integrators {
             for &t in &threads {
                 let config = SimulatorConfig {
@@ -281,7 +283,7 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                     IntegratorKind::Xpbd | IntegratorKind::Pd => 60,
                 });
                 let result =
-                    physics::run(&spec, config, args.warmup, frames).map_err(|e| e.to_string())?;
+                    physics::run(&spec, config, args.warmup, frames).map_err(|e| chain(&e))?;
                 print_result(args.json, &result, || {
                     format!(
                         "{:<6} {:<9} {:>7} {:>9} {:>8} {:>8} {:>10.1} {:>12.2}",
@@ -374,23 +376,6 @@ fn warp_bench(args: &WarpBenchArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// Prints `result` as one JSON line, or as the table row `row` makes.
-pub(super) fn print_result<T: serde::Serialize>(
-    json: bool,
-    result: &T,
-    row: impl FnOnce() -> String,
-) -> Result<(), String> {
-    if json {
-        println!(
-            "{}",
-            serde_json::to_string(result).map_err(|e| e.to_string())?
-        );
-    } else {
-        println!("{}", row());
-    }
-    Ok(())
-}
-
 /// `generate` as the command line would run it, from its words.
 #[derive(clap::Parser)]
 struct GenerateWords {
@@ -410,7 +395,7 @@ fn generate_bench(assets: &Path, args: &GenerateBenchArgs) -> Result<(), String>
     };
     for task in ObjectName::selected(args.task) {
         for preset in &presets {
-            let scratch = tempfile::tempdir().map_err(|e| e.to_string())?;
+            let scratch = tempfile::tempdir().map_err(|e| chain(&e))?;
             let out = match &args.out {
                 Some(dir) => dir.join(format!("{}-{}", task.name(), preset.name())),
                 None => scratch.path().join("run"),
@@ -461,10 +446,10 @@ fn generate_bench_row(
     if let Some(p) = &plugins {
         words.extend(["--plugins", p]);
     }
-    let parsed = GenerateWords::try_parse_from(words).map_err(|e| e.to_string())?;
+    let parsed = GenerateWords::try_parse_from(words).map_err(|e| chain(&e))?;
     super::generate::execute(assets, &parsed.args, false)?;
-    let text = std::fs::read_to_string(out.join("stats.json")).map_err(|e| e.to_string())?;
-    let stats: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(out.join("stats.json")).map_err(|e| chain(&e))?;
+    let stats: serde_json::Value = serde_json::from_str(&text).map_err(|e| chain(&e))?;
     let wall: f64 = ["perturb", "warp", "episodes", "assemble"]
         .iter()
         .map(|k| stats["stage_wall_time_s"][k].as_f64().unwrap_or(0.0))

@@ -2,6 +2,7 @@
 //! servers over iceoryx2 and the OpenPI websocket, and closed-loop
 //! evaluation frames per second.
 
+use crate::error::chain;
 use clap::Args;
 use std::net::TcpListener;
 use std::path::Path;
@@ -10,16 +11,16 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use super::bench::print_result;
+use super::print_result;
 use super::{load_task_and_demo, parse_size};
 use crate::bench::ipc::{RoundTrips, measure, observation};
 use crate::bench::openpi_echo::serve_openpi_echo;
 use crate::eval::openpi::OpenPiPolicy;
-use crate::eval::policy::PolicyClient;
 use crate::eval::states::{SOURCE, load_states};
 use crate::eval::{EvalConfig, PolicyAddress, evaluate};
 use crate::ipc::echo_server::serve_echo;
 use crate::ipc::policy_client::Iox2Policy;
+use crate::policy::PolicyClient;
 use crate::render::{RenderOptions, Renderer};
 use crate::sim::simulator::SimulatorConfig;
 
@@ -79,7 +80,7 @@ fn python_echo(python: &str, args: &[String]) -> Result<(Spawned, String), Strin
     let stdout = child.stdout.take().ok_or("no stdout")?;
     std::io::BufReader::new(stdout)
         .read_line(&mut line)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| chain(&e))?;
     let Some(address) = line.trim().strip_prefix("echoing on ") else {
         let _ = child.kill();
         return Err(format!(
@@ -107,7 +108,7 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
     }
     let report = |peer: &str, transport: &str, client: &mut dyn PolicyClient| {
         let (p50_us, p99_us) =
-            measure(client, &header, args.count, args.warmup).map_err(|e| e.to_string())?;
+            measure(client, &header, args.count, args.warmup).map_err(|e| chain(&e))?;
         let row = RoundTrips {
             peer: peer.into(),
             transport: transport.into(),
@@ -142,11 +143,11 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
         "rust",
         "iceoryx2",
         &mut Iox2Policy::connect(&rust_service, header.payload_bytes(), timeout)
-            .map_err(|e| e.to_string())?,
+            .map_err(|e| chain(&e))?,
     )?;
     // Rust over the websocket.
-    let listener = TcpListener::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
-    let url = format!("ws://{}", listener.local_addr().map_err(|e| e.to_string())?);
+    let listener = TcpListener::bind("127.0.0.1:0").map_err(|e| chain(&e))?;
+    let url = format!("ws://{}", listener.local_addr().map_err(|e| chain(&e))?);
     {
         let horizon = args.horizon;
         let stop = stop.clone();
@@ -155,7 +156,7 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
     report(
         "rust",
         "websocket",
-        &mut OpenPiPolicy::connect(&url, timeout).map_err(|e| e.to_string())?,
+        &mut OpenPiPolicy::connect(&url, timeout).map_err(|e| chain(&e))?,
     )?;
     if !args.no_python {
         let service = format!("deformgen/{run_name}/python-policy");
@@ -173,7 +174,7 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
             "python",
             "iceoryx2",
             &mut Iox2Policy::connect(&service, header.payload_bytes(), timeout)
-                .map_err(|e| e.to_string())?,
+                .map_err(|e| chain(&e))?,
         )?;
         // Port 0: the server takes a free port and prints its address.
         let (_ws, url) = python_echo(
@@ -183,7 +184,7 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
         report(
             "python",
             "websocket",
-            &mut OpenPiPolicy::connect(&url, timeout).map_err(|e| e.to_string())?,
+            &mut OpenPiPolicy::connect(&url, timeout).map_err(|e| chain(&e))?,
         )?;
     }
     if args.eval_frames > 0 {
@@ -205,7 +206,7 @@ fn closed_loop(assets: &Path, args: &IpcBenchArgs, service: &str) -> Result<(), 
             depth: false,
         },
     );
-    let out = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let out = tempfile::tempdir().map_err(|e| chain(&e))?;
     for replan in [1, args.horizon] {
         let config = EvalConfig {
             policy: PolicyAddress::Iox2(service.into()),
@@ -220,8 +221,8 @@ fn closed_loop(assets: &Path, args: &IpcBenchArgs, service: &str) -> Result<(), 
             fail_fast: true,
             simulator: SimulatorConfig::new(task.spec.integrator, 1),
         };
-        let summary = evaluate(&task, Some(&renderer), &states, &config, |_| {})
-            .map_err(|e| e.to_string())?;
+        let summary =
+            evaluate(&task, Some(&renderer), &states, &config, |_| {}).map_err(|e| chain(&e))?;
         let row = serde_json::json!({
             "closed_loop": "rope",
             "replan": replan,

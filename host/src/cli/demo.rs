@@ -1,6 +1,7 @@
 //! `deformgen demo`: a scripted expert's keyframes turned into a
 //! demonstration file, replayed once to report whether it succeeds.
 
+use crate::error::chain;
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -30,17 +31,17 @@ pub struct DemoArgs {
 
 /// Runs `demo`.
 pub fn run(assets: &Path, args: &DemoArgs) -> Result<(), String> {
-    let script = Script::from_file(&args.keyframes).map_err(|e| e.to_string())?;
+    let script = Script::from_file(&args.keyframes).map_err(|e| chain(&e))?;
     let commands = script
         .commands()
         .map_err(|e| format!("{}: {e}", args.keyframes.display()))?;
-    let task = Task::from_file(&task_path(assets, &script.task)).map_err(|e| e.to_string())?;
+    let task = Task::from_file(&task_path(assets, &script.task)).map_err(|e| chain(&e))?;
     let state = task.body.rest_state();
     let config = SimulatorConfig::new(
         task.spec.integrator,
         args.threads.unwrap_or_else(default_threads),
     );
-    let episode = replay(&task, state.clone(), &commands, config).map_err(|e| e.to_string())?;
+    let episode = replay(&task, state.clone(), &commands, config).map_err(|e| chain(&e))?;
     println!("{} frames; {}", commands.len(), episode.outcome);
     println!("success: {}", episode.outcome.success());
     if !episode.outcome.success() && !args.allow_failure {
@@ -58,7 +59,7 @@ pub fn run(assets: &Path, args: &DemoArgs) -> Result<(), String> {
         &state,
         commands,
     );
-    demo.save(&args.out).map_err(|e| e.to_string())?;
+    demo.save(&args.out).map_err(|e| chain(&e))?;
     println!("wrote {}", args.out.display());
     Ok(())
 }

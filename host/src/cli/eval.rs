@@ -7,9 +7,9 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use super::{default_threads, load_task_and_demo, parse_size};
-use crate::eval::policy::PolicyError;
+use crate::error::chain;
 use crate::eval::states::load_states;
-use crate::eval::{EvalConfig, EvalError, PolicyAddress, evaluate};
+use crate::eval::{EvalConfig, PolicyAddress, evaluate};
 use crate::render::Cameras;
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::simulator::SimulatorConfig;
@@ -119,10 +119,7 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
             r.episode, r.state, r.frames, r.requests
         );
     })
-    .map_err(|e| match e {
-        EvalError::Policy(p @ PolicyError::Missing { .. }) => p.to_string(),
-        other => other.to_string(),
-    })?;
+    .map_err(|e| chain(&e))?;
     println!(
         "{} of {} episodes succeeded: {:.1} % (95% Wilson interval {:.1}-{:.1} %), {:.1} frames/s; results in {}",
         summary.successes,

@@ -2,6 +2,7 @@
 //! paper's comparison; `deformgen experiment eval`: one external policy
 //! as a row of an experiment's table.
 
+use crate::error::chain;
 use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
 
@@ -134,8 +135,8 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
     if run.workers == Some(0) {
         return Err("--workers must be at least 1".into());
     }
-    let task = crate::task::spec::Task::from_file(&task_path(assets, task_name))
-        .map_err(|e| e.to_string())?;
+    let task =
+        crate::task::spec::Task::from_file(&task_path(assets, task_name)).map_err(|e| chain(&e))?;
     let settings = ExperimentSettings {
         task: task_name.clone(),
         methods: run.methods.clone(),
@@ -170,7 +171,7 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
         started += 1;
         println!("{line}");
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| chain(&e))?;
     if started == 0 {
         println!("every stage is done already");
     }
@@ -206,7 +207,7 @@ fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
         workers,
         |line| println!("{line}"),
     )
-    .map_err(|e| e.to_string())?;
-    print_table(&table, &experiment_root(&suite).map_err(|e| e.to_string())?);
+    .map_err(|e| chain(&e))?;
+    print_table(&table, &experiment_root(&suite).map_err(|e| chain(&e))?);
     Ok(())
 }

@@ -2,6 +2,7 @@
 //! task's against `phystwin`) on the scenes of [`crate::fidelity`], each
 //! measure printed beside its bound, or as JSON.
 
+use crate::error::chain;
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -86,11 +87,11 @@ pub fn run_command(assets: &Path, args: &FidelityArgs) -> Result<(), String> {
         plugin: current.as_deref(),
         seeds: args.seeds,
     };
-    let report = run(&config).map_err(|e| e.to_string())?;
+    let report = run(&config).map_err(|e| chain(&e))?;
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+            serde_json::to_string_pretty(&report).map_err(|e| chain(&e))?
         );
     } else {
         print_report(&report);

@@ -2,16 +2,20 @@
 //! and a test dataset (perturb, warp, replay with both cameras, split), and
 //! `deformgen merge`: the shards of one run joined into one dataset.
 
+use super::progress_bars::StageBars;
+use crate::error::chain;
 use crate::pipeline::preset::Preset;
+use crate::pipeline::progress::Progress;
 use clap::Args;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::perturb::{load_plugin, load_source};
 use super::warp::load_warp_plugin;
 use super::{default_threads, parse_size, task_path};
 use crate::pipeline::assemble::{Assembled, Format, assemble};
 use crate::pipeline::generate::{
-    CONFIG_FILE, GenerateConfig, GenerateMethod, Inputs, assemble_config, generate,
+    CONFIG_FILE, GenerateConfig, GenerateMethod, Inputs, REPLAY_STAGE, assemble_config, generate,
 };
 use crate::pipeline::perturb_run::{Shard, check_count};
 use crate::render::Cameras;
@@ -66,6 +70,11 @@ pub struct GenerateArgs {
     /// Hide the progress bars.
     #[arg(long)]
     quiet: bool,
+    /// A hook for tests: once this many episodes are recorded, say so on
+    /// standard error and wait for standard input to close, so that a kill
+    /// lands exactly there.
+    #[arg(long, hide = true)]
+    hold_after_episodes: Option<u64>,
 }
 
 /// Options of `merge`.
@@ -123,7 +132,7 @@ pub(super) fn execute(
         return Err("--workers must be at least 1".into());
     }
     // Before anything is written; the perturbation run checks it again.
-    check_count(args.states).map_err(|e| e.to_string())?;
+    check_count(args.states).map_err(|e| chain(&e))?;
     let (mut task, demo, demo_file) =
         super::load_task_and_demo(assets, &args.task, args.source.demo.as_deref())?;
     if args.preset == Preset::Released {
@@ -199,9 +208,26 @@ pub(super) fn execute(
             out.display()
         );
     }
-    let assembled =
-        generate(&inputs, &config, &out, workers, !args.quiet).map_err(|e| e.to_string())?;
+    let bars = StageBars::new(!args.quiet);
+    let recorded = AtomicU64::new(0);
+    let progress = |event: Progress| {
+        let episode = matches!(&event, Progress::Advanced { stage } if stage == REPLAY_STAGE);
+        bars.render(event);
+        if episode {
+            let done = recorded.fetch_add(1, Ordering::Relaxed) + 1;
+            if args.hold_after_episodes == Some(done) {
+                hold(&format!("generate: holding after {done} episodes"));
+            }
+        }
+    };
+    let assembled = generate(&inputs, &config, &out, workers, &progress).map_err(|e| chain(&e))?;
     Ok((out, assembled))
+}
+
+/// Says `why` on standard error and waits until standard input closes.
+fn hold(why: &str) {
+    eprintln!("{why}");
+    let _ = std::io::copy(&mut std::io::stdin(), &mut std::io::sink());
 }
 
 /// Runs `merge`.
@@ -248,13 +274,13 @@ pub fn merge(assets: &Path, args: &MergeArgs) -> Result<(), String> {
             "shard {missing}/{count} is missing; give every shard's folder"
         ));
     }
-    let task = Task::from_file(&task_path(assets, &first.task)).map_err(|e| e.to_string())?;
+    let task = Task::from_file(&task_path(assets, &first.task)).map_err(|e| chain(&e))?;
     let merged = GenerateConfig {
         shard: (0, 1),
         ..first
     };
     let assembled = assemble(&args.shards, &args.out, &assemble_config(&task, &merged))
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| chain(&e))?;
     print_assembled(&args.out, &assembled);
     Ok(())
 }

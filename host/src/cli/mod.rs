@@ -10,6 +10,7 @@ mod fidelity;
 mod generate;
 mod perturb;
 mod policy;
+mod progress_bars;
 mod render;
 mod replay;
 mod serve;
@@ -17,6 +18,7 @@ mod tasks;
 mod train;
 mod warp;
 
+use crate::error::chain;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -116,15 +118,29 @@ fn load_task_and_demo(
     demo: Option<&Path>,
 ) -> Result<(crate::task::spec::Task, crate::episode::demo::Demo, PathBuf), String> {
     let task =
-        crate::task::spec::Task::from_file(&task_path(assets, task)).map_err(|e| e.to_string())?;
+        crate::task::spec::Task::from_file(&task_path(assets, task)).map_err(|e| chain(&e))?;
     let demo_file = demo.map_or_else(|| demo_path(assets, &task.spec.name), Path::to_path_buf);
-    let demo = crate::episode::demo::Demo::from_file(&demo_file).map_err(|e| e.to_string())?;
+    let demo = crate::episode::demo::Demo::from_file(&demo_file).map_err(|e| chain(&e))?;
     Ok((task, demo, demo_file))
 }
 
 /// An N x 3 state file (`.npy` or `.ply`) as arrays, or the reader's message.
 fn read_points(path: &Path) -> Result<Vec<[f32; 3]>, String> {
-    crate::sim::particle_file::read_particle_arrays(path).map_err(|e| e.to_string())
+    crate::sim::particle_file::read_particle_arrays(path).map_err(|e| chain(&e))
+}
+
+/// Prints `result` as one JSON line, or as the table row `row` makes.
+fn print_result<T: serde::Serialize>(
+    json: bool,
+    result: &T,
+    row: impl FnOnce() -> String,
+) -> Result<(), String> {
+    if json {
+        println!("{}", serde_json::to_string(result).map_err(|e| chain(&e))?);
+    } else {
+        println!("{}", row());
+    }
+    Ok(())
 }
 
 /// Reads an image size written `WIDTHxHEIGHT`.

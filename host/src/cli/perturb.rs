@@ -1,5 +1,7 @@
 //! `deformgen perturb`: new object states from a perturbation plugin.
 
+use super::progress_bars::StageBars;
+use crate::error::chain;
 use clap::Args;
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use std::path::{Path, PathBuf};
@@ -91,9 +93,9 @@ pub fn load_source(
     plugin: &str,
     set: toml::Table,
 ) -> Result<(Source, SimulatorConfig), String> {
-    let task = Task::from_file(&task_path(assets, task)).map_err(|e| e.to_string())?;
+    let task = Task::from_file(&task_path(assets, task)).map_err(|e| chain(&e))?;
     let demo_file = demo.map_or_else(|| demo_path(assets, &task.spec.name), Path::to_path_buf);
-    Source::load(task, &demo_file, integrator, plugin, set).map_err(|e| e.to_string())
+    Source::load(task, &demo_file, integrator, plugin, set).map_err(|e| chain(&e))
 }
 
 /// Runs `perturb`.
@@ -119,7 +121,6 @@ pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
         shard: args.shard,
         workers: args.workers.unwrap_or_else(default_threads),
         simulator,
-        progress: true,
     };
     println!(
         "perturbing task {} with {} (plugin {name} {version} from {}), states 0..{} shard {}/{}, {} workers",
@@ -131,7 +132,9 @@ pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
         args.shard.count,
         config.workers
     );
-    let summary = run(&source, &plugin, &config).map_err(|e| e.to_string())?;
+    let bars = StageBars::new(true);
+    let summary =
+        run(&source, &plugin, &config, &|event| bars.render(event)).map_err(|e| chain(&e))?;
     println!(
         "written: {}, already there: {}, failed: {} (retried by a rerun), plugin swaps: {}",
         summary.written,

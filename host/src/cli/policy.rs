@@ -4,6 +4,7 @@ use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
+use crate::error::chain;
 use crate::ipc::policy_server::serve_policy;
 use crate::train::policy::TrainedPolicy;
 
@@ -31,8 +32,7 @@ pub struct ServeArgs {
 /// Runs a `policy` subcommand until the process is stopped.
 pub fn run(command: &PolicyCommand) -> Result<(), String> {
     let PolicyCommand::Serve(args) = command;
-    let mut policy =
-        TrainedPolicy::load(&args.checkpoint, args.replan).map_err(|e| e.to_string())?;
+    let mut policy = TrainedPolicy::load(&args.checkpoint, args.replan).map_err(|e| chain(&e))?;
     let shape = policy.config().shape;
     let kind = policy.config().policy.clone();
     let keypoints = shape.environment_dim / 3;
@@ -54,4 +54,5 @@ pub fn run(command: &PolicyCommand) -> Result<(), String> {
         |header, payload| policy.answer(header, payload),
     )
     .map(|_| ())
+    .map_err(|e| chain(&e))
 }

@@ -1,6 +1,7 @@
 //! `deformgen render`: both cameras' images of one frame of a demonstration
 //! in its task's scene, as `front.png` and `wrist.png`.
 
+use crate::error::chain;
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -54,7 +55,7 @@ pub(crate) fn write_png(path: &Path, image: &Image) -> Result<(), String> {
             .write_to(w, image::ImageOutputFormat::Png)
             .map_err(std::io::Error::other)
     })
-    .map_err(|e| e.to_string())
+    .map_err(|e| chain(&e))
 }
 
 /// Writes `depth` (metres) as a 16-bit PNG of millimetres, 0 where infinite.
@@ -77,7 +78,7 @@ fn write_depth_png(path: &Path, image: &Image, depth: &[f32]) -> Result<(), Stri
             .write_to(w, image::ImageOutputFormat::Png)
             .map_err(std::io::Error::other)
     })
-    .map_err(|e| e.to_string())
+    .map_err(|e| chain(&e))
 }
 
 /// Runs `render`.
@@ -85,7 +86,7 @@ pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
     let (task, demo, demo_file) =
         super::load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
     let commands = match &args.trajectory {
-        Some(path) => read_trajectory(path).map_err(|e| e.to_string())?,
+        Some(path) => read_trajectory(path).map_err(|e| chain(&e))?,
         None => demo.commands.clone(),
     };
     if args.frame > commands.len() {
@@ -98,15 +99,15 @@ pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
     let state = match &args.state {
         Some(path) => task
             .body
-            .state_from_original_order(&read_particles(path).map_err(|e| e.to_string())?)
+            .state_from_original_order(&read_particles(path).map_err(|e| chain(&e))?)
             .map_err(|e| format!("{}: {e}", path.display()))?,
         None => demo
             .initial_state_for(&demo_file, &task.spec.name, &task.body)
-            .map_err(|e| e.to_string())?,
+            .map_err(|e| chain(&e))?,
     };
-    let mut scene = Scene::new(&task, state).map_err(|e| e.to_string())?;
+    let mut scene = Scene::new(&task, state).map_err(|e| chain(&e))?;
     let mut simulator =
-        Simulator::new(SimulatorConfig::new(task.spec.integrator, 1)).map_err(|e| e.to_string())?;
+        Simulator::new(SimulatorConfig::new(task.spec.integrator, 1)).map_err(|e| chain(&e))?;
     settle(&mut scene, &mut simulator, &commands[0], args.settle)
         .map_err(|(frame, e)| format!("settling frame {frame}: {e}"))?;
     for (frame, command) in commands[..args.frame].iter().enumerate() {

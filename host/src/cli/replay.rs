@@ -2,6 +2,7 @@
 //! criterion's figures and the verdict printed, and with `--out` the
 //! particles and executed states of every frame written.
 
+use crate::error::chain;
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -50,7 +51,7 @@ pub fn run(assets: &Path, args: &ReplayArgs) -> Result<(), String> {
         super::load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
     let state = demo
         .initial_state_for(&demo_file, &task.spec.name, &task.body)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| chain(&e))?;
     if let Some(out) = &args.out {
         check_out(out, args.force)?;
     }
@@ -67,7 +68,7 @@ pub fn run(assets: &Path, args: &ReplayArgs) -> Result<(), String> {
         config.threads
     );
     let started = std::time::Instant::now();
-    let episode = replay(&task, state, &demo.commands, config).map_err(|e| e.to_string())?;
+    let episode = replay(&task, state, &demo.commands, config).map_err(|e| chain(&e))?;
     println!(
         "simulated {} frames in {:.1} s",
         episode.history.len(),
@@ -133,5 +134,5 @@ fn write_episode(
         .into_iter()
         .collect::<Result<Vec<()>, _>>()
         .map(|_| ())
-        .map_err(|e| e.to_string())
+        .map_err(|e| chain(&e))
 }

@@ -2,6 +2,7 @@
 //! all over the running host's control service; and `schemas`, the
 //! payload layouts a peer must mirror.
 
+use crate::error::chain;
 use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -127,7 +128,8 @@ pub fn run_serve(assets: &Path, args: &ServeArgs) -> Result<(), String> {
         particles: task.body.len(),
         plugins_dir: args.plugins.clone().unwrap_or_else(default_dir),
         preload: args.load.clone(),
-        jobs_root: JobsRoot::new(args.jobs_root.as_deref().unwrap_or(Path::new(".")))?,
+        jobs_root: JobsRoot::new(args.jobs_root.as_deref().unwrap_or(Path::new(".")))
+            .map_err(|e| chain(&e))?,
     };
     let root = config.jobs_root.path().display().to_string();
     serve(config, |control| {
@@ -136,7 +138,7 @@ pub fn run_serve(assets: &Path, args: &ServeArgs) -> Result<(), String> {
             task.spec.name, args.run, args.run
         );
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| chain(&e))?;
     println!("stopped");
     Ok(())
 }
@@ -147,7 +149,7 @@ fn ask(host: &HostArgs, request: &ControlRequest) -> Result<ControlReply, String
         request,
         Duration::from_secs_f64(host.timeout.max(0.0)),
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| chain(&e))?;
     match reply {
         ControlReply::Error { message } => Err(message),
         other => Ok(other),

@@ -1,5 +1,6 @@
 //! `deformgen tasks`: the bundled tasks.
 
+use crate::error::chain;
 use std::path::Path;
 
 use crate::task::spec::{Success, Task};
@@ -19,7 +20,7 @@ pub fn run(assets: &Path) -> Result<(), String> {
         "task", "particles", "springs", "integrator", "success"
     );
     for file in files {
-        let task = Task::from_file(&file).map_err(|e| e.to_string())?;
+        let task = Task::from_file(&file).map_err(|e| chain(&e))?;
         let success = match task.success {
             Success::RopeRouting(_) => "rope_routing",
             Success::ToyPacking(_) => "toy_packing",

@@ -1,10 +1,11 @@
 //! `deformgen train`: a policy from LeRobot v3.0 datasets, on the CPU.
 
+use crate::error::chain;
 use clap::Args;
 use std::path::PathBuf;
 
 use super::default_threads;
-use crate::pipeline::progress::stage_bar;
+use super::progress_bars::stage_bar;
 use crate::train::adamw::AdamWSettings;
 use crate::train::{PolicyKind, TrainSettings, train};
 
@@ -85,7 +86,7 @@ pub fn run(args: &TrainArgs) -> Result<(), String> {
     let summary = train(&settings, &args.out, args.stop_after, |done| {
         bar.set_position(done as u64)
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| chain(&e))?;
     bar.finish_and_clear();
     let validation = summary
         .validation

@@ -4,6 +4,7 @@
 //! same parameters on every frame, no phases and no resampling, for checking
 //! the mathematics against other implementations.
 
+use crate::error::chain;
 use clap::{Args, ValueEnum};
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use deformgen_ipc_schemas::plugin::author::WarpInput;
@@ -12,9 +13,11 @@ use std::path::{Path, PathBuf};
 use super::read_points;
 use crate::io::npy::write_f32;
 use crate::pipeline::preset::Preset;
+use crate::pipeline::synthesis::Method;
 use crate::plugin::library::Plugin;
 use crate::plugin::{default_dir, resolve};
 use crate::sim::particle_file::read_trajectory;
+use crate::task::spec::{Decay, RotationMode};
 
 /// Phase handling; only `none` (every frame alike) in the bare form.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -86,10 +89,10 @@ pub struct WarpArgs {
 }
 
 /// The decay option as the plugins read it.
-fn decay(text: &str) -> Result<serde_json::Value, String> {
+fn decay(text: &str) -> Result<Decay, String> {
     match text {
-        "none" => Ok(serde_json::json!({"kind": "none"})),
-        "linear" => Ok(serde_json::json!({"kind": "linear"})),
+        "none" => Ok(Decay::None),
+        "linear" => Ok(Decay::Linear),
         _ => {
             let rate = text
                 .strip_prefix("exp:")
@@ -98,36 +101,37 @@ fn decay(text: &str) -> Result<serde_json::Value, String> {
                 .ok_or_else(|| {
                     format!("--decay {text}: write none, linear or exp:RATE with RATE >= 0")
                 })?;
-            Ok(serde_json::json!({"kind": "exponential", "rate": rate}))
+            Ok(Decay::Exponential { rate })
         }
     }
 }
 
-/// The plugin parameters the options give (only those given).
+/// The plugin parameters the options give: the call's `k`, decay, rotation
+/// and preset, and the method options `--jacobian` and `--query`.
 fn params(args: &WarpArgs) -> Result<String, String> {
-    let mut map = serde_json::Map::new();
-    if let Some(k) = args.k {
-        map.insert("k".into(), k.into());
-    }
-    if let Some(d) = &args.decay {
-        map.insert("decay".into(), decay(d)?);
-    }
-    for (key, value) in [("rotation", &args.rotation), ("jacobian", &args.jacobian)] {
-        if let Some(v) = value {
-            map.insert(key.into(), v.clone().into());
-        }
-    }
-    if let Some(preset) = args.preset {
-        map.insert("preset".into(), preset.name().into());
+    let rotation = match &args.rotation {
+        None => RotationMode::default(),
+        Some(text) => serde_json::from_value(text.as_str().into())
+            .map_err(|_| format!("--rotation {text}: write full, yaw or none"))?,
+    };
+    let mut method = Method {
+        preset: args.preset.unwrap_or_default(),
+        options: serde_json::Map::new(),
+    };
+    if let Some(jacobian) = &args.jacobian {
+        method
+            .options
+            .insert("jacobian".into(), jacobian.as_str().into());
     }
     if let Some(query) = args.query {
         let name = match query {
             Query::Tcp => "tcp",
             Query::Flange => "flange",
         };
-        map.insert("query".into(), name.into());
+        method.options.insert("query".into(), name.into());
     }
-    Ok(serde_json::Value::Object(map).to_string())
+    let decay = args.decay.as_deref().map_or(Ok(Decay::None), decay)?;
+    Ok(method.params(args.k, decay, rotation))
 }
 
 /// Loads warp plugin `method` from `plugins` (default the executable's folder) or a path.
@@ -153,14 +157,14 @@ pub fn run(assets: &Path, args: &WarpArgs) -> Result<(), String> {
 
 /// Synthesises a trajectory for every written state of `states`.
 fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> Result<(), String> {
-    use crate::pipeline::synthesis::Method;
     use crate::pipeline::warp_run::{WarpJob, warp_states};
     let (task, demo, demo_file) = super::load_task_and_demo(assets, task, args.demo.as_deref())?;
     let plugin = load_warp_plugin(&args.method, args.plugins.as_deref())?;
-    let method = Method {
-        name: plugin.name().to_string(),
-        preset: args.preset.unwrap_or_default(),
-    };
+    let method = Method::new(
+        plugin.name(),
+        args.preset.unwrap_or_default(),
+        &task.spec.warping,
+    );
     let job = WarpJob {
         plugin: &plugin,
         method: &method,
@@ -170,7 +174,7 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
         demo_file: &demo_file,
         settle: None,
     };
-    let lines = warp_states(&job, states, &args.out, || {}).map_err(|e| e.to_string())?;
+    let lines = warp_states(&job, states, &args.out, || {}).map_err(|e| chain(&e))?;
     println!(
         "synthesised {} trajectories with {} {} into {}",
         lines.len(),
@@ -190,7 +194,7 @@ fn bare(args: &WarpArgs) -> Result<(), String> {
     let source = read_points(&required(&args.source_state, "source-state")?)?;
     let target = read_points(&required(&args.target_state, "target-state")?)?;
     let trajectory =
-        read_trajectory(&required(&args.trajectory, "trajectory")?).map_err(|e| e.to_string())?;
+        read_trajectory(&required(&args.trajectory, "trajectory")?).map_err(|e| chain(&e))?;
     let params = params(args)?;
     let plugin = load_warp_plugin(&args.method, args.plugins.as_deref())?;
     let mut out = trajectory.clone();
@@ -200,9 +204,9 @@ fn bare(args: &WarpArgs) -> Result<(), String> {
         trajectory: &trajectory,
         params: &params,
     };
-    plugin.warp(&input, &mut out).map_err(|e| e.to_string())?;
+    plugin.warp(&input, &mut out).map_err(|e| chain(&e))?;
     let flat: Vec<f32> = out.iter().flatten().copied().collect();
-    write_f32(&args.out, &[out.len() as u64, 8], &flat).map_err(|e| e.to_string())?;
+    write_f32(&args.out, &[out.len() as u64, 8], &flat).map_err(|e| chain(&e))?;
     println!(
         "warped {} frames with {} {} ({params}) into {}",
         out.len(),

@@ -4,7 +4,6 @@
 //! `summary.json` is written at the end.
 
 pub mod openpi;
-pub mod policy;
 pub mod results;
 pub mod rollout;
 pub mod states;
@@ -23,13 +22,13 @@ use thiserror::Error;
 
 use crate::io::atomic::write_atomically;
 use crate::ipc::policy_client::Iox2Policy;
+use crate::policy::{PolicyClient, PolicyError};
 use crate::render::Renderer;
 use crate::sim::body::ParticleState;
 use crate::sim::simulator::{Simulator, SimulatorConfig};
 use crate::task::spec::Task;
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 use openpi::OpenPiPolicy;
-use policy::{PolicyClient, PolicyError};
 use results::{EpisodeResult, Summary, wilson_95};
 use rollout::{RolloutJob, RolloutParts, RolloutSettings, rollout};
 

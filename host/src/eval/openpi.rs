@@ -13,7 +13,8 @@ use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 use rmpv::Value;
 use tungstenite::{Message, WebSocket};
 
-use super::policy::{PolicyAnswer, PolicyClient, PolicyError, check_chunk};
+use crate::error::BoxError;
+use crate::policy::{PolicyAnswer, PolicyClient, PolicyError, check_chunk};
 
 /// The observation keys, as OpenPI's LIBERO example names them.
 pub const IMAGE_KEY: &str = "observation/image";
@@ -40,39 +41,45 @@ impl OpenPiPolicy {
     /// Connects to `url` (`ws://host:port[/path]`) and reads the server's
     /// metadata; every later answer is waited for at most `timeout`.
     pub fn connect(url: &str, timeout: Duration) -> Result<Self, PolicyError> {
-        let failed = |detail: String| PolicyError::Connect {
+        let failed = |detail: String, source: Option<BoxError>| PolicyError::Connect {
             target: url.into(),
             detail,
+            source,
         };
         let rest = url
             .strip_prefix("ws://")
-            .ok_or_else(|| failed("only ws:// addresses are supported".into()))?;
+            .ok_or_else(|| failed("only ws:// addresses are supported".into(), None))?;
         let authority = rest.split('/').next().unwrap_or_default();
         let address = authority
             .to_socket_addrs()
-            .map_err(|e| failed(format!("'{authority}' is not host:port ({e})")))?
+            .map_err(|e| failed(format!("'{authority}' is not host:port"), Some(e.into())))?
             .next()
-            .ok_or_else(|| failed(format!("'{authority}' resolves to no address")))?;
-        let stream = TcpStream::connect_timeout(&address, timeout)
-            .map_err(|e| failed(format!("{e} (is the server running?)")))?;
+            .ok_or_else(|| failed(format!("'{authority}' resolves to no address"), None))?;
+        let stream = TcpStream::connect_timeout(&address, timeout).map_err(|e| {
+            failed(
+                "TCP connect (is the server running?)".into(),
+                Some(e.into()),
+            )
+        })?;
         stream
             .set_read_timeout(Some(timeout))
             .and_then(|_| stream.set_nodelay(true))
-            .map_err(|e| failed(e.to_string()))?;
-        let (mut socket, _) =
-            tungstenite::client(url, stream).map_err(|e| failed(format!("handshake: {e}")))?;
+            .map_err(|e| failed("socket options".into(), Some(e.into())))?;
+        let (mut socket, _) = tungstenite::client(url, stream)
+            .map_err(|e| failed("websocket handshake".into(), Some(e.into())))?;
         // The server's metadata: checked to be msgpack, not used.
         match socket
             .read()
-            .map_err(|e| failed(format!("metadata: {e}")))?
+            .map_err(|e| failed("reading the metadata".into(), Some(e.into())))?
         {
             Message::Binary(bytes) => {
-                decode(&bytes).map_err(|e| failed(format!("metadata: {e}")))?;
+                decode(&bytes).map_err(|e| failed(format!("metadata: {e}"), None))?;
             }
             other => {
-                return Err(failed(format!(
-                    "expected a msgpack metadata message, got {other:?}"
-                )));
+                return Err(failed(
+                    format!("expected a msgpack metadata message, got {other:?}"),
+                    None,
+                ));
             }
         };
         Ok(Self {
@@ -94,7 +101,10 @@ impl OpenPiPolicy {
                     ms: self.timeout.as_millis() as u64,
                 }
             }
-            other => PolicyError::Gone(format!("{}: {other}", self.url)),
+            other => PolicyError::Gone {
+                detail: self.url.clone(),
+                source: Some(other.into()),
+            },
         }
     }
 }
@@ -148,9 +158,10 @@ impl PolicyClient for OpenPiPolicy {
                 }
                 Message::Text(text) => return Err(PolicyError::Server(text.to_string())),
                 Message::Close(frame) => {
-                    return Err(PolicyError::Gone(format!(
-                        "the server closed the connection ({frame:?})"
-                    )));
+                    return Err(PolicyError::Gone {
+                        detail: format!("the server closed the connection ({frame:?})"),
+                        source: None,
+                    });
                 }
                 Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => {}
             }

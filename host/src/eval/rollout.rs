@@ -8,10 +8,10 @@ use std::time::Instant;
 
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 
-use super::policy::{PolicyAnswer, PolicyClient, PolicyError};
 use super::results::EpisodeResult;
 use crate::episode::scene::Scene;
 use crate::pipeline::record_episode::{FPS, Filming, SETTLE_FRAMES, settle};
+use crate::policy::{PolicyAnswer, PolicyClient, PolicyError};
 use crate::record::mcap_episode::{FrameRecord, McapEpisode};
 use crate::record::staged::StageTimes;
 use crate::render::Renderer;

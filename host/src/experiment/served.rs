@@ -8,13 +8,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 
 use super::ExperimentError;
-use crate::ipc::policy_server::serve_policy;
+use crate::ipc::policy_server::{PolicyServeError, serve_policy};
 use crate::train::policy::TrainedPolicy;
 
 /// A policy being served; stopped when dropped.
 pub struct ServedPolicy {
     stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<Result<u64, String>>>,
+    thread: Option<JoinHandle<Result<u64, PolicyServeError>>>,
 }
 
 impl ServedPolicy {
@@ -52,7 +52,7 @@ impl ServedPolicy {
             }),
             // The server stopped before listening: its error says why.
             Err(_) => Err(failed(match thread.join() {
-                Ok(Err(message)) => message,
+                Ok(Err(e)) => crate::error::chain(&e),
                 _ => "the policy server stopped before it listened".into(),
             })),
         }

@@ -3,8 +3,8 @@
 
 use std::sync::atomic::AtomicBool;
 
-use super::policy_server::serve_policy;
-use crate::eval::policy::PolicyAnswer;
+use super::policy_server::{PolicyServeError, serve_policy};
+use crate::policy::PolicyAnswer;
 
 /// Serves `service` until `stop` is set: each request gets `horizon`
 /// copies of its state. `ready` is called once the server is listening.
@@ -14,7 +14,7 @@ pub fn serve_echo(
     horizon: usize,
     stop: &AtomicBool,
     ready: impl FnOnce(),
-) -> Result<u64, String> {
+) -> Result<u64, PolicyServeError> {
     serve_policy(service, horizon, stop, ready, |header, _| {
         Ok(PolicyAnswer::Actions(vec![header.state; horizon]))
     })

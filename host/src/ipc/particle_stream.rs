@@ -7,6 +7,8 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use thiserror::Error;
 
+use crate::error::BoxError;
+
 use crate::sim::body::{Body, ParticleState};
 
 /// Frames a subscriber can fall behind before the oldest are dropped.
@@ -17,17 +19,23 @@ pub const MAX_SUBSCRIBERS: usize = 8;
 /// Why the particle stream failed.
 #[derive(Debug, Error)]
 pub enum StreamError {
-    /// The service could not be created or opened.
-    #[error("particle stream '{service}': {detail}")]
+    /// The service name is not one iceoryx2 takes.
+    #[error(transparent)]
+    Name(#[from] super::ServiceNameError),
+    /// The service could not be created or opened, or its publisher made.
+    #[error("particle stream '{service}': could not {step}")]
     Service {
         /// The service name.
         service: String,
+        /// What was being done.
+        step: &'static str,
         /// iceoryx2's reason.
-        detail: String,
+        #[source]
+        source: BoxError,
     },
     /// A frame could not be sent.
-    #[error("particle stream: could not publish a frame: {0}")]
-    Publish(String),
+    #[error("particle stream: could not publish a frame")]
+    Publish(#[source] BoxError),
 }
 
 /// The publisher of one host's particle frames.
@@ -42,11 +50,12 @@ impl ParticleStream {
         service: &str,
         particles: usize,
     ) -> Result<Self, StreamError> {
-        let failed = |detail: String| StreamError::Service {
+        let failed = |step: &'static str, source: BoxError| StreamError::Service {
             service: service.into(),
-            detail,
+            step,
+            source,
         };
-        let name = super::parse_service_name(service).map_err(failed)?;
+        let name = super::parse_service_name(service)?;
         let port_factory = node
             .service_builder(&name)
             .publish_subscribe::<[ParticleElement]>()
@@ -56,13 +65,13 @@ impl ParticleStream {
             .history_size(0)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| failed(format!("{e:?}")))?;
+            .map_err(|e| failed("open or create the service", e.into()))?;
         let publisher = port_factory
             .publisher_builder()
             .initial_max_slice_len(3 * particles.max(1))
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
-            .map_err(|e| failed(format!("{e:?}")))?;
+            .map_err(|e| failed("create its publisher", e.into()))?;
         Ok(Self { publisher })
     }
 
@@ -74,13 +83,12 @@ impl ParticleStream {
         body: &Body,
         state: &ParticleState,
     ) -> Result<(), StreamError> {
-        let failed = |e: &dyn std::fmt::Debug| StreamError::Publish(format!("{e:?}"));
         let n = body.len();
         header.particle_count = n as u64;
         let mut sample = self
             .publisher
             .loan_slice_uninit(3 * n)
-            .map_err(|e| failed(&e))?;
+            .map_err(|e| StreamError::Publish(e.into()))?;
         *sample.user_header_mut() = header;
         let out = sample.payload_mut();
         for (slot, &original) in body.original_index().iter().enumerate() {
@@ -93,7 +101,7 @@ impl ParticleStream {
         // SAFETY: `original_index` is a permutation of 0..n, so the loop
         // above wrote all 3n elements.
         let sample = unsafe { sample.assume_init() };
-        sample.send().map_err(|e| failed(&e))?;
+        sample.send().map_err(|e| StreamError::Publish(e.into()))?;
         Ok(())
     }
 }

@@ -12,7 +12,8 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
 use iceoryx2::service::port_factory::request_response::PortFactory as RequestResponseFactory;
 
-use crate::eval::policy::{PolicyAnswer, PolicyClient, PolicyError, check_chunk};
+use crate::error::BoxError;
+use crate::policy::{PolicyAnswer, PolicyClient, PolicyError, check_chunk};
 
 type PolicyPort = Client<
     ipc::Service,
@@ -52,12 +53,15 @@ impl Iox2Policy {
         payload_bytes: usize,
         timeout: Duration,
     ) -> Result<Self, PolicyError> {
-        let connect_error = |detail: String| PolicyError::Connect {
+        let connect_error = |detail: &str, source: BoxError| PolicyError::Connect {
             target: service.into(),
-            detail,
+            detail: detail.into(),
+            source: Some(source),
         };
-        let node = super::node("deformgen-eval").map_err(|e| connect_error(e.to_string()))?;
-        let name = super::parse_service_name(service).map_err(connect_error)?;
+        let node = super::node("deformgen-eval")
+            .map_err(|e| connect_error("joining iceoryx2", e.into()))?;
+        let name = super::parse_service_name(service)
+            .map_err(|e| connect_error("the service name", e.into()))?;
         let opened = node
             .service_builder(&name)
             .request_response::<[RequestElement], [ResponseElement]>()
@@ -77,7 +81,7 @@ impl Iox2Policy {
                     detail: "the request or response type names, sizes or alignments differ".into(),
                 });
             }
-            Err(e) => return Err(connect_error(format!("{e:?}"))),
+            Err(e) => return Err(connect_error("opening the service", e.into())),
         };
         if port_factory.dynamic_config().number_of_servers() == 0 {
             super::clean_dead_nodes(&node);
@@ -92,7 +96,7 @@ impl Iox2Policy {
             .initial_max_slice_len(payload_bytes.max(1))
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
-            .map_err(|e| connect_error(format!("{e:?}")))?;
+            .map_err(|e| connect_error("creating a client", e.into()))?;
         Ok(Self {
             node,
             service: service.into(),
@@ -108,10 +112,13 @@ impl Iox2Policy {
     fn no_answer(&self) -> PolicyError {
         super::clean_dead_nodes(&self.node);
         if self.port_factory.dynamic_config().number_of_servers() == 0 {
-            PolicyError::Gone(format!(
-                "the process serving '{}' died (no server is left on the service)",
-                self.service
-            ))
+            PolicyError::Gone {
+                detail: format!(
+                    "the process serving '{}' died (no server is left on the service)",
+                    self.service
+                ),
+                source: None,
+            }
         } else {
             PolicyError::Timeout {
                 ms: self.timeout.as_millis() as u64,
@@ -131,11 +138,14 @@ impl PolicyClient for Iox2Policy {
         environment: &[f32],
         draw: &mut dyn FnMut(&mut [u8], &mut [u8]),
     ) -> Result<PolicyAnswer, PolicyError> {
-        let transport = |e: &dyn std::fmt::Debug| PolicyError::Gone(format!("{e:?}"));
+        let transport = |step: &str, source: BoxError| PolicyError::Gone {
+            detail: format!("'{}': {step}", self.service),
+            source: Some(source),
+        };
         let mut request = self
             .client
             .loan_slice(header.payload_bytes())
-            .map_err(|e| transport(&e))?;
+            .map_err(|e| transport("loaning the request", e.into()))?;
         *request.user_header_mut() = *header;
         let payload = request.payload_mut();
         if header.camera_count > 0 {
@@ -145,22 +155,30 @@ impl PolicyClient for Iox2Policy {
         }
         header.write_environment(payload, environment);
         let started = Instant::now();
-        let pending = request.send().map_err(|e| transport(&e))?;
+        let pending = request
+            .send()
+            .map_err(|e| transport("sending the request", e.into()))?;
         loop {
             // Read the connection state first: a server sends its answer
             // before it lets the request go, so an answer sent before a
             // disconnect is still received below.
             let connected = pending.is_connected();
-            if let Some(response) = pending.receive().map_err(|e| transport(&e))? {
+            if let Some(response) = pending
+                .receive()
+                .map_err(|e| transport("receiving the answer", e.into()))?
+            {
                 let result = read_response(response.user_header(), response.payload());
                 self.round_trip = started.elapsed();
                 return result;
             }
             if !connected {
-                return Err(PolicyError::Gone(format!(
-                    "the server of '{}' disconnected (it stopped or died)",
-                    self.service
-                )));
+                return Err(PolicyError::Gone {
+                    detail: format!(
+                        "the server of '{}' disconnected (it stopped or died)",
+                        self.service
+                    ),
+                    source: None,
+                });
             }
             let waited = started.elapsed();
             if waited > self.timeout {

@@ -10,8 +10,32 @@ use deformgen_ipc_schemas::services::policy::{
     ResponseElement,
 };
 use iceoryx2::prelude::*;
+use thiserror::Error;
 
-use crate::eval::policy::PolicyAnswer;
+use crate::error::BoxError;
+use crate::policy::PolicyAnswer;
+
+/// Why a policy server stopped serving.
+#[derive(Debug, Error)]
+pub enum PolicyServeError {
+    /// iceoryx2 could not be joined.
+    #[error(transparent)]
+    Node(#[from] super::NodeError),
+    /// The service name is not one iceoryx2 takes.
+    #[error(transparent)]
+    Name(#[from] super::ServiceNameError),
+    /// iceoryx2 refused a step of serving.
+    #[error("policy service '{service}': could not {step}")]
+    Service {
+        /// The service name.
+        service: String,
+        /// What was being done.
+        step: &'static str,
+        /// iceoryx2's reason.
+        #[source]
+        source: BoxError,
+    },
+}
 
 /// Serves `service` until `stop` is set: each request gets what `act`
 /// answers for its header and payload (at most `max_horizon` actions; an
@@ -23,8 +47,13 @@ pub fn serve_policy(
     stop: &AtomicBool,
     ready: impl FnOnce(),
     mut act: impl FnMut(&PolicyRequestHeader, &[u8]) -> Result<PolicyAnswer, String>,
-) -> Result<u64, String> {
-    let node = super::node("deformgen-policy").map_err(|e| e.to_string())?;
+) -> Result<u64, PolicyServeError> {
+    let failed = |step: &'static str, source: BoxError| PolicyServeError::Service {
+        service: service.into(),
+        step,
+        source,
+    };
+    let node = super::node("deformgen-policy")?;
     let name = super::parse_service_name(service)?;
     let port_factory = node
         .service_builder(&name)
@@ -32,18 +61,21 @@ pub fn serve_policy(
         .request_user_header::<PolicyRequestHeader>()
         .response_user_header::<PolicyResponseHeader>()
         .open_or_create()
-        .map_err(|e| format!("policy service '{service}': {e:?}"))?;
+        .map_err(|e| failed("open or create the service", e.into()))?;
     let server = port_factory
         .server_builder()
         .initial_max_slice_len(max_horizon * ACTION_DIM)
         .allocation_strategy(AllocationStrategy::PowerOfTwo)
         .create()
-        .map_err(|e| format!("policy server on '{service}': {e:?}"))?;
+        .map_err(|e| failed("create its server", e.into()))?;
     ready();
     let mut answered = 0;
     let mut idle = 0u32;
     while !stop.load(Ordering::Relaxed) {
-        let Some(request) = server.receive().map_err(|e| format!("{e:?}"))? else {
+        let Some(request) = server
+            .receive()
+            .map_err(|e| failed("receive a request", e.into()))?
+        else {
             idle = idle.saturating_add(1);
             match idle < 20_000 {
                 true => std::thread::yield_now(),
@@ -60,12 +92,14 @@ pub fn serve_policy(
         };
         let mut response = request
             .loan_slice_uninit(actions.len() * ACTION_DIM)
-            .map_err(|e| format!("{e:?}"))?;
+            .map_err(|e| failed("loan a response", e.into()))?;
         *response.user_header_mut() =
             PolicyResponseHeader::new(status, actions.len(), ACTION_DIM, &message);
         let flat = actions.as_flattened();
         let response = response.write_from_fn(|i| flat[i]);
-        response.send().map_err(|e| format!("{e:?}"))?;
+        response
+            .send()
+            .map_err(|e| failed("send a response", e.into()))?;
         answered += 1;
     }
     Ok(answered)

@@ -19,7 +19,7 @@ use super::assemble::{
 };
 use super::perturb::Source;
 use super::perturb_run::{RunConfig, RunError, Shard, run as perturb_run};
-use super::progress::stage_bar;
+use super::progress::{Progress, ProgressSink};
 use super::record_episode::{
     EpisodeJob, RecordError, RecordSettings, record_episode, settled_state,
 };
@@ -100,6 +100,9 @@ pub struct GenerateConfig {
 
 /// The settings file of a run folder.
 pub const CONFIG_FILE: &str = "generate.json";
+
+/// The stage that records episodes, as progress names it.
+pub const REPLAY_STAGE: &str = "replay";
 
 /// Why a run stopped.
 #[derive(Debug, Error)]
@@ -227,14 +230,15 @@ fn episodes_to_record(
     Ok(todo)
 }
 
-/// Runs the pipeline into `out` with `workers` parallel jobs; the datasets
-/// are assembled when the run is not sharded (else by `merge`).
+/// Runs the pipeline into `out` with `workers` parallel jobs, telling
+/// `progress` of each stage (the strategy's, `warp`, `replay`); the
+/// datasets are assembled when the run is not sharded (else by `merge`).
 pub fn generate(
     inputs: &Inputs,
     config: &GenerateConfig,
     out: &Path,
     workers: usize,
-    progress: bool,
+    progress: ProgressSink,
 ) -> Result<Option<Assembled>, GenerateError> {
     claim(out, config)?;
     let shard = Shard {
@@ -256,15 +260,11 @@ pub fn generate(
             shard,
             workers,
             simulator: inputs.simulator,
-            progress,
         };
-        perturb_run(source, perturb, &run)?;
+        perturb_run(source, perturb, &run, progress)?;
         times.perturb_s = started.elapsed().as_secs_f64();
         let started = Instant::now();
-        let method = Method {
-            name: warp.name().into(),
-            preset: config.preset,
-        };
+        let method = Method::new(warp.name(), config.preset, &inputs.task.spec.warping);
         let settle_simulator = std::cell::RefCell::new(Simulator::new(SimulatorConfig {
             threads: 1,
             ..inputs.simulator
@@ -289,14 +289,19 @@ pub fn generate(
         };
         let written =
             super::state_index::read_written(&out.join(STATES_DIR)).map_or(0, |d| d.len());
-        let bar = stage_bar("warp", "trajectories", written as u64, progress);
+        let stage = || "warp".to_string();
+        progress(Progress::Started {
+            stage: stage(),
+            unit: "trajectories",
+            total: written as u64,
+        });
         warp_states(
             &job,
             &out.join(STATES_DIR),
             &out.join(TRAJECTORIES_DIR),
-            || bar.inc(1),
+            || progress(Progress::Advanced { stage: stage() }),
         )?;
-        bar.finish_and_clear();
+        progress(Progress::Finished { stage: stage() });
         times.warp_s = started.elapsed().as_secs_f64();
     }
     let started = Instant::now();
@@ -309,7 +314,12 @@ pub fn generate(
     let settings = RecordSettings {
         mcap: config.formats.contains(&Format::Mcap),
     };
-    let bar = stage_bar("replay", "episodes", todo.len() as u64, progress);
+    let stage = || REPLAY_STAGE.to_string();
+    progress(Progress::Started {
+        stage: stage(),
+        unit: "episodes",
+        total: todo.len() as u64,
+    });
     // No more workers than episodes to record.
     let workers = workers.min(todo.len());
     let queue = Mutex::new(todo.into_iter());
@@ -321,7 +331,7 @@ pub fn generate(
     let simulators = Simulator::for_workers(one_thread, workers)?;
     std::thread::scope(|scope| {
         for mut simulator in simulators {
-            let (queue, failure, bar, renderer) = (&queue, &failure, &bar, renderer.as_ref());
+            let (queue, failure, renderer) = (&queue, &failure, renderer.as_ref());
             scope.spawn(move || {
                 loop {
                     let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);
@@ -335,7 +345,7 @@ pub fn generate(
                     };
                     match record_episode(inputs.task, renderer, &mut simulator, job, settings, out)
                     {
-                        Ok(_) => bar.inc(1),
+                        Ok(_) => progress(Progress::Advanced { stage: stage() }),
                         Err(e) => {
                             if let Ok(mut slot) = failure.lock() {
                                 slot.get_or_insert(e);
@@ -350,7 +360,7 @@ pub fn generate(
             });
         }
     });
-    bar.finish_and_clear();
+    progress(Progress::Finished { stage: stage() });
     times.episodes_s = started.elapsed().as_secs_f64();
     add_stage_times(out, times)?;
     if let Some(e) = failure.into_inner().ok().flatten() {

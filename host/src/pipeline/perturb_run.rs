@@ -12,6 +12,7 @@ use std::time::Instant;
 use thiserror::Error;
 
 use super::perturb::{JobError, Made, PrepareError, Source};
+use super::progress::{Progress, ProgressSink};
 use super::state_index::{Entry, PluginId, SOURCE_FILE, StateIndex, state_file};
 use crate::analysis::plausibility::Bounds;
 use crate::io::atomic::WriteError;
@@ -72,8 +73,6 @@ pub struct RunConfig {
     pub workers: usize,
     /// The simulator of every job (its thread count is ignored).
     pub simulator: SimulatorConfig,
-    /// Show a progress bar on standard error.
-    pub progress: bool,
 }
 
 /// Why a run could not go on.
@@ -138,11 +137,14 @@ enum Report {
     Refused(String),
 }
 
-/// Runs the perturbation: `source` prepared from the task and demonstration, `plugin` followed.
+/// Runs the perturbation: `source` prepared from the task and
+/// demonstration, `plugin` followed; its progress goes to `progress` as
+/// the stage named after the strategy.
 pub fn run(
     source: &Source,
     plugin: &HotPlugin,
     config: &RunConfig,
+    progress: ProgressSink,
 ) -> Result<RunSummary, RunError> {
     if config.workers == 0 {
         return Err(RunError::NoWorkers);
@@ -171,12 +173,12 @@ pub fn run(
         skipped: owned.len() - todo.len(),
         ..RunSummary::default()
     };
-    let bar = super::progress::stage_bar(
-        &config.strategy,
-        "states",
-        todo.len() as u64,
-        config.progress,
-    );
+    let stage = || config.strategy.clone();
+    progress(Progress::Started {
+        stage: stage(),
+        unit: "states",
+        total: todo.len() as u64,
+    });
     // No more workers than states to make.
     let workers = config.workers.min(todo.len());
     let queue = Mutex::new(todo.into_iter());
@@ -230,13 +232,15 @@ pub fn run(
         for report in receiver {
             match report {
                 Report::Swapped(from, to) => {
-                    bar.suspend(|| eprintln!("plugin swapped: version {from} -> {to}"));
+                    progress(Progress::Note(format!(
+                        "plugin swapped: version {from} -> {to}"
+                    )));
                     summary.swaps.push((from, to));
                 }
                 Report::Refused(why) => {
-                    bar.suspend(|| {
-                        eprintln!("new plugin build not loaded, keeping the old: {why}")
-                    });
+                    progress(Progress::Note(format!(
+                        "new plugin build not loaded, keeping the old: {why}"
+                    )));
                     summary.refused.push(why);
                 }
                 Report::Done {
@@ -283,13 +287,13 @@ pub fn run(
                             summary.written += 1;
                         }
                         Err(e) => {
-                            bar.suspend(|| eprintln!("state {i} failed: {e}"));
+                            progress(Progress::Note(format!("state {i} failed: {e}")));
                             entry.error = Some(e.to_string());
                             summary.failed += 1;
                         }
                     }
                     index.append(entry)?;
-                    bar.inc(1);
+                    progress(Progress::Advanced { stage: stage() });
                 }
             }
         }
@@ -298,7 +302,7 @@ pub fn run(
         }
         Ok(())
     })?;
-    bar.finish_and_clear();
+    progress(Progress::Finished { stage: stage() });
     Ok(summary)
 }
 

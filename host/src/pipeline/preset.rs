@@ -15,39 +15,29 @@
 //! | manipulation start | moved to the warped grasp position, fading with the decay | where its warp puts it | the same | the same |
 //! | DG* pivot | the particles' centroid | the same | the same | the world origin |
 
-use clap::ValueEnum;
-use serde::{Deserialize, Serialize};
-
 use crate::task::spec::{Decay, RotationMode, Warping};
 
-/// A named set of synthesis choices.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum Preset {
-    /// Ours: the affine Jacobian at the tool centre point, the task's decay.
-    #[default]
-    Default,
-    /// The paper's equations and per-task decays.
-    Paper,
-    /// The released warp at the tool centre point.
-    Yawonly,
-    /// The released code: its warp at the flange, no decay.
-    Released,
+/// The preset, one type with the warp plugins, which read it by name.
+pub use deformgen_warp_math::Preset;
+
+/// What a preset decides on the host's side of synthesis.
+pub trait HostChoices {
+    /// The decay of the manipulation's warp.
+    fn decay(self, warping: &Warping) -> Decay;
+    /// The rotation restriction of the manipulation's warp.
+    fn manipulation_rotation(self, warping: &Warping) -> RotationMode;
+    /// Whether the manipulation is moved to start at the warped grasp
+    /// position, the offset fading with the decay (ours: the two warps
+    /// differ where grasp K and manipulation K do, and the released code
+    /// lets the first manipulation frame jump there).
+    fn anchors_manipulation_at_grasp(self) -> bool;
+    /// Whether the rotate-back phase ends at the demonstration's own grasp
+    /// rotation (the released code) rather than the warped manipulation's first.
+    fn rotates_back_to_demo(self) -> bool;
 }
 
-impl Preset {
-    /// The name on the command line and in run files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Preset::Default => "default",
-            Preset::Paper => "paper",
-            Preset::Yawonly => "yawonly",
-            Preset::Released => "released",
-        }
-    }
-
-    /// The decay of the manipulation's warp.
-    pub fn decay(self, warping: &Warping) -> Decay {
+impl HostChoices for Preset {
+    fn decay(self, warping: &Warping) -> Decay {
         match self {
             Preset::Default | Preset::Yawonly => warping.decay,
             Preset::Paper => warping.paper_decay.unwrap_or(warping.decay),
@@ -55,25 +45,18 @@ impl Preset {
         }
     }
 
-    /// The rotation restriction of the manipulation's warp.
-    pub fn manipulation_rotation(self, warping: &Warping) -> RotationMode {
+    fn manipulation_rotation(self, warping: &Warping) -> RotationMode {
         match self {
             Preset::Default | Preset::Paper => warping.rotation,
             Preset::Yawonly | Preset::Released => RotationMode::Full,
         }
     }
 
-    /// Whether the manipulation is moved to start at the warped grasp
-    /// position, the offset fading with the decay (ours: the two warps
-    /// differ where grasp K and manipulation K do, and the released code
-    /// lets the first manipulation frame jump there).
-    pub fn anchors_manipulation_at_grasp(self) -> bool {
+    fn anchors_manipulation_at_grasp(self) -> bool {
         self == Preset::Default
     }
 
-    /// Whether the rotate-back phase ends at the demonstration's own grasp
-    /// rotation (the released code) rather than the warped manipulation's first.
-    pub fn rotates_back_to_demo(self) -> bool {
+    fn rotates_back_to_demo(self) -> bool {
         matches!(self, Preset::Yawonly | Preset::Released)
     }
 }

@@ -1,18 +1,35 @@
-//! Progress bars with an ETA on standard error, one per stage.
+//! How the pipeline tells of its progress: events that its caller renders
+//! (the CLI as progress bars on standard error) or ignores.
 
-/// A bar over `jobs` `unit` named `prefix`; hidden when `show` is false.
-pub fn stage_bar(prefix: &str, unit: &str, jobs: u64, show: bool) -> indicatif::ProgressBar {
-    if !show {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(jobs);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(&format!(
-            "{{prefix}} [{{bar:30}}] {{pos}}/{{len}} {unit}, {{elapsed}} elapsed, ETA {{eta}}"
-        ))
-        .expect("the template is valid")
-        .progress_chars("=> "),
-    );
-    bar.set_prefix(prefix.to_string());
-    bar
+/// One thing a stage of the pipeline reports.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Progress {
+    /// `stage` starts with `total` items of `unit` to do.
+    Started {
+        /// The stage's name (the strategy's, `warp`, `replay`).
+        stage: String,
+        /// What it counts.
+        unit: &'static str,
+        /// How many it will do.
+        total: u64,
+    },
+    /// One more item of `stage` is done.
+    Advanced {
+        /// The stage's name.
+        stage: String,
+    },
+    /// Something a user should read, that does not stop the stage (a
+    /// plugin swapped, a state that failed).
+    Note(String),
+    /// `stage` is over.
+    Finished {
+        /// The stage's name.
+        stage: String,
+    },
 }
+
+/// Where the pipeline sends its progress; called from its worker threads.
+pub type ProgressSink<'a> = &'a (dyn Fn(Progress) + Sync);
+
+/// A sink for runs nobody watches.
+pub fn ignore(_: Progress) {}

@@ -9,12 +9,11 @@
 //! so the decay runs over the resampled frames).
 
 use deformgen_ipc_schemas::plugin::author::WarpInput;
-use deformgen_warp_math::{Pose, slerp};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use deformgen_warp_math::{Pose, WarpParams, slerp};
 use serde::Serialize;
 use thiserror::Error;
 
-use super::preset::Preset;
+use super::preset::{HostChoices, Preset};
 use crate::plugin::library::{CallError, Plugin};
 use crate::task::spec::{Decay, RotationMode, Warping};
 
@@ -35,6 +34,9 @@ pub enum SynthesisError {
     /// The plugin failed.
     #[error(transparent)]
     Plugin(#[from] CallError),
+    /// A pose of the demonstration or of the warp is not a pose.
+    #[error("{0}")]
+    BadPose(String),
 }
 
 /// Where each phase starts, in frames: approach, grasp, rotate back, manipulation, end.
@@ -61,73 +63,38 @@ pub struct Synthesised {
     pub phases: Phases,
 }
 
-/// Which preset and method parameters a warp gets (by plugin name).
-#[derive(Clone, Debug)]
+/// What every call of a warp plugin carries besides its own `k`, decay
+/// and rotation: the run's preset and the task's options for the method.
+#[derive(Clone, Debug, Default)]
 pub struct Method {
-    /// The plugin's name (`field`, `local-rigid`, `tps`, `identity`, or another).
-    pub name: String,
     /// The synthesis preset.
     pub preset: Preset,
-}
-
-fn decay_json(decay: &Decay) -> serde_json::Value {
-    match decay {
-        Decay::None => serde_json::json!({"kind": "none"}),
-        Decay::Linear => serde_json::json!({"kind": "linear"}),
-        Decay::Exponential { rate } => serde_json::json!({"kind": "exponential", "rate": rate}),
-    }
-}
-
-fn rotation_json(mode: RotationMode) -> &'static str {
-    match mode {
-        RotationMode::Full => "full",
-        RotationMode::Yaw => "yaw",
-        RotationMode::None => "none",
-    }
+    /// The task's `[warping.methods.<name>]` table (empty when absent).
+    pub options: serde_json::Map<String, serde_json::Value>,
 }
 
 impl Method {
-    /// The parameters for one call: `k` nearest particles (all when `None`) and `decay`.
-    pub fn params(&self, k: Option<usize>, decay: &Decay, rotation: RotationMode) -> String {
-        let mut map = serde_json::Map::new();
-        match self.name.as_str() {
-            "identity" => {}
-            "tps" => {
-                map.insert("decay".into(), decay_json(decay));
-            }
-            "local-rigid" => {
-                map.insert("decay".into(), decay_json(decay));
-                map.insert("k".into(), k.unwrap_or(5).into());
-                if self.preset == Preset::Released {
-                    map.insert("preset".into(), "released".into());
-                }
-            }
-            _ => {
-                map.insert("decay".into(), decay_json(decay));
-                if let Some(k) = k {
-                    map.insert("k".into(), k.into());
-                }
-                if self.name == "field" {
-                    map.insert("rotation".into(), rotation_json(rotation).into());
-                    map.insert("preset".into(), self.preset.name().into());
-                }
-            }
+    /// Method `name` of the task's `warping` under `preset`.
+    pub fn new(name: &str, preset: Preset, warping: &Warping) -> Self {
+        Self {
+            preset,
+            options: warping.method_options(name),
         }
-        serde_json::Value::Object(map).to_string()
     }
-}
 
-fn rotation_of(c: &[f32; 8]) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_quaternion(Quaternion::new(
-        c[3] as f64,
-        c[4] as f64,
-        c[5] as f64,
-        c[6] as f64,
-    ))
-}
-
-fn position_of(c: &[f32; 8]) -> Vector3<f64> {
-    Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64)
+    /// The parameters of one call: `k` nearest particles (the method's own
+    /// choice when `None`), `decay` and `rotation`, the same fields for
+    /// every warp plugin.
+    pub fn params(&self, k: Option<usize>, decay: Decay, rotation: RotationMode) -> String {
+        let params = WarpParams {
+            k,
+            decay,
+            rotation,
+            preset: self.preset,
+            method: &self.options,
+        };
+        serde_json::to_string(&params).expect("warp parameters serialise")
+    }
 }
 
 /// `frames` resampled to `count`: positions and gripper linearly, rotations nearest-lower.
@@ -183,11 +150,11 @@ pub fn synthesise(
         plugin.warp(&input, &mut out)?;
         Ok(out)
     };
-    let grasp_params = method.params(Some(warping.grasp_k), &Decay::None, warping.rotation);
+    let grasp_params = method.params(Some(warping.grasp_k), Decay::None, warping.rotation);
     let grasp_pose = warp(&demo[grasp..=grasp], &grasp_params)?[0];
     let manipulation_params = method.params(
         warping.manipulation_k,
-        &method.preset.decay(warping),
+        method.preset.decay(warping),
         method.preset.manipulation_rotation(warping),
     );
     // Resampled first, so the decay's alpha runs over the resampled frames (the released code).
@@ -208,12 +175,18 @@ pub fn synthesise(
             }
         }
     }
-    let (start, start_rotation) = (position_of(&demo[0]), rotation_of(&demo[0]));
-    let (at_grasp, grasp_rotation) = (position_of(&grasp_pose), rotation_of(&grasp_pose));
-    let back_rotation = if method.preset.rotates_back_to_demo() {
-        rotation_of(&demo[grasp])
-    } else {
-        rotation_of(&manipulation[0])
+    let pose = |c: &[f32; 8]| Pose::from_command(c).map_err(SynthesisError::BadPose);
+    let Pose {
+        position: start,
+        rotation: start_rotation,
+    } = pose(&demo[0])?;
+    let Pose {
+        position: at_grasp,
+        rotation: grasp_rotation,
+    } = pose(&grasp_pose)?;
+    let back_rotation = match method.preset.rotates_back_to_demo() {
+        true => pose(&demo[grasp])?.rotation,
+        false => pose(&manipulation[0])?.rotation,
     };
     let mut commands = Vec::new();
     let n = warping.approach_frames;

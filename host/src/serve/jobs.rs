@@ -9,9 +9,11 @@ use deformgen_ipc_schemas::services::particles::ParticleFrameHeader;
 
 use crate::episode::demo::Demo;
 use crate::episode::replay::replay_watched;
+use crate::error::chain;
 use crate::ipc::particle_stream::ParticleStream;
 use crate::pipeline::perturb::Source;
 use crate::pipeline::perturb_run::{RunConfig, Shard, run};
+use crate::pipeline::progress::ignore;
 use crate::pipeline::record_episode::FPS;
 use crate::plugin::hot_swap::HotPlugin;
 use crate::sim::integrator::IntegratorKind;
@@ -47,7 +49,7 @@ pub fn run_job(
         } => {
             let plugin = plugin.ok_or_else(|| format!("no plugin is loaded as '{name}'"))?;
             let (current, _) = plugin.for_next_job();
-            let task = Task::from_file(&context.task_file).map_err(|e| e.to_string())?;
+            let task = Task::from_file(&context.task_file).map_err(|e| chain(&e))?;
             let (source, simulator) = Source::load(
                 task,
                 &context.demo_file,
@@ -55,7 +57,7 @@ pub fn run_job(
                 current.name(),
                 toml::Table::new(),
             )
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| chain(&e))?;
             let config = RunConfig {
                 strategy: name.clone(),
                 count: *states,
@@ -64,9 +66,9 @@ pub fn run_job(
                 shard: Shard::ALL,
                 workers: (*workers).max(1),
                 simulator,
-                progress: false,
             };
-            let summary = run(&source, &plugin, &config).map_err(|e| e.to_string())?;
+            // What the run notes (swaps, failed states) is in its summary.
+            let summary = run(&source, &plugin, &config, &ignore).map_err(|e| chain(&e))?;
             Ok(serde_json::json!({
                 "plugin": current.name(),
                 "version": current.version(),
@@ -87,11 +89,11 @@ fn replay_demo(
     frames: Option<usize>,
     stream: &ParticleStream,
 ) -> Result<serde_json::Value, String> {
-    let task = Task::from_file(&context.task_file).map_err(|e| e.to_string())?;
-    let demo = Demo::from_file(&context.demo_file).map_err(|e| e.to_string())?;
+    let task = Task::from_file(&context.task_file).map_err(|e| chain(&e))?;
+    let demo = Demo::from_file(&context.demo_file).map_err(|e| chain(&e))?;
     let state = demo
         .initial_state_for(&context.demo_file, &task.spec.name, &task.body)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| chain(&e))?;
     let count = frames
         .unwrap_or(demo.commands.len())
         .min(demo.commands.len());
@@ -113,12 +115,12 @@ fn replay_demo(
             match stream.publish(header, &scene.body, &scene.state) {
                 Ok(()) => published += 1,
                 Err(e) => {
-                    publish_error.get_or_insert(e.to_string());
+                    publish_error.get_or_insert(chain(&e));
                 }
             }
         },
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| chain(&e))?;
     if let Some(e) = publish_error {
         return Err(e);
     }

@@ -17,6 +17,7 @@ use deformgen_ipc_schemas::services::control::{
 use deformgen_ipc_schemas::services::service_name;
 use thiserror::Error;
 
+use crate::error::chain;
 use crate::ipc::control::ControlServer;
 use crate::ipc::particle_stream::ParticleStream;
 use jobs::{JobContext, run_job};
@@ -57,16 +58,17 @@ pub enum ServeError {
     #[error(transparent)]
     Stream(#[from] crate::ipc::particle_stream::StreamError),
     /// A plugin given at start did not load.
-    #[error("--load {library}: {detail}")]
+    #[error("--load {library}")]
     Preload {
         /// The library.
         library: String,
         /// Why.
-        detail: String,
+        #[source]
+        source: registry::RegistryError,
     },
-    /// Receiving a request failed.
-    #[error("control service: {0}")]
-    Receive(String),
+    /// The job thread ended before its particle stream was up.
+    #[error("the job thread stopped before it offered the particle stream")]
+    JobThread,
 }
 
 /// What the control loop answers with of the host's settings.
@@ -94,9 +96,9 @@ pub fn serve(config: ServeConfig, ready: impl FnOnce(&str)) -> Result<(), ServeE
     for library in &config.preload {
         registry
             .load(library, None)
-            .map_err(|detail| ServeError::Preload {
+            .map_err(|source| ServeError::Preload {
                 library: library.clone(),
-                detail,
+                source,
             })?;
     }
     let shared = Arc::new(Mutex::new(Shared {
@@ -138,9 +140,7 @@ pub fn serve(config: ServeConfig, ready: impl FnOnce(&str)) -> Result<(), ServeE
             }
         })
     };
-    stream_ready
-        .recv()
-        .unwrap_or_else(|_| Err(ServeError::Receive("the job thread did not start".into())))?;
+    stream_ready.recv().unwrap_or(Err(ServeError::JobThread))?;
     ready(&control_name);
     let host = Host {
         task: config.task,
@@ -149,13 +149,11 @@ pub fn serve(config: ServeConfig, ready: impl FnOnce(&str)) -> Result<(), ServeE
     };
     let mut shutting_down = false;
     while !shutting_down {
-        let answered = control
-            .answer_waiting(|request| {
-                let reply = answer(&host, &shared, &jobs_in, request);
-                shutting_down |= reply == ControlReply::ShuttingDown;
-                reply
-            })
-            .map_err(ServeError::Receive)?;
+        let answered = control.answer_waiting(|request| {
+            let reply = answer(&host, &shared, &jobs_in, request);
+            shutting_down |= reply == ControlReply::ShuttingDown;
+            reply
+        })?;
         if answered == 0 {
             std::thread::sleep(IDLE);
         }
@@ -177,7 +175,7 @@ fn answer(
     request: ControlRequest,
 ) -> ControlReply {
     let mut shared = lock(shared);
-    let error = |message: String| ControlReply::Error { message };
+    let error = |e: &(dyn std::error::Error + 'static)| ControlReply::Error { message: chain(e) };
     match request {
         ControlRequest::Status => ControlReply::Status {
             task: host.task.clone(),
@@ -194,7 +192,7 @@ fn answer(
                     plugin,
                     replaced: None,
                 },
-                Err(e) => error(e),
+                Err(e) => error(&e),
             }
         }
         ControlRequest::Swap { name, library } => match shared.registry.swap(&name, &library) {
@@ -202,15 +200,18 @@ fn answer(
                 plugin,
                 replaced: Some(replaced),
             },
-            Err(e) => error(e),
+            Err(e) => error(&e),
         },
-        ControlRequest::Run(job) => {
-            if let Job::Perturb { plugin, out, .. } = &job {
+        ControlRequest::Run(mut job) => {
+            if let Job::Perturb { plugin, out, .. } = &mut job {
                 if let Err(e) = shared.registry.get(plugin) {
-                    return error(e);
+                    return error(&e);
                 }
-                if let Err(e) = host.jobs_root.check(Path::new(out)) {
-                    return error(e);
+                // The job writes to the path the check resolved, not to
+                // the text it was given.
+                match host.jobs_root.check(Path::new(out)) {
+                    Ok(resolved) => *out = resolved.display().to_string(),
+                    Err(e) => return error(&e),
                 }
             }
             let id = shared.jobs.len() as u64 + 1;
@@ -221,7 +222,9 @@ fn answer(
             });
             match jobs.send((id, job)) {
                 Ok(()) => ControlReply::Started { id },
-                Err(_) => error("the job thread has stopped".into()),
+                Err(_) => ControlReply::Error {
+                    message: "the job thread has stopped".into(),
+                },
             }
         }
         ControlRequest::Shutdown => ControlReply::ShuttingDown,

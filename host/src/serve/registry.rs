@@ -9,8 +9,43 @@ use std::sync::Arc;
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use deformgen_ipc_schemas::services::control::PluginEntry;
 
+use thiserror::Error;
+
 use crate::plugin::hot_swap::HotPlugin;
+use crate::plugin::library::LoadError;
 use crate::plugin::resolve;
+
+/// Why the registry refused a request.
+#[derive(Debug, Error)]
+pub enum RegistryError {
+    /// The library did not load as a plugin.
+    #[error("could not load {library}")]
+    Load {
+        /// The library asked for.
+        library: String,
+        /// The loader's reason.
+        #[source]
+        source: LoadError,
+    },
+    /// The name is taken.
+    #[error(
+        "a plugin is already loaded as '{name}': swap it with `deformgen plugins swap {name} LIBRARY`"
+    )]
+    Taken {
+        /// The name.
+        name: String,
+    },
+    /// No plugin has the name.
+    #[error(
+        "no plugin is loaded as '{name}' (loaded: {loaded}); load it with `deformgen plugins load`"
+    )]
+    NotLoaded {
+        /// The name asked for.
+        name: String,
+        /// The names that are loaded.
+        loaded: String,
+    },
+}
 
 /// The loaded plugins.
 pub struct PluginRegistry {
@@ -29,22 +64,27 @@ impl PluginRegistry {
 
     /// Loads `library` (a path or a bundled plugin's name) as a perturb or
     /// a warp plugin, whichever it is.
-    fn open(&self, library: &str) -> Result<HotPlugin, String> {
-        HotPlugin::load_any(&resolve(library, &self.dir)).map_err(|e| e.to_string())
+    fn open(&self, library: &str) -> Result<HotPlugin, RegistryError> {
+        HotPlugin::load_any(&resolve(library, &self.dir)).map_err(|source| RegistryError::Load {
+            library: library.into(),
+            source,
+        })
     }
 
     /// Loads `library` under `name` (the plugin's own name when `None`);
     /// a name already taken is refused (use [`Self::swap`]).
-    pub fn load(&mut self, library: &str, name: Option<&str>) -> Result<PluginEntry, String> {
+    pub fn load(
+        &mut self,
+        library: &str,
+        name: Option<&str>,
+    ) -> Result<PluginEntry, RegistryError> {
         let plugin = self.open(library)?;
         let name = name.map_or_else(
             || plugin.for_next_job().0.name().to_string(),
             str::to_string,
         );
         if self.entries.contains_key(&name) {
-            return Err(format!(
-                "a plugin is already loaded as '{name}': swap it with `deformgen plugins swap {name} LIBRARY`"
-            ));
+            return Err(RegistryError::Taken { name });
         }
         self.entries.insert(name.clone(), Arc::new(plugin));
         Ok(self.entry(&name).expect("just inserted"))
@@ -53,25 +93,26 @@ impl PluginRegistry {
     /// Replaces the plugin registered as `name` with `library`; gives the
     /// new entry and the version it replaced. The old plugin stays in use
     /// by a job that holds it.
-    pub fn swap(&mut self, name: &str, library: &str) -> Result<(PluginEntry, String), String> {
-        let Some(old) = self.entries.get(name) else {
-            return Err(format!(
-                "no plugin is loaded as '{name}' (loaded: {}); load it with `deformgen plugins load`",
-                self.names()
-            ));
-        };
-        let replaced = old.for_next_job().0.version().to_string();
+    pub fn swap(
+        &mut self,
+        name: &str,
+        library: &str,
+    ) -> Result<(PluginEntry, String), RegistryError> {
+        let replaced = self.get(name)?.for_next_job().0.version().to_string();
         let plugin = self.open(library)?;
         self.entries.insert(name.into(), Arc::new(plugin));
         Ok((self.entry(name).expect("just inserted"), replaced))
     }
 
     /// The plugin registered as `name`.
-    pub fn get(&self, name: &str) -> Result<Arc<HotPlugin>, String> {
+    pub fn get(&self, name: &str) -> Result<Arc<HotPlugin>, RegistryError> {
         self.entries
             .get(name)
             .cloned()
-            .ok_or_else(|| format!("no plugin is loaded as '{name}' (loaded: {})", self.names()))
+            .ok_or_else(|| RegistryError::NotLoaded {
+                name: name.into(),
+                loaded: self.names(),
+            })
     }
 
     /// Every entry, in name order.

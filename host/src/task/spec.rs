@@ -19,6 +19,10 @@ use crate::sim::material::ContactRule;
 use crate::sim::object::{ObjectError, ObjectSpec};
 use crate::sim::rigid_world::TableSpec;
 
+/// How the warp's rotation is restricted and how it fades over the
+/// manipulation: the warp plugins' own types, read from the task file.
+pub use deformgen_warp_math::{Decay, RotationMode};
+
 /// Why a task could not be loaded.
 #[derive(Debug, Error)]
 pub enum TaskError {
@@ -149,47 +153,6 @@ pub struct Augmentation {
     pub hold_frames: usize,
 }
 
-/// How the warp's rotation is restricted.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RotationMode {
-    /// The full rotation.
-    Full,
-    /// Only the yaw about the table normal.
-    Yaw,
-    /// No rotation change.
-    None,
-}
-
-/// How the warp fades over the manipulation.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum Decay {
-    /// alpha = 1.
-    None,
-    /// alpha = 1 - t / (T - 1).
-    Linear,
-    /// alpha = exp(-rate t).
-    Exponential {
-        /// Per frame.
-        rate: f32,
-    },
-}
-
-impl Decay {
-    /// alpha at frame `t` of `frames`, by the warp plugins' own formula.
-    pub fn alpha(&self, t: usize, frames: usize) -> f64 {
-        let decay = match *self {
-            Decay::None => deformgen_warp_math::Decay::None,
-            Decay::Linear => deformgen_warp_math::Decay::Linear,
-            Decay::Exponential { rate } => {
-                deformgen_warp_math::Decay::Exponential { rate: rate as f64 }
-            }
-        };
-        decay.alpha(t, frames)
-    }
-}
-
 /// Trajectory synthesis (pipeline.md, stage 2).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -214,6 +177,20 @@ pub struct Warping {
     pub rotate_frames: usize,
     /// See `approach_frames`.
     pub manipulation_frames: usize,
+    /// Each warp method's own options, by plugin name, passed to it as the
+    /// `method` of its parameters (`[warping.methods.tps] bending = 0.2`).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub methods: std::collections::BTreeMap<String, toml::Table>,
+}
+
+impl Warping {
+    /// Method `name`'s own options as JSON (empty when the task gives none).
+    pub fn method_options(&self, name: &str) -> serde_json::Map<String, serde_json::Value> {
+        match self.methods.get(name).map(serde_json::to_value) {
+            Some(Ok(serde_json::Value::Object(map))) => map,
+            _ => serde_json::Map::new(),
+        }
+    }
 }
 
 /// The success criterion as written in a task file.

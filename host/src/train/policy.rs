@@ -15,7 +15,7 @@ use super::TrainError;
 use super::checkpoint::{MODEL_FILE, PolicyConfig, load_tensors, read_config};
 use super::mlp::Mlp;
 use super::samples::observation_input;
-use crate::eval::policy::{PolicyAnswer, check_chunk};
+use crate::policy::{PolicyAnswer, check_chunk};
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 
 /// Episodes whose history a policy keeps at once (the oldest goes first).

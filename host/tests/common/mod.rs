@@ -1,10 +1,12 @@
-//! Building plugin libraries for the tests: cargo, run from the test, into
-//! `target/plugin-tests` (apart from the build that runs the tests).
+//! What the host's tests share: plugin libraries built by cargo, run from
+//! the test, into `target/plugin-tests` (apart from the build that runs
+//! the tests); the Python peers; background servers; runs held by a hook.
 
 #![allow(dead_code)]
 
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, ChildStderr, Command, Stdio};
 use std::sync::OnceLock;
 
 /// The workspace root.
@@ -248,4 +250,47 @@ pub fn eval_source(policy: &str, out: &Path, extra: &[&str]) -> std::process::Ou
     args.push(out.to_str().expect("a UTF-8 path"));
     args.extend_from_slice(extra);
     deformgen(&args)
+}
+
+/// A run started from `command` and known to be held where a test hook
+/// holds it: its standard error was read up to the line saying so.
+/// Closing the run's standard input (dropping `child.stdin`) lets it go on.
+pub struct Held {
+    /// The run.
+    pub child: Child,
+    stderr: BufReader<ChildStderr>,
+    /// The standard error read so far.
+    said: String,
+}
+
+impl Held {
+    // The child is handed back in `Held`: `release` waits for it, and a
+    // test that kills it waits too.
+    #[allow(clippy::zombie_processes)]
+    pub fn start(mut command: Command, says: &str) -> Self {
+        let mut child = command.stdin(Stdio::piped()).spawn().unwrap();
+        let mut stderr = BufReader::new(child.stderr.take().unwrap());
+        let mut said = String::new();
+        loop {
+            let start = said.len();
+            if stderr.read_line(&mut said).unwrap() == 0 {
+                let status = child.wait().unwrap();
+                panic!("the run ended ({status}) before it said '{says}': {said}");
+            }
+            if said[start..].starts_with(says) {
+                return Self {
+                    child,
+                    stderr,
+                    said,
+                };
+            }
+        }
+    }
+
+    /// Lets the held call go on; the run's exit status and all it wrote to standard error.
+    pub fn release(mut self) -> (std::process::ExitStatus, String) {
+        drop(self.child.stdin.take());
+        self.stderr.read_to_string(&mut self.said).unwrap();
+        (self.child.wait().unwrap(), self.said)
+    }
 }

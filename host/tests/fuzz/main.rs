@@ -293,15 +293,15 @@ fn warp_parameters() {
         let mut seeds: Vec<Vec<u8>> = Vec::new();
         for preset in [Preset::Default, Preset::Released] {
             let named = Method {
-                name: method.into(),
                 preset,
+                options: serde_json::Map::new(),
             };
             for (k, decay) in [
                 (None, Decay::None),
                 (Some(5), Decay::Linear),
                 (Some(10), Decay::Exponential { rate: 0.02 }),
             ] {
-                seeds.push(named.params(k, &decay, RotationMode::Yaw).into_bytes());
+                seeds.push(named.params(k, decay, RotationMode::Yaw).into_bytes());
             }
         }
         fuzz(&format!("params-{method}"), seeds, |input| {

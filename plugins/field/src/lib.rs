@@ -23,37 +23,18 @@
 use deformgen_ipc_schemas::export_warp_plugin;
 use deformgen_ipc_schemas::plugin::author::{Warp, WarpInput};
 use deformgen_warp_math::{
-    AllParticles, Decay, Jacobian, Neighbours, Pose, Query, RotationMode, TOOL_OFFSET,
+    AllParticles, Jacobian, Neighbours, Pose, Preset, Query, RotationMode, TOOL_OFFSET, WarpParams,
     check_states, displacements, idw, jacobian, own_yaw, project_rotation, restrict, slerp,
 };
 use nalgebra::UnitQuaternion;
 use serde::Deserialize;
 
-/// A named set of choices.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-enum Preset {
-    /// The paper's method with the affine Jacobian.
-    #[default]
-    Default,
-    /// The paper's equations.
-    Paper,
-    /// The released code's warp.
-    Yawonly,
-    /// The released code's warp at its query point, the flange.
-    Released,
-}
-
+/// The task's own options for the field warp (`[warping.methods.field]`).
 #[derive(Debug, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-struct Params {
-    /// Nearest particles for the displacement; all when absent.
-    k: Option<usize>,
-    decay: Decay,
-    rotation: RotationMode,
+struct Options {
     /// Overrides the preset's Jacobian.
     jacobian: Option<Jacobian>,
-    preset: Preset,
     /// Overrides the preset's query point.
     query: Option<Query>,
     /// Flange to tool centre point (metres).
@@ -69,21 +50,23 @@ impl Warp for Field {
     const VERSION: &'static str = env!("CARGO_PKG_VERSION");
 
     fn warp(&self, input: &WarpInput<'_>, out: &mut [[f32; 8]]) -> Result<(), String> {
-        let params: Params = input.params()?;
+        // The call's `k` (all particles when absent), decay, rotation and preset.
+        let params: WarpParams<Options> = input.params()?;
+        let options = &params.method;
         check_states(input.source, input.target)?;
         let n = input.source.len();
         let k = params.k.unwrap_or(n).clamp(1, n);
         let fit = k.max(4).min(n);
-        let kind = params.jacobian.unwrap_or(match params.preset {
+        let kind = options.jacobian.unwrap_or(match params.preset {
             Preset::Default => Jacobian::Affine,
             Preset::Paper | Preset::Yawonly | Preset::Released => Jacobian::Paper,
         });
         let yawonly = matches!(params.preset, Preset::Yawonly | Preset::Released);
-        let query = params.query.unwrap_or(match params.preset {
+        let query = options.query.unwrap_or(match params.preset {
             Preset::Released => Query::Flange,
             _ => Query::Tcp,
         });
-        let offset = params.tool_offset.unwrap_or(TOOL_OFFSET);
+        let offset = options.tool_offset.unwrap_or(TOOL_OFFSET);
         // The released code zeroes the displacements' z before weighting and fitting.
         let flattened: Vec<[f32; 3]>;
         let target = if yawonly {

@@ -11,7 +11,7 @@
 use deformgen_ipc_schemas::export_warp_plugin;
 use deformgen_ipc_schemas::plugin::author::{Warp, WarpInput};
 use deformgen_warp_math::{
-    Decay, Neighbours, Pose, Query, TOOL_OFFSET, check_states, displacements, kabsch,
+    Neighbours, Pose, Preset, Query, TOOL_OFFSET, WarpParams, check_states, displacements, kabsch,
 };
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Deserialize;
@@ -26,26 +26,16 @@ enum Pivot {
     Origin,
 }
 
-/// A named set of choices.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-enum Preset {
-    /// The centroid pivot, queried at the tool centre point.
-    #[default]
-    Default,
-    /// The released code: the origin pivot, queried at the flange.
-    Released,
-}
+/// Particles in the fit when the call names no `k`.
+const DEFAULT_K: usize = 5;
 
+/// The task's own options for the local rigid transfer
+/// (`[warping.methods.local-rigid]`).
 #[derive(Debug, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-struct Params {
-    /// Particles in the fit.
-    k: usize,
-    decay: Decay,
+struct Options {
     /// The frame whose tool position picks the particles (the grasp).
     anchor_frame: usize,
-    preset: Preset,
     /// Overrides the preset's pivot.
     pivot: Option<Pivot>,
     /// Overrides the preset's query point.
@@ -54,13 +44,10 @@ struct Params {
     tool_offset: f64,
 }
 
-impl Default for Params {
+impl Default for Options {
     fn default() -> Self {
         Self {
-            k: 5,
-            decay: Decay::None,
             anchor_frame: 0,
-            preset: Preset::Default,
             pivot: None,
             query: None,
             tool_offset: TOOL_OFFSET,
@@ -77,28 +64,32 @@ impl Warp for LocalRigid {
     const VERSION: &'static str = env!("CARGO_PKG_VERSION");
 
     fn warp(&self, input: &WarpInput<'_>, out: &mut [[f32; 8]]) -> Result<(), String> {
-        let params: Params = input.params()?;
+        // The call's `k` (5 when absent), decay and preset; its rotation
+        // mode is not used: the transfer turns about world z only.
+        let params: WarpParams<Options> = input.params()?;
+        let options = &params.method;
         check_states(input.source, input.target)?;
-        let anchor = input.trajectory.get(params.anchor_frame).ok_or_else(|| {
+        let anchor = input.trajectory.get(options.anchor_frame).ok_or_else(|| {
             format!(
                 "anchor_frame {} is past the trajectory's {} frames",
-                params.anchor_frame,
+                options.anchor_frame,
                 input.trajectory.len()
             )
         })?;
         let anchor = Pose::from_command(anchor)?;
+        // Every other preset is ours.
         let released = params.preset == Preset::Released;
-        let query = params
+        let query = options
             .query
             .unwrap_or(if released { Query::Flange } else { Query::Tcp });
-        let pivot = params.pivot.unwrap_or(if released {
+        let pivot = options.pivot.unwrap_or(if released {
             Pivot::Origin
         } else {
             Pivot::Centroid
         });
-        let k = params.k.clamp(1, input.source.len());
+        let k = params.k.unwrap_or(DEFAULT_K).clamp(1, input.source.len());
         let near =
-            Neighbours::new(input.source, k).nearest(&query.point(&anchor, params.tool_offset), k);
+            Neighbours::new(input.source, k).nearest(&query.point(&anchor, options.tool_offset), k);
         let (source, displacement) = displacements(input.source, input.target);
         let from: Vec<Vector3<f64>> = near.iter().map(|&(i, _)| source[i]).collect();
         let to: Vec<Vector3<f64>> = near

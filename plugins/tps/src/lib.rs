@@ -7,29 +7,28 @@
 
 use deformgen_ipc_schemas::export_warp_plugin;
 use deformgen_ipc_schemas::plugin::author::{Warp, WarpInput};
-use deformgen_warp_math::{Decay, Pose, check_states, displacements, project_rotation, slerp};
+use deformgen_warp_math::{Pose, WarpParams, check_states, displacements, project_rotation, slerp};
 use nalgebra::{DMatrix, Matrix3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
+/// The task's own options for the thin-plate spline (`[warping.methods.tps]`).
 #[derive(Debug, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-struct Params {
+struct Options {
     /// Bending regulariser.
     bending: f64,
     /// Pull of the affine part towards the identity.
     affine: f64,
     /// Most particles in the fit.
     control_points: usize,
-    decay: Decay,
 }
 
-impl Default for Params {
+impl Default for Options {
     fn default() -> Self {
         Self {
             bending: 0.1,
             affine: 1e-3,
             control_points: 256,
-            decay: Decay::None,
         }
     }
 }
@@ -42,7 +41,7 @@ struct Spline {
 }
 
 impl Spline {
-    fn fit(from: &[Vector3<f64>], to: &[Vector3<f64>], p: &Params) -> Result<Self, String> {
+    fn fit(from: &[Vector3<f64>], to: &[Vector3<f64>], p: &Options) -> Result<Self, String> {
         let n = from.len();
         let size = n + 4;
         let mut system = DMatrix::<f64>::zeros(size, size);
@@ -115,10 +114,13 @@ impl Warp for Tps {
     const VERSION: &'static str = env!("CARGO_PKG_VERSION");
 
     fn warp(&self, input: &WarpInput<'_>, out: &mut [[f32; 8]]) -> Result<(), String> {
-        let params: Params = input.params()?;
+        // The call's decay; its k, rotation mode and preset are not used:
+        // the spline fits up to `control_points` particles and turns freely.
+        let params: WarpParams<Options> = input.params()?;
+        let options = &params.method;
         check_states(input.source, input.target)?;
         let (source, displacement) = displacements(input.source, input.target);
-        let stride = source.len().div_ceil(params.control_points.max(1));
+        let stride = source.len().div_ceil(options.control_points.max(1));
         let from: Vec<Vector3<f64>> = source.iter().step_by(stride).copied().collect();
         let to: Vec<Vector3<f64>> = source
             .iter()
@@ -126,7 +128,7 @@ impl Warp for Tps {
             .step_by(stride)
             .map(|(s, d)| s + d)
             .collect();
-        let spline = Spline::fit(&from, &to, &params)?;
+        let spline = Spline::fit(&from, &to, options)?;
         let frames = input.trajectory.len();
         for (t, (command, o)) in input.trajectory.iter().zip(out.iter_mut()).enumerate() {
             let pose = Pose::from_command(command)?;

@@ -2,11 +2,12 @@
 //! it: 8-D poses, the decay of the warp over a trajectory, the restriction
 //! of rotation changes, nearest particles (direct distances for K = N, a k-d
 //! tree for small K), inverse-distance-weighted displacement, the two local
-//! Jacobians, projection onto SO(3), shortest-path SLERP and Kabsch.
+//! Jacobians, projection onto SO(3), shortest-path SLERP and Kabsch; and
+//! the parameters every warp call carries, which the host writes.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::num::NonZeroUsize;
 use wide::f32x8;
 
@@ -90,7 +91,7 @@ impl Query {
 }
 
 /// How the warp fades over the trajectory.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Decay {
     /// alpha = 1.
@@ -118,7 +119,7 @@ impl Decay {
 }
 
 /// Which part of a rotation change is kept.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RotationMode {
     /// All of it.
@@ -128,6 +129,57 @@ pub enum RotationMode {
     Yaw,
     /// None: rotations as in the trajectory.
     None,
+}
+
+/// A named set of synthesis choices, the host's `--preset`: each warp
+/// plugin reads its own part (the field its Jacobian, query point and
+/// yaw-only fit, the local rigid transfer its pivot and query point), the
+/// host the rest (`pipeline::preset` there).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// Ours: the affine Jacobian at the tool centre point, the task's decay.
+    #[default]
+    Default,
+    /// The paper's equations and per-task decays.
+    Paper,
+    /// The released warp at the tool centre point.
+    Yawonly,
+    /// The released code: its warp at the flange, no decay.
+    Released,
+}
+
+impl Preset {
+    /// The name on the command line and in run files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Default => "default",
+            Preset::Paper => "paper",
+            Preset::Yawonly => "yawonly",
+            Preset::Released => "released",
+        }
+    }
+}
+
+/// The parameters of one warp call, the JSON every warp plugin is given:
+/// what the host's synthesis asks of this call (the same fields for every
+/// method), and `method`, the task's own table for the plugin
+/// (`[warping.methods.<name>]`), which the plugin reads into its options
+/// `M`. A method ignores the call's fields it has no use for.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WarpParams<M> {
+    /// Nearest particles the warp uses; `None`: the method's own choice.
+    pub k: Option<usize>,
+    /// How the warp fades over the trajectory's frames.
+    pub decay: Decay,
+    /// Which part of a rotation change is kept.
+    pub rotation: RotationMode,
+    /// The preset the run follows.
+    pub preset: Preset,
+    /// The method's own options.
+    pub method: M,
 }
 
 /// `warped` restricted by `mode` relative to `original`.

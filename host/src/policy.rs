@@ -4,6 +4,7 @@
 use deformgen_ipc_schemas::services::policy::{ACTION_DIM, PolicyRequestHeader};
 use thiserror::Error;
 
+use crate::error::BoxError;
 use crate::robot::controller::parse_command;
 
 /// What a policy answered.
@@ -41,8 +42,11 @@ pub enum PolicyError {
     Connect {
         /// The service or address.
         target: String,
-        /// Why.
+        /// What failed.
         detail: String,
+        /// The transport's reason, if it gave one.
+        #[source]
+        source: Option<BoxError>,
     },
     /// No answer in time.
     #[error("the policy server did not answer within {ms} ms")]
@@ -51,8 +55,14 @@ pub enum PolicyError {
         ms: u64,
     },
     /// The server went away mid-episode.
-    #[error("the policy server went away: {0}")]
-    Gone(String),
+    #[error("the policy server went away: {detail}")]
+    Gone {
+        /// What was seen.
+        detail: String,
+        /// The transport's reason, if it gave one.
+        #[source]
+        source: Option<BoxError>,
+    },
     /// The server answered with an error.
     #[error("the policy server reported an error: {0}")]
     Server(String),
