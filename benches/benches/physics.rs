@@ -4,10 +4,10 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use deformgen::bench::physics::PUSH_SPEED;
-use deformgen::bench::push_scene::PushScene;
 use deformgen::sim::integrator::IntegratorKind;
 use deformgen::sim::object::ObjectSpec;
 use deformgen::sim::phystwin::spring_forces;
+use deformgen::sim::push_scene::PushScene;
 use deformgen::sim::simulator::{Simulator, SimulatorConfig};
 use glam::Vec3;
 use std::path::Path;

@@ -2,6 +2,7 @@
 //! physically valid demonstrations, simulated on a CPU.
 
 pub mod analysis;
+#[cfg(feature = "bench")]
 pub mod bench;
 pub mod cli;
 pub mod episode;

@@ -48,6 +48,7 @@ fn tasks_lists_the_three_bundled_tasks() {
 }
 
 /// `bench physics --json` of the rope with xpbd on `threads` threads, 2 timed frames, with `extra`.
+#[cfg(feature = "bench")]
 fn bench_rope_xpbd(threads: &str, extra: &[&str]) -> String {
     let mut args = vec![
         "bench",
@@ -68,6 +69,7 @@ fn bench_rope_xpbd(threads: &str, extra: &[&str]) -> String {
     success(&args)
 }
 
+#[cfg(feature = "bench")]
 #[test]
 fn bench_physics_prints_json_with_every_field() {
     let text = bench_rope_xpbd("1", &[]);
@@ -97,6 +99,7 @@ fn bench_physics_prints_json_with_every_field() {
     assert!((product / 1e9 - 1.0).abs() < 1e-6, "{json}");
 }
 
+#[cfg(feature = "bench")]
 #[test]
 fn bench_physics_with_fidelity_adds_the_worst_measure() {
     let text = bench_rope_xpbd("2", &["--fidelity"]);
@@ -117,6 +120,7 @@ fn bench_physics_with_fidelity_adds_the_worst_measure() {
     assert_eq!(row["all_within"], gap <= limit, "{row}");
 }
 
+#[cfg(feature = "bench")]
 #[test]
 fn bad_bench_arguments_and_missing_assets_are_reported() {
     assert!(failure(&["bench", "physics", "--integrator", "euler"]).contains("euler"));

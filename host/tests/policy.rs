@@ -268,6 +268,7 @@ fn the_python_mirrors_match_the_rust_layouts() {
     assert_eq!(rust.as_array().unwrap().len(), 3);
 }
 
+#[cfg(feature = "bench")]
 #[test]
 fn the_ipc_benchmark_reports_every_peer_and_the_closed_loop() {
     let out = deformgen(&[

@@ -88,7 +88,7 @@ pub fn centroid(state: &ParticleState, indices: &[usize]) -> Vec3 {
 
 /// Runs the push scene for `frames` frames.
 pub fn run_scene(
-    scene: &mut deformgen::bench::push_scene::PushScene,
+    scene: &mut deformgen::sim::push_scene::PushScene,
     sim: &mut Simulator,
     frames: usize,
 ) {

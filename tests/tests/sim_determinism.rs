@@ -1,7 +1,7 @@
 //! Same inputs, same state, bit for bit, whatever the number of threads.
 
-use deformgen::bench::push_scene::PushScene;
 use deformgen::sim::integrator::IntegratorKind;
+use deformgen::sim::push_scene::PushScene;
 use deformgen_tests::{INTEGRATORS, cloth, run_scene, simulator};
 
 #[test]

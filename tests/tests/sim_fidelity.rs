@@ -3,9 +3,9 @@
 //! distance, relative to the object's size. The figures go to benches/README.md.
 
 use deformgen::analysis::chamfer::{chamfer_distance, extent};
-use deformgen::bench::push_scene::PushScene;
 use deformgen::sim::body::Body;
 use deformgen::sim::integrator::IntegratorKind;
+use deformgen::sim::push_scene::PushScene;
 use deformgen_tests::{cloth, rope, run_scene, simulator};
 
 /// Largest Chamfer distance between the two integrators' final states, as a fraction of the object's extent.

@@ -1,11 +1,14 @@
 //! The benchmark harness behind `deformgen bench`: `physics` (frames per
 //! second of the push scene), `perturb` (states per minute of a strategy),
 //! `warp` (microseconds per trajectory of a warp method) and `ipc` (policy
-//! round trips and closed-loop frames per second).
+//! round trips and closed-loop frames per second), and the echo policy
+//! servers it measures round trips against. It is the `bench` feature (on
+//! by default): a build without it has neither the command nor the echo
+//! servers.
 
+pub mod iox2_echo;
 pub mod ipc;
 pub mod openpi_echo;
 pub mod perturb;
 pub mod physics;
-pub mod push_scene;
 pub mod warp;

@@ -5,9 +5,9 @@ use serde::Serialize;
 use std::time::Instant;
 use thiserror::Error;
 
-use super::push_scene::PushScene;
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::object::{ObjectError, ObjectSpec};
+use crate::sim::push_scene::PushScene;
 use crate::sim::rigid_world::RigidWorldError;
 use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
 

@@ -13,12 +13,12 @@ use std::time::Duration;
 
 use super::print_result;
 use super::{load_task_and_demo, parse_size};
+use crate::bench::iox2_echo::serve_echo;
 use crate::bench::ipc::{RoundTrips, measure, observation};
 use crate::bench::openpi_echo::serve_openpi_echo;
 use crate::eval::openpi::OpenPiPolicy;
 use crate::eval::states::{SOURCE, load_states};
 use crate::eval::{EvalConfig, PolicyAddress, evaluate};
-use crate::ipc::echo_server::serve_echo;
 use crate::ipc::policy_client::Iox2Policy;
 use crate::policy::PolicyClient;
 use crate::render::{RenderOptions, Renderer};

@@ -1,7 +1,9 @@
 //! The `deformgen` command line.
 
 mod analyze;
+#[cfg(feature = "bench")]
 mod bench;
+#[cfg(feature = "bench")]
 mod bench_ipc;
 mod demo;
 mod eval;
@@ -40,6 +42,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Measure speed.
+    #[cfg(feature = "bench")]
     #[command(subcommand)]
     Bench(bench::BenchCommand),
     /// List the bundled tasks.
@@ -130,6 +133,7 @@ fn read_points(path: &Path) -> Result<Vec<[f32; 3]>, String> {
 }
 
 /// Prints `result` as one JSON line, or as the table row `row` makes.
+#[cfg(feature = "bench")]
 fn print_result<T: serde::Serialize>(
     json: bool,
     result: &T,
@@ -166,6 +170,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let assets = cli.assets.unwrap_or_else(|| PathBuf::from(BUNDLED_ASSETS));
     let result = match cli.command {
+        #[cfg(feature = "bench")]
         Command::Bench(command) => bench::run(&assets, command),
         Command::Tasks => tasks::run(&assets),
         Command::Replay(args) => replay::run(&assets, &args),

@@ -6,8 +6,8 @@ use glam::Vec3;
 use super::compare::{FidelityError, check_finite};
 use super::measure::Measure;
 use crate::analysis::chamfer::chamfer_distance;
-use crate::bench::push_scene::PushScene;
 use crate::sim::body::Body;
+use crate::sim::push_scene::PushScene;
 use crate::sim::simulator::{Simulator, SimulatorConfig};
 
 /// Frames simulated.

@@ -1,9 +1,8 @@
 //! The host's side of the iceoryx2 services: the node every port hangs
-//! from, the policy client, the Rust policy server (and the echo server on
-//! it), the particle stream and the control service.
+//! from, the policy client, the Rust policy server, the particle stream and
+//! the control service.
 
 pub mod control;
-pub mod echo_server;
 pub mod particle_stream;
 pub mod policy_client;
 pub mod policy_server;

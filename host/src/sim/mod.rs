@@ -11,6 +11,7 @@ pub mod parallel;
 pub mod particle_file;
 pub mod phystwin;
 pub mod projective;
+pub mod push_scene;
 pub mod rigid_world;
 pub mod self_collision;
 pub mod shape;

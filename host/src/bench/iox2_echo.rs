@@ -3,7 +3,7 @@
 
 use std::sync::atomic::AtomicBool;
 
-use super::policy_server::{PolicyServeError, serve_policy};
+use crate::ipc::policy_server::{PolicyServeError, serve_policy};
 use crate::policy::PolicyAnswer;
 
 /// Serves `service` until `stop` is set: each request gets `horizon`

@@ -1,5 +1,6 @@
 //! The push scene: an object on the table and a kinematic box sweeping
-//! through it sideways. Benchmarks and the fidelity test run it.
+//! through it sideways. `bench physics`, the fidelity report and the
+//! simulator's tests run it.
 
 use glam::Vec3;
 use rapier3d::geometry::SharedShape;
