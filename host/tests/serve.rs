@@ -46,14 +46,20 @@ fn probes() -> &'static (PathBuf, PathBuf) {
     })
 }
 
-fn serve(run: &str, load: &Path) -> Background {
+/// A host serving `run` with `load` loaded, its jobs writing under `root`.
+fn serve_under(run: &str, load: &Path, root: &Path) -> Background {
     let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
     command
         .args(["serve", "--task", "rope", "--run", run, "--jobs-root"])
-        .arg(std::env::temp_dir())
+        .arg(root)
         .arg("--load")
         .arg(load);
     Background::start(command, "serving")
+}
+
+/// A host serving `run` with `load` loaded, for tests whose jobs write nothing.
+fn serve(run: &str, load: &Path) -> Background {
+    serve_under(run, load, &std::env::temp_dir())
 }
 
 /// The plugin versions of a perturbation folder's index, in index order.
@@ -89,10 +95,10 @@ fn perturb_job(run: &str, out: &Path) -> String {
 fn a_plugin_swapped_on_a_running_host_is_the_one_the_next_job_uses() {
     let (v1, v2) = probes();
     let run = unique("swap");
-    let mut host = serve(&run, v1);
+    let out = tempfile::tempdir().unwrap();
+    let mut host = serve_under(&run, v1, out.path());
     let listed = ok(&["plugins", "list", "--run", &run]);
     assert!(listed.starts_with("probe\tperturb\tprobe 1\t"), "{listed}");
-    let out = tempfile::tempdir().unwrap();
     let first = out.path().join("first");
     let summary = perturb_job(&run, &first);
     assert!(summary.contains("\"version\": \"1\""), "{summary}");
@@ -132,8 +138,9 @@ fn a_plugin_swapped_on_a_running_host_is_the_one_the_next_job_uses() {
         "job", "--run", &run, "perturb", "--plugin", "none", "--states", "1", "--out", "/tmp/x",
     ]);
     assert!(e.contains("no plugin is loaded as 'none'"), "{e}");
-    // Outside the jobs root (the temporary folder here): refused, nothing written.
-    let outside = Path::new(common::WORKSPACE).join("target/serve-outside-the-root");
+    // Outside the jobs root (another temporary folder): refused, nothing written.
+    let elsewhere = tempfile::tempdir().unwrap();
+    let outside = elsewhere.path().join("out");
     let e = refused(&[
         "job",
         "--run",

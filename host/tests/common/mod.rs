@@ -22,15 +22,37 @@ pub fn library_name(package: &str) -> String {
     )
 }
 
-/// Builds `packages` with `env` set and copies their libraries into `into`.
+/// Every plugin package of the workspace.
+const PLUGIN_PACKAGES: [&str; 9] = [
+    "deformgen-plugin-dynamics",
+    "deformgen-plugin-rigid-grid",
+    "deformgen-plugin-particle-noise",
+    "deformgen-plugin-kinematic-field",
+    "deformgen-plugin-probe",
+    "deformgen-plugin-field",
+    "deformgen-plugin-local-rigid",
+    "deformgen-plugin-tps",
+    "deformgen-plugin-identity",
+];
+
+/// Builds the plugins with `env` set and copies the libraries of
+/// `packages` into `into`. Every build asks for all the plugins, so Cargo
+/// resolves their dependencies' features the same way each time and a
+/// later build recompiles only what `env` changes (the probe).
 pub fn cargo_build(packages: &[&str], env: &[(&str, &str)], into: &Path) {
+    // One build and its copies at a time: another test's build with other
+    // variables would replace the probe before this one copied it.
+    static BUILDING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = BUILDING
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let target = Path::new(WORKSPACE).join("target/plugin-tests");
     let mut command = Command::new(env!("CARGO"));
     command
         .current_dir(WORKSPACE)
         .args(["build", "--quiet", "--target-dir"])
         .arg(&target);
-    for p in packages {
+    for p in PLUGIN_PACKAGES {
         command.args(["-p", p]);
     }
     for var in [

@@ -188,7 +188,10 @@ pub struct WarpInput<'a> {
     pub target: &'a [[f32; 3]],
     /// The trajectory, per frame [x, y, z, qw, qx, qy, qz, gripper].
     pub trajectory: &'a [[f32; 8]],
-    /// The method's parameters, a JSON object.
+    /// The call's parameters, a JSON object: the host writes
+    /// `deformgen_warp_math::WarpParams` (the call's `k`, `decay`,
+    /// `rotation` and `preset`, and the task's options for the method
+    /// under `method`).
     pub params: &'a str,
 }
 
