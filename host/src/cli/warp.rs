@@ -18,21 +18,13 @@ use crate::plugin::library::Plugin;
 use crate::plugin::{default_dir, resolve};
 use crate::sim::particle_file::read_trajectory;
 use crate::task::spec::{Decay, RotationMode};
+use deformgen_warp_math::Query;
 
 /// Phase handling; only `none` (every frame alike) in the bare form.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Phases {
     /// Every frame warped with the same parameters, by its index.
     None,
-}
-
-/// Where the bare warp queries each pose.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Query {
-    /// The tool centre point the pose names.
-    Tcp,
-    /// The flange, 0.172 m behind it along the tool's z.
-    Flange,
 }
 
 /// Options of `warp`.
@@ -124,11 +116,8 @@ fn params(args: &WarpArgs) -> Result<String, String> {
             .insert("jacobian".into(), jacobian.as_str().into());
     }
     if let Some(query) = args.query {
-        let name = match query {
-            Query::Tcp => "tcp",
-            Query::Flange => "flange",
-        };
-        method.options.insert("query".into(), name.into());
+        let name = serde_json::to_value(query).map_err(|e| e.to_string())?;
+        method.options.insert("query".into(), name);
     }
     let decay = args.decay.as_deref().map_or(Ok(Decay::None), decay)?;
     Ok(method.params(args.k, decay, rotation))

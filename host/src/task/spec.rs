@@ -180,16 +180,13 @@ pub struct Warping {
     /// Each warp method's own options, by plugin name, passed to it as the
     /// `method` of its parameters (`[warping.methods.tps] bending = 0.2`).
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
-    pub methods: std::collections::BTreeMap<String, toml::Table>,
+    pub methods: std::collections::BTreeMap<String, serde_json::Map<String, serde_json::Value>>,
 }
 
 impl Warping {
-    /// Method `name`'s own options as JSON (empty when the task gives none).
+    /// Method `name`'s own options (empty when the task gives none).
     pub fn method_options(&self, name: &str) -> serde_json::Map<String, serde_json::Value> {
-        match self.methods.get(name).map(serde_json::to_value) {
-            Some(Ok(serde_json::Value::Object(map))) => map,
-            _ => serde_json::Map::new(),
-        }
+        self.methods.get(name).cloned().unwrap_or_default()
     }
 }
 

@@ -53,13 +53,14 @@ impl Pose {
 /// Where a tool pose is queried: at the tool centre point the pose names,
 /// or at the flange `tool_offset` metres back along the tool's z (the
 /// released code's end-effector convention).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Query {
-    /// At the tool centre point.
+    /// The tool centre point the pose names.
     #[default]
     Tcp,
-    /// At the flange.
+    /// The flange, 0.172 m behind it along the tool's z.
     Flange,
 }
 
