@@ -10,7 +10,7 @@ mod common;
 
 use common::{Held, WORKSPACE, library_name, probe_build};
 use deformgen::plugin::hot_swap::{HotPlugin, Refresh};
-use deformgen::plugin::library::{CallError, LoadError, PerturbAnswer, Plugin};
+use deformgen::plugin::{CallError, LoadError, PerturbAnswer, Plugin};
 use deformgen_ipc_schemas::plugin::abi::{AbiLayout, PluginKind};
 use deformgen_ipc_schemas::plugin::author::PerturbInput;
 use std::path::{Path, PathBuf};

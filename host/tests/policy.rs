@@ -265,7 +265,7 @@ fn the_python_mirrors_match_the_rust_layouts() {
         rust, python,
         "size, alignment and every field's offset and size"
     );
-    assert_eq!(rust.as_array().unwrap().len(), 3);
+    assert_eq!(rust.as_array().unwrap().len(), 5);
 }
 
 #[cfg(feature = "bench")]

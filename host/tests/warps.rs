@@ -5,8 +5,8 @@
 mod common;
 
 use common::{METHODS, warp_plugins};
-use deformgen::plugin::library::{CallError, Plugin};
 use deformgen::plugin::resolve;
+use deformgen::plugin::{CallError, Plugin};
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use deformgen_ipc_schemas::plugin::author::WarpInput;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};

@@ -6,7 +6,7 @@ use serde::Serialize;
 use std::time::Instant;
 
 use crate::pipeline::synthesis::Method;
-use crate::plugin::library::Plugin;
+use crate::plugin::Plugin;
 use crate::task::spec::{Decay, RotationMode};
 
 /// What one method measured.

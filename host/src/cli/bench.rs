@@ -5,12 +5,14 @@ use crate::pipeline::preset::Preset;
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::Path;
 
-use super::perturb::{load_plugin, load_source};
+use super::perturb::load_source;
+use super::plugin_options::PluginOptions;
 use super::print_result;
 use crate::bench::{perturb, physics, warp};
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::object::ObjectSpec;
 use crate::sim::simulator::SimulatorConfig;
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
 
 /// What to benchmark.
 #[derive(Debug, Subcommand)]
@@ -25,6 +27,8 @@ pub enum BenchCommand {
     Generate(GenerateBenchArgs),
     /// Policy round trips (p50, p99) over iceoryx2 and the websocket, and closed-loop frames/s.
     Ipc(super::bench_ipc::IpcBenchArgs),
+    /// Per-call p50 and p99 of plugins in process, served by `plugin-host`, and from Python.
+    Plugins(super::bench_plugins::PluginBenchArgs),
 }
 
 /// Options of `bench generate`.
@@ -244,6 +248,7 @@ pub fn run(assets: &Path, command: BenchCommand) -> Result<(), String> {
         BenchCommand::Warp(args) => warp_bench(&args),
         BenchCommand::Generate(args) => generate_bench(assets, &args),
         BenchCommand::Ipc(args) => super::bench_ipc::run(assets, &args),
+        BenchCommand::Plugins(args) => super::bench_plugins::run(assets, &args),
     }
 }
 
@@ -313,7 +318,11 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
 
 fn perturb_bench(assets: &Path, args: &PerturbBenchArgs) -> Result<(), String> {
     let tasks = ObjectName::selected(args.task);
-    let plugin = load_plugin(&args.strategy, args.plugins.as_deref())?;
+    let plugin = PluginOptions::libraries(args.plugins.as_deref()).open(
+        &args.strategy,
+        PluginKind::Perturb,
+        "strategy",
+    )?;
     let name = plugin.for_next_job().0.name().to_string();
     if !args.json {
         println!(
@@ -362,7 +371,7 @@ fn warp_bench(args: &WarpBenchArgs) -> Result<(), String> {
         );
     }
     for name in &methods {
-        let plugin = super::warp::load_warp_plugin(name, args.plugins.as_deref())?;
+        let plugin = PluginOptions::libraries(args.plugins.as_deref()).warp(name)?;
         for k in [Some(5), None] {
             let result = warp::bench(&plugin, k, args.particles, args.frames, args.repeats)?;
             print_result(args.json, &result, || {

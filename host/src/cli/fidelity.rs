@@ -7,10 +7,11 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 
 use super::default_threads;
-use super::perturb::load_plugin;
+use super::plugin_options::PluginOptions;
 use crate::fidelity::{Bound, FidelityConfig, FidelityReport, SceneKind, run};
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::simulator::SimulatorConfig;
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
 
 /// Options of `fidelity`.
 #[derive(Debug, Args)]
@@ -68,7 +69,11 @@ pub fn run_command(assets: &Path, args: &FidelityArgs) -> Result<(), String> {
         unique
     };
     let plugin = if scenes.contains(&SceneKind::Perturb) {
-        Some(load_plugin("dynamics", args.plugins.as_deref())?)
+        Some(PluginOptions::libraries(args.plugins.as_deref()).open(
+            "dynamics",
+            PluginKind::Perturb,
+            "strategy",
+        )?)
     } else {
         None
     };

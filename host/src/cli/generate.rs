@@ -10,8 +10,7 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use super::perturb::{load_plugin, load_source};
-use super::warp::load_warp_plugin;
+use super::perturb::load_source;
 use super::{default_threads, parse_size, task_path};
 use crate::pipeline::assemble::{Assembled, Format, assemble};
 use crate::pipeline::generate::{
@@ -21,6 +20,7 @@ use crate::pipeline::perturb_run::{Shard, check_count};
 use crate::render::Cameras;
 use crate::sim::simulator::SimulatorConfig;
 use crate::task::spec::Task;
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
 
 /// Options of `generate`.
 #[derive(Debug, Args)]
@@ -31,6 +31,12 @@ pub struct GenerateArgs {
     /// The method: dg (DeformGen), dg-star, smg-star, or src (the source demonstration alone).
     #[arg(long, value_enum, default_value = "dg")]
     method: GenerateMethod,
+    /// The method's perturbation plugin replaced: a library's name or path, or `iox2:NAME`.
+    #[arg(long)]
+    strategy: Option<String>,
+    /// The method's warp plugin replaced: a library's name or path, or `iox2:NAME`.
+    #[arg(long)]
+    warp: Option<String>,
     /// States to perturb (before sharding).
     #[arg(long, default_value_t = 8)]
     states: u64,
@@ -145,11 +151,19 @@ pub(super) fn execute(
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/{}-{method_name}", task.spec.name)));
     let perturb = match args.method.strategy() {
-        Some(strategy) => Some(load_plugin(strategy, args.source.plugins.as_deref())?),
+        Some(strategy) => Some(args.source.plugins.open(
+            args.strategy.as_deref().unwrap_or(strategy),
+            PluginKind::Perturb,
+            "strategy",
+        )?),
         None => None,
     };
     let warp = match args.method.warp() {
-        Some(method) => Some(load_warp_plugin(method, args.source.plugins.as_deref())?),
+        Some(method) => Some(
+            args.source
+                .plugins
+                .warp(args.warp.as_deref().unwrap_or(method))?,
+        ),
         None => None,
     };
     let source = match &perturb {
@@ -175,7 +189,7 @@ pub(super) fn execute(
         demo: &demo,
         demo_file: &demo_file,
         perturb: source.as_ref().map(|(s, _)| s).zip(perturb.as_ref()),
-        warp: warp.as_ref(),
+        warp: warp.as_deref(),
         simulator,
     };
     let config = GenerateConfig {
@@ -194,6 +208,8 @@ pub(super) fn execute(
         formats: Format::parse_list(&args.format)?,
         size: args.size,
         cameras: args.cameras,
+        strategy: args.strategy.clone(),
+        warp: args.warp.clone(),
     };
     args.cameras.check(args.size)?;
     let workers = args.workers.unwrap_or_else(default_threads);
@@ -216,18 +232,12 @@ pub(super) fn execute(
         if episode {
             let done = recorded.fetch_add(1, Ordering::Relaxed) + 1;
             if args.hold_after_episodes == Some(done) {
-                hold(&format!("generate: holding after {done} episodes"));
+                super::hold(&format!("generate: holding after {done} episodes"));
             }
         }
     };
     let assembled = generate(&inputs, &config, &out, workers, &progress).map_err(|e| chain(&e))?;
     Ok((out, assembled))
-}
-
-/// Says `why` on standard error and waits until standard input closes.
-fn hold(why: &str) {
-    eprintln!("{why}");
-    let _ = std::io::copy(&mut std::io::stdin(), &mut std::io::sink());
 }
 
 /// Runs `merge`.

@@ -5,12 +5,16 @@ mod analyze;
 mod bench;
 #[cfg(feature = "bench")]
 mod bench_ipc;
+#[cfg(feature = "bench")]
+mod bench_plugins;
 mod demo;
 mod eval;
 mod experiment;
 mod fidelity;
 mod generate;
 mod perturb;
+mod plugin_host;
+mod plugin_options;
 mod policy;
 mod progress_bars;
 mod render;
@@ -81,6 +85,8 @@ enum Command {
     Status(serve::HostArgs),
     /// Stop a running host once its queued jobs are done.
     Stop(serve::HostArgs),
+    /// Serve a plugin library out of process, as `iox2:NAME` to the host.
+    PluginHost(plugin_host::PluginHostArgs),
     /// Print the layouts of the shared-memory payloads as JSON (for peers' mirrors).
     Schemas,
     /// Render both cameras' images of a demonstration's frame to PNG.
@@ -161,6 +167,13 @@ fn parse_size(text: &str) -> Result<(usize, usize), String> {
 }
 
 /// All cores.
+/// A test hook's hold: says `why` on standard error and waits until
+/// standard input closes.
+fn hold(why: &str) {
+    eprintln!("{why}");
+    let _ = std::io::copy(&mut std::io::stdin(), &mut std::io::sink());
+}
+
 fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
@@ -188,6 +201,7 @@ pub fn main() -> ExitCode {
         Command::Status(host) => serve::run_status(&host),
         Command::Stop(host) => serve::run_stop(&host),
         Command::Schemas => serve::run_schemas(),
+        Command::PluginHost(args) => plugin_host::run(&args),
         Command::Fidelity(args) => fidelity::run_command(&assets, &args),
         Command::Train(args) => train::run(&args),
         Command::Policy(command) => policy::run(&command),

@@ -6,11 +6,11 @@ use clap::Args;
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use std::path::{Path, PathBuf};
 
+use super::plugin_options::PluginOptions;
 use super::{default_threads, demo_path, task_path};
 use crate::pipeline::perturb::Source;
 use crate::pipeline::perturb_run::{RunConfig, Shard, run};
-use crate::plugin::hot_swap::HotPlugin;
-use crate::plugin::{default_dir, resolve};
+use crate::pipeline::progress::Progress;
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::simulator::SimulatorConfig;
 use crate::task::spec::Task;
@@ -24,9 +24,8 @@ pub struct SourceOptions {
     /// Integrator (default: the task's).
     #[arg(long)]
     pub integrator: Option<IntegratorKind>,
-    /// Folder of plugin libraries (default: the one holding this executable).
-    #[arg(long, env = "DEFORMGEN_PLUGINS")]
-    pub plugins: Option<PathBuf>,
+    #[command(flatten)]
+    pub plugins: PluginOptions,
 }
 
 /// Options of `perturb`.
@@ -35,7 +34,7 @@ pub struct PerturbArgs {
     /// Task name (a file in `<assets>/tasks/`) or a task file's path.
     #[arg(long)]
     task: String,
-    /// Plugin name (`dynamics`, `rigid-grid`, `particle-noise`, `kinematic-field`) or a library's path.
+    /// Plugin name (`dynamics`, `rigid-grid`, `particle-noise`, `kinematic-field`), a library's path, or `iox2:NAME` for a plugin process.
     #[arg(long)]
     strategy: String,
     /// Make states 0 to N-1 (this shard's share of them).
@@ -58,6 +57,11 @@ pub struct PerturbArgs {
     /// Sets a parameter of the strategy's table, as `key=value` (a TOML value), over the task file's.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// A hook for tests: before state N is begun (before its plugin is
+    /// asked for), say so on standard error and wait until standard input
+    /// closes, so that a swap or a kill lands exactly there.
+    #[arg(long, hide = true)]
+    hold_before_state: Option<u64>,
 }
 
 /// Reads `key=value` pairs (values in TOML syntax) into a table.
@@ -72,15 +76,6 @@ fn overrides(pairs: &[String]) -> Result<toml::Table, String> {
         table.insert(key.trim().to_string(), parsed["v"].clone());
     }
     Ok(table)
-}
-
-/// Loads plugin `strategy` (a name in `plugins`, default the executable's folder, or a path).
-pub fn load_plugin(strategy: &str, plugins: Option<&Path>) -> Result<HotPlugin, String> {
-    let dir = plugins.map_or_else(default_dir, Path::to_path_buf);
-    let library = resolve(strategy, &dir);
-    HotPlugin::load(&library, PluginKind::Perturb).map_err(|e| {
-        format!("{e} (strategy `{strategy}`; build the plugins with `cargo build --release --workspace`, or point --plugins at their folder)")
-    })
 }
 
 /// Loads a task (with `set` merged into plugin `plugin`'s strategy table) and
@@ -100,7 +95,10 @@ pub fn load_source(
 
 /// Runs `perturb`.
 pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
-    let plugin = load_plugin(&args.strategy, args.source.plugins.as_deref())?;
+    let plugin = args
+        .source
+        .plugins
+        .open(&args.strategy, PluginKind::Perturb, "strategy")?;
     let (name, version) = {
         let (current, _) = plugin.for_next_job();
         (current.name().to_string(), current.version().to_string())
@@ -126,15 +124,22 @@ pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
         "perturbing task {} with {} (plugin {name} {version} from {}), states 0..{} shard {}/{}, {} workers",
         source.task.spec.name,
         args.strategy,
-        plugin.path().display(),
+        plugin.origin(),
         args.count,
         args.shard.index,
         args.shard.count,
         config.workers
     );
     let bars = StageBars::new(true);
-    let summary =
-        run(&source, &plugin, &config, &|event| bars.render(event)).map_err(|e| chain(&e))?;
+    let progress = |event: Progress| {
+        if let Progress::Begun { item, .. } = &event
+            && args.hold_before_state == Some(*item)
+        {
+            super::hold(&format!("perturb: holding before state {item}"));
+        }
+        bars.render(event);
+    };
+    let summary = run(&source, &plugin, &config, &progress).map_err(|e| chain(&e))?;
     println!(
         "written: {}, already there: {}, failed: {} (retried by a rerun), plugin swaps: {}",
         summary.written,

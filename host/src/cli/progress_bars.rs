@@ -49,6 +49,7 @@ impl StageBars {
                 let bar = stage_bar(&stage, unit, total, self.show);
                 bars.insert(stage, bar);
             }
+            Progress::Begun { .. } => {}
             Progress::Advanced { stage } => {
                 if let Some(bar) = bars.get(&stage) {
                     bar.inc(1);

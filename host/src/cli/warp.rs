@@ -6,16 +6,14 @@
 
 use crate::error::chain;
 use clap::{Args, ValueEnum};
-use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use deformgen_ipc_schemas::plugin::author::WarpInput;
 use std::path::{Path, PathBuf};
 
+use super::plugin_options::PluginOptions;
 use super::read_points;
 use crate::io::npy::write_f32;
 use crate::pipeline::preset::Preset;
 use crate::pipeline::synthesis::Method;
-use crate::plugin::library::Plugin;
-use crate::plugin::{default_dir, resolve};
 use crate::sim::particle_file::read_trajectory;
 use crate::task::spec::{Decay, RotationMode};
 use deformgen_warp_math::Query;
@@ -72,9 +70,8 @@ pub struct WarpArgs {
     /// Bare: phases, only `none` (required there).
     #[arg(long, value_enum)]
     phases: Option<Phases>,
-    /// Folder of plugin libraries (default: the one holding this executable).
-    #[arg(long, env = "DEFORMGEN_PLUGINS")]
-    plugins: Option<PathBuf>,
+    #[command(flatten)]
+    plugins: PluginOptions,
     /// Synthesis: a folder for `traj_NNNNNN.npy` and `index.jsonl`; bare: the warped trajectory's `.npy`.
     #[arg(long)]
     out: PathBuf,
@@ -123,15 +120,6 @@ fn params(args: &WarpArgs) -> Result<String, String> {
     Ok(method.params(args.k, decay, rotation))
 }
 
-/// Loads warp plugin `method` from `plugins` (default the executable's folder) or a path.
-pub(super) fn load_warp_plugin(method: &str, plugins: Option<&Path>) -> Result<Plugin, String> {
-    let dir = plugins.map_or_else(default_dir, Path::to_path_buf);
-    let scratch = std::env::temp_dir();
-    Plugin::load(&resolve(method, &dir), PluginKind::Warp, &scratch).map_err(|e| {
-        format!("{e} (method `{method}`; build the plugins with `cargo build --release --workspace`, or point --plugins at their folder)")
-    })
-}
-
 /// Runs `warp` in the form its options ask for.
 pub fn run(assets: &Path, args: &WarpArgs) -> Result<(), String> {
     match (&args.task, &args.states, &args.source_state) {
@@ -148,7 +136,7 @@ pub fn run(assets: &Path, args: &WarpArgs) -> Result<(), String> {
 fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> Result<(), String> {
     use crate::pipeline::warp_run::{WarpJob, warp_states};
     let (task, demo, demo_file) = super::load_task_and_demo(assets, task, args.demo.as_deref())?;
-    let plugin = load_warp_plugin(&args.method, args.plugins.as_deref())?;
+    let plugin = args.plugins.warp(&args.method)?;
     let method = Method::new(
         plugin.name(),
         args.preset.unwrap_or_default(),
@@ -185,7 +173,7 @@ fn bare(args: &WarpArgs) -> Result<(), String> {
     let trajectory =
         read_trajectory(&required(&args.trajectory, "trajectory")?).map_err(|e| chain(&e))?;
     let params = params(args)?;
-    let plugin = load_warp_plugin(&args.method, args.plugins.as_deref())?;
+    let plugin = args.plugins.warp(&args.method)?;
     let mut out = trajectory.clone();
     let input = WarpInput {
         source: &source,

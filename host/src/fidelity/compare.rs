@@ -10,7 +10,7 @@ use super::{SceneKind, demo, drop, hang, lift, perturb, push};
 use crate::analysis::chamfer::extent;
 use crate::analysis::strain::Strains;
 use crate::episode::demo::Demo;
-use crate::plugin::library::Plugin;
+use crate::plugin::Plugin;
 use crate::sim::body::{Body, ParticleState};
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::rigid_world::RigidWorld;

@@ -8,7 +8,7 @@ use super::compare::FidelityError;
 use super::measure::{Measure, worst_chamfer};
 use crate::analysis::strain::Strains;
 use crate::pipeline::perturb::Source;
-use crate::plugin::library::Plugin;
+use crate::plugin::Plugin;
 use crate::sim::simulator::{Simulator, SimulatorConfig};
 use crate::task::spec::Task;
 

@@ -1,9 +1,11 @@
 //! The host's side of the iceoryx2 services: the node every port hangs
-//! from, the policy client, the Rust policy server, the particle stream and
-//! the control service.
+//! from, the policy client, the Rust policy server, the plugin processes'
+//! client and server, the particle stream and the control service.
 
 pub mod control;
 pub mod particle_stream;
+pub mod plugin_client;
+pub mod plugin_server;
 pub mod policy_client;
 pub mod policy_server;
 
@@ -51,6 +53,11 @@ pub struct ServiceNameError {
 /// A node named `name` for this process's ports. iceoryx2 logs only errors,
 /// and does not take over Ctrl-C.
 pub fn node(name: &str) -> Result<Node<ipc::Service>, NodeError> {
+    node_of::<ipc::Service>(name)
+}
+
+/// A node of iceoryx2's service flavour `S` named `name` (as [`node`]).
+pub fn node_of<S: iceoryx2::service::Service>(name: &str) -> Result<Node<S>, NodeError> {
     set_log_level_from_env_or(LogLevel::Error);
     let node_name = NodeName::new(name).map_err(|e| NodeError::Name {
         name: name.into(),
@@ -59,7 +66,7 @@ pub fn node(name: &str) -> Result<Node<ipc::Service>, NodeError> {
     NodeBuilder::new()
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
+        .create::<S>()
         .map_err(|e| NodeError::Create {
             name: name.into(),
             source: e.into(),
@@ -78,4 +85,26 @@ pub fn parse_service_name(name: &str) -> Result<ServiceName, ServiceNameError> {
         name: name.into(),
         source: e.into(),
     })
+}
+
+/// How a server waits between polls that found no request: it yields for
+/// the first 20,000 empty polls, then sleeps 200 us between them, until a
+/// request comes.
+#[derive(Debug, Default)]
+pub struct Idle(u32);
+
+impl Idle {
+    /// Waits once after an empty poll.
+    pub fn pause(&mut self) {
+        self.0 = self.0.saturating_add(1);
+        match self.0 < 20_000 {
+            true => std::thread::yield_now(),
+            false => std::thread::sleep(std::time::Duration::from_micros(200)),
+        }
+    }
+
+    /// A request came: spin again.
+    pub fn reset(&mut self) {
+        self.0 = 0;
+    }
 }

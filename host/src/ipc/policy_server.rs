@@ -3,7 +3,6 @@
 //! The Rust echo server and `deformgen policy serve` both run on it.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 use deformgen_ipc_schemas::services::policy::{
     ACTION_DIM, PolicyRequestHeader, PolicyResponseHeader, PolicyStatus, RequestElement,
@@ -70,20 +69,16 @@ pub fn serve_policy(
         .map_err(|e| failed("create its server", e.into()))?;
     ready();
     let mut answered = 0;
-    let mut idle = 0u32;
+    let mut idle = super::Idle::default();
     while !stop.load(Ordering::Relaxed) {
         let Some(request) = server
             .receive()
             .map_err(|e| failed("receive a request", e.into()))?
         else {
-            idle = idle.saturating_add(1);
-            match idle < 20_000 {
-                true => std::thread::yield_now(),
-                false => std::thread::sleep(Duration::from_micros(200)),
-            }
+            idle.pause();
             continue;
         };
-        idle = 0;
+        idle.reset();
         let answer = act(request.user_header(), request.payload());
         let (status, actions, message) = match answer {
             Ok(PolicyAnswer::Actions(actions)) => (PolicyStatus::Actions, actions, String::new()),

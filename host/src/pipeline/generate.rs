@@ -27,8 +27,8 @@ use super::synthesis::Method;
 use super::warp_run::{WarpJob, WarpRunError, trajectory_file, warp_states};
 use crate::episode::demo::Demo;
 use crate::io::atomic::{WriteError, write_json};
+use crate::plugin::Plugin;
 use crate::plugin::hot_swap::HotPlugin;
-use crate::plugin::library::Plugin;
 use crate::record::staged::{read_staged, remove_partial};
 use crate::render::Cameras;
 use crate::sim::body::ParticleState;
@@ -96,6 +96,12 @@ pub struct GenerateConfig {
     /// The cameras rendered (runs made before the choice rendered both).
     #[serde(default)]
     pub cameras: Cameras,
+    /// The perturbation plugin, when not the method's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strategy: Option<String>,
+    /// The warp plugin, when not the method's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warp: Option<String>,
 }
 
 /// The settings file of a run folder.

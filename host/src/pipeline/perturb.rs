@@ -11,7 +11,7 @@ use thiserror::Error;
 use crate::analysis::plausibility::Plausibility;
 use crate::episode::demo::{Demo, grasp_frame};
 use crate::episode::scene::{Scene, SceneError};
-use crate::plugin::library::{CallError, PerturbAnswer, Plugin};
+use crate::plugin::{CallError, PerturbAnswer, Plugin};
 use crate::robot::controller::{CommandError, parse_command, start_pose, to_command};
 use crate::sim::body::{BodyError, ParticleState};
 use crate::sim::integrator::IntegratorKind;

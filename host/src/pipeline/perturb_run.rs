@@ -7,6 +7,7 @@
 use std::path::PathBuf;
 use std::str::FromStr;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 use thiserror::Error;
@@ -96,6 +97,9 @@ pub enum RunError {
         /// The states asked.
         asked: u64,
     },
+    /// The plugin's process is gone and none came back under its name.
+    #[error("{0}")]
+    PluginLost(String),
 }
 
 /// States one run may hold (its index and queue are sized by the count).
@@ -135,6 +139,7 @@ enum Report {
     },
     Swapped(String, String),
     Refused(String),
+    Lost(String),
 }
 
 /// Runs the perturbation: `source` prepared from the task and
@@ -189,17 +194,28 @@ pub fn run(
     };
     let simulators = Simulator::for_workers(sim_config, workers)?;
     let (sender, receiver) = mpsc::channel::<Report>();
+    let lost = AtomicBool::new(false);
+    let mut lost_why = None;
     std::thread::scope(|scope| -> Result<(), RunError> {
         let mut handles = Vec::new();
         for mut simulator in simulators {
             let sender = sender.clone();
-            let queue = &queue;
+            let (queue, lost) = (&queue, &lost);
             handles.push(scope.spawn(move || {
-                loop {
+                while !lost.load(Ordering::Relaxed) {
                     let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);
                     let Some(i) = next else { break };
+                    progress(Progress::Begun {
+                        stage: stage(),
+                        item: i,
+                    });
                     let (current, refresh) = plugin.for_next_job();
                     match refresh {
+                        Refresh::Lost(why) => {
+                            lost.store(true, Ordering::Relaxed);
+                            let _ = sender.send(Report::Lost(why));
+                            break;
+                        }
                         Refresh::Unchanged => {}
                         Refresh::Swapped { previous } => {
                             let _ = sender
@@ -236,6 +252,9 @@ pub fn run(
                         "plugin swapped: version {from} -> {to}"
                     )));
                     summary.swaps.push((from, to));
+                }
+                Report::Lost(why) => {
+                    lost_why.get_or_insert(why);
                 }
                 Report::Refused(why) => {
                     progress(Progress::Note(format!(
@@ -303,7 +322,10 @@ pub fn run(
         Ok(())
     })?;
     progress(Progress::Finished { stage: stage() });
-    Ok(summary)
+    match lost_why {
+        Some(why) => Err(RunError::PluginLost(why)),
+        None => Ok(summary),
+    }
 }
 
 #[cfg(test)]

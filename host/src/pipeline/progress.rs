@@ -13,6 +13,14 @@ pub enum Progress {
         /// How many it will do.
         total: u64,
     },
+    /// A worker of `stage` begins item `item` (a state's index), before it
+    /// asks for the plugin of that job.
+    Begun {
+        /// The stage's name.
+        stage: String,
+        /// The item.
+        item: u64,
+    },
     /// One more item of `stage` is done.
     Advanced {
         /// The stage's name.

@@ -14,7 +14,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 use super::preset::{HostChoices, Preset};
-use crate::plugin::library::{CallError, Plugin};
+use crate::plugin::{CallError, Plugin};
 use crate::task::spec::{Decay, RotationMode, Warping};
 
 /// Why a trajectory could not be synthesised.

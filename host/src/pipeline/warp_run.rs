@@ -11,7 +11,7 @@ use super::state_index::{PluginId, SOURCE_FILE, read_written};
 use super::synthesis::{Method, Phases, SynthesisError, synthesise};
 use crate::io::atomic::{WriteError, write_atomically};
 use crate::io::npy::write_f32;
-use crate::plugin::library::Plugin;
+use crate::plugin::Plugin;
 use crate::sim::particle_file::{ParticleFileError, read_particle_arrays};
 use crate::task::spec::Warping;
 

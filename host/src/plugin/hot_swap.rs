@@ -1,13 +1,17 @@
-//! A plugin that follows its library file: between two jobs, if the file
-//! changed, the new build is loaded from a fresh copy and replaces the old.
-//! A job holds the plugin it started with to its end, so it never sees half
-//! of each; a build that fails to load leaves the old one in place.
+//! A plugin that follows its library file or its process: between two
+//! jobs, if the file changed, the new build is loaded from a fresh copy
+//! and replaces the old; if another process took the name over, it serves
+//! the next job. A job holds the plugin it started with to its end, so it
+//! never sees half of each; a build that fails to load leaves the old one
+//! in place. When a plugin process is gone, the next job waits for one to
+//! come back under the name, for as long as [`ProcessOptions::wait`] says.
 
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
 
-use super::library::{LoadError, Plugin};
+use super::{LoadError, Plugin, PluginRef, ProcessOptions};
 
 /// What identifies one build of a library file on disk.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -40,8 +44,11 @@ pub enum Refresh {
         /// The version replaced.
         previous: String,
     },
-    /// The file changed but the new build did not load; the old one stays.
+    /// The file changed but the new build did not load, or the process
+    /// that took the name over is of another kind; the old one stays.
     Kept(LoadError),
+    /// The plugin's process is gone and none came back in time; the run stops.
+    Lost(String),
 }
 
 struct Current {
@@ -49,27 +56,55 @@ struct Current {
     stamp: Option<FileStamp>,
 }
 
-/// A plugin kept in step with its library file.
+/// What is followed.
+enum Followed {
+    File {
+        path: PathBuf,
+        scratch: tempfile::TempDir,
+    },
+    Process(ProcessOptions),
+}
+
+/// A plugin kept in step with its library file or its process.
 pub struct HotPlugin {
-    path: PathBuf,
+    followed: Followed,
     kind: PluginKind,
-    scratch: tempfile::TempDir,
     current: Mutex<Current>,
 }
 
 impl HotPlugin {
+    /// Loads the plugin `reference` names as a `kind` plugin (any kind when
+    /// `None`; its rebuilds and replacements must keep that kind).
+    pub fn open(
+        reference: &PluginRef,
+        kind: Option<PluginKind>,
+        options: ProcessOptions,
+    ) -> Result<Self, LoadError> {
+        match reference {
+            PluginRef::Library(path) => Self::load_file(path, kind),
+            PluginRef::Process { service, .. } => {
+                let plugin = Plugin::connect(service, options.timeout)?;
+                if let Some(kind) = kind {
+                    plugin.expect_kind(kind)?;
+                }
+                Ok(Self {
+                    followed: Followed::Process(options),
+                    kind: plugin.kind(),
+                    current: Mutex::new(Current {
+                        plugin: Arc::new(plugin),
+                        stamp: None,
+                    }),
+                })
+            }
+        }
+    }
+
     /// Loads the library at `path` as a `kind` plugin.
     pub fn load(path: &Path, kind: PluginKind) -> Result<Self, LoadError> {
-        Self::open(path, Some(kind))
+        Self::load_file(path, Some(kind))
     }
 
-    /// Loads the library at `path` as whichever kind it is; its rebuilds
-    /// must keep that kind.
-    pub fn load_any(path: &Path) -> Result<Self, LoadError> {
-        Self::open(path, None)
-    }
-
-    fn open(path: &Path, kind: Option<PluginKind>) -> Result<Self, LoadError> {
+    fn load_file(path: &Path, kind: Option<PluginKind>) -> Result<Self, LoadError> {
         let scratch = tempfile::Builder::new()
             .prefix("deformgen-plugins-")
             .tempdir()
@@ -84,21 +119,28 @@ impl HotPlugin {
             None => Plugin::load_any(path, scratch.path())?,
         });
         Ok(Self {
-            path: path.into(),
             kind: plugin.kind(),
-            scratch,
+            followed: Followed::File {
+                path: path.into(),
+                scratch,
+            },
             current: Mutex::new(Current { plugin, stamp }),
         })
     }
 
-    /// The plugin for the next job: the newest build that loads.
+    /// The plugin for the next job: the newest build that loads, or the
+    /// process serving the name now.
     pub fn for_next_job(&self) -> (Arc<Plugin>, Refresh) {
         let mut current = self.current.lock().unwrap_or_else(PoisonError::into_inner);
-        let stamp = FileStamp::of(&self.path);
+        let (path, scratch) = match &self.followed {
+            Followed::File { path, scratch } => (path, scratch),
+            Followed::Process(options) => return self.follow_process(&mut current, options.wait),
+        };
+        let stamp = FileStamp::of(path);
         if stamp.is_none() || stamp == current.stamp {
             return (current.plugin.clone(), Refresh::Unchanged);
         }
-        match Plugin::load(&self.path, self.kind, self.scratch.path()) {
+        match Plugin::load(path, self.kind, scratch.path()) {
             Ok(plugin) => {
                 let previous = current.plugin.version().to_string();
                 *current = Current {
@@ -115,8 +157,62 @@ impl HotPlugin {
         }
     }
 
-    /// The library file followed.
-    pub fn path(&self) -> &Path {
-        &self.path
+    /// Asks the name's process who serves it now, waiting up to `wait`
+    /// for one when it is gone.
+    fn follow_process(&self, current: &mut Current, wait: Duration) -> (Arc<Plugin>, Refresh) {
+        let (connection, instance) = current
+            .plugin
+            .process()
+            .map(|(c, i)| (c.clone(), i))
+            .expect("a followed process has a connection");
+        let started = Instant::now();
+        let described = loop {
+            match connection.describe() {
+                Ok(described) => break described,
+                Err(e) if started.elapsed() >= wait => {
+                    let why = format!(
+                        "the plugin process on '{}' is gone ({e}) and none came back within {} ms; start one under the name and rerun (states already written are kept, failed ones are retried)",
+                        connection.service(),
+                        wait.as_millis()
+                    );
+                    return (current.plugin.clone(), Refresh::Lost(why));
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        };
+        if described.instance == instance {
+            return (current.plugin.clone(), Refresh::Unchanged);
+        }
+        let replacement = Plugin::of_process(connection, described);
+        if let Err(e) = replacement.expect_kind(self.kind) {
+            return (current.plugin.clone(), Refresh::Kept(e));
+        }
+        let previous = current.plugin.version().to_string();
+        current.plugin = Arc::new(replacement);
+        (current.plugin.clone(), Refresh::Swapped { previous })
+    }
+
+    /// The plugin a listing shows: the newest build of a library, the
+    /// process last seen serving the name (without waiting for it).
+    pub fn listed(&self) -> Arc<Plugin> {
+        match self.followed {
+            Followed::File { .. } => self.for_next_job().0,
+            Followed::Process(_) => self
+                .current
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .plugin
+                .clone(),
+        }
+    }
+
+    /// Where the plugin runs: the library file followed, or the process's service.
+    pub fn origin(&self) -> String {
+        self.current
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .plugin
+            .origin()
+            .to_string()
     }
 }

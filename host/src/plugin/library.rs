@@ -1,182 +1,43 @@
-//! One loaded plugin library: copied to a fresh path, opened, its vtable's
-//! ABI version, record layout and kind checked, and its functions called safely.
+//! One plugin library: copied to a fresh path, opened, its vtable's ABI
+//! version, record layout and kind checked, and its functions called safely.
 
 use deformgen_ipc_schemas::plugin::abi::{
     ABI_VERSION, AbiLayout, CallStatus, ENTRY_SYMBOL, EntryFn, PerturbRequest, PerturbResponse,
-    PlanStep, PluginKind, PluginVTable, RawStr, RawVec, WarpRequest, response, status,
+    PluginKind, PluginVTable, RawStr, RawVec, WarpRequest, response, status,
 };
 use deformgen_ipc_schemas::plugin::author::{PerturbInput, WarpInput};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
-use thiserror::Error;
 
-/// Why a plugin could not be loaded.
-#[derive(Debug, Error)]
-pub enum LoadError {
-    /// No library file where the name or path points.
-    #[error("no plugin library at {path}{hint}")]
-    NotFound {
-        /// Where it was looked for.
-        path: PathBuf,
-        /// What to do about it.
-        hint: String,
-    },
-    /// The library could not be copied to its load path.
-    #[error("cannot copy plugin {from} to {to}: {source}")]
-    Copy {
-        /// The library.
-        from: PathBuf,
-        /// The copy.
-        to: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// The dynamic loader refused the library.
-    #[error("cannot load plugin {path}: {reason}")]
-    Open {
-        /// The library.
-        path: PathBuf,
-        /// What the loader said.
-        reason: String,
-    },
-    /// The library does not export the entry symbol.
-    #[error(
-        "{path} is not a deformgen plugin: it exports no `deformgen_plugin_entry` (write the plugin with deformgen_ipc_schemas::export_perturb_plugin!)"
-    )]
-    NoEntry {
-        /// The library.
-        path: PathBuf,
-    },
-    /// The entry returned no vtable.
-    #[error("plugin {path}: its entry returned no vtable")]
-    NullVTable {
-        /// The library.
-        path: PathBuf,
-    },
-    /// The plugin was built against another ABI version.
-    #[error(
-        "plugin {path} was built for plugin ABI version {found}, but this host speaks version {expected}; rebuild the plugin against this deformgen-ipc-schemas"
-    )]
-    AbiVersion {
-        /// The library.
-        path: PathBuf,
-        /// Its ABI version.
-        found: u32,
-        /// This host's.
-        expected: u32,
-    },
-    /// The plugin's ABI records differ from this host's under the same version.
-    #[error(
-        "plugin {path} was built with other ABI records than this host under the same version ({found} in the plugin; {expected} in this host); rebuild the plugin against this deformgen-ipc-schemas"
-    )]
-    AbiLayout {
-        /// The library.
-        path: PathBuf,
-        /// Its records' sizes.
-        found: AbiLayout,
-        /// This host's.
-        expected: AbiLayout,
-    },
-    /// The vtable's kind code is none this host knows.
-    #[error(
-        "plugin {path} declares kind code {code}, which is neither `perturb` nor `warp`; rebuild it against this deformgen-ipc-schemas"
-    )]
-    UnknownKind {
-        /// The library.
-        path: PathBuf,
-        /// The code it declares.
-        code: u32,
-    },
-    /// The plugin is of another kind than the job needs.
-    #[error("plugin {path} is a `{found}` plugin, but a `{expected}` plugin was asked for")]
-    WrongKind {
-        /// The library.
-        path: PathBuf,
-        /// Its kind.
-        found: String,
-        /// The kind asked for.
-        expected: &'static str,
-    },
-}
+use super::error::{CallError, LoadError};
+use super::handle::PerturbAnswer;
 
-/// Why a plugin call failed. The plugin stays loaded and usable.
-#[derive(Clone, Debug, Error, PartialEq)]
-pub enum CallError {
-    /// The plugin returned an error.
-    #[error("plugin {plugin} failed: {message}")]
-    Failed {
-        /// `name version`.
-        plugin: String,
-        /// Its message.
-        message: String,
-    },
-    /// The plugin panicked (caught inside it).
-    #[error("plugin {plugin} panicked: {message}")]
-    Panicked {
-        /// `name version`.
-        plugin: String,
-        /// The panic's message.
-        message: String,
-    },
-    /// The plugin answered something the ABI does not allow.
-    #[error("plugin {plugin} answered badly: {problem}")]
-    BadAnswer {
-        /// `name version`.
-        plugin: String,
-        /// What was wrong.
-        problem: String,
-    },
-}
-
-/// What a perturbation plugin returned.
-#[derive(Clone, Debug, PartialEq)]
-pub enum PerturbAnswer {
-    /// The output buffer holds the edited state (object order).
-    Edited,
-    /// Gripper motions to execute.
-    Plan(Vec<PlanStep>),
-}
-
-/// A loaded plugin. Dropping it closes the library (which the C library may
-/// keep mapped, for example when the plugin registered thread-local
-/// destructors; every load is from a fresh copy, so new code is never
-/// shadowed by old code still mapped).
-pub struct Plugin {
+/// A loaded plugin library. Dropping it closes the library (which the C
+/// library may keep mapped, for example when the plugin registered
+/// thread-local destructors; every load is from a fresh copy, so new code
+/// is never shadowed by old code still mapped).
+pub struct Library {
     vtable: *const PluginVTable,
-    name: String,
-    version: String,
-    kind: PluginKind,
-    path: PathBuf,
     // Last: dropped after everything that points into it.
     _library: libloading::Library,
 }
 
+/// What a library says it is: its kind, name and version.
+pub type Declared = (PluginKind, String, String);
+
 // SAFETY: the vtable is immutable static data of the library, which lives as
 // long as `self`; plugin functions are pure and take only their arguments.
-unsafe impl Send for Plugin {}
+unsafe impl Send for Library {}
 // SAFETY: as above.
-unsafe impl Sync for Plugin {}
+unsafe impl Sync for Library {}
 
 /// Distinguishes the copies this process makes.
 static COPIES: AtomicU64 = AtomicU64::new(0);
 
-impl Plugin {
-    /// Loads the library at `path` as a `kind` plugin, from a fresh copy in `scratch`.
-    pub fn load(path: &Path, kind: PluginKind, scratch: &Path) -> Result<Self, LoadError> {
-        let plugin = Self::load_any(path, scratch)?;
-        if plugin.kind != kind {
-            return Err(LoadError::WrongKind {
-                path: path.into(),
-                found: plugin.kind.name().into(),
-                expected: kind.name(),
-            });
-        }
-        Ok(plugin)
-    }
-
-    /// Loads the library at `path` as whichever kind of plugin it is, from
-    /// a fresh copy in `scratch`: one load that reads the kind.
-    pub fn load_any(path: &Path, scratch: &Path) -> Result<Self, LoadError> {
+impl Library {
+    /// Opens the library at `path`, from a fresh copy in `scratch`, and
+    /// reads what it declares.
+    pub fn open(path: &Path, scratch: &Path) -> Result<(Self, Declared), LoadError> {
         if !path.is_file() {
             return Err(LoadError::NotFound {
                 path: path.into(),
@@ -245,38 +106,13 @@ impl Plugin {
                 (*vtable).version.to_string_lossy(),
             )
         };
-        Ok(Self {
-            vtable,
-            name,
-            version,
-            kind,
-            path: path.into(),
-            _library: library,
-        })
-    }
-
-    /// The plugin's name.
-    pub fn name(&self) -> &str {
-        &self.name
-    }
-
-    /// The plugin's version.
-    pub fn version(&self) -> &str {
-        &self.version
-    }
-
-    /// Its kind.
-    pub fn kind(&self) -> PluginKind {
-        self.kind
-    }
-
-    /// The library it was loaded from.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    fn label(&self) -> String {
-        format!("{} {}", self.name, self.version)
+        Ok((
+            Self {
+                vtable,
+                _library: library,
+            },
+            (kind, name, version),
+        ))
     }
 
     fn vtable(&self) -> &PluginVTable {
@@ -285,12 +121,12 @@ impl Plugin {
     }
 
     /// Turns a status into a result, freeing its message in the plugin.
-    fn check(&self, status: CallStatus) -> Result<(), CallError> {
+    fn check(&self, plugin: &str, status: CallStatus) -> Result<(), CallError> {
         // SAFETY: the message is the plugin's, live until freed below.
         let message = String::from_utf8_lossy(unsafe { status.message.as_slice() }).into_owned();
         // SAFETY: handed back once to the library that made it.
         unsafe { (self.vtable().free_message)(status.message) };
-        let plugin = self.label();
+        let plugin = plugin.to_string();
         match status.code {
             status::OK => Ok(()),
             status::ERROR => Err(CallError::Failed { plugin, message }),
@@ -302,15 +138,16 @@ impl Plugin {
         }
     }
 
-    /// Asks a perturbation plugin for one state. `out` holds the source
+    /// Asks the perturbation plugin (labelled `plugin` in errors) for one state. `out` holds the source
     /// positions on entry and the edited ones after an `Edited` answer.
     pub fn perturb(
         &self,
+        plugin: &str,
         call: &PerturbInput<'_>,
         out: &mut [[f32; 3]],
     ) -> Result<PerturbAnswer, CallError> {
         let bad = |problem: String| CallError::BadAnswer {
-            plugin: self.label(),
+            plugin: plugin.to_string(),
             problem,
         };
         let Some(perturb) = self.vtable().perturb else {
@@ -340,7 +177,7 @@ impl Plugin {
         let plan = unsafe { answer.plan.as_slice() }.to_vec();
         // SAFETY: handed back once to the library that made it.
         unsafe { (self.vtable().free_plan)(answer.plan) };
-        self.check(status)?;
+        self.check(plugin, status)?;
         match answer.kind {
             response::EDITED => Ok(PerturbAnswer::Edited),
             response::PLAN => Ok(PerturbAnswer::Plan(plan)),
@@ -348,11 +185,16 @@ impl Plugin {
         }
     }
 
-    /// Asks a warp plugin to transfer `input.trajectory`; `out` receives it
+    /// Asks the warp plugin (labelled `plugin` in errors) to transfer `input.trajectory`; `out` receives it
     /// (as many frames, holding the input trajectory on entry).
-    pub fn warp(&self, input: &WarpInput<'_>, out: &mut [[f32; 8]]) -> Result<(), CallError> {
+    pub fn warp(
+        &self,
+        plugin: &str,
+        input: &WarpInput<'_>,
+        out: &mut [[f32; 8]],
+    ) -> Result<(), CallError> {
         let bad = |problem: String| CallError::BadAnswer {
-            plugin: self.label(),
+            plugin: plugin.to_string(),
             problem,
         };
         let Some(warp) = self.vtable().warp else {
@@ -380,6 +222,6 @@ impl Plugin {
         };
         // SAFETY: the request's slices and `out` hold their lengths and outlive the call.
         let status = unsafe { warp(&request, out.as_mut_ptr()) };
-        self.check(status)
+        self.check(plugin, status)
     }
 }

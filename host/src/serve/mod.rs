@@ -92,7 +92,7 @@ pub fn serve(config: ServeConfig, ready: impl FnOnce(&str)) -> Result<(), ServeE
     let control_name = service_name(&config.run, "control");
     let particles_name = service_name(&config.run, "particles");
     let control = ControlServer::create(&node, &control_name)?;
-    let mut registry = PluginRegistry::new(config.plugins_dir.clone());
+    let mut registry = PluginRegistry::new(config.plugins_dir.clone(), &config.run);
     for library in &config.preload {
         registry
             .load(library, None)

@@ -12,8 +12,7 @@ use deformgen_ipc_schemas::services::control::PluginEntry;
 use thiserror::Error;
 
 use crate::plugin::hot_swap::HotPlugin;
-use crate::plugin::library::LoadError;
-use crate::plugin::resolve;
+use crate::plugin::{LoadError, PluginRef, ProcessOptions};
 
 /// Why the registry refused a request.
 #[derive(Debug, Error)]
@@ -50,25 +49,31 @@ pub enum RegistryError {
 /// The loaded plugins.
 pub struct PluginRegistry {
     dir: PathBuf,
+    run: String,
     entries: BTreeMap<String, Arc<HotPlugin>>,
 }
 
 impl PluginRegistry {
-    /// An empty registry resolving plugin names in `dir`.
-    pub fn new(dir: PathBuf) -> Self {
+    /// An empty registry resolving plugin names in `dir`, and `iox2:NAME`
+    /// as the process serving NAME in run `run`.
+    pub fn new(dir: PathBuf, run: &str) -> Self {
         Self {
             dir,
+            run: run.into(),
             entries: BTreeMap::new(),
         }
     }
 
-    /// Loads `library` (a path or a bundled plugin's name) as a perturb or
-    /// a warp plugin, whichever it is.
+    /// Loads `library` (a path, a bundled plugin's name or `iox2:NAME`) as
+    /// a perturb or a warp plugin, whichever it is.
     fn open(&self, library: &str) -> Result<HotPlugin, RegistryError> {
-        HotPlugin::load_any(&resolve(library, &self.dir)).map_err(|source| RegistryError::Load {
+        let load = |source| RegistryError::Load {
             library: library.into(),
             source,
-        })
+        };
+        let reference = PluginRef::parse(library, &self.dir, &self.run)
+            .map_err(|e| load(LoadError::Name(e)))?;
+        HotPlugin::open(&reference, None, ProcessOptions::default()).map_err(load)
     }
 
     /// Loads `library` under `name` (the plugin's own name when `None`);
@@ -132,7 +137,7 @@ impl PluginRegistry {
 
     fn entry(&self, name: &str) -> Option<PluginEntry> {
         let hot = self.entries.get(name)?;
-        let (plugin, _) = hot.for_next_job();
+        let plugin = hot.listed();
         Some(PluginEntry {
             name: name.into(),
             kind: match plugin.kind() {
@@ -141,7 +146,7 @@ impl PluginRegistry {
             },
             plugin: plugin.name().into(),
             version: plugin.version().into(),
-            library: hot.path().display().to_string(),
+            library: hot.origin(),
         })
     }
 }

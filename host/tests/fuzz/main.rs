@@ -18,8 +18,8 @@ use deformgen::eval::openpi::read_reply;
 use deformgen::ipc::policy_client::read_response;
 use deformgen::pipeline::preset::Preset;
 use deformgen::pipeline::synthesis::Method;
-use deformgen::plugin::library::{CallError, Plugin};
 use deformgen::plugin::resolve;
+use deformgen::plugin::{CallError, Plugin};
 use deformgen::serve::jobs_root::JobsRoot;
 use deformgen::sim::object::ObjectSpec;
 use deformgen::sim::particle_file::{

@@ -52,6 +52,7 @@ macro_rules! payload_layout {
 /// The layouts of every header the services carry.
 pub fn all() -> Vec<PayloadLayout> {
     use super::particles::ParticleFrameHeader;
+    use super::plugin::{PluginRequestHeader, PluginResponseHeader};
     use super::policy::{PolicyRequestHeader, PolicyResponseHeader};
     vec![
         payload_layout!(PolicyRequestHeader {
@@ -78,6 +79,30 @@ pub fn all() -> Vec<PayloadLayout> {
             frame,
             sim_time,
             particle_count,
+        }),
+        payload_layout!(PluginRequestHeader {
+            kind,
+            params_len,
+            job,
+            index,
+            seed,
+            particles,
+            frames,
+            grasp,
+            table_height,
+        }),
+        payload_layout!(PluginResponseHeader {
+            status,
+            kind,
+            count,
+            instance,
+            plugin_kind,
+            name_len,
+            version_len,
+            message_len,
+            name,
+            version,
+            message,
         }),
     ]
 }

@@ -6,10 +6,11 @@
 pub mod control;
 pub mod layout;
 pub mod particles;
+pub mod plugin;
 pub mod policy;
 pub mod text;
 
-/// The name of `service` (`particles`, `policy` or `control`) of the host run `run`.
+/// The name of `service` (`particles`, `policy`, `control` or `plugin/<name>`) of the host run `run`.
 pub fn service_name(run: &str, service: &str) -> String {
     format!("deformgen/{run}/{service}")
 }

@@ -13,6 +13,10 @@ Write ``def act(obs) -> actions`` and hand it to :class:`PolicyServer`::
         return np.tile(obs.state, (10, 1))  # (horizon, 8) float32
 
     PolicyServer("deformgen/default/policy", act).serve()
+
+Perturbation strategies and warping methods are served the same way, as
+processes the host reaches as ``iox2:NAME`` (:class:`PerturbServer`,
+:class:`WarpServer`; see ``plugin_server``).
 """
 
 from .payloads import (
@@ -24,16 +28,21 @@ from .payloads import (
     PolicyStatus,
     layouts,
 )
+from .plugin_server import PerturbServer, Plan, PluginError, WarpServer
 from .server import Observation, PolicyServer
 
 __all__ = [
     "ACTION_DIM",
     "STATE_DIM",
     "Observation",
+    "PerturbServer",
+    "Plan",
+    "PluginError",
     "ParticleFrameHeader",
     "PolicyRequestHeader",
     "PolicyResponseHeader",
     "PolicyServer",
     "PolicyStatus",
+    "WarpServer",
     "layouts",
 ]

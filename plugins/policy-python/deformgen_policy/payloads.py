@@ -68,6 +68,90 @@ class ParticleFrameHeader(ctypes.Structure):
         return "deformgen::ParticleFrameHeader.v1"
 
 
+LABEL_BYTES = 64
+PLAN_STEP_FLOATS = 5
+FRAME_FLOATS = 8
+
+
+class PluginRequestHeader(ctypes.Structure):
+    """One plugin call's header; the payload (float32) holds the states
+    (source and rest, or source and target), for a warp the trajectory,
+    then ``params_len`` bytes of JSON parameters packed into whole floats."""
+
+    _fields_ = [
+        ("kind", ctypes.c_uint32),
+        ("params_len", ctypes.c_uint32),
+        ("job", ctypes.c_uint64),
+        ("index", ctypes.c_uint64),
+        ("seed", ctypes.c_uint64),
+        ("particles", ctypes.c_uint64),
+        ("frames", ctypes.c_uint64),
+        ("grasp", ctypes.c_float * 3),
+        ("table_height", ctypes.c_float),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "deformgen::PluginRequestHeader.v1"
+
+
+class PluginResponseHeader(ctypes.Structure):
+    """One plugin answer's header; the payload (float32) holds the edited
+    positions, the plan's steps or the warped trajectory."""
+
+    _fields_ = [
+        ("status", ctypes.c_uint32),
+        ("kind", ctypes.c_uint32),
+        ("count", ctypes.c_uint64),
+        ("instance", ctypes.c_uint64),
+        ("plugin_kind", ctypes.c_uint32),
+        ("name_len", ctypes.c_uint32),
+        ("version_len", ctypes.c_uint32),
+        ("message_len", ctypes.c_uint32),
+        ("name", ctypes.c_uint8 * LABEL_BYTES),
+        ("version", ctypes.c_uint8 * LABEL_BYTES),
+        ("message", ctypes.c_uint8 * MESSAGE_BYTES),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "deformgen::PluginResponseHeader.v1"
+
+
+class RequestKind(enum.IntEnum):
+    """What a plugin request asks."""
+
+    DESCRIBE = 0
+    PERTURB = 1
+    WARP = 2
+    RETIRE = 3
+
+
+class ResponseKind(enum.IntEnum):
+    """What a plugin response holds."""
+
+    DESCRIPTION = 0
+    EDITED = 1
+    PLAN = 2
+    WARPED = 3
+    RETIRED = 4
+
+
+class ResponseStatus(enum.IntEnum):
+    """Whether a plugin call succeeded."""
+
+    OK = 0
+    ERROR = 1
+    PANIC = 2
+
+
+class PluginKind(enum.IntEnum):
+    """A plugin's kind, as the library ABI numbers it."""
+
+    PERTURB = 1
+    WARP = 2
+
+
 class PolicyStatus(enum.IntEnum):
     """What a response says."""
 
@@ -79,7 +163,13 @@ class PolicyStatus(enum.IntEnum):
 def layouts():
     """Every header's layout, in the form ``deformgen schemas`` prints."""
     out = []
-    for t in (PolicyRequestHeader, PolicyResponseHeader, ParticleFrameHeader):
+    for t in (
+        PolicyRequestHeader,
+        PolicyResponseHeader,
+        ParticleFrameHeader,
+        PluginRequestHeader,
+        PluginResponseHeader,
+    ):
         out.append(
             {
                 "type_name": t.type_name(),
