@@ -589,3 +589,69 @@ fn a_run_waits_for_a_process_to_come_back_under_the_name() {
     );
     same_arrays(library_run(), dir.path());
 }
+
+#[test]
+fn a_running_host_loads_and_swaps_plugin_processes_by_name() {
+    let run = unique("serve");
+    let _noise = plugin_host(STRATEGY, "noise", &run, &[]);
+    let jobs = tempfile::tempdir().unwrap();
+    let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
+    command
+        .args([
+            "serve",
+            "--task",
+            "rope",
+            "--run",
+            &run,
+            "--load",
+            "iox2:noise",
+        ])
+        .arg("--jobs-root")
+        .arg(jobs.path());
+    let mut host = Background::start(command, "serving");
+    let listed = deformgen(&["plugins", "list", "--run", &run]);
+    let listed = output_text(&listed);
+    assert!(
+        listed.contains(&format!(
+            "{STRATEGY}\tperturb\t{STRATEGY} 0.1.0\tiox2 service deformgen/{run}/plugin/noise"
+        )),
+        "{listed}"
+    );
+    let job = |into: &Path| {
+        let out = deformgen(&[
+            "job",
+            "--run",
+            &run,
+            "perturb",
+            "--plugin",
+            STRATEGY,
+            "--states",
+            "2",
+            "--out",
+            into.to_str().unwrap(),
+            "--wait",
+        ]);
+        assert!(out.status.success(), "{}", output_text(&out));
+        index(into)
+            .iter()
+            .map(|l| l["plugin"]["version"].as_str().unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(job(&jobs.path().join("first")), ["0.1.0", "0.1.0"]);
+    let _lift = peer("lift", "lift", &run, "3.0.0");
+    let swapped = deformgen(&["plugins", "swap", "--run", &run, STRATEGY, "iox2:lift"]);
+    let text = output_text(&swapped);
+    assert!(
+        swapped.status.success() && text.contains("0.1.0 replaced by 3.0.0"),
+        "{text}"
+    );
+    assert_eq!(job(&jobs.path().join("second")), ["3.0.0", "3.0.0"]);
+    let gone = deformgen(&["plugins", "load", "--run", &run, "iox2:nobody"]);
+    assert!(
+        output_text(&gone).contains("no plugin process serves"),
+        "{}",
+        output_text(&gone)
+    );
+    assert!(deformgen(&["stop", "--run", &run]).status.success());
+    assert!(host.child.wait().unwrap().success());
+}

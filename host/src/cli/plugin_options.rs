@@ -11,7 +11,9 @@ use std::time::Duration;
 
 use crate::error::chain;
 use crate::plugin::hot_swap::HotPlugin;
-use crate::plugin::{Plugin, PluginRef, ProcessOptions, default_dir};
+use crate::plugin::{
+    DEFAULT_TIMEOUT_MS, DEFAULT_WAIT_MS, Plugin, PluginRef, ProcessOptions, default_dir,
+};
 
 /// Where plugins are found (`perturb`, `warp`, `generate`).
 #[derive(Clone, Debug, Args)]
@@ -23,11 +25,11 @@ pub struct PluginOptions {
     #[arg(long = "run", default_value = "default")]
     pub run: String,
     /// The longest one call to a plugin process may take, in milliseconds.
-    #[arg(long, default_value_t = 60_000)]
+    #[arg(long, default_value_t = DEFAULT_TIMEOUT_MS)]
     pub plugin_timeout_ms: u64,
     /// How long a run waits for a plugin process to come back under its
     /// name once it is gone, in milliseconds, before it stops.
-    #[arg(long, default_value_t = 30_000)]
+    #[arg(long, default_value_t = DEFAULT_WAIT_MS)]
     pub plugin_wait_ms: u64,
 }
 
@@ -37,8 +39,8 @@ impl PluginOptions {
         Self {
             plugins: plugins.map(Path::to_path_buf),
             run: "default".into(),
-            plugin_timeout_ms: 60_000,
-            plugin_wait_ms: 30_000,
+            plugin_timeout_ms: DEFAULT_TIMEOUT_MS,
+            plugin_wait_ms: DEFAULT_WAIT_MS,
         }
     }
 

@@ -8,7 +8,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use deformgen_ipc_schemas::plugin::abi::{PlanStep, PluginKind};
-use deformgen_ipc_schemas::plugin::author::{PerturbInput, WarpInput};
+use deformgen_ipc_schemas::plugin::author::{PerturbInput, Perturbation, WarpInput};
 use deformgen_ipc_schemas::services::plugin::{
     FRAME_FLOATS, PLAN_STEP_FLOATS, PluginElement, PluginRequestHeader, PluginResponseHeader,
     RequestKind, ResponseKind, ResponseStatus,
@@ -112,15 +112,6 @@ pub struct Described {
     pub instance: u64,
 }
 
-/// What a perturbation process answered.
-#[derive(Clone, Debug, PartialEq)]
-pub enum ProcessPerturbation {
-    /// `out` holds the edited positions.
-    Edited,
-    /// Gripper steps to execute.
-    Plan(Vec<PlanStep>),
-}
-
 /// A connection to one plugin process's service.
 pub struct PluginConnection {
     node: Node<Flavour>,
@@ -192,7 +183,7 @@ impl PluginConnection {
     }
 
     /// Whether a live process serves the name (dead ones are cleaned first).
-    pub fn has_server(&self) -> bool {
+    fn has_server(&self) -> bool {
         if self.port_factory.dynamic_config().number_of_servers() > 0 {
             return true;
         }
@@ -223,7 +214,7 @@ impl PluginConnection {
         &self,
         call: &PerturbInput<'_>,
         out: &mut [[f32; 3]],
-    ) -> Result<(Described, ProcessPerturbation), CallFailure> {
+    ) -> Result<(Described, Perturbation), CallFailure> {
         let n = call.positions.len();
         let header = PluginRequestHeader {
             kind: RequestKind::Perturb as u32,
@@ -255,9 +246,9 @@ impl PluginConnection {
                         ));
                     }
                     out.as_flattened_mut().copy_from_slice(payload);
-                    Ok(ProcessPerturbation::Edited)
+                    Ok(Perturbation::Edited)
                 }
-                _ => Ok(ProcessPerturbation::Plan(
+                _ => Ok(Perturbation::Plan(
                     payload
                         .chunks_exact(PLAN_STEP_FLOATS)
                         .map(|s| PlanStep {

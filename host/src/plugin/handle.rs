@@ -6,21 +6,18 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
-use deformgen_ipc_schemas::plugin::abi::{PlanStep, PluginKind};
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use deformgen_ipc_schemas::plugin::author::{PerturbInput, WarpInput};
 
 use super::error::{CallError, LoadError};
 use super::library::Library;
-use crate::ipc::plugin_client::{Described, PluginConnection, ProcessPerturbation};
+use crate::ipc::plugin_client::{Described, PluginConnection};
 
-/// What a perturbation plugin returned.
-#[derive(Clone, Debug, PartialEq)]
-pub enum PerturbAnswer {
-    /// The output buffer holds the edited state (object order).
-    Edited,
-    /// Gripper motions to execute.
-    Plan(Vec<PlanStep>),
-}
+/// What a perturbation plugin returned: the output buffer holds the
+/// edited state (object order), or gripper motions to execute. The same
+/// answer an author's plugin gives, whichever side of the ABI or the
+/// process boundary it comes from.
+pub use deformgen_ipc_schemas::plugin::author::Perturbation as PerturbAnswer;
 
 enum Backend {
     Library(Library),
@@ -142,15 +139,10 @@ impl Plugin {
     ) -> Result<PerturbAnswer, CallError> {
         match &self.backend {
             Backend::Library(library) => library.perturb(&self.label(), call, out),
-            Backend::Process { connection, .. } => {
-                let (_, answer) = connection
-                    .perturb(call, out)
-                    .map_err(|f| CallError::of_process(self.label(), f))?;
-                Ok(match answer {
-                    ProcessPerturbation::Edited => PerturbAnswer::Edited,
-                    ProcessPerturbation::Plan(plan) => PerturbAnswer::Plan(plan),
-                })
-            }
+            Backend::Process { connection, .. } => connection
+                .perturb(call, out)
+                .map(|(_, answer)| answer)
+                .map_err(|f| CallError::of_process(self.label(), f)),
         }
     }
 

@@ -61,11 +61,16 @@ pub struct ProcessOptions {
     pub wait: Duration,
 }
 
+/// The longest a call to a plugin process may take unless told (milliseconds).
+pub const DEFAULT_TIMEOUT_MS: u64 = 60_000;
+/// How long a run waits for a gone plugin process unless told (milliseconds).
+pub const DEFAULT_WAIT_MS: u64 = 30_000;
+
 impl Default for ProcessOptions {
     fn default() -> Self {
         Self {
-            timeout: Duration::from_secs(60),
-            wait: Duration::from_secs(30),
+            timeout: Duration::from_millis(DEFAULT_TIMEOUT_MS),
+            wait: Duration::from_millis(DEFAULT_WAIT_MS),
         }
     }
 }
