@@ -371,7 +371,7 @@ fn warp_bench(args: &WarpBenchArgs) -> Result<(), String> {
         );
     }
     for name in &methods {
-        let plugin = PluginOptions::libraries(args.plugins.as_deref()).warp(name)?;
+        let plugin = PluginOptions::libraries(args.plugins.as_deref()).warp_once(name)?;
         for k in [Some(5), None] {
             let result = warp::bench(&plugin, k, args.particles, args.frames, args.repeats)?;
             print_result(args.json, &result, || {

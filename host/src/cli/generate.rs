@@ -189,7 +189,7 @@ pub(super) fn execute(
         demo: &demo,
         demo_file: &demo_file,
         perturb: source.as_ref().map(|(s, _)| s).zip(perturb.as_ref()),
-        warp: warp.as_deref(),
+        warp: warp.as_ref(),
         simulator,
     };
     let config = GenerateConfig {

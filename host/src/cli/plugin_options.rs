@@ -69,11 +69,13 @@ impl PluginOptions {
         })
     }
 
-    /// Opens warp plugin `name` as it is now.
-    pub fn warp(&self, name: &str) -> Result<Arc<Plugin>, String> {
-        Ok(self
-            .open(name, PluginKind::Warp, "method")?
-            .for_next_job()
-            .0)
+    /// Opens warp plugin `name`, followed for rebuilds and replacements.
+    pub fn warp(&self, name: &str) -> Result<HotPlugin, String> {
+        self.open(name, PluginKind::Warp, "method")
+    }
+
+    /// Opens warp plugin `name` as it is now, for one call.
+    pub fn warp_once(&self, name: &str) -> Result<Arc<Plugin>, String> {
+        Ok(self.warp(name)?.for_next_job().0)
     }
 }

@@ -136,14 +136,15 @@ pub fn run(assets: &Path, args: &WarpArgs) -> Result<(), String> {
 fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> Result<(), String> {
     use crate::pipeline::warp_run::{WarpJob, warp_states};
     let (task, demo, demo_file) = super::load_task_and_demo(assets, task, args.demo.as_deref())?;
-    let plugin = args.plugins.warp(&args.method)?;
+    let followed = args.plugins.warp(&args.method)?;
+    let plugin = followed.listed();
     let method = Method::new(
         plugin.name(),
         args.preset.unwrap_or_default(),
         &task.spec.warping,
     );
     let job = WarpJob {
-        plugin: &plugin,
+        plugin: &followed,
         method: &method,
         label: &args.method,
         warping: &task.spec.warping,
@@ -173,7 +174,7 @@ fn bare(args: &WarpArgs) -> Result<(), String> {
     let trajectory =
         read_trajectory(&required(&args.trajectory, "trajectory")?).map_err(|e| chain(&e))?;
     let params = params(args)?;
-    let plugin = args.plugins.warp(&args.method)?;
+    let plugin = args.plugins.warp_once(&args.method)?;
     let mut out = trajectory.clone();
     let input = WarpInput {
         source: &source,

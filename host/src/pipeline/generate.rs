@@ -27,7 +27,6 @@ use super::synthesis::Method;
 use super::warp_run::{WarpJob, WarpRunError, trajectory_file, warp_states};
 use crate::episode::demo::Demo;
 use crate::io::atomic::{WriteError, write_json};
-use crate::plugin::Plugin;
 use crate::plugin::hot_swap::HotPlugin;
 use crate::record::staged::{read_staged, remove_partial};
 use crate::render::Cameras;
@@ -163,7 +162,7 @@ pub struct Inputs<'a> {
     /// The prepared source, with the perturbation plugin (not for `src`).
     pub perturb: Option<(&'a Source, &'a HotPlugin)>,
     /// The warp plugin (not for `src`).
-    pub warp: Option<&'a Plugin>,
+    pub warp: Option<&'a HotPlugin>,
     /// The simulator (its thread count is ignored: one per worker).
     pub simulator: SimulatorConfig,
 }
@@ -270,7 +269,11 @@ pub fn generate(
         perturb_run(source, perturb, &run, progress)?;
         times.perturb_s = started.elapsed().as_secs_f64();
         let started = Instant::now();
-        let method = Method::new(warp.name(), config.preset, &inputs.task.spec.warping);
+        let method = Method::new(
+            warp.listed().name(),
+            config.preset,
+            &inputs.task.spec.warping,
+        );
         let settle_simulator = std::cell::RefCell::new(Simulator::new(SimulatorConfig {
             threads: 1,
             ..inputs.simulator

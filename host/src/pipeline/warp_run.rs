@@ -11,7 +11,7 @@ use super::state_index::{PluginId, SOURCE_FILE, read_written};
 use super::synthesis::{Method, Phases, SynthesisError, synthesise};
 use crate::io::atomic::{WriteError, write_atomically};
 use crate::io::npy::write_f32;
-use crate::plugin::Plugin;
+use crate::plugin::hot_swap::{HotPlugin, Refresh};
 use crate::sim::particle_file::{ParticleFileError, read_particle_arrays};
 use crate::task::spec::Warping;
 
@@ -40,6 +40,9 @@ pub enum WarpRunError {
     /// A file could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
+    /// The warp plugin's process is gone and none came back under its name.
+    #[error("{0}")]
+    PluginLost(String),
     /// A state could not be settled before warping.
     #[error("state {state}: cannot settle it before warping: {message}")]
     Settle {
@@ -78,8 +81,9 @@ pub struct TrajectoryEntry {
 
 /// The demonstration and how to warp it.
 pub struct WarpJob<'a> {
-    /// The warp plugin.
-    pub plugin: &'a Plugin,
+    /// The warp plugin, followed state by state (a rebuilt library or a
+    /// process that took the name over warps the next state).
+    pub plugin: &'a HotPlugin,
     /// The method (plugin name and preset).
     pub method: &'a Method,
     /// The method as asked for (recorded).
@@ -140,15 +144,12 @@ pub fn warp_states(
             }
             None => target,
         };
-        let made = synthesise(
-            job.plugin,
-            job.method,
-            job.warping,
-            &source,
-            &target,
-            job.demo,
-        )
-        .map_err(|source| WarpRunError::Synthesis { state, source })?;
+        let (plugin, refresh) = job.plugin.for_next_job();
+        if let Refresh::Lost(why) = refresh {
+            return Err(WarpRunError::PluginLost(why));
+        }
+        let made = synthesise(&plugin, job.method, job.warping, &source, &target, job.demo)
+            .map_err(|source| WarpRunError::Synthesis { state, source })?;
         let file = trajectory_file(state);
         let flat: Vec<f32> = made.commands.iter().flatten().copied().collect();
         write_f32(&out.join(&file), &[made.commands.len() as u64, 8], &flat)?;
@@ -159,8 +160,8 @@ pub fn warp_states(
             preset: job.method.preset,
             phases: made.phases,
             plugin: PluginId {
-                name: job.plugin.name().into(),
-                version: job.plugin.version().into(),
+                name: plugin.name().into(),
+                version: plugin.version().into(),
             },
             source_state: absolute(&source_file),
             target_state: absolute(&target_file),
