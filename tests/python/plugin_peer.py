@@ -15,7 +15,7 @@ Prints a line with "serving" once it serves.
 
 import ctypes
 import sys
-import time
+import threading
 
 import numpy as np
 
@@ -69,9 +69,9 @@ def wrong_layout(name, run):
     )
     server = factory.server_builder().create()
     print("serving a wrong layout", flush=True)
-    while True:
-        server.receive()
-        time.sleep(0.01)
+    # It never answers: it holds the service until the test kills it.
+    threading.Event().wait()
+    del server
 
 
 def main():

@@ -4,6 +4,7 @@
 
 use std::time::{Duration, Instant};
 
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use deformgen_ipc_schemas::plugin::author::{PerturbInput, WarpInput};
 use serde::Serialize;
 
@@ -74,7 +75,7 @@ impl Workload {
         for i in 0..warmup + calls {
             let started = Instant::now();
             match kind {
-                deformgen_ipc_schemas::plugin::abi::PluginKind::Warp => {
+                PluginKind::Warp => {
                     let input = WarpInput {
                         source: &self.source,
                         target: &self.target,
@@ -83,7 +84,7 @@ impl Workload {
                     };
                     plugin.warp(&input, &mut warped).map(|_| ())
                 }
-                deformgen_ipc_schemas::plugin::abi::PluginKind::Perturb => {
+                PluginKind::Perturb => {
                     let call = PerturbInput {
                         positions: &self.source,
                         rest: &self.source,
@@ -106,7 +107,7 @@ impl Workload {
             plugin: plugin.name().into(),
             path: path.into(),
             particles: self.source.len(),
-            frames: if kind == deformgen_ipc_schemas::plugin::abi::PluginKind::Warp {
+            frames: if kind == PluginKind::Warp {
                 self.trajectory.len()
             } else {
                 0

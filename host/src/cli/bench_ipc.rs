@@ -6,12 +6,13 @@ use crate::error::chain;
 use clap::Args;
 use std::net::TcpListener;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use super::print_result;
+use super::spawned::{Spawned, spawn_ready};
 use super::{load_task_and_demo, parse_size};
 use crate::bench::iox2_echo::serve_echo;
 use crate::bench::ipc::{RoundTrips, measure, observation};
@@ -56,39 +57,18 @@ pub struct IpcBenchArgs {
     json: bool,
 }
 
-/// A spawned server, killed when dropped.
-struct Spawned(Child);
-
-impl Drop for Spawned {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 /// Starts `python -m deformgen_policy.echo ARGS` and waits for its first
 /// line ("echoing on ADDRESS"); gives the server and the address.
 fn python_echo(python: &str, args: &[String]) -> Result<(Spawned, String), String> {
-    use std::io::BufRead as _;
-    let mut child = Command::new(python)
-        .args(["-m", "deformgen_policy.echo"])
-        .args(args)
-        .stdout(Stdio::piped())
-        .spawn()
-        .map_err(|e| format!("cannot start {python}: {e} (or pass --no-python)"))?;
-    let mut line = String::new();
-    let stdout = child.stdout.take().ok_or("no stdout")?;
-    std::io::BufReader::new(stdout)
-        .read_line(&mut line)
-        .map_err(|e| chain(&e))?;
-    let Some(address) = line.trim().strip_prefix("echoing on ") else {
-        let _ = child.kill();
-        return Err(format!(
-            "{python} -m deformgen_policy.echo did not start; install it with `pip install plugins/policy-python` (or pass --no-python)"
-        ));
-    };
-    let address = address.to_string();
-    Ok((Spawned(child), address))
+    let mut command = Command::new(python);
+    command.args(["-m", "deformgen_policy.echo"]).args(args);
+    spawn_ready(
+        command,
+        "echoing on ",
+        &format!(
+            "{python} -m deformgen_policy.echo (install it with `pip install plugins/policy-python`, or pass --no-python)"
+        ),
+    )
 }
 
 /// Runs `bench ipc`.

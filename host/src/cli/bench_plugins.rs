@@ -4,8 +4,8 @@
 //! frame of the cloth on the particle stream costs (its one copy).
 
 use clap::Args;
-use std::io::BufRead as _;
-use std::process::{Child, Command, Stdio};
+use deformgen_ipc_schemas::plugin::abi::PluginKind;
+use std::process::Command;
 
 use deformgen_ipc_schemas::services::particles::ParticleFrameHeader;
 use deformgen_ipc_schemas::services::service_name;
@@ -14,6 +14,7 @@ use std::time::Instant;
 
 use super::plugin_options::PluginOptions;
 use super::print_result;
+use super::spawned::spawn_ready;
 use crate::bench::ipc::percentile;
 use crate::bench::plugins::{CALL_TIMEOUT, PluginCalls, Workload};
 use crate::error::chain;
@@ -49,34 +50,6 @@ pub struct PluginBenchArgs {
     /// Print one JSON object per row instead of a table.
     #[arg(long)]
     json: bool,
-}
-
-/// A plugin process, killed when dropped.
-struct Served(Child);
-
-impl Drop for Served {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `command` and waits for its line saying it serves.
-fn start(mut command: Command, what: &str) -> Result<Served, String> {
-    let mut child = command
-        .stdout(Stdio::piped())
-        .spawn()
-        .map_err(|e| format!("cannot start {what}: {e}"))?;
-    let mut line = String::new();
-    let stdout = child.stdout.take().ok_or("no stdout")?;
-    std::io::BufReader::new(stdout)
-        .read_line(&mut line)
-        .map_err(|e| chain(&e))?;
-    if !line.starts_with("serving") {
-        let _ = child.kill();
-        return Err(format!("{what} did not start (it said '{}')", line.trim()));
-    }
-    Ok(Served(child))
 }
 
 /// The particle stream's cost per frame: `calls` publishes of the cloth's
@@ -140,12 +113,11 @@ pub fn run(assets: &Path, args: &PluginBenchArgs) -> Result<(), String> {
     let connect = |name: &str| {
         Plugin::connect(&plugin_service(&run, name), CALL_TIMEOUT).map_err(|e| chain(&e))
     };
-    for library in ["identity", "local-rigid", "particle-noise"] {
-        let kind = if library == "particle-noise" {
-            deformgen_ipc_schemas::plugin::abi::PluginKind::Perturb
-        } else {
-            deformgen_ipc_schemas::plugin::abi::PluginKind::Warp
-        };
+    for (library, kind) in [
+        ("identity", PluginKind::Warp),
+        ("local-rigid", PluginKind::Warp),
+        ("particle-noise", PluginKind::Perturb),
+    ] {
         let in_process = libraries.open(library, kind, "plugin")?.for_next_job().0;
         report(workload.time(&in_process, "in-process", args.calls, args.warmup)?)?;
         let mut command = Command::new(&exe);
@@ -160,7 +132,7 @@ pub fn run(assets: &Path, args: &PluginBenchArgs) -> Result<(), String> {
                 "--plugins",
             ])
             .arg(&dir);
-        let _served = start(command, "deformgen plugin-host")?;
+        let _served = spawn_ready(command, "serving", "deformgen plugin-host")?;
         report(workload.time(&connect(library)?, "plugin-host", args.calls, args.warmup)?)?;
     }
     if args.no_python {
@@ -177,8 +149,9 @@ pub fn run(assets: &Path, args: &PluginBenchArgs) -> Result<(), String> {
     for (name, words) in python_servers {
         let mut command = Command::new(&args.python);
         command.args(words).args(["--as", name, "--run", &run]);
-        let _served = start(
+        let _served = spawn_ready(
             command,
+            "serving",
             &format!(
                 "{} {} (install plugins/policy-python, or pass --no-python)",
                 args.python,

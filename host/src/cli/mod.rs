@@ -20,6 +20,8 @@ mod progress_bars;
 mod render;
 mod replay;
 mod serve;
+#[cfg(feature = "bench")]
+mod spawned;
 mod tasks;
 mod train;
 mod warp;

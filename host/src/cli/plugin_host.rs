@@ -12,7 +12,7 @@ use crate::ipc::plugin_client::plugin_service;
 use crate::ipc::plugin_server::{
     Ended, Identity, PluginAnswer, PluginCall, PluginRefusal, serve_plugin,
 };
-use crate::plugin::{CallError, PerturbAnswer, Plugin, default_dir, resolve};
+use crate::plugin::{CallError, DEFAULT_RUN, PerturbAnswer, Plugin, default_dir, resolve};
 
 /// Options of `plugin-host`.
 #[derive(Debug, Args)]
@@ -23,7 +23,7 @@ pub struct PluginHostArgs {
     #[arg(long = "as")]
     name: Option<String>,
     /// The host run it serves.
-    #[arg(long, default_value = "default")]
+    #[arg(long, default_value = DEFAULT_RUN)]
     run: String,
     /// Folder of plugin libraries (default: the one holding this executable).
     #[arg(long, env = "DEFORMGEN_PLUGINS")]

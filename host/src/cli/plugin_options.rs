@@ -12,7 +12,8 @@ use std::time::Duration;
 use crate::error::chain;
 use crate::plugin::hot_swap::HotPlugin;
 use crate::plugin::{
-    DEFAULT_TIMEOUT_MS, DEFAULT_WAIT_MS, Plugin, PluginRef, ProcessOptions, default_dir,
+    DEFAULT_RUN, DEFAULT_TIMEOUT_MS, DEFAULT_WAIT_MS, Plugin, PluginRef, ProcessOptions,
+    default_dir,
 };
 
 /// Where plugins are found (`perturb`, `warp`, `generate`).
@@ -22,7 +23,7 @@ pub struct PluginOptions {
     #[arg(long, env = "DEFORMGEN_PLUGINS")]
     pub plugins: Option<PathBuf>,
     /// The host run whose plugin processes `iox2:NAME` reaches.
-    #[arg(long = "run", default_value = "default")]
+    #[arg(long = "run", default_value = DEFAULT_RUN)]
     pub run: String,
     /// The longest one call to a plugin process may take, in milliseconds.
     #[arg(long, default_value_t = DEFAULT_TIMEOUT_MS)]
@@ -38,7 +39,7 @@ impl PluginOptions {
     pub fn libraries(plugins: Option<&Path>) -> Self {
         Self {
             plugins: plugins.map(Path::to_path_buf),
-            run: "default".into(),
+            run: DEFAULT_RUN.into(),
             plugin_timeout_ms: DEFAULT_TIMEOUT_MS,
             plugin_wait_ms: DEFAULT_WAIT_MS,
         }

@@ -18,7 +18,7 @@ use crate::serve::{ServeConfig, serve};
 use crate::sim::integrator::IntegratorKind;
 
 /// The run name when none is given.
-const DEFAULT_RUN: &str = "default";
+use crate::plugin::DEFAULT_RUN;
 
 /// Options of `serve`.
 #[derive(Debug, Args)]

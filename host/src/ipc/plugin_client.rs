@@ -20,6 +20,7 @@ use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::request_response::PortFactory;
 use thiserror::Error;
 
+use super::plugin_server::Identity;
 use crate::error::BoxError;
 
 type Flavour = ipc_threadsafe::Service;
@@ -102,12 +103,8 @@ pub enum CallFailure {
 /// Who answered a call.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Described {
-    /// The plugin's kind.
-    pub kind: PluginKind,
-    /// Its name.
-    pub name: String,
-    /// Its version.
-    pub version: String,
+    /// The plugin's kind, name and version.
+    pub identity: Identity,
     /// The serving process's instance (new for every process under the name).
     pub instance: u64,
 }
@@ -402,9 +399,11 @@ fn read_answer<T>(
         CallFailure::Malformed(format!("unknown plugin kind code {}", response.plugin_kind))
     })?;
     let described = Described {
-        kind,
-        name: response.name(),
-        version: response.version(),
+        identity: Identity {
+            kind,
+            name: response.name(),
+            version: response.version(),
+        },
         instance: response.instance,
     };
     match ResponseStatus::from_code(response.status) {

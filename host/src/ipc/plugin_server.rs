@@ -12,8 +12,8 @@ use std::time::{Duration, Instant, SystemTime};
 use deformgen_ipc_schemas::plugin::abi::{PlanStep, PluginKind};
 use deformgen_ipc_schemas::plugin::author::{PerturbInput, WarpInput};
 use deformgen_ipc_schemas::services::plugin::{
-    FRAME_FLOATS, PLAN_STEP_FLOATS, PluginElement, PluginRequestHeader, PluginResponseHeader,
-    RequestKind, ResponseKind, ResponseStatus,
+    FRAME_FLOATS, PluginElement, PluginRequestHeader, PluginResponseHeader, RequestKind,
+    ResponseKind, ResponseStatus,
 };
 use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::prelude::*;
@@ -47,7 +47,7 @@ pub enum PluginServeError {
 }
 
 /// Who serves: the plugin's kind, name and version.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Identity {
     /// The plugin's kind.
     pub kind: PluginKind,
@@ -287,15 +287,9 @@ fn respond(
     floats: &[f32],
     message: &str,
 ) -> Result<(), BoxError> {
-    let per_entry = match kind {
-        ResponseKind::Edited => 3,
-        ResponseKind::Plan => PLAN_STEP_FLOATS,
-        ResponseKind::Warped => FRAME_FLOATS,
-        _ => 1,
-    };
+    let count = floats.len().checked_div(kind.entry_floats()).unwrap_or(0);
     let mut response = request.loan_slice_uninit(floats.len())?;
-    *response.user_header_mut() =
-        PluginResponseHeader::new(label, status, (kind, floats.len() / per_entry), message);
+    *response.user_header_mut() = PluginResponseHeader::new(label, status, (kind, count), message);
     response.write_from_fn(|i| floats[i]).send()?;
     Ok(())
 }

@@ -72,9 +72,9 @@ impl Plugin {
     /// The plugin that `described` says serves `connection`.
     pub fn of_process(connection: Arc<PluginConnection>, described: Described) -> Self {
         Self {
-            name: described.name,
-            version: described.version,
-            kind: described.kind,
+            name: described.identity.name,
+            version: described.identity.version,
+            kind: described.identity.kind,
             origin: format!("iox2 service {}", connection.service()),
             backend: Backend::Process {
                 connection,
@@ -137,6 +137,9 @@ impl Plugin {
         call: &PerturbInput<'_>,
         out: &mut [[f32; 3]],
     ) -> Result<PerturbAnswer, CallError> {
+        if call.rest.len() != call.positions.len() || out.len() != call.positions.len() {
+            return Err(self.not_called("rest, positions and output differ in length".into()));
+        }
         match &self.backend {
             Backend::Library(library) => library.perturb(&self.label(), call, out),
             Backend::Process { connection, .. } => connection
@@ -149,20 +152,31 @@ impl Plugin {
     /// Asks a warp plugin to transfer `input.trajectory`; `out` receives it
     /// (as many frames, holding the input trajectory on entry).
     pub fn warp(&self, input: &WarpInput<'_>, out: &mut [[f32; 8]]) -> Result<(), CallError> {
+        if input.source.len() != input.target.len() {
+            return Err(self.not_called(format!(
+                "not called: the source state has {} particles and the target {}",
+                input.source.len(),
+                input.target.len()
+            )));
+        }
+        if out.len() != input.trajectory.len() {
+            return Err(self
+                .not_called("not called: the output and the trajectory differ in length".into()));
+        }
         match &self.backend {
             Backend::Library(library) => library.warp(&self.label(), input, out),
-            Backend::Process { connection, .. } => {
-                if out.len() != input.trajectory.len() || input.source.len() != input.target.len() {
-                    return Err(CallError::BadAnswer {
-                        plugin: self.label(),
-                        problem: "not called: the states or the output differ in length".into(),
-                    });
-                }
-                connection
-                    .warp(input, out)
-                    .map(|_| ())
-                    .map_err(|f| CallError::of_process(self.label(), f))
-            }
+            Backend::Process { connection, .. } => connection
+                .warp(input, out)
+                .map(|_| ())
+                .map_err(|f| CallError::of_process(self.label(), f)),
+        }
+    }
+
+    /// The error of a call refused before it reached the plugin.
+    fn not_called(&self, problem: String) -> CallError {
+        CallError::BadAnswer {
+            plugin: self.label(),
+            problem,
         }
     }
 }

@@ -138,8 +138,8 @@ impl Library {
         }
     }
 
-    /// Asks the perturbation plugin (labelled `plugin` in errors) for one state. `out` holds the source
-    /// positions on entry and the edited ones after an `Edited` answer.
+    /// Asks the perturbation plugin (labelled `plugin` in errors) for one
+    /// state; the lengths are checked by the caller ([`super::Plugin`]).
     pub fn perturb(
         &self,
         plugin: &str,
@@ -153,9 +153,6 @@ impl Library {
         let Some(perturb) = self.vtable().perturb else {
             return Err(bad("it has no perturb function".into()));
         };
-        if call.rest.len() != call.positions.len() || out.len() != call.positions.len() {
-            return Err(bad("rest, positions and output differ in length".into()));
-        }
         let request = PerturbRequest {
             positions: call.positions.as_ptr(),
             rest: call.rest.as_ptr(),
@@ -185,8 +182,8 @@ impl Library {
         }
     }
 
-    /// Asks the warp plugin (labelled `plugin` in errors) to transfer `input.trajectory`; `out` receives it
-    /// (as many frames, holding the input trajectory on entry).
+    /// Asks the warp plugin (labelled `plugin` in errors) to transfer
+    /// `input.trajectory` into `out`; the lengths are checked by the caller.
     pub fn warp(
         &self,
         plugin: &str,
@@ -200,18 +197,6 @@ impl Library {
         let Some(warp) = self.vtable().warp else {
             return Err(bad("it has no warp function".into()));
         };
-        if input.source.len() != input.target.len() {
-            return Err(bad(format!(
-                "not called: the source state has {} particles and the target {}",
-                input.source.len(),
-                input.target.len()
-            )));
-        }
-        if out.len() != input.trajectory.len() {
-            return Err(bad(
-                "not called: the output and the trajectory differ in length".into(),
-            ));
-        }
         let request = WarpRequest {
             source: input.source.as_ptr(),
             target: input.target.as_ptr(),

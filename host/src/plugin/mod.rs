@@ -17,6 +17,9 @@ use std::time::Duration;
 
 use crate::ipc::plugin_client::plugin_service;
 
+/// The host run a command joins unless told (`--run`).
+pub const DEFAULT_RUN: &str = "default";
+
 /// How a process plugin is named on the command line: `iox2:NAME`.
 pub const PROCESS_PREFIX: &str = "iox2:";
 

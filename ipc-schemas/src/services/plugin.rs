@@ -81,6 +81,20 @@ macro_rules! from_code {
     };
 }
 from_code!(RequestKind: Describe, Perturb, Warp, Retire);
+
+impl ResponseKind {
+    /// Floats of one entry of the payload (a particle, a plan step, a
+    /// frame); 0 for the kinds without a payload.
+    pub fn entry_floats(self) -> usize {
+        match self {
+            Self::Edited => 3,
+            Self::Plan => PLAN_STEP_FLOATS,
+            Self::Warped => FRAME_FLOATS,
+            Self::Description | Self::Retired => 0,
+        }
+    }
+}
+
 from_code!(ResponseKind: Description, Edited, Plan, Warped, Retired);
 from_code!(ResponseStatus: Ok, Error, Panic);
 
@@ -226,13 +240,7 @@ impl PluginResponseHeader {
 
     /// Floats the payload should hold for its kind and count.
     pub fn payload_floats(&self) -> usize {
-        let count = self.count as usize;
-        match ResponseKind::from_code(self.kind) {
-            Some(ResponseKind::Edited) => 3 * count,
-            Some(ResponseKind::Plan) => PLAN_STEP_FLOATS * count,
-            Some(ResponseKind::Warped) => FRAME_FLOATS * count,
-            _ => 0,
-        }
+        ResponseKind::from_code(self.kind).map_or(0, |k| k.entry_floats() * self.count as usize)
     }
 
     /// The plugin's name.
