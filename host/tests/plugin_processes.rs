@@ -81,6 +81,38 @@ fn perturb(
     deformgen(&args.iter().map(String::as_str).collect::<Vec<_>>())
 }
 
+/// `warp --task rope` of the states in `states` with `method`, into `out`.
+fn warp_task_args(
+    method: &str,
+    run: &str,
+    states: &Path,
+    out: &Path,
+    extra: &[&str],
+) -> Vec<String> {
+    let mut args: Vec<String> = ["warp", "--task", "rope", "--method", method, "--run", run]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for (flag, path) in [("--states", states), ("--out", out)] {
+        args.push(flag.into());
+        args.push(path.display().to_string());
+    }
+    args.push("--plugins".into());
+    args.push(plugins_dir());
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+/// A command running `args` with standard error piped, for [`Held`].
+fn held_command(args: Vec<String>) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
+    command
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    command
+}
+
 /// The index lines of a run, by state, as JSON.
 fn index(out: &Path) -> Vec<serde_json::Value> {
     let text = std::fs::read_to_string(out.join("index.jsonl")).unwrap_or_default();
@@ -359,49 +391,52 @@ fn a_process_that_dies_crashes_or_hangs_costs_one_state() {
     }
 }
 
-#[test]
-fn a_process_that_takes_the_name_over_serves_the_next_state() {
-    let run = unique("swap");
-    let dir = tempfile::tempdir().unwrap();
-    let first = peer("lift", "lift", &run, "1.0.0");
-    let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
-    command
-        .args(perturb_args(
-            "iox2:lift",
-            &run,
-            4,
-            dir.path(),
-            &["--hold-before-state", "2"],
-        ))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    let held = Held::start(command, "perturb: holding before state 2");
-    // Between state 1 and state 2: a second Python process takes the name.
-    let mut second = peer("lift", "lift", &run, "2.0.0");
+/// Runs `args` (a run using `iox2:MODE` in `run`, held before state
+/// `before` by `command`'s hook) while a second Python process of `mode`
+/// takes the name over from the first at that point; checks the swap was
+/// told and the first process retired. Returns each index line's version.
+fn versions_across_a_swap(
+    mode: &str,
+    run: &str,
+    args: Vec<String>,
+    command: &str,
+    before: u64,
+    out: &Path,
+) -> Vec<String> {
+    let mut first = peer(mode, mode, run, "1.0.0");
+    let held = Held::start(
+        held_command(args),
+        &format!("{command}: holding before state {before}"),
+    );
+    let mut second = peer(mode, mode, run, "2.0.0");
     let (status, said) = held.release();
     assert!(status.success(), "{said}");
     assert!(
         said.contains("plugin swapped: version 1.0.0 -> 2.0.0"),
         "{said}"
     );
-    let versions: Vec<_> = index(dir.path())
-        .iter()
-        .map(|l| {
-            (
-                l["index"].as_u64().unwrap(),
-                l["plugin"]["version"].as_str().unwrap().to_string(),
-            )
-        })
-        .collect();
-    assert_eq!(
-        versions,
-        [(0, "1.0.0"), (1, "1.0.0"), (2, "2.0.0"), (3, "2.0.0")].map(|(i, v)| (i, v.to_string()))
-    );
-    // The first process retired when the second took over.
-    let mut first = first;
     let ended = first.lines.next().and_then(Result::ok).unwrap_or_default();
     assert_eq!(ended, "ended: retired");
     let _ = second.child.kill();
+    index(out)
+        .iter()
+        .map(|l| l["plugin"]["version"].as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn a_process_that_takes_the_name_over_serves_the_next_state() {
+    let run = unique("swap");
+    let dir = tempfile::tempdir().unwrap();
+    let args = perturb_args(
+        "iox2:lift",
+        &run,
+        4,
+        dir.path(),
+        &["--hold-before-state", "2"],
+    );
+    let versions = versions_across_a_swap("lift", &run, args, "perturb", 2, dir.path());
+    assert_eq!(versions, ["1.0.0", "1.0.0", "2.0.0", "2.0.0"]);
 }
 
 #[test]
@@ -547,19 +582,10 @@ fn a_run_waits_for_a_process_to_come_back_under_the_name() {
     );
     let dir = tempfile::tempdir().unwrap();
     let strategy = format!("iox2:{name}");
-    let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
-    command
-        .args(perturb_args(
-            &strategy,
-            &run,
-            3,
-            dir.path(),
-            &["--plugin-wait-ms", "120000", "--hold-before-state", "2"],
-        ))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
+    let extra = ["--plugin-wait-ms", "120000", "--hold-before-state", "2"];
+    let args = perturb_args(&strategy, &run, 3, dir.path(), &extra);
     // State 1 is lost with the process; the run holds before state 2.
-    let held = Held::start(command, "perturb: holding before state 2");
+    let held = Held::start(held_command(args), "perturb: holding before state 2");
     let _ = dying.child.wait();
     let _back = plugin_host(STRATEGY, name, &run, &[]);
     let (status, said) = held.release();
@@ -654,4 +680,163 @@ fn a_running_host_loads_and_swaps_plugin_processes_by_name() {
     );
     assert!(deformgen(&["stop", "--run", &run]).status.success());
     assert!(host.child.wait().unwrap().success());
+}
+
+/// The warp call that state 1's synthesis makes first (each state's makes
+/// two: the grasp pose, then the manipulation).
+const WARP_CALL_OF_STATE_1: &str = "3";
+
+#[test]
+fn a_warp_process_that_dies_costs_one_trajectory_and_a_rerun_makes_it() {
+    let run = unique("warp-dies");
+    let name = "dying-warp";
+    let mut dying = plugin_host(
+        "local-rigid",
+        name,
+        &run,
+        &["--fault", "kill", "--fault-at", WARP_CALL_OF_STATE_1],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let method = format!("iox2:{name}");
+    let extra = ["--plugin-wait-ms", "120000", "--hold-before-state", "2"];
+    let args = warp_task_args(&method, &run, library_run(), dir.path(), &extra);
+    // State 1 is lost with the process; the stage holds before state 2.
+    let held = Held::start(held_command(args), "warp: holding before state 2");
+    let _ = dying.child.wait();
+    let _back = plugin_host("local-rigid", name, &run, &[]);
+    let (status, said) = held.release();
+    assert!(status.success(), "{said}");
+    assert!(
+        said.contains("state 1: warp failed") && said.contains("died"),
+        "{said}"
+    );
+    let lines = index(dir.path());
+    let files: Vec<_> = lines.iter().map(|l| l["file"].clone()).collect();
+    assert_eq!(
+        files,
+        [
+            serde_json::json!("traj_000000.npy"),
+            serde_json::Value::Null,
+            serde_json::json!("traj_000002.npy")
+        ]
+    );
+    assert!(lines[1]["error"].as_str().unwrap().contains("died"));
+    assert!(!dir.path().join("traj_000001.npy").exists());
+    // A rerun warps every state: the library's trajectories.
+    let out = deformgen(
+        &warp_task_args(&method, &run, library_run(), dir.path(), &[])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("synthesised 3 trajectories"),
+        "{}",
+        output_text(&out)
+    );
+    let by_library = tempfile::tempdir().unwrap();
+    let args = warp_task_args("local-rigid", &run, library_run(), by_library.path(), &[]);
+    let out = deformgen(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(out.status.success(), "{}", output_text(&out));
+    same_arrays(by_library.path(), dir.path());
+    // With nobody to come back, the stage stops and keeps what it made.
+    let mut dying = plugin_host(
+        "local-rigid",
+        name,
+        &run,
+        &["--fault", "kill", "--fault-at", WARP_CALL_OF_STATE_1],
+    );
+    let gone = dir.path().join("gone");
+    let extra = ["--plugin-wait-ms", "0"];
+    let args = warp_task_args(&method, &run, library_run(), &gone, &extra);
+    let out = deformgen(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let _ = dying.child.wait();
+    let text = output_text(&out);
+    assert!(
+        !out.status.success() && text.contains("none came back within 0 ms"),
+        "{text}"
+    );
+    let kept: Vec<_> = index(&gone).iter().map(|l| l["file"].clone()).collect();
+    assert_eq!(
+        kept,
+        [
+            serde_json::json!("traj_000000.npy"),
+            serde_json::Value::Null
+        ]
+    );
+}
+
+#[test]
+fn a_warp_process_that_takes_the_name_over_warps_the_next_state() {
+    let run = unique("warp-swap");
+    let dir = tempfile::tempdir().unwrap();
+    let extra = ["--hold-before-state", "1"];
+    let args = warp_task_args(
+        "iox2:identity-warp",
+        &run,
+        library_run(),
+        dir.path(),
+        &extra,
+    );
+    let versions = versions_across_a_swap("identity-warp", &run, args, "warp", 1, dir.path());
+    assert_eq!(versions, ["1.0.0", "2.0.0", "2.0.0"]);
+}
+
+#[test]
+fn generate_records_a_failed_warp_and_makes_the_other_episodes() {
+    let run = unique("gen-warp");
+    let _peer = peer("fails-first", "once", &run, "0.1.0");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let plugins = plugins_dir();
+    let args = [
+        "generate",
+        "--task",
+        "rope",
+        "--strategy",
+        STRATEGY,
+        "--warp",
+        "iox2:once",
+        "--run",
+        &run,
+        "--states",
+        "2",
+        "--train",
+        "1",
+        "--test",
+        "0",
+        "--cameras",
+        "none",
+        "--workers",
+        "1",
+        "--quiet",
+        "--plugins",
+        &plugins,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let made = deformgen(&args);
+    let text = output_text(&made);
+    assert!(made.status.success(), "{text}");
+    assert!(
+        text.contains("state 0: warp failed") && text.contains("refused on purpose"),
+        "{text}"
+    );
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("stats.json")).unwrap()).unwrap();
+    assert_eq!(stats["states_perturbed"], 2, "{stats}");
+    assert_eq!(stats["episodes"], 1, "{stats}");
+    assert_eq!(stats["warp_failures"], 1, "{stats}");
+    assert_eq!(
+        stats["warp_failed_states"],
+        serde_json::json!([0]),
+        "{stats}"
+    );
+    let lines = index(&out.join("trajectories"));
+    assert!(
+        lines[0]["error"]
+            .as_str()
+            .unwrap()
+            .contains("refused on purpose")
+    );
 }

@@ -6,6 +6,8 @@ MODE:
   lift       a perturbation that lifts the state by 2 mm (then the host settles it)
   bad-count  a perturbation answering one particle short
   wrong-kind a perturbation answering with a warped trajectory
+  identity-warp  a warp answering the trajectory unchanged
+  fails-first  a warp that refuses its first call and answers the others unchanged
   nan-warp   a warp answering NaN positions
   raise      a warp that raises
   wrong-layout  a service with a request header of the wrong size, never answering
@@ -14,13 +16,19 @@ Prints a line with "serving" once it serves.
 """
 
 import ctypes
+import itertools
 import sys
 import threading
 
 import numpy as np
 
 from deformgen_policy import payloads
-from deformgen_policy.plugin_server import PerturbServer, WarpServer, plugin_service
+from deformgen_policy.plugin_server import (
+    PerturbServer,
+    PluginError,
+    WarpServer,
+    plugin_service,
+)
 
 
 def lift(inp):
@@ -37,6 +45,21 @@ class BadCount(PerturbServer):
 class WrongKind(PerturbServer):
     def _call(self, header, address):
         return payloads.ResponseKind.WARPED, np.zeros((3, 8), dtype=np.float32)
+
+
+def identity_warp(inp):
+    return np.array(inp.trajectory, dtype=np.float32)
+
+
+def fails_first():
+    calls = itertools.count(1)
+
+    def warp(inp):
+        if next(calls) == 1:
+            raise PluginError("refused on purpose")
+        return identity_warp(inp)
+
+    return warp
 
 
 def nan_warp(inp):
@@ -84,6 +107,10 @@ def main():
         "lift": lambda: PerturbServer(name, lift, plugin_name="lift", version=version, run=run),
         "bad-count": lambda: BadCount(name, lift, plugin_name="bad-count", run=run),
         "wrong-kind": lambda: WrongKind(name, lift, plugin_name="wrong-kind", run=run),
+        "identity-warp": lambda: WarpServer(
+            name, identity_warp, plugin_name="identity-warp", version=version, run=run
+        ),
+        "fails-first": lambda: WarpServer(name, fails_first(), plugin_name="fails-first", run=run),
         "nan-warp": lambda: WarpServer(name, nan_warp, plugin_name="nan-warp", run=run),
         "raise": lambda: WarpServer(name, raising, plugin_name="raise", run=run),
     }

@@ -14,6 +14,7 @@ use crate::analysis::coverage::{Coverage, Group, analyse};
 use crate::analysis::plots::{Series, Style, plot};
 use crate::io::atomic::{write_atomically, write_json};
 use crate::pipeline::state_index::{SOURCE_FILE, read_written};
+use crate::pipeline::warp_run::read_warped;
 
 /// Options of `analyze`.
 #[derive(Debug, Args)]
@@ -75,44 +76,31 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), String> {
     coverage(args)
 }
 
-/// The paths a synthesis folder's index gives for one trajectory.
-#[derive(serde::Deserialize)]
-struct TrajectoryLine {
-    state: u64,
-    file: String,
-    method: String,
-    source_state: PathBuf,
-    target_state: PathBuf,
-    demo: PathBuf,
-}
-
 /// Top views of the first `count` trajectories of `dir` over their source and target states.
 fn draw_trajectories(dir: &Path, count: usize, out: &Path) -> Result<(), String> {
-    let index = dir.join("index.jsonl");
-    let text = std::fs::read_to_string(&index).map_err(|e| {
+    let entries = read_warped(dir).map_err(|e| {
         format!(
             "cannot read {}: {e} (is it a `deformgen warp --task` folder?)",
-            index.display()
+            dir.join("index.jsonl").display()
         )
     })?;
-    for (n, line) in text.lines().take(count).enumerate() {
-        let entry: TrajectoryLine = serde_json::from_str(line)
-            .map_err(|e| format!("{} line {}: {e}", index.display(), n + 1))?;
-        let warped = crate::sim::particle_file::read_trajectory(&dir.join(&entry.file))
-            .map_err(|e| chain(&e))?;
-        let demo = crate::episode::demo::Demo::from_file(&entry.demo).map_err(|e| chain(&e))?;
+    for entry in entries.values().take(count) {
+        let file = dir.join(entry.file.as_deref().unwrap_or_default());
+        let warped = crate::sim::particle_file::read_trajectory(&file).map_err(|e| chain(&e))?;
+        let demo =
+            crate::episode::demo::Demo::from_file(Path::new(&entry.demo)).map_err(|e| chain(&e))?;
         let top =
             |points: Vec<[f32; 3]>| points.iter().map(|p| (p[0] as f64, p[1] as f64)).collect();
         let path = |poses: &[[f32; 8]]| poses.iter().map(|p| (p[0] as f64, p[1] as f64)).collect();
         let series = [
             Series {
                 name: "source state",
-                points: top(read_points(&entry.source_state)?),
+                points: top(read_points(Path::new(&entry.source_state))?),
                 style: Style::Cloud,
             },
             Series {
                 name: "target state",
-                points: top(read_points(&entry.target_state)?),
+                points: top(read_points(Path::new(&entry.target_state))?),
                 style: Style::Cloud,
             },
             Series {

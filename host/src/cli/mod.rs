@@ -176,6 +176,22 @@ fn hold(why: &str) {
     let _ = std::io::copy(&mut std::io::stdin(), &mut std::io::sink());
 }
 
+/// Draws `event` on `bars`; first, when it begins state `hold_before`,
+/// holds there (see [`hold`]) with a line naming `command`.
+fn render_holding(
+    bars: &progress_bars::StageBars,
+    event: crate::pipeline::progress::Progress,
+    hold_before: Option<u64>,
+    command: &str,
+) {
+    if let crate::pipeline::progress::Progress::Begun { item, .. } = &event
+        && hold_before == Some(*item)
+    {
+        hold(&format!("{command}: holding before state {item}"));
+    }
+    bars.render(event);
+}
+
 fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }

@@ -131,14 +131,8 @@ pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
         config.workers
     );
     let bars = StageBars::new(true);
-    let progress = |event: Progress| {
-        if let Progress::Begun { item, .. } = &event
-            && args.hold_before_state == Some(*item)
-        {
-            super::hold(&format!("perturb: holding before state {item}"));
-        }
-        bars.render(event);
-    };
+    let progress =
+        |event: Progress| super::render_holding(&bars, event, args.hold_before_state, "perturb");
     let summary = run(&source, &plugin, &config, &progress).map_err(|e| chain(&e))?;
     println!(
         "written: {}, already there: {}, failed: {} (retried by a rerun), plugin swaps: {}",

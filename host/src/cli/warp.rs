@@ -10,9 +10,11 @@ use deformgen_ipc_schemas::plugin::author::WarpInput;
 use std::path::{Path, PathBuf};
 
 use super::plugin_options::PluginOptions;
+use super::progress_bars::StageBars;
 use super::read_points;
 use crate::io::npy::write_f32;
 use crate::pipeline::preset::Preset;
+use crate::pipeline::progress::Progress;
 use crate::pipeline::synthesis::Method;
 use crate::sim::particle_file::read_trajectory;
 use crate::task::spec::{Decay, RotationMode};
@@ -75,6 +77,11 @@ pub struct WarpArgs {
     /// Synthesis: a folder for `traj_NNNNNN.npy` and `index.jsonl`; bare: the warped trajectory's `.npy`.
     #[arg(long)]
     out: PathBuf,
+    /// A hook for tests (synthesis): before state N is begun (before its
+    /// plugin is asked for), say so on standard error and wait until
+    /// standard input closes, so that a swap or a kill lands exactly there.
+    #[arg(long, hide = true)]
+    hold_before_state: Option<u64>,
 }
 
 /// The decay option as the plugins read it.
@@ -152,10 +159,14 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
         demo_file: &demo_file,
         settle: None,
     };
-    let lines = warp_states(&job, states, &args.out, || {}).map_err(|e| chain(&e))?;
+    let bars = StageBars::new(true);
+    let progress =
+        |event: Progress| super::render_holding(&bars, event, args.hold_before_state, "warp");
+    let lines = warp_states(&job, states, &args.out, &progress).map_err(|e| chain(&e))?;
+    let failed = lines.iter().filter(|l| l.error.is_some()).count();
     println!(
-        "synthesised {} trajectories with {} {} into {}",
-        lines.len(),
+        "synthesised {} trajectories with {} {} into {}; failed: {failed} (retried by a rerun)",
+        lines.len() - failed,
         plugin.name(),
         plugin.version(),
         args.out.display()

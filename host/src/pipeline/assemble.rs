@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use super::state_index::{Entry, SOURCE_FILE, read_written};
-use super::warp_run::trajectory_file;
+use super::warp_run::{read_lines, trajectory_file};
 use crate::io::atomic::{WriteError, write_atomically, write_json};
 use crate::record::lerobot::{DatasetEpisode, DatasetError, DatasetInfo, fresh_dir};
 use crate::record::lerobot_v3::write_v3;
@@ -331,11 +331,19 @@ pub fn assemble(
         episode_times += meta.times;
     }
     let mut stage_times = StageWallTimes::default();
-    let mut perturbed = 0;
+    let (mut perturbed, mut warp_failed) = (0, Vec::new());
     for run in runs {
         stage_times += read_stage_times(run);
         perturbed += read_written(&run.join(STATES_DIR)).map_or(0, |d| d.len());
+        let lines = read_lines(&run.join(TRAJECTORIES_DIR)).unwrap_or_default();
+        warp_failed.extend(
+            lines
+                .into_iter()
+                .filter(|l| l.error.is_some())
+                .map(|l| l.state),
+        );
     }
+    warp_failed.sort_unstable();
     let rate = |n: usize| {
         if all.is_empty() {
             0.0
@@ -346,6 +354,8 @@ pub fn assemble(
     let stats = serde_json::json!({
         "run": config.run,
         "states_perturbed": perturbed,
+        "warp_failures": warp_failed.len(),
+        "warp_failed_states": warp_failed,
         "episodes": all.len(),
         "successes": successes.len(),
         "failures": failures.len(),

@@ -24,7 +24,7 @@ use super::record_episode::{
     EpisodeJob, RecordError, RecordSettings, record_episode, settled_state,
 };
 use super::synthesis::Method;
-use super::warp_run::{WarpJob, WarpRunError, trajectory_file, warp_states};
+use super::warp_run::{WarpJob, WarpRunError, read_warped, trajectory_file, warp_states};
 use crate::episode::demo::Demo;
 use crate::io::atomic::{WriteError, write_json};
 use crate::plugin::hot_swap::HotPlugin;
@@ -215,9 +215,13 @@ fn episodes_to_record(
     }
     let index = super::state_index::read_written(&out.join(STATES_DIR))
         .map_err(|e| GenerateError::Read(format!("{}: {e}", out.join(STATES_DIR).display())))?;
+    let trajectories = out.join(TRAJECTORIES_DIR);
+    let warped = read_warped(&trajectories)
+        .map_err(|e| GenerateError::Read(format!("{}: {e}", trajectories.display())))?;
     let mut todo = Vec::new();
     for (&state, entry) in &index {
-        if staged.contains_key(&state) {
+        // A state whose warp failed has no episode (its line says why).
+        if staged.contains_key(&state) || !warped.contains_key(&state) {
             continue;
         }
         let file = out
@@ -227,7 +231,7 @@ fn episodes_to_record(
         let initial = body
             .state_from_original_order(&positions)
             .map_err(|e| GenerateError::Read(format!("{}: {e}", file.display())))?;
-        let trajectory = out.join(TRAJECTORIES_DIR).join(trajectory_file(state));
+        let trajectory = trajectories.join(trajectory_file(state));
         let commands =
             read_trajectory(&trajectory).map_err(|e| GenerateError::Read(e.to_string()))?;
         todo.push((state, initial, commands));
@@ -296,21 +300,12 @@ pub fn generate(
             demo_file: inputs.demo_file,
             settle: Some(&settle),
         };
-        let written =
-            super::state_index::read_written(&out.join(STATES_DIR)).map_or(0, |d| d.len());
-        let stage = || "warp".to_string();
-        progress(Progress::Started {
-            stage: stage(),
-            unit: "trajectories",
-            total: written as u64,
-        });
         warp_states(
             &job,
             &out.join(STATES_DIR),
             &out.join(TRAJECTORIES_DIR),
-            || progress(Progress::Advanced { stage: stage() }),
+            progress,
         )?;
-        progress(Progress::Finished { stage: stage() });
         times.warp_s = started.elapsed().as_secs_f64();
     }
     let started = Instant::now();

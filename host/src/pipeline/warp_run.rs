@@ -3,7 +3,9 @@
 //! phases, the plugin, and the files used).
 
 use super::preset::Preset;
+use super::progress::{Progress, ProgressSink};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -53,19 +55,22 @@ pub enum WarpRunError {
     },
 }
 
-/// One line of a synthesis folder's `index.jsonl`.
+/// One line of a synthesis folder's `index.jsonl`: a trajectory written,
+/// or why the warp of that state failed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryEntry {
     /// The state.
     pub state: u64,
-    /// The trajectory file, in the folder.
-    pub file: String,
+    /// The trajectory file, in the folder, when the warp succeeded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
     /// The method as asked for.
     pub method: String,
     /// The synthesis preset.
     pub preset: Preset,
-    /// Where each phase begins.
-    pub phases: Phases,
+    /// Where each phase begins, when the warp succeeded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phases: Option<Phases>,
     /// The plugin that warped.
     pub plugin: PluginId,
     /// The source state file.
@@ -77,7 +82,32 @@ pub struct TrajectoryEntry {
     pub settled: bool,
     /// The demonstration file.
     pub demo: String,
+    /// Why the warp failed, when it did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
+
+/// The readable lines of `dir/index.jsonl`, in order. Reads only.
+pub fn read_lines(dir: &Path) -> std::io::Result<Vec<TrajectoryEntry>> {
+    let text = std::fs::read_to_string(dir.join(INDEX_FILE))?;
+    Ok(text
+        .lines()
+        .filter_map(|line| serde_json::from_str(line).ok())
+        .collect())
+}
+
+/// The entries of `dir/index.jsonl` whose trajectory was written, by state
+/// (failed and unreadable lines left out). Reads only.
+pub fn read_warped(dir: &Path) -> std::io::Result<BTreeMap<u64, TrajectoryEntry>> {
+    Ok(read_lines(dir)?
+        .into_iter()
+        .filter(|e| e.error.is_none() && e.file.as_ref().is_some_and(|f| dir.join(f).is_file()))
+        .map(|e| (e.state, e))
+        .collect())
+}
+
+/// The index file of a synthesis folder.
+const INDEX_FILE: &str = "index.jsonl";
 
 /// The demonstration and how to warp it.
 pub struct WarpJob<'a> {
@@ -116,13 +146,20 @@ fn absolute(path: &Path) -> String {
         .to_string()
 }
 
-/// Synthesises a trajectory for every written state of `states` into `out`;
-/// `on_each` is called after each. Returns the index's entries.
+/// The progress stage of synthesis.
+pub const WARP_STAGE: &str = "warp";
+
+/// Synthesises a trajectory for every written state of `states` into `out`,
+/// telling `progress` of each (stage [`WARP_STAGE`]). A state whose warp
+/// fails (the plugin refused, died, hung or answered what is not a pose)
+/// gets a line with the reason and the others go on; the stage stops when
+/// the plugin's process is gone for good or the settings cannot work. The
+/// index is written with every line made, also when the stage stops.
 pub fn warp_states(
     job: &WarpJob,
     states: &Path,
     out: &Path,
-    mut on_each: impl FnMut(),
+    progress: ProgressSink,
 ) -> Result<Vec<TrajectoryEntry>, WarpRunError> {
     let source_file = states.join(SOURCE_FILE);
     let source: Vec<[f32; 3]> = read_particle_arrays(&source_file)?;
@@ -134,43 +171,32 @@ pub fn warp_states(
         path: out.into(),
         source,
     })?;
+    let stage = || WARP_STAGE.to_string();
+    progress(Progress::Started {
+        stage: stage(),
+        unit: "trajectories",
+        total: entries.len() as u64,
+    });
     let mut lines = Vec::new();
-    for (&state, entry) in &entries {
+    let made = entries.iter().try_for_each(|(&state, entry)| {
         let target_file = states.join(entry.file.as_deref().unwrap_or_default());
-        let target: Vec<[f32; 3]> = read_particle_arrays(&target_file)?;
-        let target = match job.settle {
-            Some(settle) => {
-                settle(&target).map_err(|message| WarpRunError::Settle { state, message })?
-            }
-            None => target,
-        };
-        let (plugin, refresh) = job.plugin.for_next_job();
-        if let Refresh::Lost(why) = refresh {
-            return Err(WarpRunError::PluginLost(why));
-        }
-        let made = synthesise(&plugin, job.method, job.warping, &source, &target, job.demo)
-            .map_err(|source| WarpRunError::Synthesis { state, source })?;
-        let file = trajectory_file(state);
-        let flat: Vec<f32> = made.commands.iter().flatten().copied().collect();
-        write_f32(&out.join(&file), &[made.commands.len() as u64, 8], &flat)?;
-        lines.push(TrajectoryEntry {
+        let line = warp_one(
+            job,
             state,
-            file,
-            method: job.label.into(),
-            preset: job.method.preset,
-            phases: made.phases,
-            plugin: PluginId {
-                name: plugin.name().into(),
-                version: plugin.version().into(),
-            },
-            source_state: absolute(&source_file),
-            target_state: absolute(&target_file),
-            settled: job.settle.is_some(),
-            demo: absolute(job.demo_file),
-        });
-        on_each();
-    }
-    write_atomically(&out.join("index.jsonl"), |w| {
+            (&source_file, &source),
+            &target_file,
+            out,
+            progress,
+        )?;
+        if let Some(why) = &line.error {
+            progress(Progress::Note(format!("state {state}: warp failed: {why}")));
+        }
+        lines.push(line);
+        progress(Progress::Advanced { stage: stage() });
+        Ok(())
+    });
+    progress(Progress::Finished { stage: stage() });
+    write_atomically(&out.join(INDEX_FILE), |w| {
         use std::io::Write as _;
         lines.iter().try_for_each(|l| {
             writeln!(
@@ -180,5 +206,78 @@ pub fn warp_states(
             )
         })
     })?;
-    Ok(lines)
+    made.map(|()| lines)
+}
+
+/// Warps state `state` (its saved positions in `target_file`) and writes
+/// its trajectory, or returns the line of its failure.
+fn warp_one(
+    job: &WarpJob,
+    state: u64,
+    (source_file, source): (&Path, &[[f32; 3]]),
+    target_file: &Path,
+    out: &Path,
+    progress: ProgressSink,
+) -> Result<TrajectoryEntry, WarpRunError> {
+    let target: Vec<[f32; 3]> = read_particle_arrays(target_file)?;
+    let target = match job.settle {
+        Some(settle) => {
+            settle(&target).map_err(|message| WarpRunError::Settle { state, message })?
+        }
+        None => target,
+    };
+    progress(Progress::Begun {
+        stage: WARP_STAGE.into(),
+        item: state,
+    });
+    let (plugin, refresh) = job.plugin.for_next_job();
+    match refresh {
+        Refresh::Lost(why) => return Err(WarpRunError::PluginLost(why)),
+        Refresh::Unchanged => {}
+        Refresh::Swapped { previous } => progress(Progress::Note(format!(
+            "plugin swapped: version {previous} -> {}",
+            plugin.version()
+        ))),
+        Refresh::Kept(e) => progress(Progress::Note(format!(
+            "new plugin build not loaded, keeping the old: {e}"
+        ))),
+    }
+    let file = trajectory_file(state);
+    let mut line = TrajectoryEntry {
+        state,
+        file: None,
+        method: job.label.into(),
+        preset: job.method.preset,
+        phases: None,
+        plugin: PluginId {
+            name: plugin.name().into(),
+            version: plugin.version().into(),
+        },
+        source_state: absolute(source_file),
+        target_state: absolute(target_file),
+        settled: job.settle.is_some(),
+        demo: absolute(job.demo_file),
+        error: None,
+    };
+    match synthesise(&plugin, job.method, job.warping, source, &target, job.demo) {
+        Ok(made) => {
+            let flat: Vec<f32> = made.commands.iter().flatten().copied().collect();
+            write_f32(&out.join(&file), &[made.commands.len() as u64, 8], &flat)?;
+            line.file = Some(file);
+            line.phases = Some(made.phases);
+        }
+        Err(e @ (SynthesisError::Plugin(_) | SynthesisError::BadPose(_))) => {
+            // A trajectory of an earlier run is no longer this state's.
+            let stale = out.join(&file);
+            if stale.exists() {
+                std::fs::remove_file(&stale).map_err(|source| WriteError::Io {
+                    path: stale,
+                    source,
+                })?;
+            }
+            line.error = Some(crate::error::chain(&e));
+        }
+        Err(source) => return Err(WarpRunError::Synthesis { state, source }),
+    }
+    Ok(line)
 }
