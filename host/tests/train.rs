@@ -1,5 +1,6 @@
 //! `deformgen train` as a user runs it, on the source demonstration's
-//! dataset (state, action and keypoints, no cameras): the loss falls, the
+//! dataset (state, action, keypoints and both cameras at 64 x 36): the
+//! loss falls, the
 //! same seed gives the same weights on any thread count, a run stopped at
 //! a checkpoint resumes to the uninterrupted run's weights, and bad input
 //! is refused with what was wrong and nothing lost.
@@ -13,39 +14,64 @@ use std::sync::OnceLock;
 use common::{deformgen, generate_source, output_text as text};
 use deformgen::train::policy::TrainedPolicy;
 
-/// The source demonstration as a camera-less LeRobot v3.0 dataset, made once.
+/// The source demonstration as a LeRobot v3.0 dataset with both cameras
+/// at 64 x 36, made once.
 fn dataset() -> &'static Path {
     static DATASET: OnceLock<PathBuf> = OnceLock::new();
     DATASET.get_or_init(|| {
         let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("train-source");
         let _ = std::fs::remove_dir_all(&out);
-        let run = generate_source(&out, &["--cameras", "none"]);
+        let run = generate_source(&out, &["--size", "64x36"]);
         assert!(run.status.success(), "{}", text(&run));
         out.join("train/lerobot-v3")
     })
 }
 
-/// Trains on the dataset twice over (two episodes, one held out) into `out`.
-fn train(out: &Path, extra: &[&str]) -> Output {
-    let data = dataset().to_str().unwrap();
+/// A copy of the dataset in `to` without the features `removed`.
+fn without_features(to: &Path, removed: &[&str]) -> PathBuf {
+    copy_tree(dataset(), to);
+    let info_path = to.join("meta/info.json");
+    let mut info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&info_path).unwrap()).unwrap();
+    let features = info["features"].as_object_mut().unwrap();
+    for key in removed {
+        features.remove(*key);
+    }
+    std::fs::write(&info_path, info.to_string()).unwrap();
+    to.to_path_buf()
+}
+
+/// Trains with `settings` on `dataset` twice over (two episodes, one
+/// held out) into `out`, with `extra` options.
+fn train_on(dataset: &Path, settings: &[&str], out: &Path, extra: &[&str]) -> Output {
+    let data = dataset.to_str().unwrap();
+    let out = out.to_str().unwrap();
     let mut args = vec![
         "train",
         "--dataset",
         data,
         "--dataset",
         data,
+        "--quiet",
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(settings);
+    args.extend_from_slice(extra);
+    deformgen(&args)
+}
+
+/// The keypoints policy, 200 steps, into `out`.
+fn train(out: &Path, extra: &[&str]) -> Output {
+    let settings = [
         "--policy",
         "keypoints",
         "--steps",
         "200",
         "--checkpoint-every",
         "50",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
     ];
-    args.extend_from_slice(extra);
-    deformgen(&args)
+    train_on(dataset(), &settings, out, extra)
 }
 
 fn trained(out: &Path, extra: &[&str]) -> serde_json::Value {
@@ -149,16 +175,7 @@ fn bad_input_is_refused_and_nothing_is_lost() {
     );
     assert_eq!(weights(&out), before);
     // A dataset without the keypoints the policy reads.
-    let old = dir.path().join("old");
-    copy_tree(dataset(), &old);
-    let info_path = old.join("meta/info.json");
-    let mut info: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&info_path).unwrap()).unwrap();
-    info["features"]
-        .as_object_mut()
-        .unwrap()
-        .remove("observation.environment_state");
-    std::fs::write(&info_path, info.to_string()).unwrap();
+    let old = without_features(&dir.path().join("old"), &["observation.environment_state"]);
     let fresh = dir.path().join("fresh");
     let run = deformgen(&[
         "train",
@@ -249,16 +266,9 @@ fn recorded_frames(mcap: &Path) -> Vec<([f32; 8], Vec<f32>, [f32; 8])> {
         .collect()
 }
 
-/// A checkpoint served by `policy serve` through `eval` (shared memory, no
-/// cameras, an observation every frame, a new chunk every 5) executes
-/// exactly the actions the same policy computes in process from the
-/// observations the rollout recorded; two episodes evaluated at once on
-/// the one server each get those same actions.
-#[test]
-fn a_served_checkpoint_acts_as_the_policy_in_process() {
-    let dir = tempfile::tempdir().unwrap();
-    let checkpoint = dir.path().join("checkpoint");
-    trained(&checkpoint, &["--threads", "2"]);
+/// `policy serve` of `checkpoint` replanning every `replan` frames, once
+/// it says `ready`, and its `eval --policy` address.
+fn served(checkpoint: &Path, replan: &str, ready: &str) -> (common::Background, String) {
     let service = format!("deformgen/{}/policy", common::unique("trained"));
     let mut server = Command::new(env!("CARGO_BIN_EXE_deformgen"));
     server.args([
@@ -269,10 +279,25 @@ fn a_served_checkpoint_acts_as_the_policy_in_process() {
         "--service",
         &service,
         "--replan",
-        "5",
+        replan,
     ]);
-    let _server = common::Background::start(server, "serving the keypoints policy");
-    let policy_address = format!("iox2:{service}");
+    (
+        common::Background::start(server, ready),
+        format!("iox2:{service}"),
+    )
+}
+
+/// A checkpoint served by `policy serve` through `eval` (shared memory, no
+/// cameras, an observation every frame, a new chunk every 5) executes
+/// exactly the actions the same policy computes in process from the
+/// observations the rollout recorded; two episodes evaluated at once on
+/// the one server each get those same actions.
+#[test]
+fn a_served_checkpoint_acts_as_the_policy_in_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = dir.path().join("checkpoint");
+    trained(&checkpoint, &["--threads", "2"]);
+    let (_server, policy_address) = served(&checkpoint, "5", "serving the keypoints policy");
     let evaluate = |out: &Path, episodes: &str| {
         let extra = [
             "--cameras",
@@ -340,13 +365,103 @@ fn policy_serve_refuses_what_it_cannot_serve() {
     let config_path = checkpoint.join("config.json");
     let mut config: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&config_path).unwrap()).unwrap();
-    config["policy"] = "image".into();
-    std::fs::write(&config_path, config.to_string()).unwrap();
-    let run = serve(&checkpoint, "5");
-    assert!(!run.status.success());
+    for (kind, says) in [
+        ("telepathy", "a `telepathy` policy; this server runs"),
+        (
+            "image",
+            "a `image` policy without its image size; this server runs",
+        ),
+    ] {
+        config["policy"] = kind.into();
+        std::fs::write(&config_path, config.to_string()).unwrap();
+        let run = serve(&checkpoint, "5");
+        assert!(!run.status.success());
+        assert!(text(&run).contains(says), "{}", text(&run));
+    }
+}
+
+/// The image policy at 32 x 16, 80 steps of 16 on `dataset`, into `out`.
+fn train_image(out: &Path, dataset: &Path, extra: &[&str]) -> Output {
+    let settings = [
+        "--policy",
+        "image",
+        "--image-size",
+        "32x16",
+        "--steps",
+        "80",
+        "--batch",
+        "16",
+        "--checkpoint-every",
+        "40",
+    ];
+    train_on(dataset, &settings, out, extra)
+}
+
+/// The image policy learns from the dataset's videos (decoded, shrunk),
+/// the same seed gives the same weights on one thread as on two, a
+/// served checkpoint drives a rollout that sends both cameras, and a
+/// dataset without cameras is refused naming the feature.
+#[test]
+fn the_image_policy_learns_from_the_videos_and_drives_a_rollout() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let run = train_image(&a, dataset(), &["--threads", "2"]);
+    assert!(run.status.success(), "{}", text(&run));
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("train.json")).unwrap()).unwrap();
+    let loss: Vec<f64> = serde_json::from_value(record["loss"].clone()).unwrap();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (first, last) = (mean(&loss[..10]), mean(&loss[70..]));
+    assert!(last < 0.5 * first, "loss {first} -> {last}");
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["policy"], "image");
+    assert_eq!(
+        config["observation_keys"],
+        serde_json::json!([
+            "observation.state",
+            "observation.images.front",
+            "observation.images.wrist"
+        ])
+    );
+    assert_eq!(
+        config["image"],
+        serde_json::json!({"width": 32, "height": 16})
+    );
+    let run = train_image(&b, dataset(), &["--threads", "1"]);
+    assert!(run.status.success(), "{}", text(&run));
+    assert_eq!(weights(&a), weights(&b), "same seed, same weights");
+    // Served, it drives a rollout that sends both cameras.
+    let (_server, address) = served(&a, "10", "serving the image policy of");
+    let out = dir.path().join("eval");
+    let extra = ["--size", "64x36", "--max-frames", "20", "--fail-fast"];
+    let run = common::eval_source(&address, &out, &extra);
+    assert!(run.status.success(), "{}", text(&run));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["episodes"], 1, "{summary}");
+    // Without cameras the server refuses, saying what to do.
+    let blind = dir.path().join("blind");
+    let extra = ["--cameras", "none", "--max-frames", "5", "--fail-fast"];
+    let run = common::eval_source(&address, &blind, &extra);
     assert!(
-        text(&run).contains("a `image` policy; this server runs `keypoints` policies"),
+        text(&run).contains("the image policy needs both cameras"),
         "{}",
         text(&run)
     );
+    // A dataset without cameras.
+    let blind_data = without_features(
+        &dir.path().join("blind-data"),
+        &["observation.images.front", "observation.images.wrist"],
+    );
+    let none = dir.path().join("none");
+    let run = train_image(&none, &blind_data, &[]);
+    assert!(!run.status.success());
+    assert!(
+        text(&run)
+            .contains("has no feature `observation.images.front`, which the image policy reads"),
+        "{}",
+        text(&run)
+    );
+    assert!(!none.exists(), "nothing written");
 }

@@ -35,11 +35,14 @@ pub fn run(command: &PolicyCommand) -> Result<(), String> {
     let mut policy = TrainedPolicy::load(&args.checkpoint, args.replan).map_err(|e| chain(&e))?;
     let shape = policy.config().shape;
     let kind = policy.config().policy.clone();
-    let keypoints = shape.environment_dim / 3;
+    let sees = match policy.config().image {
+        Some(size) => format!("both cameras at {}x{}", size.width, size.height),
+        None => format!("{} keypoints", shape.environment_dim / 3),
+    };
     let never = AtomicBool::new(false);
     let ready = || {
         println!(
-            "serving the {kind} policy of {} on iox2:{} ({keypoints} keypoints, chunk {}, replan {})",
+            "serving the {kind} policy of {} on iox2:{} ({sees}, chunk {}, replan {})",
             args.checkpoint.display(),
             args.service,
             shape.chunk,

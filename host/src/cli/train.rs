@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use super::default_threads;
 use super::progress_bars::stage_bar;
 use crate::train::adamw::AdamWSettings;
+use crate::train::images::ImageSize;
 use crate::train::{PolicyKind, TrainSettings, train};
 
 /// Options of `train`.
@@ -15,9 +16,13 @@ pub struct TrainArgs {
     /// A LeRobot v3.0 dataset (a `generate` split's `lerobot-v3`); repeat to train on several.
     #[arg(long = "dataset", required = true)]
     datasets: Vec<PathBuf>,
-    /// The policy: `keypoints` (the state and the object keypoints to an action chunk).
+    /// The policy: `keypoints` (the state and the object keypoints to an
+    /// action chunk) or `image` (both cameras and the state to one).
     #[arg(long, value_enum)]
     policy: PolicyKind,
+    /// The image policy: the size both cameras are shrunk to (default 96x56).
+    #[arg(long)]
+    image_size: Option<ImageSize>,
     /// Optimiser steps.
     #[arg(long)]
     steps: usize,
@@ -81,6 +86,7 @@ pub fn run(args: &TrainArgs) -> Result<(), String> {
         },
         checkpoint_every: args.checkpoint_every,
         episodes: args.episodes,
+        image_size: args.image_size,
     };
     let bar = stage_bar("train", "steps", args.steps as u64, !args.quiet);
     let summary = train(&settings, &args.out, args.stop_after, |done| {

@@ -231,10 +231,16 @@ fn claim(root: &Path, settings: &ExperimentSettings) -> Result<(), ExperimentErr
     }
 }
 
-/// The `--cameras` arguments of `policy`'s evaluations.
+/// The camera arguments of the generation and evaluation runs of
+/// `policy`: no cameras for the keypoints policy, both at the image
+/// policy's size for it.
 fn cameras_of(policy: PolicyKind) -> Vec<String> {
     match policy {
         PolicyKind::Keypoints => vec!["--cameras".into(), "none".into()],
+        PolicyKind::Image => {
+            let size = crate::train::images::ImageSize::DEFAULT;
+            vec!["--size".into(), format!("{}x{}", size.width, size.height)]
+        }
     }
 }
 

@@ -156,8 +156,6 @@ impl Plan {
                 &train.to_string(),
                 "--test",
                 &test.to_string(),
-                "--cameras",
-                "none",
                 "--workers",
                 &workers.to_string(),
                 "--quiet",
@@ -166,6 +164,7 @@ impl Plan {
             ]
             .map(String::from)
             .to_vec();
+            args.extend(super::cameras_of(settings.policy));
             if let Some(seed) = seed {
                 args.extend(["--seed".into(), seed.to_string()]);
             }

@@ -49,6 +49,14 @@ pub enum VideoError {
     /// The MP4 file could not be written (the muxer's message is in the I/O error).
     #[error(transparent)]
     Write(#[from] crate::io::atomic::WriteError),
+    /// An MP4 file could not be read or decoded.
+    #[error("{path}: {reason}")]
+    Decode {
+        /// The file.
+        path: String,
+        /// What was wrong.
+        reason: String,
+    },
 }
 
 /// One encoded frame: Annex-B NAL units.
@@ -247,6 +255,97 @@ pub fn write_mp4<'a>(
     .map_err(VideoError::from)
 }
 
+/// Decodes the H.264 video track of the MP4 file `path` frame by frame,
+/// handing each frame's size and RGB bytes (row after row) to `on_frame`;
+/// returns the frames decoded.
+pub fn decode_mp4(
+    path: &Path,
+    mut on_frame: impl FnMut((usize, usize), &[u8]),
+) -> Result<usize, VideoError> {
+    let fail = |reason: String| VideoError::Decode {
+        path: path.display().to_string(),
+        reason,
+    };
+    let file = std::fs::File::open(path).map_err(|source| VideoError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    let size = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let mut reader = mp4::Mp4Reader::read_header(std::io::BufReader::new(file), size)
+        .map_err(|e| fail(e.to_string()))?;
+    let (track, parameter_sets) = {
+        let (id, track) = reader
+            .tracks()
+            .iter()
+            .find(|(_, t)| matches!(t.track_type(), Ok(mp4::TrackType::Video)))
+            .ok_or_else(|| fail("no video track".into()))?;
+        match track.media_type() {
+            Ok(mp4::MediaType::H264) => {}
+            other => {
+                return Err(fail(format!(
+                    "the video is {}, not H.264: only H.264 videos (as `deformgen generate` writes them) are decoded",
+                    other.map_or_else(|e| e.to_string(), |m| m.to_string())
+                )));
+            }
+        }
+        // Streams that keep their parameter sets out of band get them first.
+        let mut sets = Vec::new();
+        for unit in [
+            track.sequence_parameter_set(),
+            track.picture_parameter_set(),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            sets.extend_from_slice(&[0, 0, 0, 1]);
+            sets.extend_from_slice(unit);
+        }
+        (*id, sets)
+    };
+    let count = reader
+        .sample_count(track)
+        .map_err(|e| fail(e.to_string()))?;
+    let mut decoder = openh264::decoder::Decoder::new().map_err(|e| fail(e.to_string()))?;
+    let mut rgb = Vec::new();
+    let mut frames = 0;
+    let mut deliver = |yuv: &openh264::decoder::DecodedYUV| {
+        use openh264::formats::YUVSource as _;
+        let dimensions = yuv.dimensions();
+        rgb.resize(dimensions.0 * dimensions.1 * 3, 0);
+        yuv.write_rgb8(&mut rgb);
+        on_frame(dimensions, &rgb);
+        frames += 1;
+    };
+    let mut packet = parameter_sets;
+    for id in 1..=count {
+        let sample = reader
+            .read_sample(track, id)
+            .map_err(|e| fail(e.to_string()))?
+            .ok_or_else(|| fail(format!("sample {id} of {count} is missing")))?;
+        let mut rest = &sample.bytes[..];
+        while let Some((length, tail)) = rest.split_first_chunk::<4>() {
+            let length = u32::from_be_bytes(*length) as usize;
+            let unit = tail
+                .get(..length)
+                .ok_or_else(|| fail(format!("sample {id}: a NAL unit runs past its end")))?;
+            packet.extend_from_slice(&[0, 0, 0, 1]);
+            packet.extend_from_slice(unit);
+            rest = &tail[length..];
+        }
+        let decoded = decoder
+            .decode(&packet)
+            .map_err(|e| fail(format!("sample {id}: {e}")))?;
+        if let Some(yuv) = decoded {
+            deliver(&yuv);
+        }
+        packet.clear();
+    }
+    for yuv in decoder.flush_remaining().map_err(|e| fail(e.to_string()))? {
+        deliver(&yuv);
+    }
+    Ok(frames)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -279,6 +378,19 @@ mod tests {
         }
         assert_eq!(samples.len(), 10);
         assert!(is_key_frame(&samples[0]));
+        let dir = tempfile::tempdir().expect("a folder");
+        let path = dir.path().join("ten.mp4");
+        write_mp4(&path, (64, 48), 30, samples.iter()).expect("written");
+        let mut greys = Vec::new();
+        let decoded = decode_mp4(&path, |size, rgb| {
+            assert_eq!(size, (64, 48));
+            greys.push(rgb.iter().map(|&v| v as f64).sum::<f64>() / rgb.len() as f64);
+        })
+        .expect("decoded");
+        assert_eq!(decoded, 10, "every frame comes back");
+        for (k, grey) in greys.iter().enumerate() {
+            assert!((grey - k as f64 * 20.0).abs() < 4.0, "frame {k}: {grey}");
+        }
         let wrong = Image {
             width: 32,
             height: 48,

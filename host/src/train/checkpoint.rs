@@ -12,7 +12,9 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use super::TrainError;
+use super::cnn::ConvEncoder;
 use super::dataset::Normalisation;
+use super::images::{CAMERA_COUNT, ImageSize};
 use super::samples::SampleShape;
 use crate::io::atomic::write_json;
 
@@ -32,7 +34,7 @@ const OPTIMISER_FILE: &str = "optimiser.safetensors";
 /// What a checkpoint's policy is: enough to run it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PolicyConfig {
-    /// The policy kind (`keypoints`).
+    /// The policy kind (`keypoints`, `image`).
     pub policy: String,
     /// The dataset features it reads, in input order.
     pub observation_keys: Vec<String>,
@@ -42,12 +44,19 @@ pub struct PolicyConfig {
     pub hidden: Vec<usize>,
     /// Mean and standard deviation of its inputs and outputs.
     pub normalisation: Normalisation,
+    /// The size both cameras' images are shrunk to (the image policy).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image: Option<ImageSize>,
 }
 
 impl PolicyConfig {
-    /// The network's layer sizes: inputs, hidden..., outputs.
+    /// The dense layers' sizes: inputs (with both cameras' features for
+    /// the image policy), hidden..., outputs.
     pub fn layer_sizes(&self) -> Vec<usize> {
-        let mut sizes = vec![self.shape.inputs()];
+        let features = self
+            .image
+            .map_or(0, |size| CAMERA_COUNT * ConvEncoder::features(size));
+        let mut sizes = vec![self.shape.inputs() + features];
         sizes.extend(&self.hidden);
         sizes.push(self.shape.outputs());
         sizes

@@ -1,13 +1,15 @@
 //! A LeRobot v3.0 dataset read back for training: every frame's state,
-//! object keypoints and action, episode by episode, and the mean and
-//! standard deviation of each from `meta/stats.json`.
+//! object keypoints and action, episode by episode, the mean and standard
+//! deviation of each from `meta/stats.json`, and for the image policy both
+//! cameras' frames decoded from the dataset's videos and shrunk.
 
 use arrow_array::{Array, FixedSizeListArray, Float32Array, Int64Array, RecordBatch};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-use crate::record::lerobot::ENVIRONMENT_KEY;
+use super::images::{ImageSize, shrink_into};
+use crate::record::lerobot::{CAMERAS, ENVIRONMENT_KEY};
 
 /// The state feature.
 pub const STATE_KEY: &str = "observation.state";
@@ -35,7 +37,7 @@ pub enum DatasetReadError {
     },
     /// The dataset lacks a feature the policy observes.
     #[error(
-        "{path} has no feature `{key}`, which the {policy} policy reads: make the dataset again with this version of `deformgen generate`"
+        "{path} has no feature `{key}`, which the {policy} policy reads: make the dataset again with this version of `deformgen generate` (with cameras, not `--cameras none`, for the image policy)"
     )]
     MissingFeature {
         /// The dataset.
@@ -44,6 +46,18 @@ pub enum DatasetReadError {
         key: String,
         /// The policy kind.
         policy: String,
+    },
+    /// The videos hold another number of frames than the data.
+    #[error("{path}: the videos of `{key}` hold {found} frames where the data has {expected}")]
+    Frames {
+        /// The dataset.
+        path: PathBuf,
+        /// The camera feature.
+        key: String,
+        /// Frames decoded.
+        found: usize,
+        /// Frames in the data files.
+        expected: usize,
     },
     /// Datasets given together differ in a feature's size.
     #[error("{path}: `{key}` has {found} components where the first dataset's has {expected}")]
@@ -68,6 +82,9 @@ pub struct TrainingEpisode {
     pub environment: Vec<f32>,
     /// The 8-D action of every frame.
     pub actions: Vec<[f32; 8]>,
+    /// Both cameras' images of every frame, channel-first, frame after
+    /// frame (empty unless images were asked for).
+    pub images: Vec<u8>,
 }
 
 impl TrainingEpisode {
@@ -163,13 +180,21 @@ type FeatureMoments = (Vec<f64>, Vec<f64>, f64);
 
 impl TrainingData {
     /// Reads the LeRobot v3.0 datasets `roots` for a policy of kind
-    /// `policy`, which needs the state, the keypoints and the action.
-    pub fn read(roots: &[PathBuf], policy: &str) -> Result<Self, DatasetReadError> {
+    /// `policy`, which needs the state, the keypoints and the action, and
+    /// both cameras' images at `images` when given.
+    pub fn read(
+        roots: &[PathBuf],
+        policy: &str,
+        images: Option<ImageSize>,
+    ) -> Result<Self, DatasetReadError> {
         let mut episodes_all = Vec::new();
         let mut environment_dim = 0;
         let mut moments: [Vec<FeatureMoments>; 3] = Default::default();
         for (k, root) in roots.iter().enumerate() {
-            let (episodes, dim) = read_dataset(root, policy)?;
+            let (mut episodes, dim) = read_dataset(root, policy, images.is_some())?;
+            if let Some(size) = images {
+                read_images(root, size, &mut episodes)?;
+            }
             for (part, key) in moments
                 .iter_mut()
                 .zip([STATE_KEY, ENVIRONMENT_KEY, ACTION_KEY])
@@ -227,6 +252,7 @@ fn read_moments(root: &Path, key: &str) -> Result<FeatureMoments, DatasetReadErr
 fn read_dataset(
     root: &Path,
     policy: &str,
+    images: bool,
 ) -> Result<(Vec<TrainingEpisode>, usize), DatasetReadError> {
     let info_path = root.join("meta/info.json");
     let text = std::fs::read_to_string(&info_path).map_err(|e| DatasetReadError::NotV3 {
@@ -241,7 +267,11 @@ fn read_dataset(
             reason: format!("codebase_version is {}", info["codebase_version"]),
         });
     }
-    for key in [STATE_KEY, ACTION_KEY, ENVIRONMENT_KEY] {
+    let cameras = CAMERAS.iter().map(|(_, key)| *key).filter(|_| images);
+    for key in [STATE_KEY, ACTION_KEY, ENVIRONMENT_KEY]
+        .into_iter()
+        .chain(cameras)
+    {
         if info["features"].get(key).is_none() {
             return Err(DatasetReadError::MissingFeature {
                 path: root.into(),
@@ -250,7 +280,7 @@ fn read_dataset(
             });
         }
     }
-    let mut files: Vec<PathBuf> = glob_data_files(root)?;
+    let mut files = files_under(root, Path::new("data"), "parquet")?;
     files.sort();
     if files.is_empty() {
         return Err(DatasetReadError::NotV3 {
@@ -287,13 +317,59 @@ fn read_dataset(
     Ok((episodes, dim))
 }
 
-/// The dataset's data files.
-fn glob_data_files(root: &Path) -> Result<Vec<PathBuf>, DatasetReadError> {
-    let data = root.join("data");
+/// Both cameras' frames of the dataset `root`, decoded in file order and
+/// shrunk to `size`, dealt to `episodes` in order (a v3.0 dataset's videos
+/// hold its episodes one after another).
+fn read_images(
+    root: &Path,
+    size: ImageSize,
+    episodes: &mut [TrainingEpisode],
+) -> Result<(), DatasetReadError> {
+    let expected: usize = episodes.iter().map(TrainingEpisode::len).sum();
+    let mut cameras = Vec::new();
+    for (_, key) in CAMERAS {
+        let mut frames = Vec::with_capacity(expected * size.camera_bytes());
+        let mut files = files_under(root, &Path::new("videos").join(key), "mp4")?;
+        files.sort();
+        for file in &files {
+            crate::record::video::decode_mp4(file, |from, rgb| {
+                shrink_into(rgb, from, size, &mut frames)
+            })
+            .map_err(|e| read_error(file)(e.to_string()))?;
+        }
+        let found = frames.len() / size.camera_bytes();
+        if found != expected {
+            return Err(DatasetReadError::Frames {
+                path: root.into(),
+                key: key.into(),
+                found,
+                expected,
+            });
+        }
+        cameras.push(frames);
+    }
+    let mut frame = 0;
+    for episode in episodes {
+        for _ in 0..episode.len() {
+            for camera in &cameras {
+                let at = frame * size.camera_bytes();
+                episode
+                    .images
+                    .extend_from_slice(&camera[at..at + size.camera_bytes()]);
+            }
+            frame += 1;
+        }
+    }
+    Ok(())
+}
+
+/// The files ending in `.ext` in the chunk folders of `root/under`.
+fn files_under(root: &Path, under: &Path, ext: &str) -> Result<Vec<PathBuf>, DatasetReadError> {
+    let data = root.join(under);
     let mut out = Vec::new();
     let chunks = std::fs::read_dir(&data).map_err(|e| DatasetReadError::NotV3 {
         path: root.into(),
-        reason: format!("no data/ folder ({e})"),
+        reason: format!("no {}/ folder ({e})", under.display()),
     })?;
     for chunk in chunks.flatten() {
         let Ok(files) = std::fs::read_dir(chunk.path()) else {
@@ -303,7 +379,7 @@ fn glob_data_files(root: &Path) -> Result<Vec<PathBuf>, DatasetReadError> {
             files
                 .flatten()
                 .map(|f| f.path())
-                .filter(|p| p.extension().is_some_and(|e| e == "parquet")),
+                .filter(|p| p.extension().is_some_and(|e| e == ext)),
         );
     }
     Ok(out)

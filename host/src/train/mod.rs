@@ -1,6 +1,8 @@
 //! `deformgen train`: a policy learnt from LeRobot v3.0 datasets on the CPU
 //! with candle. The `keypoints` policy maps a short history of the 8-D
-//! state and the object keypoints to an action chunk through an MLP;
+//! state and the object keypoints to an action chunk through an MLP; the
+//! `image` policy maps both cameras' current images (shrunk, through a
+//! small convolutional encoder) and a short state history to one;
 //! inputs and outputs are normalised with the datasets' `stats.json`; the
 //! loss is L1 on the chunk, the optimiser AdamW; whole episodes are held
 //! out for validation. Batches are drawn from a generator seeded by the
@@ -9,12 +11,14 @@
 
 pub mod adamw;
 pub mod checkpoint;
+pub mod cnn;
 pub mod dataset;
+pub mod images;
 pub mod mlp;
+pub mod network;
 pub mod policy;
 pub mod samples;
 
-use candle_core::{Device, Tensor};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
@@ -26,10 +30,11 @@ use thiserror::Error;
 use adamw::{AdamW, AdamWSettings};
 use checkpoint::{Checkpoint, PolicyConfig, TrainRecord, Validation};
 use dataset::{DatasetReadError, STATE_KEY, TrainingData, TrainingEpisode};
-use mlp::Mlp;
-use samples::{SampleShape, samples};
+use images::ImageSize;
+use network::Network;
+use samples::{SampleSet, SampleShape};
 
-use crate::record::lerobot::ENVIRONMENT_KEY;
+use crate::record::lerobot::{CAMERAS, ENVIRONMENT_KEY};
 
 /// The policies `train` makes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -37,6 +42,8 @@ use crate::record::lerobot::ENVIRONMENT_KEY;
 pub enum PolicyKind {
     /// The 8-D state and the object keypoints, with a short history, to an action chunk (an MLP).
     Keypoints,
+    /// Both cameras' images (a small CNN) and the state history to an action chunk.
+    Image,
 }
 
 impl PolicyKind {
@@ -44,6 +51,18 @@ impl PolicyKind {
     pub fn name(self) -> &'static str {
         match self {
             Self::Keypoints => "keypoints",
+            Self::Image => "image",
+        }
+    }
+
+    /// The dataset features it reads, in input order.
+    pub fn observation_keys(self) -> Vec<String> {
+        match self {
+            Self::Keypoints => vec![STATE_KEY.into(), ENVIRONMENT_KEY.into()],
+            Self::Image => std::iter::once(STATE_KEY)
+                .chain(CAMERAS.iter().map(|(_, key)| *key))
+                .map(String::from)
+                .collect(),
         }
     }
 }
@@ -119,6 +138,9 @@ pub struct TrainSettings {
     /// Only the first this many episodes of the datasets, in order (all when none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub episodes: Option<usize>,
+    /// The size the image policy shrinks both cameras to (none for the keypoints policy).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image_size: Option<ImageSize>,
 }
 
 /// What a finished (or stopped) run reports.
@@ -156,13 +178,23 @@ fn batch_rows(seed: u64, step: usize, samples: usize, batch: usize) -> Vec<u32> 
         .collect()
 }
 
-/// Mean L1 loss of `model` on every sample (normalised units).
-fn mean_loss(model: &Mlp, inputs: &Tensor, targets: &Tensor) -> Result<f64, TrainError> {
-    let predicted = model.forward(inputs)?;
-    Ok((predicted - targets)?
-        .abs()?
-        .mean_all()?
-        .to_scalar::<f32>()? as f64)
+/// Rows per batch when a whole sample set is measured.
+const MEASURE_ROWS: usize = 256;
+
+/// Mean L1 loss of `model` on every sample of `set` (normalised units).
+fn mean_loss(model: &Network, set: &SampleSet) -> Result<f64, TrainError> {
+    let (mut sum, mut count) = (0f64, 0usize);
+    let rows: Vec<usize> = (0..set.rows()).collect();
+    for part in rows.chunks(MEASURE_ROWS) {
+        let batch = set.batch(part)?;
+        let predicted = model.forward(&batch.dense, batch.images.as_ref())?;
+        sum += (predicted - &batch.targets)?
+            .abs()?
+            .sum_all()?
+            .to_scalar::<f32>()? as f64;
+        count += batch.targets.elem_count();
+    }
+    Ok(sum / count.max(1) as f64)
 }
 
 /// Trains the policy of `settings` into the folder `out`, resuming the
@@ -199,7 +231,16 @@ pub fn train(
         }
         None => None,
     };
-    let mut data = TrainingData::read(&settings.datasets, settings.policy.name())?;
+    let image = match (settings.policy, settings.image_size) {
+        (PolicyKind::Image, size) => Some(size.unwrap_or(ImageSize::DEFAULT)),
+        (PolicyKind::Keypoints, None) => None,
+        (PolicyKind::Keypoints, Some(_)) => {
+            return Err(TrainError::Settings(
+                "--image-size is for the image policy; the keypoints policy sees no images".into(),
+            ));
+        }
+    };
+    let mut data = TrainingData::read(&settings.datasets, settings.policy.name(), image)?;
     if let Some(wanted) = settings.episodes {
         if wanted == 0 || wanted > data.episodes.len() {
             return Err(TrainError::Settings(format!(
@@ -223,31 +264,27 @@ pub fn train(
     let shape = SampleShape {
         history: settings.history,
         chunk: settings.chunk,
-        environment_dim: data.environment_dim,
+        // The image policy sees the object through its cameras only.
+        environment_dim: match image {
+            Some(_) => 0,
+            None => data.environment_dim,
+        },
     };
     let config = PolicyConfig {
         policy: settings.policy.name().into(),
-        observation_keys: vec![STATE_KEY.into(), ENVIRONMENT_KEY.into()],
+        observation_keys: settings.policy.observation_keys(),
         shape,
         hidden: settings.hidden.clone(),
         normalisation: data.normalisation.clone(),
+        image,
     };
-    let (inputs, targets) = samples(&train_set, &shape, &data.normalisation);
-    let rows = inputs.len() / shape.inputs();
+    let train_samples = SampleSet::new(&train_set, shape, &data.normalisation, image);
+    let rows = train_samples.rows();
     if rows == 0 {
         return Err(TrainError::Settings("the datasets have no frames".into()));
     }
-    let validation = match validation_set.is_empty() {
-        true => None,
-        false => {
-            let (vi, vt) = samples(&validation_set, &shape, &data.normalisation);
-            let n = vi.len() / shape.inputs();
-            Some((
-                Tensor::from_vec(vi, (n, shape.inputs()), &Device::Cpu)?,
-                Tensor::from_vec(vt, (n, shape.outputs()), &Device::Cpu)?,
-            ))
-        }
-    };
+    let validation = (!validation_set.is_empty())
+        .then(|| SampleSet::new(&validation_set, shape, &data.normalisation, image));
     std::fs::create_dir_all(out).map_err(|e| TrainError::Write {
         path: out.into(),
         reason: e.to_string(),
@@ -263,7 +300,7 @@ pub fn train(
                 optimiser,
                 record,
             }) => {
-                let model = Mlp::from_named(&config.layer_sizes(), &model).map_err(|reason| {
+                let model = Network::from_named(&config, &model).map_err(|reason| {
                     TrainError::Checkpoint {
                         path: out.into(),
                         reason,
@@ -277,7 +314,7 @@ pub fn train(
                 (model, optimiser, record)
             }
             None => {
-                let model = Mlp::new(&config.layer_sizes(), settings.seed)?;
+                let model = Network::new(&config, settings.seed)?;
                 let optimiser = AdamW::new(&model.vars(), settings.optimiser)?;
                 let record = TrainRecord {
                     settings: settings.clone(),
@@ -293,23 +330,14 @@ pub fn train(
         let started = Instant::now();
         let seconds_before = record.seconds;
         let from = record.steps_done;
-        let (d_in, d_out) = (shape.inputs(), shape.outputs());
-        let mut batch_in = vec![0f32; settings.batch * d_in];
-        let mut batch_out = vec![0f32; settings.batch * d_out];
         for step in from..settings.steps {
-            for (k, &row) in batch_rows(settings.seed, step, rows, settings.batch)
-                .iter()
-                .enumerate()
-            {
-                let row = row as usize;
-                batch_in[k * d_in..(k + 1) * d_in]
-                    .copy_from_slice(&inputs[row * d_in..(row + 1) * d_in]);
-                batch_out[k * d_out..(k + 1) * d_out]
-                    .copy_from_slice(&targets[row * d_out..(row + 1) * d_out]);
-            }
-            let x = Tensor::from_slice(&batch_in, (settings.batch, d_in), &Device::Cpu)?;
-            let y = Tensor::from_slice(&batch_out, (settings.batch, d_out), &Device::Cpu)?;
-            let loss = (model.forward(&x)? - y)?.abs()?.mean_all()?;
+            let rows: Vec<usize> = batch_rows(settings.seed, step, rows, settings.batch)
+                .into_iter()
+                .map(|r| r as usize)
+                .collect();
+            let batch = train_samples.batch(&rows)?;
+            let predicted = model.forward(&batch.dense, batch.images.as_ref())?;
+            let loss = (predicted - batch.targets)?.abs()?.mean_all()?;
             let grads = loss.backward()?;
             optimiser.update(&model.vars(), &grads)?;
             record.loss.push(loss.to_scalar::<f32>()? as f64);
@@ -318,10 +346,10 @@ pub fn train(
             let done = record.steps_done == settings.steps;
             let stop = stop_after == Some(record.steps_done);
             if done || stop || record.steps_done % settings.checkpoint_every.max(1) == 0 {
-                if let Some((vi, vt)) = &validation {
+                if let Some(set) = &validation {
                     record.validation.push(Validation {
                         step: record.steps_done,
-                        loss: mean_loss(&model, vi, vt)?,
+                        loss: mean_loss(&model, set)?,
                     });
                 }
                 record.seconds = seconds_before + started.elapsed().as_secs_f64();

@@ -1,7 +1,9 @@
 //! A trained checkpoint as a policy: each observation (the 8-D state and
-//! the keypoints) goes into its episode's history, the network plans a
-//! chunk every `replan` frames, and each observation is answered with the
-//! rest of the current chunk. Episodes keep their own history and plan,
+//! the keypoints, or for the image policy the state and both cameras'
+//! images, shrunk to the checkpoint's size) goes into its episode's
+//! history, the network plans a chunk every `replan` frames from the
+//! history (and the latest images), and each observation is answered with
+//! the rest of the current chunk. Episodes keep their own history and plan,
 //! so parallel evaluation workers do not disturb each other. Actions come
 //! out with unit quaternions and the gripper in [0, 1], and pass the
 //! evaluation's chunk check before they leave.
@@ -13,7 +15,8 @@ use std::path::Path;
 use super::PolicyKind;
 use super::TrainError;
 use super::checkpoint::{MODEL_FILE, PolicyConfig, load_tensors, read_config};
-use super::mlp::Mlp;
+use super::images::{CAMERA_COUNT, shrink_into, to_network};
+use super::network::Network;
 use super::samples::observation_input;
 use crate::policy::{PolicyAnswer, check_chunk};
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
@@ -26,6 +29,8 @@ const EPISODES_KEPT: usize = 64;
 struct EpisodeMemory {
     /// Observations, the most recent first.
     history: VecDeque<([f32; 8], Vec<f32>)>,
+    /// The latest images (the image policy), channel-first bytes.
+    images: Vec<u8>,
     /// The frame the current chunk was planned at, and the chunk.
     plan: Option<(u64, Vec<[f32; 8]>)>,
 }
@@ -33,7 +38,7 @@ struct EpisodeMemory {
 /// A loaded checkpoint with each episode's history and plan.
 pub struct TrainedPolicy {
     config: PolicyConfig,
-    model: Mlp,
+    model: Network,
     replan: usize,
     episodes: BTreeMap<u64, EpisodeMemory>,
 }
@@ -42,12 +47,15 @@ impl TrainedPolicy {
     /// The checkpoint in `dir`, planning anew every `replan` frames (1 to its chunk).
     pub fn load(dir: &Path, replan: usize) -> Result<Self, TrainError> {
         let config = read_config(dir)?;
-        if config.policy != PolicyKind::Keypoints.name() {
+        let kinds = [PolicyKind::Keypoints, PolicyKind::Image];
+        let known = kinds.iter().any(|k| k.name() == config.policy);
+        if !known || (config.policy == PolicyKind::Image.name()) != config.image.is_some() {
             return Err(TrainError::Checkpoint {
                 path: dir.join(super::checkpoint::CONFIG_FILE),
                 reason: format!(
-                    "a `{}` policy; this server runs `keypoints` policies",
-                    config.policy
+                    "a `{}` policy{}; this server runs `keypoints` and `image` policies",
+                    config.policy,
+                    if known { " without its image size" } else { "" }
                 ),
             });
         }
@@ -58,7 +66,7 @@ impl TrainedPolicy {
             )));
         }
         let path = dir.join(MODEL_FILE);
-        let model = Mlp::from_named(&config.layer_sizes(), &load_tensors(&path)?)
+        let model = Network::from_named(&config, &load_tensors(&path)?)
             .map_err(|reason| TrainError::Checkpoint { path, reason })?;
         Ok(Self {
             config,
@@ -80,19 +88,56 @@ impl TrainedPolicy {
         header: &PolicyRequestHeader,
         payload: &[u8],
     ) -> Result<PolicyAnswer, String> {
-        let environment = header.read_environment(payload)?;
-        self.act(header.episode, header.frame, header.state, &environment)
+        let Some(size) = self.config.image else {
+            let environment = header.read_environment(payload)?;
+            return self
+                .act(header.episode, header.frame, header.state, &environment)
+                .map(PolicyAnswer::Actions);
+        };
+        if header.camera_count as usize != CAMERA_COUNT {
+            return Err(format!(
+                "the observation has {} camera images; the image policy needs both cameras (run eval with cameras, not `--cameras none`)",
+                header.camera_count
+            ));
+        }
+        let from = (header.image_width as usize, header.image_height as usize);
+        let all = payload.get(..header.images_bytes()).ok_or_else(|| {
+            format!(
+                "the payload holds {} bytes; the header says {} of images",
+                payload.len(),
+                header.images_bytes()
+            )
+        })?;
+        let mut images = Vec::with_capacity(size.frame_bytes());
+        for camera in all.chunks_exact(header.image_bytes()) {
+            shrink_into(camera, from, size, &mut images);
+        }
+        self.observe(header.episode, header.frame, header.state, &[], images)
             .map(PolicyAnswer::Actions)
     }
 
-    /// The actions for the observation of `frame` of `episode`: the rest of
-    /// the chunk planned at this frame or up to `replan - 1` frames before.
+    /// The actions for the observation of `frame` of `episode` by the
+    /// keypoints policy: the rest of the chunk planned at this frame or up
+    /// to `replan - 1` frames before.
     pub fn act(
         &mut self,
         episode: u64,
         frame: u64,
         state: [f32; 8],
         environment: &[f32],
+    ) -> Result<Vec<[f32; 8]>, String> {
+        self.observe(episode, frame, state, environment, Vec::new())
+    }
+
+    /// The actions for an observation: its state, keypoints and images
+    /// (those the policy reads; the others empty).
+    fn observe(
+        &mut self,
+        episode: u64,
+        frame: u64,
+        state: [f32; 8],
+        environment: &[f32],
+        images: Vec<u8>,
     ) -> Result<Vec<[f32; 8]>, String> {
         let shape = self.config.shape;
         if environment.len() != shape.environment_dim {
@@ -111,12 +156,13 @@ impl TrainedPolicy {
         let mut memory = self.episodes.remove(&episode).unwrap_or_default();
         memory.history.push_front((state, environment.to_vec()));
         memory.history.truncate(shape.history);
+        memory.images = images;
         let stale = match &memory.plan {
             Some((planned, _)) => frame < *planned || frame >= planned + self.replan as u64,
             None => true,
         };
         if stale {
-            memory.plan = Some((frame, self.plan_chunk(&memory.history)?));
+            memory.plan = Some((frame, self.plan_chunk(&memory.history, &memory.images)?));
         }
         let (planned, chunk) = memory.plan.as_ref().expect("planned above");
         let rest = chunk[(frame - planned) as usize..].to_vec();
@@ -124,19 +170,30 @@ impl TrainedPolicy {
         Ok(rest)
     }
 
-    /// A chunk from `history`: the network's output in robot units, made valid, checked.
+    /// A chunk from `history` (and the latest `images`): the network's
+    /// output in robot units, made valid, checked.
     fn plan_chunk(
         &self,
         history: &VecDeque<([f32; 8], Vec<f32>)>,
+        images: &[u8],
     ) -> Result<Vec<[f32; 8]>, String> {
         let shape = self.config.shape;
         let frames: Vec<([f32; 8], &[f32])> = history.iter().map(|(s, e)| (*s, &e[..])).collect();
         let input = observation_input(&shape, &self.config.normalisation, &frames);
         let fail = |e: candle_core::Error| e.to_string();
         let x = Tensor::from_vec(input, (1, shape.inputs()), &Device::Cpu).map_err(fail)?;
+        let images = match self.config.image {
+            None => None,
+            Some(size) => {
+                let mut values = Vec::with_capacity(images.len());
+                to_network(images, &mut values);
+                let shape = (CAMERA_COUNT, 3, size.height, size.width);
+                Some(Tensor::from_vec(values, shape, &Device::Cpu).map_err(fail)?)
+            }
+        };
         let mut out: Vec<f32> = self
             .model
-            .forward(&x)
+            .forward(&x, images.as_ref())
             .and_then(|y| y.flatten_all())
             .and_then(|y| y.to_vec1())
             .map_err(fail)?;

@@ -1,9 +1,13 @@
-//! Training samples of the keypoints policy: for frame t of an episode,
-//! the normalised state and keypoints of frames t, t-1, ... (a short
-//! history, clamped at the episode's start), and the normalised actions of
-//! frames t .. t+H-1 (clamped at its end) as the target chunk.
+//! Training samples: for frame t of an episode, the normalised state and
+//! keypoints of frames t, t-1, ... (a short history, clamped at the
+//! episode's start; no keypoints for the image policy, which sees frame
+//! t's images instead), and the normalised actions of frames t .. t+H-1
+//! (clamped at its end) as the target chunk.
+
+use candle_core::{Device, Tensor};
 
 use super::dataset::{Normalisation, TrainingEpisode};
+use super::images::{CAMERA_COUNT, ImageSize, to_network};
 
 /// The shape of a policy's inputs and outputs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -74,6 +78,90 @@ pub fn samples(
     (inputs, targets)
 }
 
+/// Every frame of some episodes as samples, ready to batch.
+pub struct SampleSet {
+    shape: SampleShape,
+    image: Option<ImageSize>,
+    inputs: Vec<f32>,
+    targets: Vec<f32>,
+    /// Each row's images (channel-first bytes), row after row.
+    images: Vec<u8>,
+}
+
+/// One batch, as the network takes it.
+pub struct Batch {
+    /// Rows of state history (and keypoints).
+    pub dense: Tensor,
+    /// Both cameras' images of each row (rows x cameras, 3, height, width).
+    pub images: Option<Tensor>,
+    /// The target chunks.
+    pub targets: Tensor,
+}
+
+impl SampleSet {
+    /// The samples of `episodes`, with their images at `image` if given.
+    pub fn new(
+        episodes: &[&TrainingEpisode],
+        shape: SampleShape,
+        normalisation: &Normalisation,
+        image: Option<ImageSize>,
+    ) -> Self {
+        let (inputs, targets) = samples(episodes, &shape, normalisation);
+        let images = match image {
+            Some(_) => episodes
+                .iter()
+                .flat_map(|e| e.images.iter().copied())
+                .collect(),
+            None => Vec::new(),
+        };
+        Self {
+            shape,
+            image,
+            inputs,
+            targets,
+            images,
+        }
+    }
+
+    /// Samples held.
+    pub fn rows(&self) -> usize {
+        self.inputs.len() / self.shape.inputs().max(1)
+    }
+
+    /// The batch of `rows`, in their order.
+    pub fn batch(&self, rows: &[usize]) -> candle_core::Result<Batch> {
+        let (d_in, d_out) = (self.shape.inputs(), self.shape.outputs());
+        let gather = |values: &[f32], width: usize| -> Vec<f32> {
+            rows.iter()
+                .flat_map(|&r| values[r * width..(r + 1) * width].iter().copied())
+                .collect()
+        };
+        let dense = Tensor::from_vec(gather(&self.inputs, d_in), (rows.len(), d_in), &Device::Cpu)?;
+        let targets = Tensor::from_vec(
+            gather(&self.targets, d_out),
+            (rows.len(), d_out),
+            &Device::Cpu,
+        )?;
+        let images = match self.image {
+            None => None,
+            Some(size) => {
+                let bytes = size.frame_bytes();
+                let mut values = Vec::with_capacity(rows.len() * bytes);
+                for &r in rows {
+                    to_network(&self.images[r * bytes..(r + 1) * bytes], &mut values);
+                }
+                let shape = (rows.len() * CAMERA_COUNT, 3, size.height, size.width);
+                Some(Tensor::from_vec(values, shape, &Device::Cpu)?)
+            }
+        };
+        Ok(Batch {
+            dense,
+            images,
+            targets,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::dataset::MeanStd;
@@ -94,6 +182,7 @@ mod tests {
             states: (0..3).map(|t| [t as f32; 8]).collect(),
             environment: (0..9).map(|v| v as f32).collect(),
             actions: (0..3).map(|t| [10.0 + t as f32; 8]).collect(),
+            images: Vec::new(),
         };
         let shape = SampleShape {
             history: 2,
