@@ -1,8 +1,15 @@
-//! The image policy's encoder: three 4 x 4 convolutions of stride 2 with
-//! ReLU, each halving the image exactly (its sides are multiples of 8),
-//! shared by both cameras, each camera's last feature map flattened. The
-//! weights are drawn like the dense layers' (uniform in +-1/sqrt(fan-in)),
-//! from a seeded generator.
+//! The image policy's encoder: three 4 x 4 convolutions of stride 2 and
+//! padding 1 with ReLU, each halving the image exactly (its sides are
+//! multiples of 8), shared by both cameras, each camera's last feature map
+//! flattened. The weights are drawn like the dense layers' (uniform in
+//! +-1/sqrt(fan-in)), from a seeded generator.
+//!
+//! Each convolution is computed as one matrix product over the image's
+//! 4 x 4 patches, gathered from the padded image by index. Its gradient is
+//! then a matrix product and one scatter-add, where candle's own
+//! `conv2d` takes its input's gradient through a direct transposed
+//! convolution that is several times slower on the CPU (and computes it
+//! for the images too, which need none).
 
 use candle_core::{Result, Tensor, Var};
 use rand::SeedableRng;
@@ -12,54 +19,69 @@ use std::collections::HashMap;
 use super::images::ImageSize;
 use super::mlp::{WeightBias, named_of, named_var, uniform, vars_of};
 
-/// Each convolution: output channels, kernel size, stride, padding.
-const LAYERS: [(usize, usize, usize, usize); 3] = [(16, 4, 2, 1), (32, 4, 2, 1), (32, 4, 2, 1)];
-
-/// One convolution over channel-first images.
-struct Conv {
-    params: WeightBias,
-    stride: usize,
-    padding: usize,
-}
+/// Each convolution's output channels.
+const CHANNELS: [usize; 3] = [16, 32, 32];
+/// The kernel's side; the stride is 2 and the padding 1.
+const KERNEL: usize = 4;
 
 /// The convolutional encoder of one camera's image.
 pub struct ConvEncoder {
-    layers: Vec<Conv>,
+    layers: Vec<WeightBias>,
 }
 
-/// The side of a convolution's output.
-fn out_side(side: usize, kernel: usize, stride: usize, padding: usize) -> usize {
-    (side + 2 * padding).saturating_sub(kernel) / stride + 1
+/// The 4 x 4, stride 2, padding 1 convolution of `x` (N, C, H, W; H and W
+/// even) with `weight` (O, C, 4, 4) and `bias` (O): (N, O, H/2, W/2).
+pub fn conv_halving(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
+    let (n, c, h, w) = x.dims4()?;
+    let o = weight.dim(0)?;
+    let (ho, wo, wp) = (h / 2, w / 2, w + 2);
+    // For each output pixel, its 4 x 4 patch's places in the padded image.
+    let places: Vec<u32> = (0..ho)
+        .flat_map(|i| (0..wo).map(move |j| (i, j)))
+        .flat_map(|(i, j)| {
+            (0..KERNEL * KERNEL)
+                .map(move |k| ((2 * i + k / KERNEL) * wp + 2 * j + k % KERNEL) as u32)
+        })
+        .collect();
+    let places = Tensor::from_vec(places, ho * wo * KERNEL * KERNEL, x.device())?;
+    let columns = x
+        .pad_with_zeros(2, 1, 1)?
+        .pad_with_zeros(3, 1, 1)?
+        .reshape((n, c, (h + 2) * wp))?
+        .index_select(&places, 2)?
+        .reshape((n, c, ho * wo, KERNEL * KERNEL))?
+        .transpose(1, 2)?
+        .contiguous()?
+        // Columns in the weight's order: channel, then kernel row and column.
+        .reshape((n * ho * wo, c * KERNEL * KERNEL))?;
+    let kernel = weight.reshape((o, c * KERNEL * KERNEL))?;
+    columns
+        .matmul(&kernel.t()?)?
+        .broadcast_add(bias)?
+        .reshape((n, ho, wo, o))?
+        .permute((0, 3, 1, 2))?
+        .contiguous()
 }
 
 impl ConvEncoder {
-    /// Features of one camera's image of `size`.
+    /// Features of one camera's image of `size` (sides multiples of 8).
     pub fn features(size: ImageSize) -> usize {
-        let (mut w, mut h, mut channels) = (size.width, size.height, 3);
-        for (out, kernel, stride, padding) in LAYERS {
-            w = out_side(w, kernel, stride, padding);
-            h = out_side(h, kernel, stride, padding);
-            channels = out;
-        }
-        w * h * channels
+        let halvings = 1 << CHANNELS.len();
+        (size.width / halvings) * (size.height / halvings) * CHANNELS[CHANNELS.len() - 1]
     }
 
     /// An encoder with weights drawn from `seed`.
     pub fn new(seed: u64) -> Result<Self> {
         let mut rng = StdRng::seed_from_u64(seed);
         let mut channels = 3;
-        let mut layers = Vec::with_capacity(LAYERS.len());
-        for (out, kernel, stride, padding) in LAYERS {
-            let fan_in = channels * kernel * kernel;
-            let weight = uniform(&mut rng, fan_in, (out, channels, kernel, kernel))?;
+        let mut layers = Vec::with_capacity(CHANNELS.len());
+        for out in CHANNELS {
+            let fan_in = channels * KERNEL * KERNEL;
+            let weight = uniform(&mut rng, fan_in, (out, channels, KERNEL, KERNEL))?;
             let bias = uniform(&mut rng, fan_in, out)?;
-            layers.push(Conv {
-                params: WeightBias {
-                    weight: Var::from_tensor(&weight)?,
-                    bias: Var::from_tensor(&bias)?,
-                },
-                stride,
-                padding,
+            layers.push(WeightBias {
+                weight: Var::from_tensor(&weight)?,
+                bias: Var::from_tensor(&bias)?,
             });
             channels = out;
         }
@@ -70,46 +92,32 @@ impl ConvEncoder {
     pub fn forward(&self, images: &Tensor) -> Result<Tensor> {
         let mut h = images.clone();
         for layer in &self.layers {
-            let bias = layer.params.bias.as_tensor().reshape((1, (), 1, 1))?;
-            h = h
-                .conv2d(
-                    layer.params.weight.as_tensor(),
-                    layer.padding,
-                    layer.stride,
-                    1,
-                    1,
-                )?
-                .broadcast_add(&bias)?
-                .relu()?;
+            h = conv_halving(&h, layer.weight.as_tensor(), layer.bias.as_tensor())?.relu()?;
         }
         h.flatten_from(1)
     }
 
     /// The trainable variables, in a fixed order.
     pub fn vars(&self) -> Vec<&Var> {
-        vars_of(self.layers.iter().map(|l| &l.params))
+        vars_of(self.layers.iter())
     }
 
     /// The weights by name (`encoder.K.weight`, `encoder.K.bias`).
     pub fn named(&self) -> HashMap<String, Tensor> {
-        named_of("encoder", self.layers.iter().map(|l| &l.params))
+        named_of("encoder", self.layers.iter())
     }
 
     /// The encoder with the weights `named` holds, checked against its layers.
     pub fn from_named(named: &HashMap<String, Tensor>) -> std::result::Result<Self, String> {
         let mut channels = 3;
-        let mut layers = Vec::with_capacity(LAYERS.len());
-        for (k, (out, kernel, stride, padding)) in LAYERS.into_iter().enumerate() {
+        let mut layers = Vec::with_capacity(CHANNELS.len());
+        for (k, out) in CHANNELS.into_iter().enumerate() {
             let get = |name: &str, shape: &[usize]| {
                 named_var(named, &format!("encoder.{k}.{name}"), shape)
             };
-            layers.push(Conv {
-                params: WeightBias {
-                    weight: get("weight", &[out, channels, kernel, kernel])?,
-                    bias: get("bias", &[out])?,
-                },
-                stride,
-                padding,
+            layers.push(WeightBias {
+                weight: get("weight", &[out, channels, KERNEL, KERNEL])?,
+                bias: get("bias", &[out])?,
             });
             channels = out;
         }
@@ -120,6 +128,46 @@ impl ConvEncoder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_halving_convolution_is_candles_conv2d_and_so_is_its_gradient() {
+        use candle_core::{Device, Var};
+        let mut rng = StdRng::seed_from_u64(5);
+        let x = uniform(&mut rng, 1, (2, 3, 8, 12)).unwrap();
+        let weight = Var::from_tensor(&uniform(&mut rng, 1, (5, 3, 4, 4)).unwrap()).unwrap();
+        let bias = uniform(&mut rng, 1, 5).unwrap();
+        let ours = conv_halving(&x, weight.as_tensor(), &bias).unwrap();
+        let theirs = x
+            .conv2d(weight.as_tensor(), 1, 2, 1, 1)
+            .unwrap()
+            .broadcast_add(&bias.reshape((1, 5, 1, 1)).unwrap())
+            .unwrap();
+        assert_eq!(ours.dims(), [2, 5, 4, 6]);
+        let largest = |t: Tensor| {
+            t.abs()
+                .unwrap()
+                .max_all()
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap()
+        };
+        assert!(largest((&ours - &theirs).unwrap()) < 1e-5);
+        let weights = Tensor::arange(0f32, 240.0, &Device::Cpu)
+            .unwrap()
+            .reshape((2, 5, 4, 6))
+            .unwrap();
+        let gradient = |out: Tensor| {
+            let grads = (out * &weights)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
+            grads.get(weight.as_tensor()).unwrap().clone()
+        };
+        let (g_ours, g_theirs) = (gradient(ours), gradient(theirs));
+        assert!(largest((g_ours - g_theirs).unwrap()) < 1e-2);
+    }
 
     #[test]
     fn the_features_match_the_forward_pass_and_the_weights_round_trip() {
