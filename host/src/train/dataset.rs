@@ -8,7 +8,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-use super::images::{ImageSize, shrink_into};
+use super::images::{ImageSize, shrink};
 use crate::record::lerobot::{CAMERAS, ENVIRONMENT_KEY};
 
 /// The state feature.
@@ -317,47 +317,44 @@ fn read_dataset(
     Ok((episodes, dim))
 }
 
-/// Both cameras' frames of the dataset `root`, decoded in file order and
-/// shrunk to `size`, dealt to `episodes` in order (a v3.0 dataset's videos
-/// hold its episodes one after another).
+/// Both cameras' frames of the dataset `root`, decoded in file order,
+/// shrunk to `size` and written straight into `episodes` in order (a
+/// v3.0 dataset's videos hold its episodes one after another).
 fn read_images(
     root: &Path,
     size: ImageSize,
     episodes: &mut [TrainingEpisode],
 ) -> Result<(), DatasetReadError> {
     let expected: usize = episodes.iter().map(TrainingEpisode::len).sum();
-    let mut cameras = Vec::new();
-    for (_, key) in CAMERAS {
-        let mut frames = Vec::with_capacity(expected * size.camera_bytes());
+    for e in episodes.iter_mut() {
+        e.images = vec![0; e.len() * size.frame_bytes()];
+    }
+    for (k, (_, key)) in CAMERAS.iter().enumerate() {
         let mut files = files_under(root, &Path::new("videos").join(key), "mp4")?;
         files.sort();
+        // The next frame's episode and frame in it.
+        let (mut episode, mut frame, mut found) = (0, 0, 0);
         for file in &files {
             crate::record::video::decode_mp4(file, |from, rgb| {
-                shrink_into(rgb, from, size, &mut frames)
+                found += 1;
+                while episodes.get(episode).is_some_and(|e| frame >= e.len()) {
+                    (episode, frame) = (episode + 1, 0);
+                }
+                if let Some(e) = episodes.get_mut(episode) {
+                    let at = frame * size.frame_bytes() + k * size.camera_bytes();
+                    shrink(rgb, from, size, &mut e.images[at..at + size.camera_bytes()]);
+                    frame += 1;
+                }
             })
             .map_err(|e| read_error(file)(e.to_string()))?;
         }
-        let found = frames.len() / size.camera_bytes();
         if found != expected {
             return Err(DatasetReadError::Frames {
                 path: root.into(),
-                key: key.into(),
+                key: (*key).into(),
                 found,
                 expected,
             });
-        }
-        cameras.push(frames);
-    }
-    let mut frame = 0;
-    for episode in episodes {
-        for _ in 0..episode.len() {
-            for camera in &cameras {
-                let at = frame * size.camera_bytes();
-                episode
-                    .images
-                    .extend_from_slice(&camera[at..at + size.camera_bytes()]);
-            }
-            frame += 1;
         }
     }
     Ok(())

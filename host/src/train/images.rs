@@ -55,16 +55,15 @@ impl std::str::FromStr for ImageSize {
 }
 
 /// `rgb` (`from` pixels, row after row, three bytes each) shrunk or grown
-/// to `to`, appended to `out` channel-first: each target pixel the mean of
-/// the source pixels it covers (the nearest one when it covers none).
-pub fn shrink_into(rgb: &[u8], from: (usize, usize), to: ImageSize, out: &mut Vec<u8>) {
+/// to `to`, written channel-first into `out` (one camera's bytes): each
+/// target pixel the mean of the source pixels it covers (the nearest one
+/// when it covers none).
+pub fn shrink(rgb: &[u8], from: (usize, usize), to: ImageSize, out: &mut [u8]) {
     let span = |t: usize, target: usize, source: usize| {
         let start = t * source / target;
         let end = ((t + 1) * source / target).max(start + 1).min(source);
         start..end
     };
-    let start = out.len();
-    out.resize(start + to.camera_bytes(), 0);
     let plane = to.width * to.height;
     for ty in 0..to.height {
         let rows = span(ty, to.height, from.1);
@@ -81,7 +80,7 @@ pub fn shrink_into(rgb: &[u8], from: (usize, usize), to: ImageSize, out: &mut Ve
             }
             let count = (rows.len() * columns.len()) as u32;
             for c in 0..3 {
-                out[start + c * plane + ty * to.width + tx] = ((sum[c] + count / 2) / count) as u8;
+                out[c * plane + ty * to.width + tx] = ((sum[c] + count / 2) / count) as u8;
             }
         }
     }
@@ -109,17 +108,16 @@ mod tests {
             width: 2,
             height: 1,
         };
-        let mut out = Vec::new();
-        shrink_into(&rgb, (4, 2), to, &mut out);
+        let mut out = vec![0; to.camera_bytes()];
+        shrink(&rgb, (4, 2), to, &mut out);
         // Red plane, then green, then blue.
         assert_eq!(out, [200, 0, 0, 100, 0, 0]);
-        let mut grown = Vec::new();
         let big = ImageSize {
             width: 8,
             height: 4,
         };
-        shrink_into(&rgb, (4, 2), big, &mut grown);
-        assert_eq!(grown.len(), big.camera_bytes());
+        let mut grown = vec![0; big.camera_bytes()];
+        shrink(&rgb, (4, 2), big, &mut grown);
         assert_eq!(grown[0], 200, "the nearest pixel when growing");
         assert!("96x56".parse::<ImageSize>().is_ok());
         assert!("96x54".parse::<ImageSize>().is_err());

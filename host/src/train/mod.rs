@@ -331,11 +331,11 @@ pub fn train(
         let seconds_before = record.seconds;
         let from = record.steps_done;
         for step in from..settings.steps {
-            let rows: Vec<usize> = batch_rows(settings.seed, step, rows, settings.batch)
+            let picked: Vec<usize> = batch_rows(settings.seed, step, rows, settings.batch)
                 .into_iter()
                 .map(|r| r as usize)
                 .collect();
-            let batch = train_samples.batch(&rows)?;
+            let batch = train_samples.batch(&picked)?;
             let predicted = model.forward(&batch.dense, batch.images.as_ref())?;
             let loss = (predicted - batch.targets)?.abs()?.mean_all()?;
             let grads = loss.backward()?;

@@ -15,7 +15,7 @@ use std::path::Path;
 use super::PolicyKind;
 use super::TrainError;
 use super::checkpoint::{MODEL_FILE, PolicyConfig, load_tensors, read_config};
-use super::images::{CAMERA_COUNT, shrink_into, to_network};
+use super::images::{CAMERA_COUNT, shrink, to_network};
 use super::network::Network;
 use super::samples::observation_input;
 use crate::policy::{PolicyAnswer, check_chunk};
@@ -108,9 +108,12 @@ impl TrainedPolicy {
                 header.images_bytes()
             )
         })?;
-        let mut images = Vec::with_capacity(size.frame_bytes());
-        for camera in all.chunks_exact(header.image_bytes()) {
-            shrink_into(camera, from, size, &mut images);
+        let mut images = vec![0; size.frame_bytes()];
+        for (camera, out) in all
+            .chunks_exact(header.image_bytes())
+            .zip(images.chunks_exact_mut(size.camera_bytes()))
+        {
+            shrink(camera, from, size, out);
         }
         self.observe(header.episode, header.frame, header.state, &[], images)
             .map(PolicyAnswer::Actions)

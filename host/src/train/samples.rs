@@ -78,14 +78,15 @@ pub fn samples(
     (inputs, targets)
 }
 
-/// Every frame of some episodes as samples, ready to batch.
-pub struct SampleSet {
+/// Every frame of some episodes as samples, ready to batch; the images
+/// stay in the episodes, borrowed.
+pub struct SampleSet<'a> {
     shape: SampleShape,
     image: Option<ImageSize>,
     inputs: Vec<f32>,
     targets: Vec<f32>,
-    /// Each row's images (channel-first bytes), row after row.
-    images: Vec<u8>,
+    /// Each row's frame images (channel-first bytes), for the image policy.
+    images: Vec<&'a [u8]>,
 }
 
 /// One batch, as the network takes it.
@@ -98,19 +99,19 @@ pub struct Batch {
     pub targets: Tensor,
 }
 
-impl SampleSet {
+impl<'a> SampleSet<'a> {
     /// The samples of `episodes`, with their images at `image` if given.
     pub fn new(
-        episodes: &[&TrainingEpisode],
+        episodes: &[&'a TrainingEpisode],
         shape: SampleShape,
         normalisation: &Normalisation,
         image: Option<ImageSize>,
     ) -> Self {
         let (inputs, targets) = samples(episodes, &shape, normalisation);
         let images = match image {
-            Some(_) => episodes
+            Some(size) => episodes
                 .iter()
-                .flat_map(|e| e.images.iter().copied())
+                .flat_map(|e| e.images.chunks_exact(size.frame_bytes()))
                 .collect(),
             None => Vec::new(),
         };
@@ -145,10 +146,9 @@ impl SampleSet {
         let images = match self.image {
             None => None,
             Some(size) => {
-                let bytes = size.frame_bytes();
-                let mut values = Vec::with_capacity(rows.len() * bytes);
+                let mut values = Vec::with_capacity(rows.len() * size.frame_bytes());
                 for &r in rows {
-                    to_network(&self.images[r * bytes..(r + 1) * bytes], &mut values);
+                    to_network(self.images[r], &mut values);
                 }
                 let shape = (rows.len() * CAMERA_COUNT, 3, size.height, size.width);
                 Some(Tensor::from_vec(values, shape, &Device::Cpu)?)
