@@ -36,7 +36,7 @@ pub fn run(command: &PolicyCommand) -> Result<(), String> {
     let shape = policy.config().shape;
     let kind = policy.config().policy.clone();
     let sees = match policy.config().image {
-        Some(size) => format!("both cameras at {}x{}", size.width, size.height),
+        Some(size) => format!("both cameras at {size}"),
         None => format!("{} keypoints", shape.environment_dim / 3),
     };
     let never = AtomicBool::new(false);

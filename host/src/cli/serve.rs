@@ -11,14 +11,11 @@ use deformgen_ipc_schemas::services::control::{ControlReply, ControlRequest, Job
 
 use super::{load_task_and_demo, task_path};
 use crate::ipc::control::send;
-use crate::plugin::default_dir;
+use crate::plugin::{DEFAULT_RUN, default_dir};
 use crate::serve::jobs::JobContext;
 use crate::serve::jobs_root::JobsRoot;
 use crate::serve::{ServeConfig, serve};
 use crate::sim::integrator::IntegratorKind;
-
-/// The run name when none is given.
-use crate::plugin::DEFAULT_RUN;
 
 /// Options of `serve`.
 #[derive(Debug, Args)]

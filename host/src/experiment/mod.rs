@@ -238,8 +238,10 @@ fn cameras_of(policy: PolicyKind) -> Vec<String> {
     match policy {
         PolicyKind::Keypoints => vec!["--cameras".into(), "none".into()],
         PolicyKind::Image => {
-            let size = crate::train::images::ImageSize::DEFAULT;
-            vec!["--size".into(), format!("{}x{}", size.width, size.height)]
+            vec![
+                "--size".into(),
+                crate::train::images::ImageSize::DEFAULT.to_string(),
+            ]
         }
     }
 }

@@ -88,6 +88,19 @@ fn readable_by_all(_file: &std::fs::File) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Writes `lines` as JSON lines (one compact JSON value a line), atomically.
+pub fn write_json_lines<T: serde::Serialize>(path: &Path, lines: &[T]) -> Result<(), WriteError> {
+    let mut text = Vec::new();
+    for line in lines {
+        serde_json::to_writer(&mut text, line).map_err(|e| WriteError::Encode {
+            path: path.into(),
+            reason: e.to_string(),
+        })?;
+        text.push(b'\n');
+    }
+    write_atomically(path, |w| w.write_all(&text))
+}
+
 /// Writes `value` as pretty JSON, atomically.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), WriteError> {
     let text = serde_json::to_vec_pretty(value).map_err(|e| WriteError::Encode {

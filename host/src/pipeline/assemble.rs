@@ -13,7 +13,7 @@ use thiserror::Error;
 
 use super::state_index::{Entry, SOURCE_FILE, read_written};
 use super::warp_run::{read_lines, trajectory_file};
-use crate::io::atomic::{WriteError, write_atomically, write_json};
+use crate::io::atomic::{WriteError, write_json, write_json_lines};
 use crate::record::lerobot::{DatasetEpisode, DatasetError, DatasetInfo, fresh_dir};
 use crate::record::lerobot_v3::write_v3;
 use crate::record::lerobot_v21::write_v21;
@@ -231,17 +231,7 @@ fn copy_states(chosen: &[(PathBuf, u64)], dest: &Path) -> Result<(), AssembleErr
         }
         lines.push(entry.clone());
     }
-    write_atomically(&states_dir.join("index.jsonl"), |w| {
-        use std::io::Write as _;
-        lines.iter().try_for_each(|l| {
-            writeln!(
-                w,
-                "{}",
-                serde_json::to_string(l).map_err(std::io::Error::other)?
-            )
-        })
-    })?;
-    Ok(())
+    Ok(write_json_lines(&states_dir.join("index.jsonl"), &lines)?)
 }
 
 /// Writes one split (`episodes` in order) into `out/name` in every format.

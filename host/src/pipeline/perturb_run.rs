@@ -18,7 +18,7 @@ use super::state_index::{Entry, PluginId, SOURCE_FILE, StateIndex, state_file};
 use crate::analysis::plausibility::Bounds;
 use crate::io::atomic::WriteError;
 use crate::io::npy::write_f32;
-use crate::plugin::hot_swap::{HotPlugin, Refresh};
+use crate::plugin::hot_swap::{HotPlugin, Refresh, kept_note, swapped_note};
 use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
 
 /// This run's share of the indices: those equal to `index` modulo `count`.
@@ -248,18 +248,14 @@ pub fn run(
         for report in receiver {
             match report {
                 Report::Swapped(from, to) => {
-                    progress(Progress::Note(format!(
-                        "plugin swapped: version {from} -> {to}"
-                    )));
+                    progress(Progress::Note(swapped_note(&from, &to)));
                     summary.swaps.push((from, to));
                 }
                 Report::Lost(why) => {
                     lost_why.get_or_insert(why);
                 }
                 Report::Refused(why) => {
-                    progress(Progress::Note(format!(
-                        "new plugin build not loaded, keeping the old: {why}"
-                    )));
+                    progress(Progress::Note(kept_note(&why)));
                     summary.refused.push(why);
                 }
                 Report::Done {

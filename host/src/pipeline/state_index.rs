@@ -9,7 +9,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::analysis::plausibility::Plausibility;
-use crate::io::atomic::{WriteError, remove_leftovers, write_atomically};
+use crate::io::atomic::{WriteError, remove_leftovers, write_json_lines};
 
 /// The plugin that made a state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -110,13 +110,8 @@ impl StateIndex {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => BTreeMap::new(),
             Err(e) => return Err(io(&path)(e)),
         };
-        let kept: Vec<String> = done
-            .values()
-            .map(|e| serde_json::to_string(e).expect("entries serialise"))
-            .collect();
-        write_atomically(&path, |w| {
-            kept.iter().try_for_each(|line| writeln!(w, "{line}"))
-        })?;
+        let kept: Vec<&Entry> = done.values().collect();
+        write_json_lines(&path, &kept)?;
         let file = std::fs::OpenOptions::new()
             .append(true)
             .open(&path)

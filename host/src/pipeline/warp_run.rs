@@ -11,9 +11,9 @@ use thiserror::Error;
 
 use super::state_index::{PluginId, SOURCE_FILE, read_written};
 use super::synthesis::{Method, Phases, SynthesisError, synthesise};
-use crate::io::atomic::{WriteError, write_atomically};
+use crate::io::atomic::{WriteError, write_json_lines};
 use crate::io::npy::write_f32;
-use crate::plugin::hot_swap::{HotPlugin, Refresh};
+use crate::plugin::hot_swap::{HotPlugin, Refresh, kept_note, swapped_note};
 use crate::sim::particle_file::{ParticleFileError, read_particle_arrays};
 use crate::task::spec::Warping;
 
@@ -196,16 +196,7 @@ pub fn warp_states(
         Ok(())
     });
     progress(Progress::Finished { stage: stage() });
-    write_atomically(&out.join(INDEX_FILE), |w| {
-        use std::io::Write as _;
-        lines.iter().try_for_each(|l| {
-            writeln!(
-                w,
-                "{}",
-                serde_json::to_string(l).map_err(std::io::Error::other)?
-            )
-        })
-    })?;
+    write_json_lines(&out.join(INDEX_FILE), &lines)?;
     made.map(|()| lines)
 }
 
@@ -234,13 +225,10 @@ fn warp_one(
     match refresh {
         Refresh::Lost(why) => return Err(WarpRunError::PluginLost(why)),
         Refresh::Unchanged => {}
-        Refresh::Swapped { previous } => progress(Progress::Note(format!(
-            "plugin swapped: version {previous} -> {}",
-            plugin.version()
-        ))),
-        Refresh::Kept(e) => progress(Progress::Note(format!(
-            "new plugin build not loaded, keeping the old: {e}"
-        ))),
+        Refresh::Swapped { previous } => {
+            progress(Progress::Note(swapped_note(&previous, plugin.version())))
+        }
+        Refresh::Kept(e) => progress(Progress::Note(kept_note(&e.to_string()))),
     }
     let file = trajectory_file(state);
     let mut line = TrajectoryEntry {

@@ -154,14 +154,13 @@ impl Plugin {
     pub fn warp(&self, input: &WarpInput<'_>, out: &mut [[f32; 8]]) -> Result<(), CallError> {
         if input.source.len() != input.target.len() {
             return Err(self.not_called(format!(
-                "not called: the source state has {} particles and the target {}",
+                "the source state has {} particles and the target {}",
                 input.source.len(),
                 input.target.len()
             )));
         }
         if out.len() != input.trajectory.len() {
-            return Err(self
-                .not_called("not called: the output and the trajectory differ in length".into()));
+            return Err(self.not_called("the output and the trajectory differ in length".into()));
         }
         match &self.backend {
             Backend::Library(library) => library.warp(&self.label(), input, out),
@@ -176,7 +175,7 @@ impl Plugin {
     fn not_called(&self, problem: String) -> CallError {
         CallError::BadAnswer {
             plugin: self.label(),
-            problem,
+            problem: format!("not called: {problem}"),
         }
     }
 }

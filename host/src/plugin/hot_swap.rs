@@ -51,6 +51,16 @@ pub enum Refresh {
     Lost(String),
 }
 
+/// What a run tells its user when a job finds the plugin swapped.
+pub fn swapped_note(from: &str, to: &str) -> String {
+    format!("plugin swapped: version {from} -> {to}")
+}
+
+/// What a run tells its user when a new build did not load.
+pub fn kept_note(why: &str) -> String {
+    format!("new plugin build not loaded, keeping the old: {why}")
+}
+
 struct Current {
     plugin: Arc<Plugin>,
     stamp: Option<FileStamp>,

@@ -35,6 +35,13 @@ impl ImageSize {
     }
 }
 
+impl std::fmt::Display for ImageSize {
+    /// `WIDTHxHEIGHT`, as it is written on the command line.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.width, self.height)
+    }
+}
+
 impl std::str::FromStr for ImageSize {
     type Err = String;
 

@@ -55,6 +55,15 @@ impl PolicyKind {
         }
     }
 
+    /// The kind of `name`, if it is one.
+    pub fn of_name(name: &str) -> Option<Self> {
+        use clap::ValueEnum as _;
+        Self::value_variants()
+            .iter()
+            .copied()
+            .find(|k| k.name() == name)
+    }
+
     /// The dataset features it reads, in input order.
     pub fn observation_keys(self) -> Vec<String> {
         match self {

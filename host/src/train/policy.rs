@@ -1,9 +1,8 @@
-//! A trained checkpoint as a policy: each observation (the 8-D state and
-//! the keypoints, or for the image policy the state and both cameras'
-//! images, shrunk to the checkpoint's size) goes into its episode's
-//! history, the network plans a chunk every `replan` frames from the
-//! history (and the latest images), and each observation is answered with
-//! the rest of the current chunk. Episodes keep their own history and plan,
+//! A trained checkpoint as a policy: each observation's state (and
+//! keypoints) goes into its episode's history, the network plans a chunk
+//! every `replan` frames from the history (the image policy also from
+//! that observation's two camera images, shrunk to the checkpoint's size),
+//! and each observation is answered with the rest of the current chunk. Episodes keep their own history and plan,
 //! so parallel evaluation workers do not disturb each other. Actions come
 //! out with unit quaternions and the gripper in [0, 1], and pass the
 //! evaluation's chunk check before they leave.
@@ -29,8 +28,6 @@ const EPISODES_KEPT: usize = 64;
 struct EpisodeMemory {
     /// Observations, the most recent first.
     history: VecDeque<([f32; 8], Vec<f32>)>,
-    /// The latest images (the image policy), channel-first bytes.
-    images: Vec<u8>,
     /// The frame the current chunk was planned at, and the chunk.
     plan: Option<(u64, Vec<[f32; 8]>)>,
 }
@@ -47,9 +44,9 @@ impl TrainedPolicy {
     /// The checkpoint in `dir`, planning anew every `replan` frames (1 to its chunk).
     pub fn load(dir: &Path, replan: usize) -> Result<Self, TrainError> {
         let config = read_config(dir)?;
-        let kinds = [PolicyKind::Keypoints, PolicyKind::Image];
-        let known = kinds.iter().any(|k| k.name() == config.policy);
-        if !known || (config.policy == PolicyKind::Image.name()) != config.image.is_some() {
+        let kind = PolicyKind::of_name(&config.policy);
+        let known = kind.is_some();
+        if !known || (kind == Some(PolicyKind::Image)) != config.image.is_some() {
             return Err(TrainError::Checkpoint {
                 path: dir.join(super::checkpoint::CONFIG_FILE),
                 reason: format!(
@@ -94,10 +91,10 @@ impl TrainedPolicy {
                 .act(header.episode, header.frame, header.state, &environment)
                 .map(PolicyAnswer::Actions);
         };
-        if header.camera_count as usize != CAMERA_COUNT {
+        if header.camera_count as usize != CAMERA_COUNT || header.image_bytes() == 0 {
             return Err(format!(
-                "the observation has {} camera images; the image policy needs both cameras (run eval with cameras, not `--cameras none`)",
-                header.camera_count
+                "the observation has {} camera images of {}x{}; the image policy needs both cameras (run eval with cameras, not `--cameras none`)",
+                header.camera_count, header.image_width, header.image_height
             ));
         }
         let from = (header.image_width as usize, header.image_height as usize);
@@ -115,7 +112,7 @@ impl TrainedPolicy {
         {
             shrink(camera, from, size, out);
         }
-        self.observe(header.episode, header.frame, header.state, &[], images)
+        self.observe(header.episode, header.frame, header.state, &[], &images)
             .map(PolicyAnswer::Actions)
     }
 
@@ -129,7 +126,7 @@ impl TrainedPolicy {
         state: [f32; 8],
         environment: &[f32],
     ) -> Result<Vec<[f32; 8]>, String> {
-        self.observe(episode, frame, state, environment, Vec::new())
+        self.observe(episode, frame, state, environment, &[])
     }
 
     /// The actions for an observation: its state, keypoints and images
@@ -140,7 +137,7 @@ impl TrainedPolicy {
         frame: u64,
         state: [f32; 8],
         environment: &[f32],
-        images: Vec<u8>,
+        images: &[u8],
     ) -> Result<Vec<[f32; 8]>, String> {
         let shape = self.config.shape;
         if environment.len() != shape.environment_dim {
@@ -159,13 +156,12 @@ impl TrainedPolicy {
         let mut memory = self.episodes.remove(&episode).unwrap_or_default();
         memory.history.push_front((state, environment.to_vec()));
         memory.history.truncate(shape.history);
-        memory.images = images;
         let stale = match &memory.plan {
             Some((planned, _)) => frame < *planned || frame >= planned + self.replan as u64,
             None => true,
         };
         if stale {
-            memory.plan = Some((frame, self.plan_chunk(&memory.history, &memory.images)?));
+            memory.plan = Some((frame, self.plan_chunk(&memory.history, images)?));
         }
         let (planned, chunk) = memory.plan.as_ref().expect("planned above");
         let rest = chunk[(frame - planned) as usize..].to_vec();

@@ -81,6 +81,8 @@ macro_rules! from_code {
     };
 }
 from_code!(RequestKind: Describe, Perturb, Warp, Retire);
+from_code!(ResponseKind: Description, Edited, Plan, Warped, Retired);
+from_code!(ResponseStatus: Ok, Error, Panic);
 
 impl ResponseKind {
     /// Floats of one entry of the payload (a particle, a plan step, a
@@ -94,9 +96,6 @@ impl ResponseKind {
         }
     }
 }
-
-from_code!(ResponseKind: Description, Edited, Plan, Warped, Retired);
-from_code!(ResponseStatus: Ok, Error, Panic);
 
 /// One plugin call's header.
 #[repr(C)]
