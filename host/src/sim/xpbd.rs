@@ -13,6 +13,7 @@
 
 use glam::Vec3;
 use rapier3d::math::Pose;
+use wide::f32x4;
 
 use super::body::{Body, ParticleState};
 use super::contact::friction_scale;
@@ -158,31 +159,127 @@ fn spring_coefficients(body: &Body, h: f32, out: &mut Vec<[f32; 3]>) {
     }));
 }
 
-/// One XPBD projection of every spring, group by group.
+/// One XPBD projection of spring `spring` with its `coefficients` (gamma and
+/// each end's step), from positions `x` and the sub-step's start `x_prev`.
+///
+/// # Safety
+/// No other reference to the spring's two particles may be alive.
+#[inline]
+unsafe fn project_one(
+    x: &Disjoint<Vec3>,
+    spring: &PackedSpring,
+    &[gamma, step_i, step_j]: &[f32; 3],
+    x_prev: &[Vec3],
+) {
+    let (i, j) = (spring.a as usize, spring.b as usize);
+    // SAFETY: the caller holds no other reference to particles i and j.
+    let (xi, xj) = unsafe { (x.get(i), x.get(j)) };
+    let d = *xj - *xi;
+    let len = d.length();
+    if len < 1e-9 {
+        return;
+    }
+    let n = d / len;
+    let relative_motion = n.dot((*xj - x_prev[j]) - (*xi - x_prev[i]));
+    let dl = spring.rest_length - len - gamma * relative_motion;
+    *xi -= (step_i * dl) * n;
+    *xj += (step_j * dl) * n;
+}
+
+/// Four positions as three lanes of coordinates.
+#[inline(always)]
+fn transposed(p: [Vec3; 4]) -> [f32x4; 3] {
+    [
+        f32x4::new([p[0].x, p[1].x, p[2].x, p[3].x]),
+        f32x4::new([p[0].y, p[1].y, p[2].y, p[3].y]),
+        f32x4::new([p[0].z, p[1].z, p[2].z, p[3].z]),
+    ]
+}
+
+/// [`project_one`] on four springs that share no particle, one per SIMD lane:
+/// each lane does the same IEEE operations in the same order, so the result
+/// is [`project_one`]'s bit for bit.
+///
+/// # Safety
+/// No other reference to the springs' eight particles may be alive.
+#[inline]
+unsafe fn project_four(
+    x: &Disjoint<Vec3>,
+    springs: &[PackedSpring; 4],
+    coefficients: &[[f32; 3]; 4],
+    x_prev: &[Vec3],
+) {
+    let (i, j) = (springs.map(|s| s.a as usize), springs.map(|s| s.b as usize));
+    // SAFETY: the caller holds no other reference to these particles.
+    let (xi, xj) = unsafe {
+        (
+            [*x.get(i[0]), *x.get(i[1]), *x.get(i[2]), *x.get(i[3])],
+            [*x.get(j[0]), *x.get(j[1]), *x.get(j[2]), *x.get(j[3])],
+        )
+    };
+    let (qi, qj) = (
+        [x_prev[i[0]], x_prev[i[1]], x_prev[i[2]], x_prev[i[3]]],
+        [x_prev[j[0]], x_prev[j[1]], x_prev[j[2]], x_prev[j[3]]],
+    );
+    let pi = transposed(xi);
+    let pj = transposed(xj);
+    let (qi, qj) = (transposed(qi), transposed(qj));
+    let c = |k: usize| {
+        f32x4::new([
+            coefficients[0][k],
+            coefficients[1][k],
+            coefficients[2][k],
+            coefficients[3][k],
+        ])
+    };
+    let rest = f32x4::new([
+        springs[0].rest_length,
+        springs[1].rest_length,
+        springs[2].rest_length,
+        springs[3].rest_length,
+    ]);
+    let d = [pj[0] - pi[0], pj[1] - pi[1], pj[2] - pi[2]];
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let n = [d[0] / len, d[1] / len, d[2] / len];
+    let motion = [
+        (pj[0] - qj[0]) - (pi[0] - qi[0]),
+        (pj[1] - qj[1]) - (pi[1] - qi[1]),
+        (pj[2] - qj[2]) - (pi[2] - qi[2]),
+    ];
+    let relative_motion = n[0] * motion[0] + n[1] * motion[1] + n[2] * motion[2];
+    let dl = rest - len - c(0) * relative_motion;
+    let (step_i, step_j) = (c(1) * dl, c(2) * dl);
+    let skip = len.simd_lt(f32x4::splat(1e-9));
+    let mut moved = [[0.0f32; 4]; 6];
+    for c in 0..3 {
+        moved[c] = skip.select(pi[c], pi[c] - step_i * n[c]).to_array();
+        moved[3 + c] = skip.select(pj[c], pj[c] + step_j * n[c]).to_array();
+    }
+    for k in 0..4 {
+        // SAFETY: as above.
+        unsafe {
+            *x.get(i[k]) = Vec3::new(moved[0][k], moved[1][k], moved[2][k]);
+            *x.get(j[k]) = Vec3::new(moved[3][k], moved[4][k], moved[5][k]);
+        }
+    }
+}
+
+/// One XPBD projection of every spring, group by group, four springs of a
+/// group at a time.
 fn project_springs(body: &Body, coefficients: &[[f32; 3]], x: &mut [Vec3], x_prev: &[Vec3]) {
     let colouring = body.colouring();
     let x = Disjoint::new(x);
-    let project = |(spring, &[gamma, step_i, step_j]): (&PackedSpring, &[f32; 3])| {
-        let (i, j) = (spring.a as usize, spring.b as usize);
-        // SAFETY: springs of one group share no particle, and each is visited once.
-        let (xi, xj) = unsafe { (x.get(i), x.get(j)) };
-        let d = *xj - *xi;
-        let len = d.length();
-        if len < 1e-9 {
-            return;
-        }
-        let n = d / len;
-        let relative_motion = n.dot((*xj - x_prev[j]) - (*xi - x_prev[i]));
-        let dl = spring.rest_length - len - gamma * relative_motion;
-        *xi -= (step_i * dl) * n;
-        *xj += (step_j * dl) * n;
-    };
     let group_range = |g: usize| colouring.ranges[g] as usize..colouring.ranges[g + 1] as usize;
     for_each_group(colouring.groups(), group_range, |r| {
-        colouring.springs[r.clone()]
-            .iter()
-            .zip(&coefficients[r])
-            .for_each(project);
+        let springs = colouring.springs[r.clone()].as_chunks::<4>();
+        let coefficients = coefficients[r].as_chunks::<4>();
+        // SAFETY: springs of one group share no particle, and each is visited once.
+        for (four, c) in springs.0.iter().zip(coefficients.0) {
+            unsafe { project_four(&x, four, c, x_prev) };
+        }
+        for (spring, c) in springs.1.iter().zip(coefficients.1) {
+            unsafe { project_one(&x, spring, c, x_prev) };
+        }
     });
 }
 
@@ -348,5 +445,71 @@ impl Integrator for Xpbd {
         FrameReport {
             contact_force: contact_forces(&self.impulse, colliders, frame.frame_dt),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::material::SpringParams;
+
+    /// A block of particles on a 1 cm lattice with springs to 2 cm, some
+    /// pinned, moved off rest by a fixed pattern (and one spring's ends made
+    /// to coincide, which the projection skips).
+    fn moved_block() -> (Body, Vec<Vec3>, Vec<Vec3>) {
+        let rest: Vec<Vec3> = (0..6 * 5 * 4)
+            .map(|k| Vec3::new((k % 6) as f32, (k / 6 % 5) as f32, (k / 30) as f32) * 0.01)
+            .collect();
+        let mut body = Body::from_rest_positions(
+            &rest,
+            &SpringParams {
+                radius: 0.02,
+                ..SpringParams::default()
+            },
+            Material::default(),
+        )
+        .unwrap();
+        body.pin(&[0, 7]).unwrap();
+        let wobble = |i: usize, k: f32| (i as f32 * k).sin() * 0.002;
+        let x_prev: Vec<Vec3> = body
+            .rest()
+            .iter()
+            .enumerate()
+            .map(|(i, p)| *p + Vec3::new(wobble(i, 1.3), wobble(i, 2.1), wobble(i, 0.7)))
+            .collect();
+        let mut x: Vec<Vec3> = x_prev
+            .iter()
+            .enumerate()
+            .map(|(i, p)| *p + Vec3::new(wobble(i, 0.4), wobble(i, 3.3), wobble(i, 1.9)))
+            .collect();
+        let first = &body.colouring().springs[0];
+        x[first.b as usize] = x[first.a as usize];
+        (body, x, x_prev)
+    }
+
+    #[test]
+    fn four_lanes_project_as_one_spring_at_a_time() {
+        let (body, x_start, x_prev) = moved_block();
+        let mut coefficients = Vec::new();
+        spring_coefficients(&body, 1.0 / 30.0 / 32.0, &mut coefficients);
+        let colouring = body.colouring();
+        assert!((0..colouring.groups()).any(|g| colouring.group(g).len() % 4 != 0));
+
+        let mut one_at_a_time = x_start.clone();
+        let x = Disjoint::new(&mut one_at_a_time);
+        for (spring, c) in colouring.springs.iter().zip(&coefficients) {
+            // SAFETY: one spring at a time, no other reference alive.
+            unsafe { project_one(&x, spring, c, &x_prev) };
+        }
+        let mut in_lanes = x_start.clone();
+        project_springs(&body, &coefficients, &mut in_lanes, &x_prev);
+
+        assert_ne!(one_at_a_time, x_start);
+        let bits = |v: &[Vec3]| -> Vec<u32> {
+            v.iter()
+                .flat_map(|p| p.to_array().map(f32::to_bits))
+                .collect()
+        };
+        assert_eq!(bits(&in_lanes), bits(&one_at_a_time));
     }
 }
