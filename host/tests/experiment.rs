@@ -3,14 +3,16 @@
 //! training steps. The table is complete; a rerun does nothing; other
 //! settings are refused; an external policy joins the table as a row and
 //! gives what the same checkpoint gave inside the experiment; bad input is
-//! refused with what was wrong.
+//! refused with what was wrong; on Ray, its stages as tasks, the table is
+//! the same.
 
 mod common;
 
 use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
-use common::{Background, all_plugins, deformgen, output_text as text, unique};
+use common::{Background, all_plugins, deformgen, output_text as text, python, unique};
 
 /// The plugin libraries the tests built, as an argument.
 fn plugins() -> &'static str {
@@ -274,5 +276,87 @@ fn bad_input_is_refused_with_what_was_wrong() {
     assert!(
         !Path::new("unused").exists(),
         "a refused experiment wrote its folder"
+    );
+}
+
+#[test]
+fn the_experiment_on_ray_gives_the_same_table_as_without() {
+    let (_turn, (root, _)) = experiment();
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("experiment-tiny-ray");
+    let _ = std::fs::remove_dir_all(&out);
+    // The same experiment, its stages as Ray tasks on a local cluster of
+    // two CPUs, each after the stages it needs; the table then on the driver.
+    let args = experiment_args(out.to_str().unwrap(), &[]);
+    let run = Command::new(python())
+        .args([
+            "-m",
+            "deformgen_policy.ray",
+            "experiment",
+            "--address",
+            "local",
+        ])
+        .args([
+            "--num-cpus",
+            "2",
+            "--deformgen",
+            env!("CARGO_BIN_EXE_deformgen"),
+            "--",
+        ])
+        .args(&args[1..])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", text(&run));
+    let (ray, whole) = (table(&out), table(root));
+    // The experiment's own rows (another test may have added an external one).
+    let own = |t: &serde_json::Value| -> Vec<serde_json::Value> {
+        t["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["label"] == "src" || r["label"] == "dg")
+            .cloned()
+            .collect()
+    };
+    assert_eq!(own(&ray).len(), 2, "{ray}");
+    assert_eq!(own(&ray), own(&whole), "{ray} against {whole}");
+    assert_eq!(ray["suites"], whole["suites"]);
+    let stages = |t: &serde_json::Value| -> Vec<String> {
+        let mut names: Vec<String> = t["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["stage"].as_str().unwrap().to_string())
+            .filter(|name| {
+                !name.starts_with("eval ") || name.contains(" src ") || name.contains(" dg ")
+            })
+            .collect();
+        names.sort();
+        names
+    };
+    assert_eq!(stages(&ray), stages(&whole));
+
+    // One stage alone: an unknown one is refused with the list, and one
+    // whose prerequisites are not done says which.
+    let fresh = Path::new(env!("CARGO_TARGET_TMPDIR")).join("experiment-tiny-only");
+    let _ = std::fs::remove_dir_all(&fresh);
+    let only = |stage: &str| {
+        deformgen(&experiment_args(
+            fresh.to_str().unwrap(),
+            &["--only", stage],
+        ))
+    };
+    let unknown = only("train nobody");
+    assert!(!unknown.status.success());
+    assert!(
+        text(&unknown).contains("has no stage `train nobody`; its stages: generate suite-dg"),
+        "{}",
+        text(&unknown)
+    );
+    let early = only("train dg");
+    assert!(!early.status.success());
+    assert!(
+        text(&early).contains("stage `train dg` needs generate dg done first"),
+        "{}",
+        text(&early)
     );
 }

@@ -6,7 +6,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-use common::{Held, all_plugins, run_python};
+use common::{Held, all_plugins, run_python, same_tree};
 
 const SIZE: &str = "212x120";
 
@@ -77,59 +77,6 @@ fn generate(out: &Path, states: &str, extra: &[&str]) -> String {
 
 fn stats(run: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(run.join("stats.json")).unwrap()).unwrap()
-}
-
-/// Every file under `dir`, relative, sorted.
-fn files(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for entry in std::fs::read_dir(&d).unwrap().flatten() {
-            if entry.path().is_dir() {
-                stack.push(entry.path());
-            } else {
-                out.push(entry.path().strip_prefix(dir).unwrap().to_path_buf());
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
-fn same_tree(a: &Path, b: &Path) {
-    let (fa, fb) = (files(a), files(b));
-    assert_eq!(
-        fa,
-        fb,
-        "{} and {} hold different files",
-        a.display(),
-        b.display()
-    );
-    for f in fa {
-        if f.ends_with("index.jsonl") {
-            // The state index records each job's wall time; all else must agree.
-            let entries = |root: &Path| -> Vec<serde_json::Value> {
-                std::fs::read_to_string(root.join(&f))
-                    .unwrap()
-                    .lines()
-                    .map(|l| {
-                        let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
-                        v.as_object_mut().unwrap().remove("wall_time_s");
-                        v
-                    })
-                    .collect()
-            };
-            assert_eq!(entries(a), entries(b), "{}", f.display());
-            continue;
-        }
-        assert!(
-            std::fs::read(a.join(&f)).unwrap() == std::fs::read(b.join(&f)).unwrap(),
-            "{} differs between {} and {}",
-            f.display(),
-            a.display(),
-            b.display()
-        );
-    }
 }
 
 #[test]

@@ -189,6 +189,7 @@ fn closed_loop(assets: &Path, args: &IpcBenchArgs, service: &str) -> Result<(), 
     let out = tempfile::tempdir().map_err(|e| chain(&e))?;
     for replan in [1, args.horizon] {
         let config = EvalConfig {
+            shard: crate::pipeline::perturb_run::Shard::ALL,
             policy: PolicyAddress::Iox2(service.into()),
             episodes: args.workers as u64,
             out: out.path().join(format!("replan-{replan}")),

@@ -3,13 +3,19 @@
 use clap::Args;
 
 use crate::eval::Protocol;
-use std::path::PathBuf;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use super::progress_json::print_json_line;
 use super::{default_threads, load_task_and_demo, parse_size};
 use crate::error::chain;
+use crate::eval::merge::merge_evaluations;
+use crate::eval::results::Summary;
 use crate::eval::states::load_states;
 use crate::eval::{EvalConfig, PolicyAddress, evaluate};
+use crate::pipeline::perturb_run::Shard;
+use crate::pipeline::progress::Progress;
 use crate::render::Cameras;
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::simulator::SimulatorConfig;
@@ -69,6 +75,23 @@ pub struct EvalArgs {
     /// Integrator (default: the task's).
     #[arg(long)]
     integrator: Option<IntegratorKind>,
+    /// Only episodes e with e mod n = i; join the shards with `deformgen eval-merge`.
+    #[arg(long, default_value = "0/1")]
+    shard: Shard,
+    /// Print each episode's result as a JSON line (for launchers) instead of a sentence.
+    #[arg(long)]
+    progress_json: bool,
+}
+
+/// Options of `eval-merge`.
+#[derive(Debug, Args)]
+pub struct EvalMergeArgs {
+    /// Folder the joined `episodes.jsonl` and `summary.json` are written to.
+    #[arg(long)]
+    out: PathBuf,
+    /// The shards' results folders (all of one evaluation, each with a different --shard).
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
 }
 
 /// Runs `eval`.
@@ -84,6 +107,7 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     let config = EvalConfig {
         policy,
         episodes,
+        shard: args.shard,
         out: args.out.clone(),
         replan: args.replan,
         max_frames: args.max_frames.unwrap_or(args.protocol.policy_frames()),
@@ -108,7 +132,22 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
         config.replan,
         config.workers
     );
+    if args.progress_json {
+        print_json_line(&Progress::Started {
+            stage: "eval".into(),
+            unit: "episodes",
+            total: config.episode_numbers().count() as u64,
+        });
+    }
     let summary = evaluate(&task, renderer.as_ref(), &states, &config, |r| {
+        if args.progress_json {
+            print_json_line(&EpisodeProgress {
+                event: "episode",
+                episode: r.episode,
+                success: r.success,
+            });
+            return;
+        }
         let verdict = match (r.success, &r.reason) {
             (true, _) => "success".to_string(),
             (false, Some(reason)) => format!("failed: {reason}"),
@@ -120,6 +159,23 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
         );
     })
     .map_err(|e| chain(&e))?;
+    print_summary(&summary, &args.out);
+    if let Some(reason) = &summary.stopped {
+        return Err(format!("the run stopped early: {reason}"));
+    }
+    Ok(())
+}
+
+/// One finished episode, as `--progress-json` prints it.
+#[derive(Serialize)]
+struct EpisodeProgress {
+    event: &'static str,
+    episode: u64,
+    success: bool,
+}
+
+/// Says how a run (or a merged one) in `out` went.
+fn print_summary(summary: &Summary, out: &Path) {
     println!(
         "{} of {} episodes succeeded: {:.1} % (95% Wilson interval {:.1}-{:.1} %), {:.1} frames/s; results in {}",
         summary.successes,
@@ -128,10 +184,13 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
         100.0 * summary.wilson_95[0],
         100.0 * summary.wilson_95[1],
         summary.frames_per_second,
-        args.out.display()
+        out.display()
     );
-    if let Some(reason) = &summary.stopped {
-        return Err(format!("the run stopped early: {reason}"));
-    }
+}
+
+/// Runs `eval-merge`.
+pub fn merge(args: &EvalMergeArgs) -> Result<(), String> {
+    let summary = merge_evaluations(&args.shards, &args.out).map_err(|e| chain(&e))?;
+    print_summary(&summary, &args.out);
     Ok(())
 }

@@ -12,7 +12,8 @@ use crate::experiment::plan::Seeds;
 use crate::experiment::stage::Runner;
 use crate::experiment::table::{TABLE_MD, Table};
 use crate::experiment::{
-    ExperimentSettings, ExternalPolicy, evaluate_external, experiment_root, run_experiment,
+    ExperimentSettings, ExternalPolicy, Run, evaluate_external, experiment_root, experiment_steps,
+    run_experiment,
 };
 use crate::render::Cameras;
 use crate::train::PolicyKind;
@@ -85,6 +86,12 @@ struct RunArgs {
     /// Folder of plugin libraries the generation stages load (default: the one holding this executable).
     #[arg(long, env = "DEFORMGEN_PLUGINS")]
     plugins: Option<PathBuf>,
+    /// Print the stages, each with the stages it needs done first, as JSON lines, and run nothing.
+    #[arg(long, conflicts_with = "only")]
+    stages: bool,
+    /// Run this one stage (those it needs must be done) and no other; write no table.
+    #[arg(long)]
+    only: Option<String>,
 }
 
 /// Options of `experiment eval`.
@@ -165,9 +172,23 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
             .as_ref()
             .map(|p| std::path::absolute(p).unwrap_or_else(|_| p.clone())),
     };
+    if run.stages {
+        let steps = experiment_steps(&settings, seeds, &runner.root).map_err(|e| chain(&e))?;
+        for step in steps {
+            println!(
+                "{}",
+                serde_json::to_string(&step.line()).map_err(|e| e.to_string())?
+            );
+        }
+        return Ok(());
+    }
     let workers = run.workers.unwrap_or_else(default_threads);
+    let which = match &run.only {
+        Some(stage) => Run::Only(stage.clone()),
+        None => Run::All,
+    };
     let mut started = 0;
-    let table = run_experiment(&runner, &settings, seeds, workers, |line| {
+    let table = run_experiment(&runner, &settings, seeds, workers, &which, |line| {
         started += 1;
         println!("{line}");
     })
@@ -175,7 +196,9 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
     if started == 0 {
         println!("every stage is done already");
     }
-    print_table(&table, &runner.root);
+    if let Some(table) = table {
+        print_table(&table, &runner.root);
+    }
     Ok(())
 }
 

@@ -3,6 +3,7 @@
 //! `deformgen merge`: the shards of one run joined into one dataset.
 
 use super::progress_bars::StageBars;
+use super::progress_json::print_json_line;
 use crate::error::chain;
 use crate::pipeline::preset::Preset;
 use crate::pipeline::progress::Progress;
@@ -76,6 +77,10 @@ pub struct GenerateArgs {
     /// Hide the progress bars.
     #[arg(long)]
     quiet: bool,
+    /// Print the progress as JSON lines on standard output (for launchers)
+    /// instead of drawing bars.
+    #[arg(long)]
+    progress_json: bool,
     /// A hook for tests: once this many episodes are recorded, say so on
     /// standard error and wait for standard input to close, so that a kill
     /// lands exactly there.
@@ -224,11 +229,15 @@ pub(super) fn execute(
             out.display()
         );
     }
-    let bars = StageBars::new(!args.quiet);
+    let bars = StageBars::new(!args.quiet && !args.progress_json);
     let recorded = AtomicU64::new(0);
     let progress = |event: Progress| {
         let episode = matches!(&event, Progress::Advanced { stage } if stage == REPLAY_STAGE);
-        bars.render(event);
+        if args.progress_json {
+            print_json_line(&event);
+        } else {
+            bars.render(event);
+        }
         if episode {
             let done = recorded.fetch_add(1, Ordering::Relaxed) + 1;
             if args.hold_after_episodes == Some(done) {

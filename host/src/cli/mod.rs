@@ -17,6 +17,7 @@ mod plugin_host;
 mod plugin_options;
 mod policy;
 mod progress_bars;
+mod progress_json;
 mod render;
 mod replay;
 mod serve;
@@ -67,6 +68,8 @@ enum Command {
     Merge(generate::MergeArgs),
     /// Evaluate a policy server in closed loop on held-out states.
     Eval(eval::EvalArgs),
+    /// Join the shards of one `eval` run into one summary.
+    EvalMerge(eval::EvalMergeArgs),
     /// Run a long-lived host: control service, particle stream, plugins swapped at run time.
     Serve(serve::ServeArgs),
     /// List, load or swap the plugins of a running host.
@@ -213,6 +216,7 @@ pub fn main() -> ExitCode {
         Command::Generate(args) => generate::run(&assets, &args),
         Command::Merge(args) => generate::merge(&assets, &args),
         Command::Eval(args) => eval::run(&assets, &args),
+        Command::EvalMerge(args) => eval::merge(&args),
         Command::Serve(args) => serve::run_serve(&assets, &args),
         Command::Plugins { host, command } => serve::run_plugins(&host, &command),
         Command::Job { host, command } => serve::run_job(&host, &command),

@@ -49,13 +49,13 @@ impl StageBars {
                 let bar = stage_bar(&stage, unit, total, self.show);
                 bars.insert(stage, bar);
             }
-            Progress::Begun { .. } => {}
+            Progress::Begun { .. } | Progress::Judged { .. } => {}
             Progress::Advanced { stage } => {
                 if let Some(bar) = bars.get(&stage) {
                     bar.inc(1);
                 }
             }
-            Progress::Note(text) => match bars.values().next() {
+            Progress::Note { text } => match bars.values().next() {
                 Some(bar) => bar.suspend(|| eprintln!("{text}")),
                 None => eprintln!("{text}"),
             },

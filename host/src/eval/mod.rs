@@ -3,12 +3,12 @@
 //! finished episode is appended to `episodes.jsonl` at once, and
 //! `summary.json` is written at the end.
 
+pub mod merge;
 pub mod openpi;
 pub mod results;
 pub mod rollout;
 pub mod states;
 
-use crate::task::outcome::rates_by_rule;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
@@ -22,6 +22,7 @@ use thiserror::Error;
 
 use crate::io::atomic::write_atomically;
 use crate::ipc::policy_client::Iox2Policy;
+use crate::pipeline::perturb_run::Shard;
 use crate::policy::{PolicyClient, PolicyError};
 use crate::render::Renderer;
 use crate::sim::body::ParticleState;
@@ -29,7 +30,7 @@ use crate::sim::simulator::{Simulator, SimulatorConfig};
 use crate::task::spec::Task;
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 use openpi::OpenPiPolicy;
-use results::{EpisodeResult, Summary, wilson_95};
+use results::{EpisodeResult, RunHead, Summary};
 use rollout::{RolloutJob, RolloutParts, RolloutSettings, rollout};
 
 /// The per-episode results file.
@@ -125,6 +126,8 @@ pub struct EvalConfig {
     pub policy: PolicyAddress,
     /// Episodes to run (state `e mod states` for episode `e`).
     pub episodes: u64,
+    /// The share of those episodes this run makes (episodes e with e mod n = i).
+    pub shard: Shard,
     /// The results folder.
     pub out: PathBuf,
     /// Actions executed per observation.
@@ -143,6 +146,14 @@ pub struct EvalConfig {
     pub simulator: SimulatorConfig,
 }
 
+impl EvalConfig {
+    /// The episodes this run makes: those of its shard, in order.
+    pub fn episode_numbers(&self) -> impl Iterator<Item = u64> + use<> {
+        let shard = self.shard;
+        (0..self.episodes).filter(move |&e| shard.owns(e))
+    }
+}
+
 /// Why an evaluation could not run.
 #[derive(Debug, Error)]
 pub enum EvalError {
@@ -152,6 +163,16 @@ pub enum EvalError {
     /// Nothing to do.
     #[error("--episodes and --workers must be at least 1, --replan at least 1")]
     Zero,
+    /// The shard has no episode.
+    #[error("shard {index}/{count} has no episode of the {episodes} asked for: use fewer shards")]
+    EmptyShard {
+        /// The shard.
+        index: u64,
+        /// Shards in all.
+        count: u64,
+        /// Episodes of the whole run.
+        episodes: u64,
+    },
     /// The policy cannot be used.
     #[error(transparent)]
     Policy(#[from] PolicyError),
@@ -196,6 +217,14 @@ pub fn evaluate(
     if config.episodes == 0 || config.workers == 0 || config.replan == 0 || states.is_empty() {
         return Err(EvalError::Zero);
     }
+    let owned: Vec<u64> = config.episode_numbers().collect();
+    if owned.is_empty() {
+        return Err(EvalError::EmptyShard {
+            index: config.shard.index,
+            count: config.shard.count,
+            episodes: config.episodes,
+        });
+    }
     let episodes_path = config.out.join(EPISODES_FILE);
     if episodes_path.exists() || config.out.join(SUMMARY_FILE).exists() {
         return Err(EvalError::Exists(config.out.clone()));
@@ -214,7 +243,8 @@ pub fn evaluate(
         .open(&episodes_path)
         .map_err(|e| write_error(&episodes_path)(&e))?;
     let started = Instant::now();
-    let queue = Mutex::new(0..config.episodes);
+    let workers = config.workers.min(owned.len());
+    let queue = Mutex::new(owned.into_iter());
     let stop = AtomicBool::new(false);
     let stopped: Mutex<Option<String>> = Mutex::new(None);
     let sim_config = SimulatorConfig {
@@ -223,9 +253,8 @@ pub fn evaluate(
     };
     let (sender, receiver) = mpsc::channel::<EpisodeResult>();
     let mut results = Vec::new();
-    let simulators =
-        Simulator::for_workers(sim_config, config.workers.min(config.episodes as usize))
-            .map_err(|e| EvalError::Simulator(e.to_string()))?;
+    let simulators = Simulator::for_workers(sim_config, workers)
+        .map_err(|e| EvalError::Simulator(e.to_string()))?;
     std::thread::scope(|scope| -> Result<(), EvalError> {
         for mut simulator in simulators {
             let sender = sender.clone();
@@ -336,31 +365,14 @@ fn summarise(
     wall_s: f64,
     stopped: Option<String>,
 ) -> Summary {
-    let episodes = results.len() as u64;
-    let successes = results.iter().filter(|r| r.success).count() as u64;
-    let frames: u64 = results.iter().map(|r| r.frames as u64).sum();
-    Summary {
+    let head = RunHead {
         task: task.spec.name.clone(),
         policy: config.policy.to_string(),
-        episodes_requested: config.episodes,
-        episodes,
-        successes,
-        success_rate: match episodes {
-            0 => 0.0,
-            n => successes as f64 / n as f64,
-        },
-        wilson_95: wilson_95(successes, episodes),
-        success_by_rule: rates_by_rule(results.iter().map(|r| &r.outcome)),
-        policy_failures: results.iter().filter(|r| r.policy_fault).count() as u64,
+        episodes_requested: config.episode_numbers().count() as u64,
         replan: config.replan,
         max_frames: config.max_frames,
         protocol: config.protocol,
-        frames,
-        wall_s,
-        frames_per_second: match wall_s > 0.0 {
-            true => frames as f64 / wall_s,
-            false => 0.0,
-        },
-        stopped,
-    }
+        shard: (config.shard != Shard::ALL).then_some([config.shard.index, config.shard.count]),
+    };
+    Summary::of(head, results, wall_s, stopped)
 }

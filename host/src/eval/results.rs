@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::task::outcome::rates_by_rule;
+
 /// One episode's result (a line of `episodes.jsonl`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeResult {
@@ -50,15 +52,34 @@ impl EpisodeResult {
     }
 }
 
-/// The run's summary (`summary.json`).
+/// What an evaluation was asked to do: the part of its summary that its
+/// episodes' results do not give.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Summary {
+pub struct RunHead {
     /// The task.
     pub task: String,
     /// The policy address.
     pub policy: String,
     /// Episodes asked for.
     pub episodes_requested: u64,
+    /// Actions executed per observation.
+    pub replan: usize,
+    /// The frame limit of an episode.
+    pub max_frames: usize,
+    /// The protocol followed.
+    pub protocol: super::Protocol,
+    /// `[i, n]` when the run made only episodes e with e mod n = i (`eval
+    /// --shard i/n`); absent for a whole run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<[u64; 2]>,
+}
+
+/// The run's summary (`summary.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// What the run was asked to do.
+    #[serde(flatten)]
+    pub head: RunHead,
     /// Episodes that ended (the rest were not run: `stopped`).
     pub episodes: u64,
     /// Successful episodes.
@@ -71,12 +92,6 @@ pub struct Summary {
     pub success_by_rule: std::collections::BTreeMap<String, f64>,
     /// Episodes that failed because of the policy or its server.
     pub policy_failures: u64,
-    /// Actions executed per observation.
-    pub replan: usize,
-    /// The frame limit of an episode.
-    pub max_frames: usize,
-    /// The protocol followed.
-    pub protocol: super::Protocol,
     /// Frames executed in all.
     pub frames: u64,
     /// Wall time of the run in seconds.
@@ -85,6 +100,40 @@ pub struct Summary {
     pub frames_per_second: f64,
     /// Why the run stopped before all episodes, if it did.
     pub stopped: Option<String>,
+}
+
+impl Summary {
+    /// The summary of the run `head` asked for, from its episodes'
+    /// `results`, its wall time and why it stopped early (if it did).
+    pub fn of(
+        head: RunHead,
+        results: &[EpisodeResult],
+        wall_s: f64,
+        stopped: Option<String>,
+    ) -> Self {
+        let episodes = results.len() as u64;
+        let successes = results.iter().filter(|r| r.success).count() as u64;
+        let frames: u64 = results.iter().map(|r| r.frames as u64).sum();
+        Self {
+            head,
+            episodes,
+            successes,
+            success_rate: match episodes {
+                0 => 0.0,
+                n => successes as f64 / n as f64,
+            },
+            wilson_95: wilson_95(successes, episodes),
+            success_by_rule: rates_by_rule(results.iter().map(|r| &r.outcome)),
+            policy_failures: results.iter().filter(|r| r.policy_fault).count() as u64,
+            frames,
+            wall_s,
+            frames_per_second: match wall_s > 0.0 {
+                true => frames as f64 / wall_s,
+                false => 0.0,
+            },
+            stopped,
+        }
+    }
 }
 
 /// The 95% Wilson score interval for `successes` of `n` trials ([0, 1] for none).

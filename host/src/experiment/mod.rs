@@ -17,6 +17,7 @@ pub mod paper;
 pub mod plan;
 pub mod served;
 pub mod stage;
+pub mod steps;
 pub mod suites;
 pub mod table;
 
@@ -34,7 +35,8 @@ use plan::{
 };
 use served::ServedPolicy;
 use stage::Runner;
-use suites::{SUITES_DIR, Suite, read_suite, write_suite};
+use steps::{SUITES_STEP, Step, StepKind, steps};
+use suites::{SUITES_DIR, read_suite, write_suite};
 use table::Table;
 
 /// The settings file of an experiment.
@@ -129,6 +131,22 @@ pub enum ExperimentError {
     /// A row label cannot be used.
     #[error("{0}")]
     Label(String),
+    /// `--only` names no step of the experiment.
+    #[error("the experiment has no stage `{stage}`; its stages: {known}")]
+    UnknownStage {
+        /// The name given.
+        stage: String,
+        /// The experiment's stages.
+        known: String,
+    },
+    /// `--only` names a step whose prerequisites are not done.
+    #[error("stage `{stage}` needs {needs} done first")]
+    NotReady {
+        /// The step.
+        stage: String,
+        /// The steps it waits for.
+        needs: String,
+    },
     /// A file could not be read or written.
     #[error("{path}: {detail}")]
     Io {
@@ -292,89 +310,178 @@ fn run_eval(
     ledger.finish(record)
 }
 
+/// What every step of one experiment run shares.
+struct Context<'a> {
+    runner: &'a Runner,
+    settings: &'a ExperimentSettings,
+    plan: Plan,
+    workers: usize,
+}
+
+impl Context<'_> {
+    /// Whether `row`'s data has a demonstration to train on: a data run
+    /// without a single success gives no policy to train or evaluate.
+    fn trainable(&self, row: &plan::PolicyRow) -> bool {
+        table::training(&self.runner.root, &row.method.folder()).is_ok_and(|t| t.demos > 0)
+    }
+
+    /// Runs `step` unless the ledger has it (or it has nothing to do).
+    fn run(
+        &self,
+        ledger: &mut Ledger,
+        step: &Step,
+        say: &mut impl FnMut(&str),
+    ) -> Result<(), ExperimentError> {
+        let root = &self.runner.root;
+        match &step.kind {
+            StepKind::Data(stage) => run_stage(self.runner, ledger, stage, say),
+            StepKind::Suites => {
+                if ledger.done(SUITES_STEP) {
+                    return Ok(());
+                }
+                let started = Instant::now();
+                for (suite, from) in &self.plan.suites {
+                    write_suite(root, *suite, from)?;
+                }
+                ledger.finish(StageRecord {
+                    stage: SUITES_STEP.into(),
+                    command: Vec::new(),
+                    wall_s: started.elapsed().as_secs_f64(),
+                })
+            }
+            StepKind::Train(row, stage) => match self.trainable(row) {
+                true => run_stage(self.runner, ledger, stage, say),
+                false => Ok(()),
+            },
+            StepKind::Eval(row, suite) => {
+                let suite_dir = root.join(SUITES_DIR).join(suite.name());
+                let has_states = read_suite(&suite_dir).is_ok_and(|i| i.states > 0);
+                if ledger.done(&step.name) || !has_states || !self.trainable(row) {
+                    return Ok(());
+                }
+                let service = format!(
+                    "deformgen/experiment-{}/{}-{}",
+                    std::process::id(),
+                    row.folder,
+                    suite.name()
+                );
+                let _served = ServedPolicy::start(
+                    &root.join(policy_folder(&row.folder)),
+                    &service,
+                    self.settings.replan,
+                )?;
+                let policy = format!("iox2:{service}");
+                let cameras = cameras_of(self.settings.policy);
+                let target = EvalTarget {
+                    policy: &policy,
+                    replan: 1,
+                    workers: self.workers,
+                    cameras: &cameras,
+                };
+                let out = root.join(eval_folder(&row.folder, *suite));
+                run_eval(
+                    self.runner,
+                    ledger,
+                    &step.name,
+                    &out,
+                    |partial| eval_args(&self.settings.task, &suite_dir, &target, partial),
+                    say,
+                )
+            }
+        }
+    }
+}
+
+/// Which steps of an experiment to run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Run {
+    /// Every step not done, in order, then the table.
+    All,
+    /// The one step of this name (those it needs must be done), and no table.
+    Only(String),
+}
+
 /// Runs the experiment of `settings` in `runner.root` (`seeds`: the
 /// task's), skipping what its ledger has; `workers` parallel jobs in
 /// generation and evaluation; `say` hears each stage as it starts. Gives
-/// the table, also written to `table.md` and `table.json`.
+/// the table, also written to `table.md` and `table.json`, when it ran
+/// every step.
 pub fn run_experiment(
     runner: &Runner,
     settings: &ExperimentSettings,
     seeds: Seeds,
     workers: usize,
+    which: &Run,
     mut say: impl FnMut(&str),
-) -> Result<Table, ExperimentError> {
+) -> Result<Option<Table>, ExperimentError> {
     settings.check()?;
     let root = &runner.root;
     claim(root, settings)?;
     let mut ledger = Ledger::open(root)?;
-    let plan = Plan::new(settings, seeds, root, workers);
-    for stage in &plan.data {
-        run_stage(runner, &mut ledger, stage, &mut say)?;
-    }
-    if !ledger.done("suites") {
-        let started = Instant::now();
-        for (suite, from) in &plan.suites {
-            write_suite(root, *suite, from)?;
-        }
-        ledger.finish(StageRecord {
-            stage: "suites".into(),
-            command: Vec::new(),
-            wall_s: started.elapsed().as_secs_f64(),
-        })?;
-    }
-    // A data run without a single success gives no policy to train or evaluate.
-    let trainable = |row: &plan::PolicyRow| {
-        table::training(root, &row.method.folder()).is_ok_and(|t| t.demos > 0)
+    let context = Context {
+        runner,
+        settings,
+        plan: Plan::new(settings, seeds, root, workers),
+        workers,
     };
-    for (row, stage) in &plan.train {
-        if trainable(row) {
-            run_stage(runner, &mut ledger, stage, &mut say)?;
+    let all = steps(&context.plan);
+    match which {
+        Run::All => {
+            for step in &all {
+                context.run(&mut ledger, step, &mut say)?;
+            }
+            let table = Table::gather(root, settings, &ledger)?;
+            table.write(root)?;
+            Ok(Some(table))
+        }
+        Run::Only(name) => {
+            let Some(step) = all.iter().find(|s| &s.name == name) else {
+                return Err(ExperimentError::UnknownStage {
+                    stage: name.clone(),
+                    known: all
+                        .iter()
+                        .map(|s| s.name.clone())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                });
+            };
+            let missing: Vec<&str> = step
+                .after
+                .iter()
+                .filter(|needed| !ledger.done(needed) && !skipped(&context, &all, needed))
+                .map(String::as_str)
+                .collect();
+            if !missing.is_empty() {
+                return Err(ExperimentError::NotReady {
+                    stage: name.clone(),
+                    needs: missing.join(", "),
+                });
+            }
+            context.run(&mut ledger, step, &mut say)?;
+            Ok(None)
         }
     }
-    let cameras = cameras_of(settings.policy);
-    for (row, _) in plan.train.iter().filter(|(row, _)| trainable(row)) {
-        let label = &row.label;
-        let pending: Vec<Suite> = Suite::ALL
-            .into_iter()
-            .filter(|s| !ledger.done(&eval_stage(label, *s)))
-            .filter(|s| {
-                read_suite(&root.join(SUITES_DIR).join(s.name())).is_ok_and(|i| i.states > 0)
-            })
-            .collect();
-        if pending.is_empty() {
-            continue;
-        }
-        let service = format!("deformgen/experiment-{}/{}", std::process::id(), row.folder);
-        let served = ServedPolicy::start(
-            &root.join(policy_folder(&row.folder)),
-            &service,
-            settings.replan,
-        )?;
-        let policy = format!("iox2:{service}");
-        let target = EvalTarget {
-            policy: &policy,
-            replan: 1,
-            workers,
-            cameras: &cameras,
-        };
-        for suite in pending {
-            let suite_dir = root.join(SUITES_DIR).join(suite.name());
-            let stage = eval_stage(label, suite);
-            let out = root.join(eval_folder(&row.folder, suite));
-            run_eval(
-                runner,
-                &mut ledger,
-                &stage,
-                &out,
-                |partial| eval_args(&settings.task, &suite_dir, &target, partial),
-                &mut say,
-            )?;
-        }
-        drop(served);
-    }
-    let table = Table::gather(root, settings, &ledger)?;
-    table.write(root)?;
-    Ok(table)
+}
+
+/// Whether step `name` is one that has nothing to do (a training run
+/// whose data has no demonstration), so that none waits for it.
+fn skipped(context: &Context, all: &[Step], name: &str) -> bool {
+    all.iter()
+        .find(|s| s.name == name)
+        .is_some_and(|s| matches!(&s.kind, StepKind::Train(row, _) if !context.trainable(row)))
+}
+
+/// The steps of the experiment of `settings` in `root`, as `--stages`
+/// prints them; the folder is claimed for the settings, or refused when it
+/// holds other settings, as a run would.
+pub fn experiment_steps(
+    settings: &ExperimentSettings,
+    seeds: Seeds,
+    root: &Path,
+) -> Result<Vec<Step>, ExperimentError> {
+    settings.check()?;
+    claim(root, settings)?;
+    Ok(steps(&Plan::new(settings, seeds, root, 1)))
 }
 
 /// An external policy to add to an experiment's table.

@@ -349,7 +349,12 @@ pub fn generate(
                     };
                     match record_episode(inputs.task, renderer, &mut simulator, job, settings, out)
                     {
-                        Ok(_) => progress(Progress::Advanced { stage: stage() }),
+                        Ok(meta) => {
+                            progress(Progress::Advanced { stage: stage() });
+                            progress(Progress::Judged {
+                                success: meta.success,
+                            });
+                        }
                         Err(e) => {
                             if let Ok(mut slot) = failure.lock() {
                                 slot.get_or_insert(e);

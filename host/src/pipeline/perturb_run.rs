@@ -248,14 +248,14 @@ pub fn run(
         for report in receiver {
             match report {
                 Report::Swapped(from, to) => {
-                    progress(Progress::Note(swapped_note(&from, &to)));
+                    progress(Progress::note(swapped_note(&from, &to)));
                     summary.swaps.push((from, to));
                 }
                 Report::Lost(why) => {
                     lost_why.get_or_insert(why);
                 }
                 Report::Refused(why) => {
-                    progress(Progress::Note(kept_note(&why)));
+                    progress(Progress::note(kept_note(&why)));
                     summary.refused.push(why);
                 }
                 Report::Done {
@@ -302,7 +302,7 @@ pub fn run(
                             summary.written += 1;
                         }
                         Err(e) => {
-                            progress(Progress::Note(format!("state {i} failed: {e}")));
+                            progress(Progress::note(format!("state {i} failed: {e}")));
                             entry.error = Some(e.to_string());
                             summary.failed += 1;
                         }

@@ -1,8 +1,12 @@
 //! How the pipeline tells of its progress: events that its caller renders
 //! (the CLI as progress bars on standard error) or ignores.
 
-/// One thing a stage of the pipeline reports.
-#[derive(Clone, Debug, PartialEq, Eq)]
+use serde::Serialize;
+
+/// One thing a stage of the pipeline reports (`--progress-json` prints it
+/// as `{"event": "advanced", "stage": ...}`).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
 pub enum Progress {
     /// `stage` starts with `total` items of `unit` to do.
     Started {
@@ -26,14 +30,29 @@ pub enum Progress {
         /// The stage's name.
         stage: String,
     },
+    /// An episode was recorded and judged.
+    Judged {
+        /// Whether the task's deciding rule passed.
+        success: bool,
+    },
     /// Something a user should read, that does not stop the stage (a
     /// plugin swapped, a state that failed).
-    Note(String),
+    Note {
+        /// The message.
+        text: String,
+    },
     /// `stage` is over.
     Finished {
         /// The stage's name.
         stage: String,
     },
+}
+
+impl Progress {
+    /// A note of `text`.
+    pub fn note(text: impl Into<String>) -> Self {
+        Self::Note { text: text.into() }
+    }
 }
 
 /// Where the pipeline sends its progress; called from its worker threads.

@@ -189,7 +189,7 @@ pub fn warp_states(
             progress,
         )?;
         if let Some(why) = &line.error {
-            progress(Progress::Note(format!("state {state}: warp failed: {why}")));
+            progress(Progress::note(format!("state {state}: warp failed: {why}")));
         }
         lines.push(line);
         progress(Progress::Advanced { stage: stage() });
@@ -226,9 +226,9 @@ fn warp_one(
         Refresh::Lost(why) => return Err(WarpRunError::PluginLost(why)),
         Refresh::Unchanged => {}
         Refresh::Swapped { previous } => {
-            progress(Progress::Note(swapped_note(&previous, plugin.version())))
+            progress(Progress::note(swapped_note(&previous, plugin.version())))
         }
-        Refresh::Kept(e) => progress(Progress::Note(kept_note(&e.to_string()))),
+        Refresh::Kept(e) => progress(Progress::note(kept_note(&e.to_string()))),
     }
     let file = trajectory_file(state);
     let mut line = TrajectoryEntry {

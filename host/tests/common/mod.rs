@@ -316,3 +316,58 @@ impl Held {
         (self.child.wait().unwrap(), self.said)
     }
 }
+
+/// Every file under `dir`, relative, sorted.
+fn files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap().flatten() {
+            if entry.path().is_dir() {
+                stack.push(entry.path());
+            } else {
+                out.push(entry.path().strip_prefix(dir).unwrap().to_path_buf());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Asserts that `a` and `b` hold the same files with the same bytes (the
+/// wall times of `index.jsonl` lines aside).
+pub fn same_tree(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    assert_eq!(
+        fa,
+        fb,
+        "{} and {} hold different files",
+        a.display(),
+        b.display()
+    );
+    for f in fa {
+        if f.ends_with("index.jsonl") {
+            // The state index records each job's wall time; all else must agree.
+            let entries = |root: &Path| -> Vec<serde_json::Value> {
+                std::fs::read_to_string(root.join(&f))
+                    .unwrap()
+                    .lines()
+                    .map(|l| {
+                        let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+                        v.as_object_mut().unwrap().remove("wall_time_s");
+                        v
+                    })
+                    .collect()
+            };
+            assert_eq!(entries(a), entries(b), "{}", f.display());
+            continue;
+        }
+        assert!(
+            std::fs::read(a.join(&f)).unwrap() == std::fs::read(b.join(&f)).unwrap(),
+            "{} differs between {} and {}",
+            f.display(),
+            a.display(),
+            b.display()
+        );
+    }
+}
