@@ -3,7 +3,6 @@
 use clap::Args;
 
 use crate::eval::Protocol;
-use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -78,7 +77,7 @@ pub struct EvalArgs {
     /// Only episodes e with e mod n = i; join the shards with `deformgen eval-merge`.
     #[arg(long, default_value = "0/1")]
     shard: Shard,
-    /// Print each episode's result as a JSON line (for launchers) instead of a sentence.
+    /// Print the progress as JSON lines (for launchers) instead of a sentence per episode.
     #[arg(long)]
     progress_json: bool,
 }
@@ -141,11 +140,7 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     }
     let summary = evaluate(&task, renderer.as_ref(), &states, &config, |r| {
         if args.progress_json {
-            print_json_line(&EpisodeProgress {
-                event: "episode",
-                episode: r.episode,
-                success: r.success,
-            });
+            print_json_line(&Progress::Judged { success: r.success });
             return;
         }
         let verdict = match (r.success, &r.reason) {
@@ -164,14 +159,6 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
         return Err(format!("the run stopped early: {reason}"));
     }
     Ok(())
-}
-
-/// One finished episode, as `--progress-json` prints it.
-#[derive(Serialize)]
-struct EpisodeProgress {
-    event: &'static str,
-    episode: u64,
-    success: bool,
 }
 
 /// Says how a run (or a merged one) in `out` went.

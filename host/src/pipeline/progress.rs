@@ -30,7 +30,7 @@ pub enum Progress {
         /// The stage's name.
         stage: String,
     },
-    /// An episode was recorded and judged.
+    /// An episode was recorded (or, in `eval`, run) and judged.
     Judged {
         /// Whether the task's deciding rule passed.
         success: bool,

@@ -349,22 +349,12 @@ def launch_experiment(opts, passthrough: List[str]):
             ref = task.remote(spec, *[refs[n] for n in stage["after"]])
             refs[stage["stage"]], names[ref] = ref, stage["stage"]
         pending = list(names)
-        totals = {"episodes": 0, "successes": 0, "retries": 0}
         while pending:
             ready, pending = ray.wait(pending, num_returns=1, timeout=1.0)
             for ref in ready:
-                name = names[ref]
-                try:
-                    reports.append(ray.get(ref))
-                except ray.exceptions.RayTaskError as e:
-                    cause = getattr(e, "cause", None)
-                    if isinstance(cause, TaskFailed) and cause.what == f"stage `{name}`":
-                        failures.append(f"stage `{name}` failed after {opts.max_retries + 1} attempts: {cause}")
-                    else:
-                        failures.append(f"stage `{name}` did not run: a stage it needs failed")
-                except ray.exceptions.RayError as e:
-                    failures.append(f"stage `{name}` was lost after {opts.max_retries + 1} attempts: {e}")
-            bar.show(len(reports) + len(failures), totals, len(reports), len(stages), final=not pending)
+                report, failure = outcome(ray, ref, f"stage `{names[ref]}`", opts)
+                (reports if report else failures).append(report or failure)
+            bar.show(len(reports) + len(failures), [f"{len(failures)} failed"], final=not pending)
     finally:
         ray.shutdown()
     if failures:
@@ -402,9 +392,6 @@ class Board:
         elif kind == "judged":
             counts["episodes"] += 1
             counts["successes"] += int(bool(event.get("success")))
-        elif kind == "episode":
-            counts["episodes"] += 1
-            counts["successes"] += int(bool(event.get("success")))
 
     def totals(self) -> Dict[str, int]:
         out = {"states": 0, "episodes": 0, "successes": 0}
@@ -426,7 +413,8 @@ class Bar:
     started: float = field(default_factory=time.time)
     last_shown: int = -1
 
-    def show(self, done: int, totals: Dict[str, int], shards_done: int, shards: int, final: bool = False):
+    def show(self, done: int, parts: List[str], final: bool = False):
+        """Draws ``done`` of the total, then ``parts`` (counts as words)."""
         done = min(done, self.total)
         width = 30
         filled = int(width * done / self.total) if self.total else width
@@ -436,10 +424,8 @@ class Bar:
             eta = f"{int(elapsed * (self.total - done) / done)}s"
         elif done >= self.total:
             eta = "0s"
-        text = (
-            f"{self.label} [{'=' * filled}{' ' * (width - filled)}] {done}/{self.total} {self.unit}, "
-            f"{totals['episodes']} episodes, {totals['successes']} successes, "
-            f"{shards_done}/{shards} shards, {totals['retries']} retries, {int(elapsed)}s elapsed, ETA {eta}"
+        text = ", ".join(
+            [f"{self.label} [{'=' * filled}{' ' * (width - filled)}] {done}/{self.total} {self.unit}", *parts, f"{int(elapsed)}s elapsed, ETA {eta}"]
         )
         if sys.stderr.isatty():
             sys.stderr.write("\r" + text + ("\n" if final else ""))
@@ -477,6 +463,21 @@ def find_binary(given: Optional[str]) -> str:
     return os.path.abspath(binary) if os.path.exists(binary) else binary
 
 
+def outcome(ray, ref, what: str, opts):
+    """A finished task's report and ``None``, or ``None`` and why ``what``
+    (``shard 1/4``, ``stage `train dg```) failed for good."""
+    attempts = opts.max_retries + 1
+    try:
+        return ray.get(ref), None
+    except ray.exceptions.RayTaskError as e:
+        cause = getattr(e, "cause", None)
+        if isinstance(cause, TaskFailed) and cause.what != what:
+            return None, f"{what} did not run: {cause.what}, which it needs, failed"
+        return None, f"{what} failed after {attempts} attempts: {cause if isinstance(cause, TaskFailed) else e}"
+    except ray.exceptions.RayError as e:
+        return None, f"{what} was lost after {attempts} attempts: {e}"
+
+
 def run_shards(ray, specs: List[ShardSpec], opts, bar: Bar, work_of) -> List[Dict]:
     """Runs every shard not yet in place; returns their reports, or raises
     :class:`LaunchError` naming each shard that failed for good."""
@@ -496,23 +497,22 @@ def run_shards(ray, specs: List[ShardSpec], opts, bar: Bar, work_of) -> List[Dic
             pending[task.remote(spec, board)] = spec
     failures = []
     done_shards = len(reports)
+
+    def show(final: bool):
+        totals = ray.get(board.totals.remote())
+        bar.total = max(bar.total, totals["expected"])
+        parts = [f"{totals['episodes']} episodes", f"{totals['successes']} successes", f"{done_shards}/{len(specs)} shards", f"{totals['retries']} retries"]
+        bar.show(work_of(totals), parts, final)
+
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
         for ref in ready:
             spec = pending.pop(ref)
-            try:
-                reports.append(ray.get(ref))
-            except ray.exceptions.RayTaskError as e:
-                cause = e.cause if isinstance(getattr(e, "cause", None), TaskFailed) else None
-                failures.append(f"shard {spec.name} failed after {opts.max_retries + 1} attempts: " + (str(cause) if cause else str(e)))
-            except ray.exceptions.RayError as e:
-                failures.append(f"shard {spec.name} was lost after {opts.max_retries + 1} attempts: {e}")
+            report, failure = outcome(ray, ref, f"shard {spec.name}", opts)
+            (reports if report else failures).append(report or failure)
             done_shards += 1
-        totals = ray.get(board.totals.remote())
-        bar.total = max(bar.total, totals["expected"])
-        bar.show(work_of(totals), totals, done_shards, len(specs))
-    totals = ray.get(board.totals.remote())
-    bar.show(work_of(totals), totals, done_shards, len(specs), final=True)
+        show(final=False)
+    show(final=True)
     if failures:
         kept = [s.final for s in specs if os.path.exists(s.final)]
         raise LaunchError("\n\n".join(failures) + f"\n\nthe {len(kept)} complete shards are kept in {os.path.dirname(specs[0].final)}; rerun the same command to retry the rest")
