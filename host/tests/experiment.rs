@@ -4,7 +4,7 @@
 //! settings are refused; an external policy joins the table as a row and
 //! gives what the same checkpoint gave inside the experiment; bad input is
 //! refused with what was wrong; on Ray, its stages as tasks, the table is
-//! the same.
+//! the same; the image policy runs the same stages on both cameras.
 
 mod common;
 
@@ -359,4 +359,52 @@ fn the_experiment_on_ray_gives_the_same_table_as_without() {
         "{}",
         text(&early)
     );
+}
+
+#[test]
+fn an_image_experiment_trains_on_both_cameras_and_evaluates_with_them() {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("experiment-tiny-image");
+    let _ = std::fs::remove_dir_all(&out);
+    // Only 1 Src: the image path from the datasets' videos through training
+    // to evaluation with rendered observations, not the comparison.
+    let args: Vec<&str> = experiment_args(out.to_str().unwrap(), &["--policy", "image"])
+        .into_iter()
+        .map(|a| match a {
+            "src,dg" => "src",
+            "40" => "4",
+            a => a,
+        })
+        .collect();
+    let run = deformgen(&args);
+    assert!(run.status.success(), "{}", text(&run));
+    let info: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("data/src/train/lerobot-v3/meta/info.json")).unwrap(),
+    )
+    .unwrap();
+    for camera in ["front", "wrist"] {
+        let feature = &info["features"][format!("observation.images.{camera}")];
+        assert_eq!(feature["dtype"], "video", "{camera} in {info}");
+    }
+    let config: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("policies/src/config.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(config["policy"], "image");
+    assert!(
+        config["observation_keys"]
+            .as_array()
+            .unwrap()
+            .contains(&"observation.images.wrist".into()),
+        "{config}"
+    );
+    // The served image policy fails an episode whose observations carry no
+    // images, so none failing means every observation had both cameras.
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("evals/src/dg-test/summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(summary["episodes"], 1, "{summary}");
+    assert_eq!(summary["policy_failures"], 0, "{summary}");
+    let markdown = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(markdown.contains("rope, image policy"), "{markdown}");
 }
