@@ -225,6 +225,44 @@ fn an_external_policy_joins_the_table_with_what_the_same_checkpoint_gave() {
 }
 
 #[test]
+fn a_data_run_asked_with_another_command_runs_again_and_what_needs_it_follows() {
+    let (_turn, (root, _)) = experiment();
+    let cells = |table: &serde_json::Value| -> Vec<serde_json::Value> {
+        let rows = table["rows"].as_array().unwrap();
+        rows.iter()
+            .filter(|r| r["trained"] == true)
+            .map(|r| r["cells"].clone())
+            .collect()
+    };
+    let before = cells(&table(root));
+    // As an experiment made before the top-up recorded DG's data run.
+    let ledger_file = root.join("stages.json");
+    let mut ledger: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&ledger_file).unwrap()).unwrap();
+    let record = ledger
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|r| r["stage"] == "generate dg")
+        .unwrap();
+    let command = record["command"].as_array_mut().unwrap();
+    let at = command.iter().position(|a| a == "--max-states").unwrap();
+    command.drain(at..at + 2);
+    std::fs::write(&ledger_file, ledger.to_string()).unwrap();
+    let rerun = deformgen(&experiment_args(root.to_str().unwrap(), &[]));
+    assert!(rerun.status.success(), "{}", text(&rerun));
+    let said = text(&rerun);
+    for stage in ["generate dg:", "train dg:", "eval dg on dg-test:"] {
+        assert!(said.contains(stage), "{stage} was not run again: {said}");
+    }
+    for stage in ["generate src:", "train src:", "eval src on dg-test:"] {
+        assert!(!said.contains(stage), "{stage} ran again: {said}");
+    }
+    // The same data, so the same policy and the same verdicts.
+    assert_eq!(cells(&table(root)), before);
+}
+
+#[test]
 fn bad_input_is_refused_with_what_was_wrong() {
     let (_turn, (root, _)) = experiment();
     let missing = root.join("suites/nowhere");

@@ -80,7 +80,7 @@ fn stats(run: &Path) -> serde_json::Value {
 }
 
 #[test]
-fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
+fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same() {
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
     let printed = generate(&whole, "3", &["--format", "lerobot-v3,lerobot-v21,mcap"]);
@@ -256,6 +256,40 @@ fn datasets_read_back_with_the_users_tools_and_shards_merge_to_the_same() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("shard 1/2 is missing"));
     assert!(!lonely.exists());
+
+    // One state cannot fill the splits: the run makes more, as the first
+    // state's yield says (two more, within the limit of 3), and gives the
+    // datasets of the run asked three states.
+    let topped = dir.path().join("topped");
+    let formats = ["--format", "lerobot-v3,lerobot-v21,mcap"];
+    generate(
+        &topped,
+        "1",
+        &[&formats[..], &["--max-states", "3"]].concat(),
+    );
+    let made = stats(&topped);
+    assert_eq!(made["states_perturbed"], 3, "{made}");
+    assert_eq!(made["run"]["max_states"], 3, "{made}");
+    for split in ["train", "test"] {
+        same_tree(&whole.join(split), &topped.join(split));
+    }
+    // A raised limit extends the run (none is missing: none is made); a
+    // lower one is other settings, and refused.
+    let states = common::files(&topped.join("states"));
+    generate(
+        &topped,
+        "1",
+        &[&formats[..], &["--max-states", "5"]].concat(),
+    );
+    assert_eq!(stats(&topped)["states_perturbed"], 3);
+    assert_eq!(common::files(&topped.join("states")), states);
+    let lower = deformgen(&generate_args(
+        &topped,
+        "1",
+        &[&formats[..], &["--max-states", "2"]].concat(),
+    ));
+    assert!(!lower.status.success());
+    assert!(String::from_utf8_lossy(&lower.stderr).contains("other settings"));
 }
 
 #[test]
@@ -360,6 +394,28 @@ fn bad_settings_are_refused_and_change_nothing() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    for (extra, expected) in [
+        (
+            ["--max-states", "0", "--states", "1"],
+            "is below --states 1",
+        ),
+        (
+            ["--max-states", "9", "--shard", "0/2"],
+            "a sharded run cannot use it",
+        ),
+    ] {
+        let args = [
+            &["generate", "--task", "rope", "--out", run.to_str().unwrap()][..],
+            &extra,
+        ]
+        .concat();
+        let out = deformgen(&args);
+        let message = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(
+            !out.status.success() && message.contains(expected),
+            "{message}"
+        );
+    }
     assert!(!run.exists());
 
     generate(&run, "1", &["--method", "src"]);

@@ -56,6 +56,10 @@ struct RunArgs {
     /// States perturbed per demonstration asked (synthesis fails on some).
     #[arg(long, default_value_t = 1.5)]
     states_per_demo: f64,
+    /// States perturbed at most per demonstration asked: a data run whose
+    /// yield leaves it short makes more, up to this many.
+    #[arg(long, default_value_t = crate::experiment::DEFAULT_MAX_STATES_PER_DEMO)]
+    max_states_per_demo: f64,
     /// The policy trained for every method.
     #[arg(long, value_enum, default_value_t = PolicyKind::Keypoints)]
     policy: PolicyKind,
@@ -151,6 +155,7 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
         test: run.test,
         test_others: run.test_others.unwrap_or(run.test / 2),
         states_per_demo: run.states_per_demo,
+        max_states_per_demo: run.max_states_per_demo,
         policy: run.policy,
         steps: run.steps,
         batch: run.batch,

@@ -41,6 +41,11 @@ pub struct GenerateArgs {
     /// States to perturb (before sharding).
     #[arg(long, default_value_t = 8)]
     states: u64,
+    /// At most this many states in all: while the states made leave the
+    /// training and test splits short, more are made, as many as the yield
+    /// so far says are needed (default: --states, no more).
+    #[arg(long)]
+    max_states: Option<u64>,
     /// Successful episodes for the training split.
     #[arg(long, default_value_t = 5)]
     train: usize,
@@ -144,6 +149,18 @@ pub(super) fn execute(
     }
     // Before anything is written; the perturbation run checks it again.
     check_count(args.states).map_err(|e| chain(&e))?;
+    if let Some(max) = args.max_states {
+        check_count(max).map_err(|e| chain(&e))?;
+        if args.method == GenerateMethod::Src {
+            return Err("--max-states is for the methods that make states; `src` has one".into());
+        }
+        if max < args.states {
+            return Err(format!(
+                "--max-states {max} is below --states {}: give at least as many",
+                args.states
+            ));
+        }
+    }
     let (mut task, demo, demo_file) =
         super::load_task_and_demo(assets, &args.task, args.source.demo.as_deref())?;
     if args.preset == Preset::Released {
@@ -215,6 +232,7 @@ pub(super) fn execute(
         cameras: args.cameras,
         strategy: args.strategy.clone(),
         warp: args.warp.clone(),
+        max_states: args.max_states,
     };
     args.cameras.check(args.size)?;
     let workers = args.workers.unwrap_or_else(default_threads);

@@ -1,6 +1,8 @@
 //! `stages.json`: the stages of an experiment that are done, in the order
 //! they finished, each with its command and wall time. A stage in it is
-//! skipped by a rerun; it is written after every stage, atomically, under a
+//! skipped by a rerun unless it is stale: run with another command, or
+//! finished before a stage it needs was run again. It is written after
+//! every stage, atomically, under a
 //! lock (`stages.lock`), so that processes running stages of one
 //! experiment side by side (`experiment --only`) lose none of each other's.
 
@@ -40,9 +42,28 @@ impl Ledger {
         Ok(Self { path, records })
     }
 
-    /// Whether stage `stage` is done.
-    pub fn done(&self, stage: &str) -> bool {
-        self.records.iter().any(|r| r.stage == stage)
+    /// Whether stage `stage` finished once, stale or not.
+    pub fn has(&self, stage: &str) -> bool {
+        self.wall_s(stage).is_some()
+    }
+
+    /// The wall time stage `stage` took when it last finished.
+    pub fn wall_s(&self, stage: &str) -> Option<f64> {
+        self.records
+            .iter()
+            .find(|r| r.stage == stage)
+            .map(|r| r.wall_s)
+    }
+
+    /// Whether stage `stage` is done: finished (with `command`, when
+    /// given) after every stage of `after` that finished.
+    pub fn done(&self, stage: &str, command: Option<&[String]>, after: &[String]) -> bool {
+        let at = |name: &str| self.records.iter().position(|r| r.stage == name);
+        let Some(finished) = at(stage) else {
+            return false;
+        };
+        let same_command = command.is_none_or(|c| self.records[finished].command == c);
+        same_command && after.iter().all(|a| at(a).is_none_or(|a| a < finished))
     }
 
     /// The finished stages, in order.
@@ -82,5 +103,49 @@ fn read_records(path: &Path) -> Result<Vec<StageRecord>, ExperimentError> {
             .map_err(|e| io_error(path)(format!("not a stage ledger: {e}"))),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
         Err(e) => Err(io_error(path)(e)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(stage: &str, command: &[&str]) -> StageRecord {
+        StageRecord {
+            stage: stage.into(),
+            command: command.iter().map(|c| c.to_string()).collect(),
+            wall_s: 1.0,
+        }
+    }
+
+    #[test]
+    fn a_stage_is_stale_once_its_command_changes_or_what_it_needs_runs_again() {
+        let root = std::env::temp_dir().join(format!("ledger-{}", std::process::id()));
+        std::fs::create_dir_all(&root).unwrap();
+        let mut ledger = Ledger::open(&root).unwrap();
+        let data = ["generate", "--states", "30"].map(String::from);
+        let after = ["generate dg".to_string()];
+        ledger
+            .finish(record("generate dg", &["generate", "--states", "30"]))
+            .unwrap();
+        ledger.finish(record("train dg", &["train"])).unwrap();
+        assert!(ledger.done("generate dg", Some(&data), &[]));
+        assert!(ledger.done("train dg", None, &after));
+        assert!(!ledger.done("eval dg", None, &[]), "never finished");
+        let other = ["generate", "--states", "31"].map(String::from);
+        assert!(!ledger.done("generate dg", Some(&other), &[]));
+        // The data run again: the policy trained on the old data is stale.
+        ledger
+            .finish(record("generate dg", &["generate", "--states", "31"]))
+            .unwrap();
+        assert!(ledger.done("generate dg", Some(&other), &[]));
+        assert!(!ledger.done("train dg", None, &after));
+        assert!(ledger.has("train dg"), "stale, not gone");
+        // A stage that needs one never run (nothing to train) is not held back.
+        assert!(ledger.done("generate dg", None, &["train src".into()]));
+        // Read back from the file, the same.
+        let read = Ledger::open(&root).unwrap();
+        assert!(!read.done("train dg", None, &after));
+        std::fs::remove_dir_all(&root).unwrap();
     }
 }

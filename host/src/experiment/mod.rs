@@ -42,6 +42,14 @@ use table::Table;
 /// The settings file of an experiment.
 pub const SETTINGS_FILE: &str = "experiment.json";
 
+/// States perturbed at most per demonstration asked, unless told otherwise:
+/// enough for a yield of a fifth.
+pub const DEFAULT_MAX_STATES_PER_DEMO: f64 = 5.0;
+
+fn default_max_states_per_demo() -> f64 {
+    DEFAULT_MAX_STATES_PER_DEMO
+}
+
 /// Everything the results depend on; a rerun must give the same.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -58,6 +66,11 @@ pub struct ExperimentSettings {
     pub test_others: usize,
     /// States perturbed per demonstration asked.
     pub states_per_demo: f64,
+    /// States perturbed at most per demonstration asked, when the yield
+    /// leaves a data run short (experiments made before the top-up were
+    /// made without one, and are topped up to the default when rerun).
+    #[serde(default = "default_max_states_per_demo")]
+    pub max_states_per_demo: f64,
     /// The policy trained for every method.
     pub policy: PolicyKind,
     /// Optimiser steps.
@@ -195,6 +208,11 @@ impl ExperimentSettings {
         if !(self.states_per_demo >= 1.0 && self.states_per_demo.is_finite()) {
             return refuse("--states-per-demo must be a number of at least 1");
         }
+        if !(self.max_states_per_demo >= self.states_per_demo
+            && self.max_states_per_demo.is_finite())
+        {
+            return refuse("--max-states-per-demo must be a number of at least --states-per-demo");
+        }
         if !self.scale.is_empty() && !self.methods.contains(&plan::DG) {
             return refuse("--scale trains DG on fewer demonstrations: put dg in --methods");
         }
@@ -264,23 +282,18 @@ fn cameras_of(policy: PolicyKind) -> Vec<String> {
     }
 }
 
-/// Runs `stage` unless the ledger has it; says what it does.
+/// Runs `stage`; says what it does; gives its record for the ledger.
 fn run_stage(
     runner: &Runner,
-    ledger: &mut Ledger,
     stage: &plan::CommandStage,
     say: &mut impl FnMut(&str),
-) -> Result<(), ExperimentError> {
-    if ledger.done(&stage.stage) {
-        return Ok(());
-    }
+) -> Result<StageRecord, ExperimentError> {
     say(&format!(
         "{}: deformgen {}",
         stage.stage,
         stage.args.join(" ")
     ));
-    let record = runner.run(&stage.stage, &stage.args)?;
-    ledger.finish(record)
+    runner.run(&stage.stage, &stage.args)
 }
 
 /// Runs evaluation stage `stage` into `root/final_dir`: into a `.partial`
@@ -325,7 +338,7 @@ impl Context<'_> {
         table::training(&self.runner.root, &row.method.folder()).is_ok_and(|t| t.demos > 0)
     }
 
-    /// Runs `step` unless the ledger has it (or it has nothing to do).
+    /// Runs `step` unless the ledger has it done (or it has nothing to do).
     fn run(
         &self,
         ledger: &mut Ledger,
@@ -333,12 +346,18 @@ impl Context<'_> {
         say: &mut impl FnMut(&str),
     ) -> Result<(), ExperimentError> {
         let root = &self.runner.root;
+        if step.done(ledger) {
+            return Ok(());
+        }
         match &step.kind {
-            StepKind::Data(stage) => run_stage(self.runner, ledger, stage, say),
+            StepKind::Data(stage) => {
+                // A stale data run resumes its folder: its time adds up.
+                let earlier_s = ledger.wall_s(&step.name).unwrap_or(0.0);
+                let mut record = run_stage(self.runner, stage, say)?;
+                record.wall_s += earlier_s;
+                ledger.finish(record)
+            }
             StepKind::Suites => {
-                if ledger.done(SUITES_STEP) {
-                    return Ok(());
-                }
                 let started = Instant::now();
                 for (suite, from) in &self.plan.suites {
                     write_suite(root, *suite, from)?;
@@ -349,14 +368,25 @@ impl Context<'_> {
                     wall_s: started.elapsed().as_secs_f64(),
                 })
             }
-            StepKind::Train(row, stage) => match self.trainable(row) {
-                true => run_stage(self.runner, ledger, stage, say),
-                false => Ok(()),
-            },
+            StepKind::Train(row, stage) => {
+                if !self.trainable(row) {
+                    return Ok(());
+                }
+                // Stale: trained on data since topped up, so trained again
+                // from the start (a checkpoint of the old data would resume).
+                if ledger.has(&step.name) {
+                    let policy = root.join(policy_folder(&row.folder));
+                    if policy.exists() {
+                        std::fs::remove_dir_all(&policy).map_err(io_error(&policy))?;
+                    }
+                }
+                let record = run_stage(self.runner, stage, say)?;
+                ledger.finish(record)
+            }
             StepKind::Eval(row, suite) => {
                 let suite_dir = root.join(SUITES_DIR).join(suite.name());
                 let has_states = read_suite(&suite_dir).is_ok_and(|i| i.states > 0);
-                if ledger.done(&step.name) || !has_states || !self.trainable(row) {
+                if !has_states || !self.trainable(row) {
                     return Ok(());
                 }
                 let service = format!(
@@ -448,7 +478,7 @@ pub fn run_experiment(
             let missing: Vec<&str> = step
                 .after
                 .iter()
-                .filter(|needed| !ledger.done(needed) && !skipped(&context, &all, needed))
+                .filter(|needed| !done(&ledger, &all, needed) && !skipped(&context, &all, needed))
                 .map(String::as_str)
                 .collect();
             if !missing.is_empty() {
@@ -461,6 +491,13 @@ pub fn run_experiment(
             Ok(None)
         }
     }
+}
+
+/// Whether step `name` of `all` is done and not stale.
+fn done(ledger: &Ledger, all: &[Step], name: &str) -> bool {
+    all.iter()
+        .find(|s| s.name == name)
+        .is_some_and(|s| s.done(ledger))
 }
 
 /// Whether step `name` is one that has nothing to do (a training run
@@ -533,7 +570,7 @@ pub fn evaluate_external(
     };
     let mut ledger = Ledger::open(&root)?;
     let stage = eval_stage(&external.label, info.suite);
-    if !ledger.done(&stage) {
+    if !ledger.done(&stage, None, &[SUITES_STEP.into()]) {
         let target = EvalTarget {
             policy: &external.policy,
             replan: external.replan,
@@ -591,6 +628,7 @@ pub(crate) fn test_settings(methods: &str, scale: Vec<usize>) -> ExperimentSetti
         test: 100,
         test_others: 50,
         states_per_demo: 1.5,
+        max_states_per_demo: 5.0,
         policy: PolicyKind::Keypoints,
         steps: 10,
         batch: 8,

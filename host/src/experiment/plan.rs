@@ -168,6 +168,11 @@ impl Plan {
             if let Some(seed) = seed {
                 args.extend(["--seed".into(), seed.to_string()]);
             }
+            // A short yield is topped up (not 1 Src's one state).
+            let most = states_for(train + test, settings.max_states_per_demo);
+            if method.method != GenerateMethod::Src && most > states {
+                args.extend(["--max-states".into(), most.to_string()]);
+            }
             CommandStage {
                 stage: format!("generate {run}"),
                 args,
@@ -370,6 +375,16 @@ mod tests {
         // SMG*'s own run holds its suite: 200 to train on, 50 to test.
         assert_eq!(value_after(&plan.data[2].args, "--states"), Some("375"));
         assert_eq!(value_after(&plan.data[2].args, "--test"), Some("50"));
+        // A short yield is topped up to 5 states a demonstration; 1 Src never.
+        assert_eq!(
+            value_after(&plan.data[2].args, "--max-states"),
+            Some("1250")
+        );
+        assert_eq!(
+            value_after(&plan.data[4].args, "--max-states"),
+            Some("1000")
+        );
+        assert_eq!(value_after(&plan.data[1].args, "--max-states"), None);
         let suites: Vec<(Suite, PathBuf)> = plan.suites.clone();
         assert_eq!(
             suites[0],

@@ -5,7 +5,8 @@
 
 use serde::Serialize;
 
-use super::plan::{CommandStage, Plan, PolicyRow, eval_stage};
+use super::ledger::Ledger;
+use super::plan::{CommandStage, Plan, PolicyRow, data_folder, eval_stage};
 use super::suites::Suite;
 
 /// The name of the step that writes the suites.
@@ -45,6 +46,16 @@ pub struct StepLine<'a> {
 }
 
 impl Step {
+    /// Whether the ledger has the step done and not stale: a command step
+    /// with its command, every step after what it needs.
+    pub fn done(&self, ledger: &Ledger) -> bool {
+        let command = match &self.kind {
+            StepKind::Data(stage) | StepKind::Train(_, stage) => Some(stage.args.as_slice()),
+            StepKind::Suites | StepKind::Eval(..) => None,
+        };
+        ledger.done(&self.name, command, &self.after)
+    }
+
     /// The step's line for `--stages`.
     pub fn line(&self) -> StepLine<'_> {
         StepLine {
@@ -71,9 +82,23 @@ pub fn steps(plan: &Plan) -> Vec<Step> {
             kind: StepKind::Data(stage.clone()),
         })
         .collect();
+    // The suites need only the data runs whose splits they copy.
+    let feeds_a_suite = |stage: &CommandStage| {
+        plan.suites.iter().any(|(_, from)| {
+            stage
+                .stage
+                .strip_prefix("generate ")
+                .is_some_and(|run| from.starts_with(data_folder(run)))
+        })
+    };
     steps.push(Step {
         name: SUITES_STEP.into(),
-        after: plan.data.iter().map(|s| s.stage.clone()).collect(),
+        after: plan
+            .data
+            .iter()
+            .filter(|s| feeds_a_suite(s))
+            .map(|s| s.stage.clone())
+            .collect(),
         kind: StepKind::Suites,
     });
     for (row, stage) in &plan.train {
@@ -128,6 +153,12 @@ mod tests {
         assert_eq!(scale.after, ["generate dg"]);
         let eval = steps.iter().find(|s| s.name == "eval dg on hard").unwrap();
         assert_eq!(eval.after, ["train dg", SUITES_STEP]);
+        // The suites copy the DG suite's run and SMG*'s own (no SMG* method here).
+        let suites = steps.iter().find(|s| s.name == SUITES_STEP).unwrap();
+        assert_eq!(
+            suites.after,
+            ["generate suite-dg", "generate suite-smg-star"]
+        );
         // Data runs, suites, two methods and one scale row trained, each on three suites.
         assert_eq!(steps.len(), plan.data.len() + 1 + 3 + 3 * 3);
     }

@@ -4,7 +4,10 @@
 //! replay every trajectory with both cameras into `episodes/`, then, for an
 //! unsharded run, assemble the datasets. Each stage skips what an earlier,
 //! killed run finished; the settings are kept in `generate.json` and a
-//! rerun with other settings is refused.
+//! rerun with other settings is refused (one that only raises the top-up's
+//! limit extends the run). When the states leave the splits short and the
+//! settings allow more states, more are made, as many as the yield so far
+//! says are needed, until the splits are filled or the limit is reached.
 
 use super::preset::Preset;
 use serde::{Deserialize, Serialize};
@@ -101,6 +104,43 @@ pub struct GenerateConfig {
     /// The warp plugin, when not the method's own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warp: Option<String>,
+    /// States `0..max_states` at most when topping up short splits (no
+    /// top-up when `None`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_states: Option<u64>,
+}
+
+impl GenerateConfig {
+    /// The most states the run may make.
+    pub fn state_limit(&self) -> u64 {
+        self.max_states.unwrap_or(self.states).max(self.states)
+    }
+
+    /// Whether `self` is `existing` with a higher (or the same) top-up limit.
+    fn extends(&self, existing: &GenerateConfig) -> bool {
+        let same_but_limit = GenerateConfig {
+            max_states: existing.max_states,
+            ..self.clone()
+        };
+        same_but_limit == *existing && self.state_limit() >= existing.state_limit()
+    }
+}
+
+/// How many states to have made in all after `made` gave `successes`, when
+/// `needed` are wanted and at most `limit` may be made: the yield so far
+/// scaled to what is missing, a tenth more, at least one more (twice as
+/// many when none has succeeded yet); `None` when no more are to be made.
+pub fn topped_up(made: u64, successes: usize, needed: usize, limit: u64) -> Option<u64> {
+    if successes >= needed || made >= limit {
+        return None;
+    }
+    let more = if successes == 0 {
+        made.max(1)
+    } else {
+        let missing = (needed - successes) as f64;
+        (missing * made as f64 / successes as f64 * 1.1).ceil() as u64
+    };
+    Some(made.saturating_add(more.max(1)).min(limit))
 }
 
 /// The settings file of a run folder.
@@ -172,13 +212,14 @@ fn claim(out: &Path, config: &GenerateConfig) -> Result<(), GenerateError> {
     let path = out.join(CONFIG_FILE);
     if let Ok(text) = std::fs::read_to_string(&path) {
         let existing: Option<GenerateConfig> = serde_json::from_str(&text).ok();
-        if existing.as_ref() != Some(config) {
-            return Err(GenerateError::OtherRun {
+        return match existing {
+            Some(existing) if existing == *config => Ok(()),
+            Some(existing) if config.extends(&existing) => Ok(write_json(&path, config)?),
+            _ => Err(GenerateError::OtherRun {
                 path,
                 existing: text.split_whitespace().collect::<Vec<_>>().join(" "),
-            });
-        }
-        return Ok(());
+            }),
+        };
     }
     std::fs::create_dir_all(out).map_err(|source| WriteError::Io {
         path: out.into(),
@@ -240,7 +281,8 @@ fn episodes_to_record(
 }
 
 /// Runs the pipeline into `out` with `workers` parallel jobs, telling
-/// `progress` of each stage (the strategy's, `warp`, `replay`); the
+/// `progress` of each stage (the strategy's, `warp`, `replay`); states are
+/// topped up while the splits are short and the settings allow; the
 /// datasets are assembled when the run is not sharded (else by `merge`).
 pub fn generate(
     inputs: &Inputs,
@@ -249,7 +291,53 @@ pub fn generate(
     workers: usize,
     progress: ProgressSink,
 ) -> Result<Option<Assembled>, GenerateError> {
+    let shard = Shard {
+        index: config.shard.0,
+        count: config.shard.1,
+    };
+    if shard != Shard::ALL && config.state_limit() > config.states {
+        return Err(GenerateError::Settings(
+            "--max-states tops up from the whole run's yield, so a sharded run cannot use it: give the shards --states enough".into(),
+        ));
+    }
     claim(out, config)?;
+    let needed = config.train + config.test;
+    let mut states = config.states;
+    loop {
+        make_episodes(inputs, config, states, out, workers, progress)?;
+        let staged = read_staged(out).map_err(|e| GenerateError::Read(e.to_string()))?;
+        let successes = staged.values().filter(|m| m.success).count();
+        let Some(more) = topped_up(states, successes, needed, config.state_limit()) else {
+            break;
+        };
+        progress(Progress::note(format!(
+            "{successes} of {states} states succeeded, {needed} wanted: topping up to {more} states (at most {})",
+            config.state_limit()
+        )));
+        states = more;
+    }
+    if shard != Shard::ALL {
+        return Ok(None);
+    }
+    let assembled = assemble(
+        &[out.to_path_buf()],
+        out,
+        &assemble_config(inputs.task, config),
+    )?;
+    Ok(Some(assembled))
+}
+
+/// Perturbs states `0..states` (this shard's), warps each, and records
+/// their episodes, skipping what is done; adds the stages' wall times to
+/// the run's.
+fn make_episodes(
+    inputs: &Inputs,
+    config: &GenerateConfig,
+    states: u64,
+    out: &Path,
+    workers: usize,
+    progress: ProgressSink,
+) -> Result<(), GenerateError> {
     let shard = Shard {
         index: config.shard.0,
         count: config.shard.1,
@@ -263,7 +351,7 @@ pub fn generate(
         let started = Instant::now();
         let run = RunConfig {
             strategy: config.method.strategy().unwrap_or_default().into(),
-            count: config.states,
+            count: states,
             out: out.join(STATES_DIR),
             seed_base: config.seed,
             shard,
@@ -375,15 +463,7 @@ pub fn generate(
     if let Some(e) = failure.into_inner().ok().flatten() {
         return Err(e.into());
     }
-    if shard != Shard::ALL {
-        return Ok(None);
-    }
-    let assembled = assemble(
-        &[out.to_path_buf()],
-        out,
-        &assemble_config(inputs.task, config),
-    )?;
-    Ok(Some(assembled))
+    Ok(())
 }
 
 /// The assembly settings of a run (also used by `merge`).
@@ -398,10 +478,63 @@ pub fn assemble_config<'a>(task: &'a Task, config: &'a GenerateConfig) -> Assemb
             "method": config.method,
             "preset": config.preset,
             "states_asked": config.states,
+            "max_states": config.max_states,
             "seed": config.seed,
             "shards": config.shard.1,
             "size": config.size,
             "cameras": config.cameras,
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_short_run_is_topped_up_by_its_yield_within_the_limit() {
+        // Filled, or at the limit: no more.
+        assert_eq!(topped_up(10, 8, 8, 100), None);
+        assert_eq!(topped_up(100, 3, 8, 100), None);
+        // Half succeeded, 10 missing: 10 / 0.5 * 1.1 = 22 more.
+        assert_eq!(topped_up(40, 20, 30, 1000), Some(62));
+        // The limit caps it; none succeeded yet: twice as many.
+        assert_eq!(topped_up(40, 20, 30, 50), Some(50));
+        assert_eq!(topped_up(7, 0, 5, 1000), Some(14));
+        // At least one more.
+        assert_eq!(topped_up(1000, 999, 1000, 5000), Some(1002));
+    }
+
+    #[test]
+    fn only_a_raised_limit_extends_a_run() {
+        let run = GenerateConfig {
+            task: "rope".into(),
+            method: GenerateMethod::Dg,
+            preset: Preset::Default,
+            states: 30,
+            train: 20,
+            test: 0,
+            seed: None,
+            shard: (0, 1),
+            formats: vec![Format::LerobotV3],
+            size: None,
+            cameras: Cameras::None,
+            strategy: None,
+            warp: None,
+            max_states: None,
+        };
+        let raised = GenerateConfig {
+            max_states: Some(90),
+            ..run.clone()
+        };
+        assert!(raised.extends(&run));
+        assert!(!run.extends(&raised), "a lower limit");
+        let other = GenerateConfig {
+            train: 21,
+            ..raised.clone()
+        };
+        assert!(!other.extends(&run));
+        assert_eq!(run.state_limit(), 30);
+        assert_eq!(raised.state_limit(), 90);
     }
 }

@@ -318,7 +318,7 @@ impl Held {
 }
 
 /// Every file under `dir`, relative, sorted.
-fn files(dir: &Path) -> Vec<PathBuf> {
+pub fn files(dir: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
@@ -335,7 +335,8 @@ fn files(dir: &Path) -> Vec<PathBuf> {
 }
 
 /// Asserts that `a` and `b` hold the same files with the same bytes (the
-/// wall times of `index.jsonl` lines aside).
+/// wall times of `index.jsonl` lines aside, and their order: parallel jobs
+/// append them as they finish).
 pub fn same_tree(a: &Path, b: &Path) {
     let (fa, fb) = (files(a), files(b));
     assert_eq!(
@@ -348,16 +349,18 @@ pub fn same_tree(a: &Path, b: &Path) {
     for f in fa {
         if f.ends_with("index.jsonl") {
             // The state index records each job's wall time; all else must agree.
-            let entries = |root: &Path| -> Vec<serde_json::Value> {
-                std::fs::read_to_string(root.join(&f))
+            let entries = |root: &Path| -> Vec<String> {
+                let mut lines: Vec<String> = std::fs::read_to_string(root.join(&f))
                     .unwrap()
                     .lines()
                     .map(|l| {
                         let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
                         v.as_object_mut().unwrap().remove("wall_time_s");
-                        v
+                        v.to_string()
                     })
-                    .collect()
+                    .collect();
+                lines.sort();
+                lines
             };
             assert_eq!(entries(a), entries(b), "{}", f.display());
             continue;
