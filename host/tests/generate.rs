@@ -195,11 +195,11 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
             out.to_str().unwrap(),
         ]);
     };
-    // The other frame from the approach, high over the table, so that both
-    // cameras see something else there.
-    let (same, other) = (dir.path().join("f150"), dir.path().join("f60"));
+    // The other frame from the carry, the rope lifted on its way to the
+    // clip, so that both cameras see something else there.
+    let (same, other) = (dir.path().join("f150"), dir.path().join("f330"));
     render("150", &same);
-    render("60", &other);
+    render("330", &other);
     for camera in ["front", "wrist"] {
         let printed = run_python(
             "check_datasets.py",
