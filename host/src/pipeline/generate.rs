@@ -111,6 +111,14 @@ pub struct GenerateConfig {
 }
 
 impl GenerateConfig {
+    /// This run's share of the states.
+    pub fn share(&self) -> Shard {
+        Shard {
+            index: self.shard.0,
+            count: self.shard.1,
+        }
+    }
+
     /// The most states the run may make.
     pub fn state_limit(&self) -> u64 {
         self.max_states.unwrap_or(self.states).max(self.states)
@@ -291,10 +299,7 @@ pub fn generate(
     workers: usize,
     progress: ProgressSink,
 ) -> Result<Option<Assembled>, GenerateError> {
-    let shard = Shard {
-        index: config.shard.0,
-        count: config.shard.1,
-    };
+    let shard = config.share();
     if shard != Shard::ALL && config.state_limit() > config.states {
         return Err(GenerateError::Settings(
             "--max-states tops up from the whole run's yield, so a sharded run cannot use it: give the shards --states enough".into(),
@@ -338,10 +343,7 @@ fn make_episodes(
     workers: usize,
     progress: ProgressSink,
 ) -> Result<(), GenerateError> {
-    let shard = Shard {
-        index: config.shard.0,
-        count: config.shard.1,
-    };
+    let shard = config.share();
     let mut times = super::assemble::StageWallTimes::default();
     if config.method != GenerateMethod::Src {
         let ((source, perturb), warp) = inputs
