@@ -79,7 +79,7 @@ fn bad_task_files_name_the_file_and_the_field() {
         // The clip moved onto the rope.
         (
             "position = [0.62, 0.05, 0.0]",
-            "position = [0.59, 0.05, 0.0]",
+            "position = [0.47, 0.05, 0.0]",
             "field `fixtures[0]`: fixture `clip` overlaps the object at rest",
         ),
         (
