@@ -149,18 +149,6 @@ pub(super) fn execute(
     }
     // Before anything is written; the perturbation run checks it again.
     check_count(args.states).map_err(|e| chain(&e))?;
-    if let Some(max) = args.max_states {
-        check_count(max).map_err(|e| chain(&e))?;
-        if args.method == GenerateMethod::Src {
-            return Err("--max-states is for the methods that make states; `src` has one".into());
-        }
-        if max < args.states {
-            return Err(format!(
-                "--max-states {max} is below --states {}: give at least as many",
-                args.states
-            ));
-        }
-    }
     let (mut task, demo, demo_file) =
         super::load_task_and_demo(assets, &args.task, args.source.demo.as_deref())?;
     if args.preset == Preset::Released {

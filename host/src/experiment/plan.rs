@@ -111,6 +111,18 @@ pub fn data_folder(run: &str) -> PathBuf {
     Path::new(DATA_DIR).join(run)
 }
 
+/// The ledger name of data run `run`.
+pub fn data_stage(run: &str) -> String {
+    format!("generate {run}")
+}
+
+/// The ledger name of the data run that made `folder` (a path under the
+/// experiment's data folder), if any.
+pub fn data_stage_of(folder: &Path) -> Option<String> {
+    let run = folder.strip_prefix(DATA_DIR).ok()?.components().next()?;
+    Some(data_stage(&run.as_os_str().to_string_lossy()))
+}
+
 /// The checkpoint folder of the policy in `folder`, relative to the experiment.
 pub fn policy_folder(folder: &str) -> PathBuf {
     Path::new(POLICIES_DIR).join(folder)
@@ -174,7 +186,7 @@ impl Plan {
                 args.extend(["--max-states".into(), most.to_string()]);
             }
             CommandStage {
-                stage: format!("generate {run}"),
+                stage: data_stage(run),
                 args,
             }
         };

@@ -6,7 +6,7 @@
 use serde::Serialize;
 
 use super::ledger::Ledger;
-use super::plan::{CommandStage, Plan, PolicyRow, data_folder, eval_stage};
+use super::plan::{CommandStage, Plan, PolicyRow, data_stage, data_stage_of, eval_stage};
 use super::suites::Suite;
 
 /// The name of the step that writes the suites.
@@ -67,7 +67,7 @@ impl Step {
 
 /// The name of the data run that trains `row`.
 fn data_step_of(row: &PolicyRow) -> String {
-    format!("generate {}", row.method.folder())
+    data_stage(&row.method.folder())
 }
 
 /// Every step of `plan`, in an order that runs each after what it needs:
@@ -83,20 +83,17 @@ pub fn steps(plan: &Plan) -> Vec<Step> {
         })
         .collect();
     // The suites need only the data runs whose splits they copy.
-    let feeds_a_suite = |stage: &CommandStage| {
-        plan.suites.iter().any(|(_, from)| {
-            stage
-                .stage
-                .strip_prefix("generate ")
-                .is_some_and(|run| from.starts_with(data_folder(run)))
-        })
-    };
+    let copied: Vec<String> = plan
+        .suites
+        .iter()
+        .filter_map(|(_, from)| data_stage_of(from))
+        .collect();
     steps.push(Step {
         name: SUITES_STEP.into(),
         after: plan
             .data
             .iter()
-            .filter(|s| feeds_a_suite(s))
+            .filter(|s| copied.contains(&s.stage))
             .map(|s| s.stage.clone())
             .collect(),
         kind: StepKind::Suites,

@@ -21,7 +21,7 @@ use super::assemble::{
     assemble, read_stage_times,
 };
 use super::perturb::Source;
-use super::perturb_run::{RunConfig, RunError, Shard, run as perturb_run};
+use super::perturb_run::{RunConfig, RunError, Shard, check_count, run as perturb_run};
 use super::progress::{Progress, ProgressSink};
 use super::record_episode::{
     EpisodeJob, RecordError, RecordSettings, record_episode, settled_state,
@@ -121,7 +121,31 @@ impl GenerateConfig {
 
     /// The most states the run may make.
     pub fn state_limit(&self) -> u64 {
-        self.max_states.unwrap_or(self.states).max(self.states)
+        self.max_states.unwrap_or(self.states)
+    }
+
+    /// Refuses a top-up limit the run cannot use.
+    fn check_limit(&self) -> Result<(), GenerateError> {
+        let Some(max) = self.max_states else {
+            return Ok(());
+        };
+        let refuse = |why: String| Err(GenerateError::Settings(why));
+        check_count(max)?;
+        if self.method == GenerateMethod::Src {
+            return refuse(
+                "--max-states is for the methods that make states; `src` has one".into(),
+            );
+        }
+        if max < self.states {
+            return refuse(format!(
+                "--max-states {max} is below --states {}: give at least as many",
+                self.states
+            ));
+        }
+        if self.share() != Shard::ALL && max > self.states {
+            return refuse("--max-states tops up from the whole run's yield, so a sharded run cannot use it: give the shards --states enough".into());
+        }
+        Ok(())
     }
 
     /// Whether `self` is `existing` with a higher (or the same) top-up limit.
@@ -299,12 +323,8 @@ pub fn generate(
     workers: usize,
     progress: ProgressSink,
 ) -> Result<Option<Assembled>, GenerateError> {
+    config.check_limit()?;
     let shard = config.share();
-    if shard != Shard::ALL && config.state_limit() > config.states {
-        return Err(GenerateError::Settings(
-            "--max-states tops up from the whole run's yield, so a sharded run cannot use it: give the shards --states enough".into(),
-        ));
-    }
     claim(out, config)?;
     let needed = config.train + config.test;
     let mut states = config.states;
