@@ -12,11 +12,14 @@ plane (cm):
   demonstration's grasp point in the source state;
 - centroid: the object's centroid shift;
 - placement: where the warped trajectory opens the gripper after its grasp,
-  against where the demonstration opens it.
+  against where the demonstration opens it;
+- turn: the object's rotation about the vertical against the source
+  (degrees, counter-clockwise positive), from a least-squares fit in the
+  table plane.
 
 It prints, per run, the median absolute value of each (x and y apart) over
-the successes and over the failures, the successes by the grasp's x and y displacement in 3 cm bins, and
-the failures one line each.
+the successes and over the failures, the successes by the grasp's x and y displacement in 3 cm bins and by the
+turn in 30 degree bins, and the failures one line each.
 """
 
 import json
@@ -38,6 +41,14 @@ def grasp_frame(commands):
         if run > best:
             best, end = run, i + 1
     return end
+
+
+def turn_deg(source, state):
+    """The rotation about z that best takes `source` onto `state` (xy only)."""
+    a = source[:, :2] - source[:, :2].mean(0)
+    b = state[:, :2] - state[:, :2].mean(0)
+    h = a.T @ b
+    return float(np.degrees(np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])))
 
 
 def opening_frame(commands, after):
@@ -100,6 +111,7 @@ def measure(run):
                 *((state - source)[near, :2].mean(0) * 100),
                 *((state[:, :2].mean(0) - source[:, :2].mean(0)) * 100),
                 *((placed - demo_open) * 100),
+                turn_deg(source, state),
                 index,
             )
         )
@@ -113,16 +125,19 @@ def report(run):
         return
     ok = rows[:, 0] == 1
     print(f"{run}: {int(ok.sum())} of {len(rows)} succeeded")
-    names = ["grasp x", "grasp y", "centroid x", "centroid y", "placement x", "placement y"]
-    print("| median |value| (cm) | " + " | ".join(names) + " |")
+    names = ["grasp x", "grasp y", "centroid x", "centroid y", "placement x", "placement y", "turn"]
+    print("| median |value| (cm; turn: degrees) | " + " | ".join(names) + " |")
     print("|---|" + "---|" * len(names))
     for label, mask in (("successes", ok), ("failures", ~ok)):
         if mask.any():
-            medians = np.median(np.abs(rows[mask, 1:7]), axis=0)
+            medians = np.median(np.abs(rows[mask, 1:8]), axis=0)
             print(f"| {label} | " + " | ".join(f"{m:.1f}" for m in medians) + " |")
-    edges = np.arange(-18, 19, 3)
-    for axis, column in (("x", 1), ("y", 2)):
-        print(f"| grasp {axis} (cm) | states | successes |")
+    for name, column, edges in (
+        ("grasp x (cm)", 1, np.arange(-18, 19, 3)),
+        ("grasp y (cm)", 2, np.arange(-18, 19, 3)),
+        ("turn (degrees)", 7, np.arange(-180, 181, 30)),
+    ):
+        print(f"| {name} | states | successes |")
         print("|---|---|---|")
         bins = np.digitize(rows[:, column], edges)
         for b in np.unique(bins):
@@ -131,7 +146,7 @@ def report(run):
             high = f"{edges[b]:+d}" if b < len(edges) else "above"
             print(f"| {low} to {high} | {int(mask.sum())} | {int(ok[mask].sum())} |")
     for row in rows[~ok]:
-        print(f"  state {int(row[7])}: " + ", ".join(f"{n} {v:+.1f}" for n, v in zip(names, row[1:7])))
+        print(f"  state {int(row[8])}: " + ", ".join(f"{n} {v:+.1f}" for n, v in zip(names, row[1:8])))
 
 
 if __name__ == "__main__":

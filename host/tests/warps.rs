@@ -412,6 +412,19 @@ fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
             "{name}: ramp"
         );
         assert_eq!(&c[120][..3], &c[149][..3], "{name}: still while grasping");
+        // Under `default` the approach ends straight down onto the grasp.
+        let descent_start = 120 - w.descent_frames;
+        assert!(
+            c[descent_start..120]
+                .iter()
+                .all(|f| (f[0] - c[120][0]).abs() < 1e-6 && (f[1] - c[120][1]).abs() < 1e-6),
+            "{name}: the descent is vertical"
+        );
+        let lift = c[descent_start - 1][2] - c[120][2];
+        assert!(
+            (lift as f64 - w.descent_height).abs() < 1e-5,
+            "{name}: the descent starts {lift} m above the grasp"
+        );
         let expected = if name == "identity" {
             [0.0, 0.0]
         } else {
@@ -438,6 +451,25 @@ fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
             assert!(end.abs() < 1e-3, "{name}: the end moved {end} along {k}");
         }
         assert!(c.iter().flatten().all(|v| v.is_finite()));
+    }
+    // The released code's approach is the straight line from the first pose.
+    let method = Method::new("field", Preset::Released, w);
+    let c = synthesise(
+        &plugin("field"),
+        &method,
+        w,
+        &source,
+        &target,
+        &demo.commands,
+    )
+    .unwrap()
+    .commands;
+    for (k, (first, grasped)) in demo.commands[0].iter().zip(&c[119]).take(3).enumerate() {
+        let midway = (first + grasped) / 2.0;
+        assert!(
+            (c[59][k] - midway).abs() < 1e-5,
+            "released: frame 60 is off the straight line along {k}"
+        );
     }
 }
 

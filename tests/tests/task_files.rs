@@ -92,6 +92,16 @@ fn bad_task_files_name_the_file_and_the_field() {
             "stop_force = 3.0e4\nrelease_force = 5.0e4",
             "release_force 50000 and stop_force 30000",
         ),
+        (
+            "descent_height = 0.08",
+            "descent_height = -0.01",
+            "field `warping.descent_height`: -0.01: give a height of 0 or more",
+        ),
+        (
+            "descent_frames = 40",
+            "descent_frames = 120",
+            "field `warping.descent_frames`: 120: give at least 1 and fewer than approach_frames (120)",
+        ),
         // Unknown rule names are refused with the valid ones.
         (
             "rule = \"ours\"",
@@ -139,6 +149,14 @@ fn bad_task_files_name_the_file_and_the_field() {
         edited("name = \"rope\"", "name = \"rope\""),
         "",
         "the unedited file loads"
+    );
+    assert_eq!(
+        edited(
+            "descent_height = 0.08\ndescent_frames = 40",
+            "descent_height = 0.0\ndescent_frames = 0"
+        ),
+        "",
+        "no descent needs no descent frames"
     );
     assert_eq!(
         edited(

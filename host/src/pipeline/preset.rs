@@ -14,6 +14,7 @@
 //! | rotate back to | the warped first manipulation pose | the same | the demo's grasp rotation | the same |
 //! | manipulation start | moved to the warped grasp position, fading with the decay | where its warp puts it | the same | the same |
 //! | DG* pivot | the particles' centroid | the same | the same | the world origin |
+//! | approach | straight down onto the grasp for its last frames (the task's `descent_height`, `descent_frames`) | a straight line from the first pose | the same | the same |
 
 use crate::task::spec::{Decay, RotationMode, Warping};
 
@@ -34,6 +35,11 @@ pub trait HostChoices {
     /// Whether the rotate-back phase ends at the demonstration's own grasp
     /// rotation (the released code) rather than the warped manipulation's first.
     fn rotates_back_to_demo(self) -> bool;
+    /// Whether the approach ends in a vertical descent onto the grasp pose
+    /// (ours) rather than the straight line from the first pose (the
+    /// paper's interpolation, which sweeps the open fingers through the
+    /// object when it lies low beside their path).
+    fn descends_onto_grasp(self) -> bool;
 }
 
 impl HostChoices for Preset {
@@ -58,5 +64,9 @@ impl HostChoices for Preset {
 
     fn rotates_back_to_demo(self) -> bool {
         matches!(self, Preset::Yawonly | Preset::Released)
+    }
+
+    fn descends_onto_grasp(self) -> bool {
+        self == Preset::Default
     }
 }

@@ -1,7 +1,8 @@
 //! Trajectory synthesis (pipeline.md, stage 2): the source demonstration
 //! transferred to a new state by a warp plugin, in four phases: approach
 //! from the demonstration's first pose to the warped grasp pose (position
-//! interpolated, rotation by SLERP, gripper open), grasp (gripper closing on
+//! interpolated, rotation by SLERP, gripper open; under `default` the last
+//! frames straight down onto the grasp), grasp (gripper closing on
 //! a ramp), rotate back (SLERP to the warped manipulation's first rotation,
 //! or, in the released presets, the demonstration's grasp rotation) and
 //! manipulation (the demonstration from its grasp frame on, resampled:
@@ -176,61 +177,45 @@ pub fn synthesise(
         }
     }
     let pose = |c: &[f32; 8]| Pose::from_command(c).map_err(SynthesisError::BadPose);
-    let Pose {
-        position: start,
-        rotation: start_rotation,
-    } = pose(&demo[0])?;
-    let Pose {
-        position: at_grasp,
-        rotation: grasp_rotation,
-    } = pose(&grasp_pose)?;
+    let first = pose(&demo[0])?;
+    let at_grasp = pose(&grasp_pose)?;
     let back_rotation = match method.preset.rotates_back_to_demo() {
         true => pose(&demo[grasp])?.rotation,
         false => pose(&manipulation[0])?.rotation,
     };
-    let mut commands = Vec::new();
-    let n = warping.approach_frames;
-    for i in 0..n {
-        let t = (i + 1) as f64 / n as f64;
-        let p = start + (at_grasp - start) * t;
-        let r = slerp(&start_rotation, &grasp_rotation, t);
-        commands.push(
-            Pose {
-                position: p,
-                rotation: r,
-            }
-            .to_command(0.0, &start_rotation),
-        );
-    }
+    let descent = match method.preset.descends_onto_grasp() {
+        true => Descent::of(warping),
+        false => None,
+    };
+    let like = &first.rotation;
+    let mut commands: Vec<[f32; 8]> = approach(first, at_grasp, warping.approach_frames, descent)
+        .iter()
+        .map(|pose| pose.to_command(0.0, like))
+        .collect();
     let n = warping.grasp_frames;
     for i in 0..n {
         let closure = demo[grasp][7] * (i + 1) as f32 / n as f32;
-        let pose = Pose {
-            position: at_grasp,
-            rotation: grasp_rotation,
-        };
-        commands.push(pose.to_command(closure, &start_rotation));
+        commands.push(at_grasp.to_command(closure, like));
     }
     let n = warping.rotate_frames;
     for i in 0..n {
         let t = (i + 1) as f64 / n as f64;
-        let r = slerp(&grasp_rotation, &back_rotation, t);
+        let rotation = slerp(&at_grasp.rotation, &back_rotation, t);
         commands.push(
             Pose {
-                position: at_grasp,
-                rotation: r,
+                position: at_grasp.position,
+                rotation,
             }
-            .to_command(demo[grasp][7], &start_rotation),
+            .to_command(demo[grasp][7], like),
         );
     }
-    let approach = 0;
     let grasp_start = warping.approach_frames;
     let rotate = grasp_start + warping.grasp_frames;
     let manipulation_start = rotate + warping.rotate_frames;
     commands.extend(manipulation);
     Ok(Synthesised {
         phases: Phases {
-            approach,
+            approach: 0,
             grasp: grasp_start,
             rotate,
             manipulation: manipulation_start,
@@ -238,6 +223,59 @@ pub fn synthesise(
         },
         commands,
     })
+}
+
+/// The end of an approach: straight down onto the grasp pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Descent {
+    /// Height above the grasp pose where it starts (m).
+    pub height: f64,
+    /// Its frames, the approach's last.
+    pub frames: usize,
+}
+
+impl Descent {
+    /// The task's descent, or none when its height is 0.
+    pub fn of(warping: &Warping) -> Option<Self> {
+        (warping.descent_height > 0.0).then_some(Self {
+            height: warping.descent_height,
+            frames: warping.descent_frames,
+        })
+    }
+}
+
+/// The `frames` poses of an approach from `start` to `grasp` (the last one
+/// `grasp`): position interpolated and rotation by SLERP on a straight
+/// line, or, with a `descent`, on the line to the pose `descent.height`
+/// above the grasp, reached with the grasp rotation, then straight down.
+pub fn approach(start: Pose, grasp: Pose, frames: usize, descent: Option<Descent>) -> Vec<Pose> {
+    let (above, travel) = match descent {
+        Some(d) if d.frames < frames => (
+            Pose {
+                position: grasp.position + nalgebra::Vector3::z() * d.height,
+                rotation: grasp.rotation,
+            },
+            frames - d.frames,
+        ),
+        _ => (grasp, frames),
+    };
+    (0..frames)
+        .map(|i| {
+            if i < travel {
+                let t = (i + 1) as f64 / travel as f64;
+                Pose {
+                    position: start.position + (above.position - start.position) * t,
+                    rotation: slerp(&start.rotation, &above.rotation, t),
+                }
+            } else {
+                let t = (i + 1 - travel) as f64 / (frames - travel) as f64;
+                Pose {
+                    position: above.position + (grasp.position - above.position) * t,
+                    rotation: grasp.rotation,
+                }
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -266,5 +304,54 @@ mod tests {
         assert_eq!(out[8], frames[4]);
         assert!((out[1][0] - 0.5).abs() < 1e-6 && (out[1][7] - 0.125).abs() < 1e-6);
         assert_eq!(resample(&frames[..1], 3), vec![frames[0]; 3]);
+    }
+
+    #[test]
+    fn the_approach_descends_onto_the_grasp_or_runs_straight_to_it() {
+        use nalgebra::{UnitQuaternion, Vector3};
+        let start = Pose {
+            position: Vector3::new(0.25, 0.0, 0.23),
+            rotation: UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+        };
+        let grasp = Pose {
+            position: Vector3::new(0.6, -0.2, 0.05),
+            rotation: UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.8),
+        };
+        let descent = Descent {
+            height: 0.08,
+            frames: 40,
+        };
+        let poses = approach(start, grasp, 120, Some(descent));
+        let at = |a: &Pose, b: &Pose| {
+            (a.position - b.position).norm() < 1e-12 && a.rotation.angle_to(&b.rotation) < 1e-9
+        };
+        assert_eq!(poses.len(), 120);
+        assert!(at(&poses[119], &grasp));
+        // Above the grasp with its rotation when the descent starts, then
+        // straight down, never below the grasp.
+        let above = &poses[79];
+        assert!((above.position - (grasp.position + Vector3::z() * 0.08)).norm() < 1e-12);
+        assert!(above.rotation.angle_to(&grasp.rotation) < 1e-9);
+        for pose in &poses[80..] {
+            assert!((pose.position.xy() - grasp.position.xy()).norm() < 1e-12);
+            assert!(pose.position.z >= grasp.position.z - 1e-12);
+            assert!(pose.rotation.angle_to(&grasp.rotation) < 1e-9);
+        }
+        assert!(
+            poses[80..]
+                .windows(2)
+                .all(|w| w[1].position.z < w[0].position.z)
+        );
+        // Without a descent (or one as long as the approach): the straight line.
+        for line in [
+            approach(start, grasp, 120, None),
+            approach(start, grasp, 40, Some(descent)),
+        ] {
+            let n = line.len();
+            assert!(at(&line[n - 1], &grasp));
+            let half = &line[n / 2 - 1];
+            let midpoint = (start.position + grasp.position) / 2.0;
+            assert!((half.position - midpoint).norm() < 1e-12);
+        }
     }
 }

@@ -177,10 +177,29 @@ pub struct Warping {
     pub rotate_frames: usize,
     /// See `approach_frames`.
     pub manipulation_frames: usize,
+    /// Under the `default` preset, the approach's last `descent_frames`
+    /// go straight down onto the grasp pose from this height above it (m),
+    /// so the open fingers close around the object rather than sweep
+    /// through it; 0 keeps the straight line of the other presets.
+    #[serde(default = "default_descent_height")]
+    pub descent_height: f64,
+    /// See `descent_height`: frames of the descent, out of `approach_frames`.
+    #[serde(default = "default_descent_frames")]
+    pub descent_frames: usize,
     /// Each warp method's own options, by plugin name, passed to it as the
     /// `method` of its parameters (`[warping.methods.tps] bending = 0.2`).
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub methods: std::collections::BTreeMap<String, serde_json::Map<String, serde_json::Value>>,
+}
+
+/// The descent's height when a task file gives none (m).
+fn default_descent_height() -> f64 {
+    0.08
+}
+
+/// The descent's frames when a task file gives none.
+fn default_descent_frames() -> usize {
+    40
 }
 
 impl Warping {
@@ -380,6 +399,22 @@ impl Task {
             return Err(invalid(
                 "warping",
                 "grasp_k and manipulation_k must be at least 1".into(),
+            ));
+        }
+        let w = &spec.warping;
+        if !(w.descent_height.is_finite() && w.descent_height >= 0.0) {
+            return Err(invalid(
+                "warping.descent_height",
+                format!("{}: give a height of 0 or more (m)", w.descent_height),
+            ));
+        }
+        if w.descent_height > 0.0 && !(1..w.approach_frames).contains(&w.descent_frames) {
+            return Err(invalid(
+                "warping.descent_frames",
+                format!(
+                    "{}: give at least 1 and fewer than approach_frames ({})",
+                    w.descent_frames, w.approach_frames
+                ),
             ));
         }
         if let Err(problem) = spec.gripper.check() {
