@@ -53,8 +53,10 @@ struct RunArgs {
     /// States asked of the SMG* suite (default: half of --test).
     #[arg(long)]
     test_others: Option<usize>,
-    /// States perturbed per demonstration asked (synthesis fails on some).
-    #[arg(long, default_value_t = 1.5)]
+    /// States perturbed per demonstration asked at first; a short yield is
+    /// topped up (`--max-states-per-demo`), so 1 wastes no episode on a
+    /// task whose synthesis rarely fails.
+    #[arg(long, default_value_t = 1.0)]
     states_per_demo: f64,
     /// States perturbed at most per demonstration asked: a data run whose
     /// yield leaves it short makes more, up to this many.
