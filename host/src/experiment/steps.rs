@@ -70,48 +70,46 @@ fn data_step_of(row: &PolicyRow) -> String {
     data_stage(&row.method.folder())
 }
 
-/// Every step of `plan`, in an order that runs each after what it needs:
-/// the data runs, the suites, the training runs, the evaluations.
+/// Every step of `plan`, in an order that runs each after what it needs
+/// and gives each policy's row as early as it can: the data runs the
+/// suites copy, the suites, then policy by policy its data run (the
+/// first time one needs it), its training and its evaluations.
 pub fn steps(plan: &Plan) -> Vec<Step> {
-    let mut steps: Vec<Step> = plan
-        .data
-        .iter()
-        .map(|stage| Step {
-            name: stage.stage.clone(),
-            after: Vec::new(),
-            kind: StepKind::Data(stage.clone()),
-        })
-        .collect();
+    let data = |stage: &CommandStage| Step {
+        name: stage.stage.clone(),
+        after: Vec::new(),
+        kind: StepKind::Data(stage.clone()),
+    };
     // The suites need only the data runs whose splits they copy.
     let copied: Vec<String> = plan
         .suites
         .iter()
         .filter_map(|(_, from)| data_stage_of(from))
         .collect();
+    let feeding: Vec<&CommandStage> = plan
+        .data
+        .iter()
+        .filter(|s| copied.contains(&s.stage))
+        .collect();
+    let mut steps: Vec<Step> = feeding.iter().map(|s| data(s)).collect();
     steps.push(Step {
         name: SUITES_STEP.into(),
-        after: plan
-            .data
-            .iter()
-            .filter(|s| copied.contains(&s.stage))
-            .map(|s| s.stage.clone())
-            .collect(),
+        after: feeding.iter().map(|s| s.stage.clone()).collect(),
         kind: StepKind::Suites,
     });
-    for (row, stage) in &plan.train {
-        let data = data_step_of(row);
-        steps.push(Step {
-            name: stage.stage.clone(),
-            after: plan
-                .data
-                .iter()
-                .filter(|d| d.stage == data)
-                .map(|d| d.stage.clone())
-                .collect(),
-            kind: StepKind::Train(row.clone(), stage.clone()),
-        });
-    }
     for (row, train) in &plan.train {
+        let needed = data_step_of(row);
+        let source = plan.data.iter().find(|d| d.stage == needed);
+        if let Some(stage) = source
+            && !steps.iter().any(|s| s.name == needed)
+        {
+            steps.push(data(stage));
+        }
+        steps.push(Step {
+            name: train.stage.clone(),
+            after: source.map(|d| d.stage.clone()).into_iter().collect(),
+            kind: StepKind::Train(row.clone(), train.clone()),
+        });
         for suite in Suite::ALL {
             steps.push(Step {
                 name: eval_stage(&row.label, suite),

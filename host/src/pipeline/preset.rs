@@ -16,6 +16,7 @@
 //! | DG* pivot | the particles' centroid | the same | the same | the world origin |
 //! | approach | straight down onto the grasp for its last frames (the task's `descent_height`, `descent_frames`) | a straight line from the first pose | the same | the same |
 
+use super::synthesis::Descent;
 use crate::task::spec::{Decay, RotationMode, Warping};
 
 /// The preset, one type with the warp plugins, which read it by name.
@@ -35,11 +36,11 @@ pub trait HostChoices {
     /// Whether the rotate-back phase ends at the demonstration's own grasp
     /// rotation (the released code) rather than the warped manipulation's first.
     fn rotates_back_to_demo(self) -> bool;
-    /// Whether the approach ends in a vertical descent onto the grasp pose
-    /// (ours) rather than the straight line from the first pose (the
-    /// paper's interpolation, which sweeps the open fingers through the
-    /// object when it lies low beside their path).
-    fn descends_onto_grasp(self) -> bool;
+    /// The vertical descent that ends the approach (ours: the task's,
+    /// unless its height is 0), or none for the straight line from the
+    /// first pose (the paper's interpolation, which sweeps the open
+    /// fingers through the object when it lies low beside their path).
+    fn descent(self, warping: &Warping) -> Option<Descent>;
 }
 
 impl HostChoices for Preset {
@@ -66,7 +67,10 @@ impl HostChoices for Preset {
         matches!(self, Preset::Yawonly | Preset::Released)
     }
 
-    fn descends_onto_grasp(self) -> bool {
-        self == Preset::Default
+    fn descent(self, warping: &Warping) -> Option<Descent> {
+        (self == Preset::Default && warping.descent_height > 0.0).then_some(Descent {
+            height: warping.descent_height,
+            frames: warping.descent_frames,
+        })
     }
 }

@@ -183,10 +183,7 @@ pub fn synthesise(
         true => pose(&demo[grasp])?.rotation,
         false => pose(&manipulation[0])?.rotation,
     };
-    let descent = match method.preset.descends_onto_grasp() {
-        true => Descent::of(warping),
-        false => None,
-    };
+    let descent = method.preset.descent(warping);
     let like = &first.rotation;
     let mut commands: Vec<[f32; 8]> = approach(first, at_grasp, warping.approach_frames, descent)
         .iter()
@@ -234,16 +231,6 @@ pub struct Descent {
     pub frames: usize,
 }
 
-impl Descent {
-    /// The task's descent, or none when its height is 0.
-    pub fn of(warping: &Warping) -> Option<Self> {
-        (warping.descent_height > 0.0).then_some(Self {
-            height: warping.descent_height,
-            frames: warping.descent_frames,
-        })
-    }
-}
-
 /// The `frames` poses of an approach from `start` to `grasp` (the last one
 /// `grasp`): position interpolated and rotation by SLERP on a straight
 /// line, or, with a `descent`, on the line to the pose `descent.height`
@@ -260,22 +247,24 @@ pub fn approach(start: Pose, grasp: Pose, frames: usize, descent: Option<Descent
         _ => (grasp, frames),
     };
     (0..frames)
-        .map(|i| {
-            if i < travel {
-                let t = (i + 1) as f64 / travel as f64;
-                Pose {
-                    position: start.position + (above.position - start.position) * t,
-                    rotation: slerp(&start.rotation, &above.rotation, t),
-                }
-            } else {
-                let t = (i + 1 - travel) as f64 / (frames - travel) as f64;
-                Pose {
-                    position: above.position + (grasp.position - above.position) * t,
-                    rotation: grasp.rotation,
-                }
-            }
+        .map(|i| match i < travel {
+            true => between(&start, &above, (i + 1) as f64 / travel as f64),
+            false => between(
+                &above,
+                &grasp,
+                (i + 1 - travel) as f64 / (frames - travel) as f64,
+            ),
         })
         .collect()
+}
+
+/// The pose a fraction `t` of the way from `from` to `to`: position
+/// interpolated, rotation by SLERP.
+fn between(from: &Pose, to: &Pose, t: f64) -> Pose {
+    Pose {
+        position: from.position + (to.position - from.position) * t,
+        rotation: slerp(&from.rotation, &to.rotation, t),
+    }
 }
 
 #[cfg(test)]
