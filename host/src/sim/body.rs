@@ -4,6 +4,7 @@
 use glam::Vec3;
 use thiserror::Error;
 
+use super::block_pairs::BlockPairs;
 use super::material::{Material, SpringParams};
 use super::spatial_sort::morton_order;
 use super::springs::{Incidence, SpringColouring, Springs, neighbour_pairs};
@@ -139,6 +140,7 @@ pub struct Body {
     inv_rest_length: Vec<f32>,
     incidence: Incidence,
     colouring: SpringColouring,
+    block_pairs: BlockPairs,
     original_index: Vec<u32>,
     material: Material,
 }
@@ -405,6 +407,7 @@ impl Body {
         let stiffness = springs.stiffness();
         let colouring = SpringColouring::new(n, &springs, &stiffness, incidence.max_degree());
         Ok(Self {
+            block_pairs: BlockPairs::new(&rest, material.rest_exclusion_radius()),
             inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
             stiffness,
             inv_rest_length: springs.rest_length.iter().map(|l| 1.0 / l).collect(),
@@ -466,6 +469,11 @@ impl Body {
     /// Springs grouped so that no group shares a particle.
     pub fn colouring(&self) -> &SpringColouring {
         &self.colouring
+    }
+
+    /// The pairs of particle blocks that may hold self-collision candidates.
+    pub fn block_pairs(&self) -> &BlockPairs {
+        &self.block_pairs
     }
 
     /// `original_index()[k]` is the index, in the order first given, of the particle stored at `k`.

@@ -1,6 +1,7 @@
 //! The deformable-body simulator: particles and springs (PhysTwin's model),
 //! two integrators behind one trait, and the rigid world in rapier3d.
 
+pub mod block_pairs;
 pub mod body;
 pub mod contact;
 pub mod fixture;

@@ -1,11 +1,12 @@
 //! Self-collision candidates: for each particle, the particles near it at the
 //! start of a frame, less those that were close at rest (neighbours in the
-//! material, never collided). Rebuilt once per frame, used by every sub-step.
+//! material, never collided). Rebuilt once per frame, used by every sub-step;
+//! the search is pruned by [`super::block_pairs`].
 
 use glam::Vec3;
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
+use super::block_pairs::{BLOCK, block_boxes, box_gap_squared};
 use super::body::Body;
 use super::contact::{APPROACH_EPS, impact_response};
 
@@ -19,42 +20,51 @@ pub struct Candidates {
 }
 
 impl Candidates {
-    /// Finds the candidates of every particle at positions `x`.
+    /// Finds the candidates of every particle at positions `x`: the particles
+    /// within the candidate radius (inclusive) that are at least the rest
+    /// exclusion radius away at rest. Only the body's [`super::block_pairs::BlockPairs`] whose
+    /// boxes come within the radius are searched pair by pair.
     pub fn build(body: &Body, x: &[Vec3]) -> Self {
         let material = body.material();
-        let points: Vec<[f32; 3]> = x.iter().map(|p| p.to_array()).collect();
-        let Ok(tree) = ImmutableKdTree::<f32, 3>::new_from_slice(&points) else {
-            return Self {
-                offsets: vec![0; x.len() + 1],
-                others: Vec::new(),
-            };
-        };
         let radius_sq = material.candidate_radius().powi(2);
         let exclude_sq = material.rest_exclusion_radius().powi(2);
         let rest = body.rest();
-        let lists: Vec<Vec<u32>> = points
+        let boxes = block_boxes(x);
+        let block = |b: u32| b as usize * BLOCK..((b as usize + 1) * BLOCK).min(x.len());
+        let found: Vec<[u32; 2]> = body
+            .block_pairs()
+            .pairs()
             .par_iter()
-            .enumerate()
-            .map(|(i, p)| {
-                let mut found: Vec<u32> = tree
-                    .query(p)
-                    .within::<SquaredEuclidean<f32>>(radius_sq)
-                    .unsorted()
-                    .execute()
-                    .into_iter()
-                    .map(|hit| hit.item)
-                    .filter(|&j| rest[i].distance_squared(rest[j as usize]) >= exclude_sq)
-                    .collect();
-                found.sort_unstable();
-                found
+            .filter(|&&[a, b]| box_gap_squared(&boxes[a as usize], &boxes[b as usize]) <= radius_sq)
+            .flat_map_iter(|&[a, b]| {
+                block(a).flat_map(move |i| {
+                    let others = if a == b { i + 1 } else { block(b).start };
+                    (others..block(b).end).filter_map(move |j| {
+                        (x[i].distance_squared(x[j]) <= radius_sq
+                            && rest[i].distance_squared(rest[j]) >= exclude_sq)
+                            .then_some([i as u32, j as u32])
+                    })
+                })
             })
             .collect();
-        let mut offsets = Vec::with_capacity(x.len() + 1);
-        offsets.push(0u32);
-        let mut others = Vec::with_capacity(lists.iter().map(Vec::len).sum());
-        for list in lists {
-            others.extend_from_slice(&list);
-            offsets.push(others.len() as u32);
+        let mut offsets = vec![0u32; x.len() + 1];
+        for &[i, j] in &found {
+            offsets[i as usize + 1] += 1;
+            offsets[j as usize + 1] += 1;
+        }
+        for i in 0..x.len() {
+            offsets[i + 1] += offsets[i];
+        }
+        let mut filled = offsets.clone();
+        let mut others = vec![0u32; found.len() * 2];
+        for &[i, j] in &found {
+            for (from, to) in [(i, j), (j, i)] {
+                others[filled[from as usize] as usize] = to;
+                filled[from as usize] += 1;
+            }
+        }
+        for i in 0..x.len() {
+            others[offsets[i] as usize..offsets[i + 1] as usize].sort_unstable();
         }
         Self { offsets, others }
     }
@@ -152,4 +162,58 @@ pub fn separated_position(body: &Body, candidates: &Candidates, x: &[Vec3], i: u
     let pushes = touching(body, candidates, x, i)
         .map(|t| t.offset * (-(gap - t.distance) / t.distance * t.share));
     x[i] + mean(pushes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::material::{Material, SpringParams};
+
+    /// A 2 x 2 x 80 strip on a 5 mm lattice, folded in half at its middle so
+    /// that the two halves lie 4-12 mm apart: far at rest, close now.
+    fn folded_strip() -> (Body, Vec<Vec3>) {
+        let rest: Vec<Vec3> = (0..320)
+            .map(|k| Vec3::new((k % 2) as f32, (k / 2 % 2) as f32, (k / 4) as f32) * 0.005)
+            .collect();
+        let params = SpringParams {
+            radius: 0.008,
+            ..SpringParams::default()
+        };
+        let body = Body::from_rest_positions(&rest, &params, Material::default()).unwrap();
+        let fold = |p: &Vec3| {
+            let middle = 0.2;
+            if p.z <= middle {
+                *p
+            } else {
+                Vec3::new(p.x + 0.009, p.y, 2.0 * middle - p.z)
+            }
+        };
+        let x = body.rest().iter().map(fold).collect();
+        (body, x)
+    }
+
+    #[test]
+    fn candidates_are_every_pair_close_now_and_far_at_rest() {
+        let (body, x) = folded_strip();
+        let m = body.material();
+        let (radius_sq, exclude_sq) = (
+            m.candidate_radius().powi(2),
+            m.rest_exclusion_radius().powi(2),
+        );
+        let rest = body.rest();
+        let candidates = Candidates::build(&body, &x);
+        let mut total = 0;
+        for i in 0..x.len() {
+            let expected: Vec<u32> = (0..x.len())
+                .filter(|&j| {
+                    x[i].distance_squared(x[j]) <= radius_sq
+                        && rest[i].distance_squared(rest[j]) >= exclude_sq
+                })
+                .map(|j| j as u32)
+                .collect();
+            assert_eq!(candidates.of(i), expected, "particle {i}");
+            total += expected.len();
+        }
+        assert!(total > 1000, "the fold brings {total} candidate slots");
+    }
 }

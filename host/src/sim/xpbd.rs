@@ -11,9 +11,8 @@
 //! The same loop with [`super::projective`]'s global solve in place of the
 //! projections is the integrator `pd`.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 use rapier3d::math::Pose;
-use wide::f32x4;
 
 use super::body::{Body, ParticleState};
 use super::contact::friction_scale;
@@ -120,6 +119,7 @@ pub struct Xpbd {
     snapshot: Vec<Vec3>,
     impulse: Vec<f32>,
     coefficients: Vec<[f32; 3]>,
+    padded: Padded,
     poses: Vec<Pose>,
     /// The global spring solve that replaces the projections, for `pd`.
     projective: Option<ProjectiveSolve>,
@@ -136,6 +136,7 @@ impl Xpbd {
             snapshot: Vec::new(),
             impulse: Vec::new(),
             coefficients: Vec::new(),
+            padded: Padded::default(),
             poses: Vec::new(),
         }
     }
@@ -160,16 +161,19 @@ fn spring_coefficients(body: &Body, h: f32, out: &mut Vec<[f32; 3]>) {
 }
 
 /// One XPBD projection of spring `spring` with its `coefficients` (gamma and
-/// each end's step), from positions `x` and the sub-step's start `x_prev`.
+/// each end's step), on positions `x` and the sub-step's start `x_prev`,
+/// both padded to four lanes so that a particle is one SIMD load. Every
+/// component sees the same IEEE operations in the same order as in a
+/// scalar [`Vec3`] projection, so the result is the same bit for bit.
 ///
 /// # Safety
 /// No other reference to the spring's two particles may be alive.
-#[inline]
+#[inline(always)]
 unsafe fn project_one(
-    x: &Disjoint<Vec3>,
+    x: &Disjoint<Vec3A>,
     spring: &PackedSpring,
     &[gamma, step_i, step_j]: &[f32; 3],
-    x_prev: &[Vec3],
+    x_prev: &[Vec3A],
 ) {
     let (i, j) = (spring.a as usize, spring.b as usize);
     // SAFETY: the caller holds no other reference to particles i and j.
@@ -182,105 +186,43 @@ unsafe fn project_one(
     let n = d / len;
     let relative_motion = n.dot((*xj - x_prev[j]) - (*xi - x_prev[i]));
     let dl = spring.rest_length - len - gamma * relative_motion;
-    *xi -= (step_i * dl) * n;
-    *xj += (step_j * dl) * n;
+    *xi -= n * (step_i * dl);
+    *xj += n * (step_j * dl);
 }
 
-/// Four positions as three lanes of coordinates.
-#[inline(always)]
-fn transposed(p: [Vec3; 4]) -> [f32x4; 3] {
-    [
-        f32x4::new([p[0].x, p[1].x, p[2].x, p[3].x]),
-        f32x4::new([p[0].y, p[1].y, p[2].y, p[3].y]),
-        f32x4::new([p[0].z, p[1].z, p[2].z, p[3].z]),
-    ]
+/// Four-lane copies of the positions the springs are projected on.
+#[derive(Default)]
+struct Padded {
+    x: Vec<Vec3A>,
+    x_prev: Vec<Vec3A>,
 }
 
-/// [`project_one`] on four springs that share no particle, one per SIMD lane:
-/// each lane does the same IEEE operations in the same order, so the result
-/// is [`project_one`]'s bit for bit.
-///
-/// # Safety
-/// No other reference to the springs' eight particles may be alive.
-#[inline]
-unsafe fn project_four(
-    x: &Disjoint<Vec3>,
-    springs: &[PackedSpring; 4],
-    coefficients: &[[f32; 3]; 4],
+/// One XPBD projection of every spring, group by group, on `padded` copies
+/// of `x` and `x_prev`; the result is written back to `x`.
+fn project_springs(
+    body: &Body,
+    coefficients: &[[f32; 3]],
+    x: &mut [Vec3],
     x_prev: &[Vec3],
+    padded: &mut Padded,
 ) {
-    let (i, j) = (springs.map(|s| s.a as usize), springs.map(|s| s.b as usize));
-    // SAFETY: the caller holds no other reference to these particles.
-    let (xi, xj) = unsafe {
-        (
-            [*x.get(i[0]), *x.get(i[1]), *x.get(i[2]), *x.get(i[3])],
-            [*x.get(j[0]), *x.get(j[1]), *x.get(j[2]), *x.get(j[3])],
-        )
-    };
-    let (qi, qj) = (
-        [x_prev[i[0]], x_prev[i[1]], x_prev[i[2]], x_prev[i[3]]],
-        [x_prev[j[0]], x_prev[j[1]], x_prev[j[2]], x_prev[j[3]]],
-    );
-    let pi = transposed(xi);
-    let pj = transposed(xj);
-    let (qi, qj) = (transposed(qi), transposed(qj));
-    let c = |k: usize| {
-        f32x4::new([
-            coefficients[0][k],
-            coefficients[1][k],
-            coefficients[2][k],
-            coefficients[3][k],
-        ])
-    };
-    let rest = f32x4::new([
-        springs[0].rest_length,
-        springs[1].rest_length,
-        springs[2].rest_length,
-        springs[3].rest_length,
-    ]);
-    let d = [pj[0] - pi[0], pj[1] - pi[1], pj[2] - pi[2]];
-    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    let n = [d[0] / len, d[1] / len, d[2] / len];
-    let motion = [
-        (pj[0] - qj[0]) - (pi[0] - qi[0]),
-        (pj[1] - qj[1]) - (pi[1] - qi[1]),
-        (pj[2] - qj[2]) - (pi[2] - qi[2]),
-    ];
-    let relative_motion = n[0] * motion[0] + n[1] * motion[1] + n[2] * motion[2];
-    let dl = rest - len - c(0) * relative_motion;
-    let (step_i, step_j) = (c(1) * dl, c(2) * dl);
-    let skip = len.simd_lt(f32x4::splat(1e-9));
-    let mut moved = [[0.0f32; 4]; 6];
-    for c in 0..3 {
-        moved[c] = skip.select(pi[c], pi[c] - step_i * n[c]).to_array();
-        moved[3 + c] = skip.select(pj[c], pj[c] + step_j * n[c]).to_array();
-    }
-    for k in 0..4 {
-        // SAFETY: as above.
-        unsafe {
-            *x.get(i[k]) = Vec3::new(moved[0][k], moved[1][k], moved[2][k]);
-            *x.get(j[k]) = Vec3::new(moved[3][k], moved[4][k], moved[5][k]);
-        }
-    }
-}
-
-/// One XPBD projection of every spring, group by group, four springs of a
-/// group at a time.
-fn project_springs(body: &Body, coefficients: &[[f32; 3]], x: &mut [Vec3], x_prev: &[Vec3]) {
+    padded.x.clear();
+    padded.x.extend(x.iter().map(|p| Vec3A::from(*p)));
+    padded.x_prev.clear();
+    padded.x_prev.extend(x_prev.iter().map(|p| Vec3A::from(*p)));
     let colouring = body.colouring();
-    let x = Disjoint::new(x);
+    let x_prev = &padded.x_prev;
+    let moved = Disjoint::new(&mut padded.x);
     let group_range = |g: usize| colouring.ranges[g] as usize..colouring.ranges[g + 1] as usize;
     for_each_group(colouring.groups(), group_range, |r| {
-        let springs = colouring.springs[r.clone()].as_chunks::<4>();
-        let coefficients = coefficients[r].as_chunks::<4>();
         // SAFETY: springs of one group share no particle, and each is visited once.
-        for (four, c) in springs.0.iter().zip(coefficients.0) {
-            unsafe { project_four(&x, four, c, x_prev) };
-        }
-        for (spring, c) in springs.1.iter().zip(coefficients.1) {
-            unsafe { project_one(&x, spring, c, x_prev) };
+        for (spring, c) in colouring.springs[r.clone()].iter().zip(&coefficients[r]) {
+            unsafe { project_one(&moved, spring, c, x_prev) };
         }
     });
+    for (p, q) in x.iter_mut().zip(&padded.x) {
+        *p = Vec3::from(*q);
+    }
 }
 
 impl Xpbd {
@@ -369,7 +311,13 @@ impl Integrator for Xpbd {
             frame.body_poses_into((s + 1) as f32 / self.substeps as f32, &mut self.poses);
             match &mut self.projective {
                 Some(solve) => solve.solve(body, &mut state.x),
-                None => project_springs(body, &self.coefficients, &mut state.x, &self.x_prev),
+                None => project_springs(
+                    body,
+                    &self.coefficients,
+                    &mut state.x,
+                    &self.x_prev,
+                    &mut self.padded,
+                ),
             }
             if let Some(candidates) = &candidates {
                 self.snapshot.copy_from_slice(&state.x);
@@ -488,21 +436,36 @@ mod tests {
     }
 
     #[test]
-    fn four_lanes_project_as_one_spring_at_a_time() {
+    fn padded_projection_is_the_scalar_one_bit_for_bit() {
         let (body, x_start, x_prev) = moved_block();
         let mut coefficients = Vec::new();
         spring_coefficients(&body, 1.0 / 30.0 / 32.0, &mut coefficients);
         let colouring = body.colouring();
-        assert!((0..colouring.groups()).any(|g| colouring.group(g).len() % 4 != 0));
 
+        // The XPBD projection written out on plain three-float vectors.
         let mut one_at_a_time = x_start.clone();
-        let x = Disjoint::new(&mut one_at_a_time);
-        for (spring, c) in colouring.springs.iter().zip(&coefficients) {
-            // SAFETY: one spring at a time, no other reference alive.
-            unsafe { project_one(&x, spring, c, &x_prev) };
+        for (s, &[gamma, step_i, step_j]) in colouring.springs.iter().zip(&coefficients) {
+            let (i, j) = (s.a as usize, s.b as usize);
+            let (xi, xj) = (one_at_a_time[i], one_at_a_time[j]);
+            let d = xj - xi;
+            let len = d.length();
+            if len < 1e-9 {
+                continue;
+            }
+            let n = d / len;
+            let relative_motion = n.dot((xj - x_prev[j]) - (xi - x_prev[i]));
+            let dl = s.rest_length - len - gamma * relative_motion;
+            one_at_a_time[i] = xi - (step_i * dl) * n;
+            one_at_a_time[j] = xj + (step_j * dl) * n;
         }
-        let mut in_lanes = x_start.clone();
-        project_springs(&body, &coefficients, &mut in_lanes, &x_prev);
+        let mut padded = x_start.clone();
+        project_springs(
+            &body,
+            &coefficients,
+            &mut padded,
+            &x_prev,
+            &mut Padded::default(),
+        );
 
         assert_ne!(one_at_a_time, x_start);
         let bits = |v: &[Vec3]| -> Vec<u32> {
@@ -510,6 +473,6 @@ mod tests {
                 .flat_map(|p| p.to_array().map(f32::to_bits))
                 .collect()
         };
-        assert_eq!(bits(&in_lanes), bits(&one_at_a_time));
+        assert_eq!(bits(&padded), bits(&one_at_a_time));
     }
 }
