@@ -4,7 +4,8 @@
 //! settings are refused; an external policy joins the table as a row and
 //! gives what the same checkpoint gave inside the experiment; bad input is
 //! refused with what was wrong; on Ray, its stages as tasks, the table is
-//! the same; the image policy runs the same stages on both cameras.
+//! the same; the image policy runs the same stages on both cameras; a table
+//! of a run half done says what is missing.
 
 mod common;
 
@@ -260,6 +261,59 @@ fn a_data_run_asked_with_another_command_runs_again_and_what_needs_it_follows() 
     }
     // The same data, so the same policy and the same verdicts.
     assert_eq!(cells(&table(root)), before);
+}
+
+#[test]
+fn a_table_of_the_stages_done_so_far_shows_what_is_missing() {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("experiment-tiny-partial");
+    let _ = std::fs::remove_dir_all(&out);
+    let dir = out.to_str().unwrap();
+    let refused = deformgen(&experiment_args(dir, &["--table"]));
+    assert!(
+        !refused.status.success(),
+        "a table of no experiment was written"
+    );
+    assert!(
+        text(&refused).contains("holds no experiment"),
+        "{}",
+        text(&refused)
+    );
+    assert!(!out.exists(), "the refused table wrote {dir}");
+
+    let src = deformgen(&experiment_args(dir, &["--only", "generate src"]));
+    assert!(src.status.success(), "{}", text(&src));
+    let partial = deformgen(&experiment_args(dir, &["--table"]));
+    assert!(partial.status.success(), "{}", text(&partial));
+    assert!(
+        !text(&partial).contains("every stage is done already"),
+        "{}",
+        text(&partial)
+    );
+    let table = table(&out);
+    let rows = table["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{table}");
+    assert_eq!(rows[0]["label"], "src");
+    assert_eq!(rows[0]["training"]["demos"], 1, "{table}");
+    assert_eq!(rows[1]["label"], "dg");
+    assert!(rows[1]["training"].is_null(), "{table}");
+    assert!(
+        rows.iter()
+            .all(|r| r["cells"].as_object().unwrap().is_empty())
+    );
+    let stages: Vec<&str> = table["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["stage"].as_str().unwrap())
+        .collect();
+    assert_eq!(stages, ["generate src"]);
+    let markdown = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(
+        markdown.contains("| dg | not generated yet |"),
+        "{markdown}"
+    );
+    assert!(markdown.contains("suite not built yet"), "{markdown}");
+    assert!(!markdown.contains("empty suite"), "{markdown}");
 }
 
 #[test]

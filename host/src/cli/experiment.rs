@@ -93,8 +93,11 @@ struct RunArgs {
     #[arg(long, env = "DEFORMGEN_PLUGINS")]
     plugins: Option<PathBuf>,
     /// Print the stages, each with the stages it needs done first, as JSON lines, and run nothing.
-    #[arg(long, conflicts_with = "only")]
+    #[arg(long, conflicts_with_all = ["only", "table"])]
     stages: bool,
+    /// Write and print the table of the stages done so far, and run nothing.
+    #[arg(long, conflicts_with = "only")]
+    table: bool,
     /// Run this one stage (those it needs must be done) and no other; write no table.
     #[arg(long)]
     only: Option<String>,
@@ -190,9 +193,10 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
         return Ok(());
     }
     let workers = run.workers.unwrap_or_else(default_threads);
-    let which = match &run.only {
-        Some(stage) => Run::Only(stage.clone()),
-        None => Run::All,
+    let which = match (&run.only, run.table) {
+        (Some(stage), _) => Run::Only(stage.clone()),
+        (None, true) => Run::Table,
+        (None, false) => Run::All,
     };
     let mut started = 0;
     let table = run_experiment(&runner, &settings, seeds, workers, &which, |line| {
@@ -200,7 +204,7 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
         println!("{line}");
     })
     .map_err(|e| chain(&e))?;
-    if started == 0 {
+    if started == 0 && which == Run::All {
         println!("every stage is done already");
     }
     if let Some(table) = table {

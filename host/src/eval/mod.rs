@@ -25,6 +25,7 @@ use crate::ipc::policy_client::Iox2Policy;
 use crate::pipeline::perturb_run::Shard;
 use crate::policy::{PolicyClient, PolicyError};
 use crate::render::Renderer;
+use crate::robot::controller::IkRule;
 use crate::sim::body::ParticleState;
 use crate::sim::simulator::{Simulator, SimulatorConfig};
 use crate::task::spec::Task;
@@ -108,6 +109,15 @@ pub enum Protocol {
 }
 
 impl Protocol {
+    /// How the arm answers an action whose pose its IK does not reach:
+    /// the released controller takes near misses and holds at far ones.
+    pub fn ik_rule(self) -> IkRule {
+        match self {
+            Protocol::Released => IkRule::Released,
+            Protocol::Default => IkRule::Refuse,
+        }
+    }
+
     /// Policy frames per episode.
     pub fn policy_frames(self) -> usize {
         match self {
@@ -266,6 +276,7 @@ pub fn evaluate(
                     let Some(episode) = next else { break };
                     let (state_index, state) = &states[(episode % states.len() as u64) as usize];
                     let settings = RolloutSettings {
+                        ik_rule: config.protocol.ik_rule(),
                         replan: config.replan,
                         max_frames: config.max_frames,
                         mcap: config.record.then(|| {

@@ -31,6 +31,10 @@ pub struct EpisodeResult {
     /// Seconds of the policy's round trips (from each observation drawn to
     /// its checked answer).
     pub policy_s: f64,
+    /// Frames the arm held still because an action's pose failed the
+    /// released IK check (the released protocol; 0 otherwise).
+    #[serde(default)]
+    pub held_frames: u64,
 }
 
 impl EpisodeResult {
@@ -48,6 +52,7 @@ impl EpisodeResult {
             outcome: serde_json::Value::Null,
             wall_s: 0.0,
             policy_s: 0.0,
+            held_frames: 0,
         }
     }
 }

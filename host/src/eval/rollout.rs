@@ -15,6 +15,7 @@ use crate::policy::{PolicyAnswer, PolicyClient, PolicyError};
 use crate::record::mcap_episode::{FrameRecord, McapEpisode};
 use crate::record::staged::StageTimes;
 use crate::render::Renderer;
+use crate::robot::controller::IkRule;
 use crate::sim::body::ParticleState;
 use crate::sim::simulator::Simulator;
 use crate::task::spec::Task;
@@ -28,6 +29,8 @@ pub struct RolloutSettings {
     pub max_frames: usize,
     /// Record the rollout as MCAP here.
     pub mcap: Option<PathBuf>,
+    /// How the arm answers poses out of the IK's reach.
+    pub ik_rule: IkRule,
 }
 
 /// One episode to run.
@@ -98,6 +101,7 @@ fn run_frames(
     let simulator = &mut *parts.simulator;
     let policy = &mut *parts.policy;
     let mut scene = Scene::new(task, job.state).map_err(|e| Stop::Other(e.to_string()))?;
+    scene.robot.set_ik_rule(settings.ik_rule);
     let hold = scene.robot.state();
     settle(&mut scene, simulator, &hold, SETTLE_FRAMES)
         .map_err(|(frame, e)| Stop::Other(format!("settling frame {frame}: {e}")))?;
@@ -151,6 +155,7 @@ fn run_frames(
             history.push(scene.state.x.clone());
             frame += 1;
             result.frames = frame;
+            result.held_frames = scene.robot.held_frames();
             if frame >= settings.max_frames {
                 break 'episode;
             }

@@ -105,6 +105,11 @@ pub enum ExperimentError {
         /// Which settings differ, with both values.
         differences: String,
     },
+    /// A table was asked of a folder that holds no experiment.
+    #[error(
+        "{0} holds no experiment (no {SETTINGS_FILE}): run the experiment first, or give its --out"
+    )]
+    NoExperiment(PathBuf),
     /// A stage's command failed.
     #[error("stage `{stage}` failed ({status}); its log is {log}:\n{tail}")]
     Stage {
@@ -335,7 +340,8 @@ impl Context<'_> {
     /// Whether `row`'s data has a demonstration to train on: a data run
     /// without a single success gives no policy to train or evaluate.
     fn trainable(&self, row: &plan::PolicyRow) -> bool {
-        table::training(&self.runner.root, &row.method.folder()).is_ok_and(|t| t.demos > 0)
+        table::training(&self.runner.root, &row.method.folder())
+            .is_ok_and(|t| t.is_some_and(|t| t.demos > 0))
     }
 
     /// Runs `step` unless the ledger has it done (or it has nothing to do).
@@ -429,13 +435,16 @@ pub enum Run {
     All,
     /// The one step of this name (those it needs must be done), and no table.
     Only(String),
+    /// No step: the table of the steps done so far (of a run still going,
+    /// or stopped).
+    Table,
 }
 
 /// Runs the experiment of `settings` in `runner.root` (`seeds`: the
 /// task's), skipping what its ledger has; `workers` parallel jobs in
 /// generation and evaluation; `say` hears each stage as it starts. Gives
 /// the table, also written to `table.md` and `table.json`, when it ran
-/// every step.
+/// every step or was asked only for the table.
 pub fn run_experiment(
     runner: &Runner,
     settings: &ExperimentSettings,
@@ -446,6 +455,9 @@ pub fn run_experiment(
 ) -> Result<Option<Table>, ExperimentError> {
     settings.check()?;
     let root = &runner.root;
+    if *which == Run::Table && !root.join(SETTINGS_FILE).is_file() {
+        return Err(ExperimentError::NoExperiment(root.clone()));
+    }
     claim(root, settings)?;
     let mut ledger = Ledger::open(root)?;
     let context = Context {
@@ -460,6 +472,11 @@ pub fn run_experiment(
             for step in &all {
                 context.run(&mut ledger, step, &mut say)?;
             }
+            let table = Table::gather(root, settings, &ledger)?;
+            table.write(root)?;
+            Ok(Some(table))
+        }
+        Run::Table => {
             let table = Table::gather(root, settings, &ledger)?;
             table.write(root)?;
             Ok(Some(table))

@@ -27,8 +27,10 @@ pub const TABLE_MD: &str = "table.md";
 pub struct SuiteSize {
     /// The suite.
     pub suite: Suite,
-    /// Its states (0: empty).
+    /// Its states (0: empty, or not built yet).
     pub states: usize,
+    /// Whether the suites stage has built it.
+    pub built: bool,
 }
 
 /// A row's training data (methods only).
@@ -64,7 +66,8 @@ pub struct Row {
     pub label: String,
     /// Whether the experiment trained it (else it was added by `experiment eval`).
     pub trained: bool,
-    /// Its training data, for a method.
+    /// Its training data: for a method whose data run is done (none for
+    /// an external policy, or a method not generated yet).
     pub training: Option<Training>,
     /// Its result per suite evaluated.
     pub cells: BTreeMap<Suite, Cell>,
@@ -118,15 +121,19 @@ fn cell(dir: &Path) -> Result<Cell, ExperimentError> {
     })
 }
 
-/// The training data of the data run `run`.
-pub(super) fn training(root: &Path, run: &str) -> Result<Training, ExperimentError> {
-    let stats: serde_json::Value = read_json(&root.join(data_folder(run)).join("stats.json"))?;
+/// The training data of the data run `run`, if it is done.
+pub(super) fn training(root: &Path, run: &str) -> Result<Option<Training>, ExperimentError> {
+    let file = root.join(data_folder(run)).join("stats.json");
+    if !file.is_file() {
+        return Ok(None);
+    }
+    let stats: serde_json::Value = read_json(&file)?;
     let number = |key: &str| stats[key].as_u64().unwrap_or(0);
-    Ok(Training {
+    Ok(Some(Training {
         demos: number("train"),
         states_perturbed: number("states_perturbed"),
         synthesis_success_rate: stats["synthesis_success_rate"].as_f64().unwrap_or(0.0),
-    })
+    }))
 }
 
 /// The row labels that evaluations in the ledger name, in order, other than `methods`.
@@ -159,10 +166,13 @@ impl Table {
             .map_or(settings.task.clone(), |s| s.to_string_lossy().into_owned());
         let suites: Vec<SuiteSize> = Suite::ALL
             .into_iter()
-            .map(|suite| SuiteSize {
-                suite,
-                states: read_suite(&root.join(SUITES_DIR).join(suite.name()))
-                    .map_or(0, |i| i.states),
+            .map(|suite| {
+                let info = read_suite(&root.join(SUITES_DIR).join(suite.name())).ok();
+                SuiteSize {
+                    suite,
+                    states: info.as_ref().map_or(0, |i| i.states),
+                    built: info.is_some(),
+                }
             })
             .collect();
         let cells = |folder: &str| -> Result<BTreeMap<Suite, Cell>, ExperimentError> {
@@ -186,13 +196,13 @@ impl Table {
                 _ => BTreeMap::new(),
             };
             let mut training = training(root, &row.method.folder())?;
-            if let Some(k) = row.episodes {
-                training.demos = training.demos.min(k as u64);
+            if let (Some(t), Some(k)) = (&mut training, row.episodes) {
+                t.demos = t.demos.min(k as u64);
             }
             rows.push(Row {
                 label: row.label.clone(),
                 trained: true,
-                training: Some(training),
+                training,
                 cells: cells(&row.folder)?,
                 paper,
             });
@@ -266,6 +276,7 @@ impl Table {
                     100.0 * t.synthesis_success_rate,
                     t.states_perturbed
                 ),
+                None if row.trained => "not generated yet".into(),
                 None => "external".into(),
             };
             let _ = write!(md, "| {} | {training} |", row.label);
@@ -273,6 +284,7 @@ impl Table {
             for size in &self.suites {
                 let text = match (row.cells.get(&size.suite), size.states) {
                     (None, _) if untrained => "no policy: no training demonstrations".into(),
+                    (None, _) if !size.built => "suite not built yet".into(),
                     (Some(c), _) => format!(
                         "{} of {} ({:.1} %, {:.1}-{:.1} %)",
                         c.successes,
@@ -352,10 +364,12 @@ mod tests {
                 SuiteSize {
                     suite: Suite::DgTest,
                     states: 4,
+                    built: true,
                 },
                 SuiteSize {
                     suite: Suite::SmgTest,
                     states: 0,
+                    built: true,
                 },
             ],
             rows: vec![

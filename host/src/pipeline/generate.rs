@@ -9,7 +9,7 @@
 //! settings allow more states, more are made, as many as the yield so far
 //! says are needed, until the splits are filled or the limit is reached.
 
-use super::preset::Preset;
+use super::preset::{HostChoices, Preset};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -427,6 +427,7 @@ fn make_episodes(
         .map_err(GenerateError::Settings)?;
     let settings = RecordSettings {
         mcap: config.formats.contains(&Format::Mcap),
+        ik_rule: config.preset.ik_rule(),
     };
     let stage = || REPLAY_STAGE.to_string();
     progress(Progress::Started {

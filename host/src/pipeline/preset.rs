@@ -15,8 +15,10 @@
 //! | manipulation start | moved to the warped grasp position, fading with the decay | where its warp puts it | the same | the same |
 //! | DG* pivot | the particles' centroid | the same | the same | the world origin |
 //! | approach | straight down onto the grasp for its last frames (the task's `descent_height`, `descent_frames`) | a straight line from the first pose | the same | the same |
+//! | a pose the IK does not reach | refused: the episode fails | the same | the same | taken within 1 cm and 0.4 degrees at the flange, else the arm holds (Real2Sim-Eval) |
 
 use super::synthesis::Descent;
+use crate::robot::controller::IkRule;
 use crate::task::spec::{Decay, RotationMode, Warping};
 
 /// The preset, one type with the warp plugins, which read it by name.
@@ -41,6 +43,10 @@ pub trait HostChoices {
     /// first pose (the paper's interpolation, which sweeps the open
     /// fingers through the object when it lies low beside their path).
     fn descent(self, warping: &Warping) -> Option<Descent>;
+    /// How the arm answers a warped pose its IK does not reach in the
+    /// replay: ours refuses it (the episode fails); the released code takes
+    /// near misses and holds at far ones.
+    fn ik_rule(self) -> IkRule;
 }
 
 impl HostChoices for Preset {
@@ -72,5 +78,12 @@ impl HostChoices for Preset {
             height: warping.descent_height,
             frames: warping.descent_frames,
         })
+    }
+
+    fn ik_rule(self) -> IkRule {
+        match self {
+            Preset::Released => IkRule::Released,
+            Preset::Default | Preset::Paper | Preset::Yawonly => IkRule::Refuse,
+        }
     }
 }

@@ -16,6 +16,7 @@ use crate::record::stats::ImageSampler;
 use crate::record::video::{VideoEncoder, VideoError};
 use crate::render::Renderer;
 use crate::robot::controller::CommandError;
+use crate::robot::controller::IkRule;
 use crate::sim::body::ParticleState;
 use crate::sim::simulator::Simulator;
 use crate::task::spec::Task;
@@ -50,6 +51,8 @@ pub enum RecordError {
 pub struct RecordSettings {
     /// Also write an MCAP recording.
     pub mcap: bool,
+    /// How the arm answers a command its IK does not reach.
+    pub ik_rule: IkRule,
 }
 
 /// Both cameras of an episode being filmed: rendered, encoded and sampled for statistics.
@@ -155,6 +158,7 @@ pub fn record_episode(
     let first = commands.first().ok_or(RecordError::Empty(index))?;
     let partial = start_partial(run, index)?;
     let mut scene = Scene::new(task, state)?;
+    scene.robot.set_ik_rule(settings.ik_rule);
     let mut times = StageTimes::default();
     let size = renderer.map_or((0, 0), Renderer::size);
     let mut meta = EpisodeMeta {

@@ -110,14 +110,49 @@ pub fn start_pose() -> Isometry3<f64> {
     Arm::xarm7(TOOL_OFFSET).forward(&start_joints())
 }
 
+/// What the arm does with a pose its IK does not reach to within 0.1 mm
+/// and 1 mrad.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum IkRule {
+    /// Ours: the command is refused ([`CommandError::Unreachable`]).
+    #[default]
+    Refuse,
+    /// Real2Sim-Eval's: the IK's last joint angles are taken if their flange
+    /// is within [`RELEASED_IK_POSITION`] of the commanded flange and their
+    /// rotation matrix within [`RELEASED_IK_ROTATION`] (Frobenius norm of
+    /// the difference); else the arm holds its joints for the frame. No
+    /// pose command is refused.
+    Released,
+}
+
+/// The released IK check's position tolerance (metres, at the flange).
+pub const RELEASED_IK_POSITION: f64 = 0.01;
+/// The released IK check's rotation tolerance: the Frobenius norm of the
+/// difference of the rotation matrices (0.01 is about 0.4 degrees).
+pub const RELEASED_IK_ROTATION: f64 = 0.01;
+
+/// Whether the flange of tool pose `reached` passes the released IK check
+/// against the flange of tool pose `target`.
+fn released_ik_accepts(reached: &Isometry3<f64>, target: &Isometry3<f64>) -> bool {
+    let flange = |tool: &Isometry3<f64>| tool * Translation3::new(0.0, 0.0, -TOOL_OFFSET);
+    let (reached, target) = (flange(reached), flange(target));
+    let position = (reached.translation.vector - target.translation.vector).norm();
+    let rotation = (reached.rotation.to_rotation_matrix().matrix()
+        - target.rotation.to_rotation_matrix().matrix())
+    .norm();
+    position <= RELEASED_IK_POSITION && rotation <= RELEASED_IK_ROTATION
+}
+
 /// The arm and gripper state the commands move.
 #[derive(Clone, Debug)]
 pub struct Robot {
     arm: Arm,
     ik: IkConfig,
+    ik_rule: IkRule,
     filter: CommandFilter,
     joints: [f64; JOINTS],
     gripper: f32,
+    held_frames: u64,
 }
 
 impl Robot {
@@ -126,10 +161,22 @@ impl Robot {
         Self {
             arm: Arm::xarm7(TOOL_OFFSET),
             ik: IkConfig::default(),
+            ik_rule: IkRule::default(),
             filter: CommandFilter::default(),
             joints: start_joints(),
             gripper: 0.0,
+            held_frames: 0,
         }
+    }
+
+    /// Answers poses out of the IK's reach by `rule` from now on.
+    pub fn set_ik_rule(&mut self, rule: IkRule) {
+        self.ik_rule = rule;
+    }
+
+    /// Frames the arm held its joints because a pose failed the released IK check.
+    pub fn held_frames(&self) -> u64 {
+        self.held_frames
     }
 
     /// The frame of every joint and, last, the tool frame, at the executed joints.
@@ -160,7 +207,18 @@ impl Robot {
     /// One 30 Hz frame towards `command`. A refused command leaves the robot where it is.
     pub fn step(&mut self, command: &[f32; 8]) -> Result<(), CommandError> {
         let (target, gripper) = parse_command(command)?;
-        let goal = solve(&self.arm, &target, &self.joints, &self.ik)?;
+        let goal = match solve(&self.arm, &target, &self.joints, &self.ik) {
+            Ok(goal) => goal,
+            Err(IkError::Unreachable { closest, .. }) if self.ik_rule == IkRule::Released => {
+                if released_ik_accepts(&self.arm.forward(&closest), &target) {
+                    closest
+                } else {
+                    self.held_frames += 1;
+                    self.joints
+                }
+            }
+            Err(e) => return Err(e.into()),
+        };
         self.joints = self.filter.step_joints(&self.joints, &goal);
         self.gripper = self
             .filter
@@ -234,6 +292,62 @@ mod tests {
             fresh.step(&to_command(&start(), 1.0)).unwrap();
             assert!((fresh.gripper() - (frame as f32 * 2.0 / 30.0).min(1.0)).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn the_released_rule_takes_near_misses_and_holds_at_far_ones() {
+        // Out along x at the table, tool down, to the first pose the IK
+        // misses (our rule refuses it).
+        let pose = |x: f64| {
+            to_command(
+                &Isometry3::from_parts(Translation3::new(x, 0.0, 0.05), tool_down(0.0)),
+                0.0,
+            )
+        };
+        let mut x = 0.5;
+        let first_miss = loop {
+            x += 0.001;
+            let mut ours = robot();
+            let mut reached = false;
+            for _ in 0..60 {
+                match ours.step(&pose(x)) {
+                    Ok(()) => reached = true,
+                    Err(CommandError::Unreachable(_)) => break,
+                    Err(e) => panic!("{e}"),
+                }
+            }
+            assert!(x < 1.2, "the arm reached everything to {x} m");
+            if !reached {
+                break x;
+            }
+        };
+        let mut ours = robot();
+        assert!(ours.step(&pose(first_miss)).is_err());
+        let mut released = robot();
+        released.set_ik_rule(IkRule::Released);
+        let before = *released.joints();
+        released.step(&pose(first_miss)).unwrap();
+        assert_ne!(
+            *released.joints(),
+            before,
+            "a near miss at {first_miss} m moves the arm"
+        );
+        assert_eq!(released.held_frames(), 0);
+
+        // Far out of reach: not refused, the arm holds, the gripper still moves.
+        let mut far = pose(3.0);
+        far[7] = 1.0;
+        let before = *released.joints();
+        released.step(&far).unwrap();
+        assert_eq!(*released.joints(), before);
+        assert_eq!(released.held_frames(), 1);
+        assert!(released.gripper() > 0.0);
+        // Bad commands are still refused.
+        far[7] = 2.0;
+        assert!(matches!(
+            released.step(&far),
+            Err(CommandError::GripperOutOfRange { .. })
+        ));
     }
 
     #[test]

@@ -23,6 +23,8 @@ pub enum IkError {
         position_error_mm: f64,
         /// Remaining orientation error (degrees).
         angle_error_deg: f64,
+        /// The joint angles the iteration ended at.
+        closest: [f64; JOINTS],
     },
 }
 
@@ -114,6 +116,7 @@ pub fn solve(
     Err(IkError::Unreachable {
         position_error_mm: error.fixed_rows::<3>(0).norm() * 1000.0,
         angle_error_deg: error.fixed_rows::<3>(3).norm().to_degrees(),
+        closest: q,
     })
 }
 
