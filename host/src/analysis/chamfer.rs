@@ -3,6 +3,8 @@
 use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
+use crate::sim::spatial_sort::bounds;
+
 /// Mean distance from each point of `from` to its nearest point of `to`.
 fn mean_nearest(from: &[Vec3], to: &[Vec3]) -> f32 {
     let points: Vec<[f32; 3]> = to.iter().map(|p| p.to_array()).collect();
@@ -33,10 +35,7 @@ pub fn chamfer_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
 
 /// Diagonal of the axis-aligned bounding box of `points` (metres).
 pub fn extent(points: &[Vec3]) -> f32 {
-    let (lo, hi) = points.iter().fold(
-        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
+    let (lo, hi) = bounds(&points);
     if points.is_empty() {
         0.0
     } else {

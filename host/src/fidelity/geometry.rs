@@ -3,6 +3,8 @@
 
 use glam::Vec3;
 
+use crate::sim::spatial_sort::bounds;
+
 /// An object's box and its long and cross axes (horizontal, unit).
 pub struct Frame {
     /// The box's low corner.
@@ -18,10 +20,7 @@ pub struct Frame {
 impl Frame {
     /// The frame of `points`.
     pub fn of(points: &[Vec3]) -> Self {
-        let (low, high) = points.iter().fold(
-            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-        );
+        let (low, high) = bounds(&points);
         let size = high - low;
         let (long, cross) = if size.x >= size.y {
             (Vec3::X, Vec3::Y)

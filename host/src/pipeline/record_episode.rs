@@ -15,8 +15,7 @@ use crate::record::staged::{
 use crate::record::stats::ImageSampler;
 use crate::record::video::{VideoEncoder, VideoError};
 use crate::render::Renderer;
-use crate::robot::controller::CommandError;
-use crate::robot::controller::IkRule;
+use crate::robot::controller::{CommandError, IkRule};
 use crate::sim::body::ParticleState;
 use crate::sim::simulator::Simulator;
 use crate::task::spec::Task;

@@ -8,10 +8,10 @@ pub mod raster;
 pub mod view;
 
 use glam::{Affine3A, Quat, Vec3};
-use nalgebra::{Isometry3, Translation3};
+use nalgebra::Isometry3;
 
 use crate::episode::scene::Scene;
-use crate::robot::controller::TOOL_OFFSET;
+use crate::robot::controller::flange_of;
 use crate::task::spec::{Camera, Mount, Task};
 use geometry::{ObjectLook, robot_triangles, static_triangles};
 use raster::{Frame, Image, Splat, Triangle, rasterise, rasterise_into};
@@ -128,10 +128,7 @@ impl Renderer {
     fn view(&self, camera: &Camera, scene: &Scene) -> View {
         let mount = match camera.mount {
             Mount::Base => Affine3A::IDENTITY,
-            Mount::Tool => {
-                let flange = scene.robot.tool_pose() * Translation3::new(0.0, 0.0, -TOOL_OFFSET);
-                affine(&flange)
-            }
+            Mount::Tool => affine(&flange_of(&scene.robot.tool_pose())),
         };
         View::new(camera, mount, Some(self.size()))
     }

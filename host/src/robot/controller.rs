@@ -105,6 +105,11 @@ pub fn tool_down(yaw: f64) -> UnitQuaternion<f64> {
         * UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI)
 }
 
+/// The flange pose of tool pose `tool`: [`TOOL_OFFSET`] back along the tool's z.
+pub fn flange_of(tool: &Isometry3<f64>) -> Isometry3<f64> {
+    tool * Translation3::new(0.0, 0.0, -TOOL_OFFSET)
+}
+
 /// The start pose of the tool centre point: forward kinematics at the start joints.
 pub fn start_pose() -> Isometry3<f64> {
     Arm::xarm7(TOOL_OFFSET).forward(&start_joints())
@@ -134,8 +139,7 @@ pub const RELEASED_IK_ROTATION: f64 = 0.01;
 /// Whether the flange of tool pose `reached` passes the released IK check
 /// against the flange of tool pose `target`.
 fn released_ik_accepts(reached: &Isometry3<f64>, target: &Isometry3<f64>) -> bool {
-    let flange = |tool: &Isometry3<f64>| tool * Translation3::new(0.0, 0.0, -TOOL_OFFSET);
-    let (reached, target) = (flange(reached), flange(target));
+    let (reached, target) = (flange_of(reached), flange_of(target));
     let position = (reached.translation.vector - target.translation.vector).norm();
     let rotation = (reached.rotation.to_rotation_matrix().matrix()
         - target.rotation.to_rotation_matrix().matrix())
@@ -304,23 +308,14 @@ mod tests {
                 0.0,
             )
         };
-        let mut x = 0.5;
-        let first_miss = loop {
-            x += 0.001;
-            let mut ours = robot();
-            let mut reached = false;
-            for _ in 0..60 {
-                match ours.step(&pose(x)) {
-                    Ok(()) => reached = true,
-                    Err(CommandError::Unreachable(_)) => break,
-                    Err(e) => panic!("{e}"),
-                }
-            }
-            assert!(x < 1.2, "the arm reached everything to {x} m");
-            if !reached {
-                break x;
-            }
-        };
+        let first_miss = (1..=700)
+            .map(|mm| 0.5 + mm as f64 * 0.001)
+            .find(|x| match robot().step(&pose(*x)) {
+                Ok(()) => false,
+                Err(CommandError::Unreachable(_)) => true,
+                Err(e) => panic!("{e}"),
+            })
+            .expect("the arm reached everything to 1.2 m");
         let mut ours = robot();
         assert!(ours.step(&pose(first_miss)).is_err());
         let mut released = robot();

@@ -7,6 +7,8 @@
 
 use glam::Vec3;
 
+use super::spatial_sort::bounds;
+
 /// Particles per block.
 pub const BLOCK: usize = 16;
 
@@ -20,14 +22,7 @@ fn sum_of_squares(d: Vec3) -> f32 {
 
 /// The axis-aligned bounding box of each block of `x`, as (low, high) corners.
 pub fn block_boxes(x: &[Vec3]) -> Vec<(Vec3, Vec3)> {
-    x.chunks(BLOCK)
-        .map(|block| {
-            block.iter().fold(
-                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-                |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-            )
-        })
-        .collect()
+    x.chunks(BLOCK).map(bounds).collect()
 }
 
 /// A lower bound of the squared distance between any point of box `a` and

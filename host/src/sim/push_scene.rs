@@ -11,6 +11,7 @@ use crate::sim::integrator::FrameReport;
 use crate::sim::material::ContactMaterial;
 use crate::sim::rigid_world::{ColliderId, RigidWorld, RigidWorldError, TableSpec};
 use crate::sim::simulator::{FRAME_RATE, Simulator};
+use crate::sim::spatial_sort::bounds;
 
 /// Half extents of the pusher box (metres): 10 cm wide, 2 cm thick, 6.5 cm tall.
 const PUSHER_HALF: Vec3 = Vec3::new(0.05, 0.01, 0.0325);
@@ -34,10 +35,7 @@ impl PushScene {
     pub fn new(body: Body, speed: f32) -> Result<Self, RigidWorldError> {
         let state = body.rest_state();
         let mut world = RigidWorld::new(&TableSpec::default());
-        let (lo, hi) = state.x.iter().fold(
-            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-        );
+        let (lo, hi) = bounds(&state.x);
         let start = Vec3::new(
             0.5 * (lo.x + hi.x),
             lo.y - 0.02 - PUSHER_HALF.y,

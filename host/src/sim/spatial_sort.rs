@@ -17,14 +17,20 @@ fn spread_bits(v: u64) -> u64 {
     x
 }
 
+/// The low and high corners of the axis-aligned box around `points`
+/// (`f32::MAX` and `f32::MIN` in every axis when there are none).
+pub fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
+    points.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    )
+}
+
 /// The order in which to store `points`: `order[k]` is the index of the point
 /// that goes to slot `k`. Ties keep their input order, so the result is
 /// deterministic.
 pub fn morton_order(points: &[Vec3]) -> Vec<u32> {
-    let (lo, hi) = points.iter().fold(
-        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
+    let (lo, hi) = bounds(points);
     let extent = (hi - lo).max_element().max(f32::MIN_POSITIVE);
     let scale = ((1u64 << BITS) - 1) as f32 / extent;
     let code = |p: &Vec3| {

@@ -17,6 +17,7 @@
 use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
+use crate::sim::spatial_sort::bounds;
 use crate::sim::springs::Springs;
 
 /// The clip's check box: a box on the table, turned about z.
@@ -138,10 +139,7 @@ pub struct RopeRoutingResult {
 /// Springs crossing the plane through the rest rope's middle, square to its
 /// longest extent: the rope's cross-section count.
 pub fn section_springs(springs: &Springs, rest: &[Vec3]) -> usize {
-    let (lo, hi) = rest.iter().fold(
-        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
+    let (lo, hi) = bounds(&rest);
     let axis = (hi - lo).max_position();
     let middle = 0.5 * (lo[axis] + hi[axis]);
     springs
