@@ -45,28 +45,17 @@ fn checked(args: &[&str], out: Output) -> String {
 /// The arguments of a small rope run into `out`.
 fn generate_args<'a>(out: &'a Path, states: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec![
-        "generate",
-        "--task",
-        "rope",
-        "--states",
-        states,
-        "--train",
-        "2",
-        "--test",
-        "1",
-        "--size",
-        SIZE,
-        "--quiet",
-        "--workers",
-        "2",
+        "generate", "--task", "rope", "--states", states, "--train", "2", "--test", "1", "--size",
+        SIZE, "--quiet",
         // States 5 to 7 of the rope's default seed (1600): these tests need
         // three successes, and these three succeed with room to spare (with
         // the decay rate read as f32 too; state 3 does not).
-        "--seed",
-        "1605",
-        "--out",
+        "--seed", "1605", "--out",
     ];
     args.push(out.to_str().unwrap());
+    if !extra.contains(&"--workers") {
+        args.extend(["--workers", "2"]);
+    }
     args.extend_from_slice(extra);
     args
 }
@@ -216,7 +205,9 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
         println!("{camera}: {printed}");
     }
 
-    // Two shards, merged, equal the unsharded run episode for episode.
+    // Two shards, merged, equal the unsharded run episode for episode; the
+    // first shard runs on one worker (its states settled one at a time
+    // before warping, where the others settle two at once).
     let shards: Vec<PathBuf> = (0..2)
         .map(|i| dir.path().join(format!("shard{i}")))
         .collect();
@@ -229,6 +220,8 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
                 "lerobot-v3,lerobot-v21,mcap",
                 "--shard",
                 &format!("{i}/2"),
+                "--workers",
+                &(i + 1).to_string(),
             ],
         );
         assert!(printed.contains("deformgen merge"), "{printed}");

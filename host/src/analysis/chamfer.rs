@@ -35,7 +35,7 @@ pub fn chamfer_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
 
 /// Diagonal of the axis-aligned bounding box of `points` (metres).
 pub fn extent(points: &[Vec3]) -> f32 {
-    let (lo, hi) = bounds(&points);
+    let (lo, hi) = bounds(points);
     if points.is_empty() {
         0.0
     } else {

@@ -53,7 +53,8 @@ pub struct Coverage {
     pub states: Vec<StatePoint>,
 }
 
-fn median(mut values: Vec<f64>) -> f64 {
+/// The median of `values` (0 for none).
+pub(crate) fn median(mut values: Vec<f64>) -> f64 {
     if values.is_empty() {
         return 0.0;
     }

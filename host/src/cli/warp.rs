@@ -158,6 +158,7 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
         demo: &demo.commands,
         demo_file: &demo_file,
         settle: None,
+        workers: 1,
     };
     let bars = StageBars::new(true);
     let progress =

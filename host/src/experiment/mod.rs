@@ -11,6 +11,7 @@
 //! themselves; an evaluation cut short is run again). `experiment.json`
 //! holds the settings; other settings in the same folder are refused.
 
+pub mod distance;
 pub mod ledger;
 pub mod method;
 pub mod paper;

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
+use super::distance::{self, BinCount, Spread, by_distance, spread, state_shifts};
 use super::ledger::Ledger;
 use super::paper::{PAPER_NOTE, act_success};
 use super::plan::{EVALS_DIR, data_folder, eval_folder, policy_rows};
@@ -31,6 +32,9 @@ pub struct SuiteSize {
     pub states: usize,
     /// Whether the suites stage has built it.
     pub built: bool,
+    /// How far its states lie from the source.
+    #[serde(default)]
+    pub distances: Spread,
 }
 
 /// A row's training data (methods only).
@@ -42,6 +46,9 @@ pub struct Training {
     pub states_perturbed: u64,
     /// Synthesis successes over states perturbed.
     pub synthesis_success_rate: f64,
+    /// How far the training demonstrations' states lie from the source.
+    #[serde(default)]
+    pub distances: Spread,
 }
 
 /// One row's result on one suite.
@@ -57,6 +64,9 @@ pub struct Cell {
     pub wilson_95: [f64; 2],
     /// The rule that decided the episodes (none when no episode ran to its end).
     pub rule: Option<String>,
+    /// Successes per bin of the states' distance from the source.
+    #[serde(default)]
+    pub by_distance: Vec<BinCount>,
 }
 
 /// A row of the table.
@@ -103,8 +113,8 @@ pub struct Table {
     pub wall_s: f64,
 }
 
-/// The cell of the evaluation in `dir`.
-fn cell(dir: &Path) -> Result<Cell, ExperimentError> {
+/// The cell of the evaluation in `dir`, of a suite whose states lie at `shifts`.
+fn cell(dir: &Path, shifts: &BTreeMap<u64, f64>) -> Result<Cell, ExperimentError> {
     let summary: Summary = read_json(&dir.join(SUMMARY_FILE))?;
     let episodes = dir.join(EPISODES_FILE);
     let text = std::fs::read_to_string(&episodes).map_err(io_error(&episodes))?;
@@ -118,6 +128,7 @@ fn cell(dir: &Path) -> Result<Cell, ExperimentError> {
         rate: summary.success_rate,
         wilson_95: wilson_95(summary.successes, summary.episodes),
         rule,
+        by_distance: by_distance(&text, shifts),
     })
 }
 
@@ -133,6 +144,7 @@ pub(super) fn training(root: &Path, run: &str) -> Result<Option<Training>, Exper
         demos: number("train"),
         states_perturbed: number("states_perturbed"),
         synthesis_success_rate: stats["synthesis_success_rate"].as_f64().unwrap_or(0.0),
+        distances: Spread::default(),
     }))
 }
 
@@ -164,23 +176,29 @@ impl Table {
         let task = Path::new(&settings.task)
             .file_stem()
             .map_or(settings.task.clone(), |s| s.to_string_lossy().into_owned());
-        let suites: Vec<SuiteSize> = Suite::ALL
-            .into_iter()
-            .map(|suite| {
-                let info = read_suite(&root.join(SUITES_DIR).join(suite.name())).ok();
-                SuiteSize {
-                    suite,
-                    states: info.as_ref().map_or(0, |i| i.states),
-                    built: info.is_some(),
-                }
-            })
-            .collect();
+        let mut suites = Vec::new();
+        let mut shifts = BTreeMap::new();
+        for suite in Suite::ALL {
+            let dir = root.join(SUITES_DIR).join(suite.name());
+            let info = read_suite(&dir).ok();
+            let suite_shifts = match info {
+                Some(_) => state_shifts(&dir.join("states"))?,
+                None => BTreeMap::new(),
+            };
+            suites.push(SuiteSize {
+                suite,
+                states: info.as_ref().map_or(0, |i| i.states),
+                built: info.is_some(),
+                distances: spread(&suite_shifts),
+            });
+            shifts.insert(suite, suite_shifts);
+        }
         let cells = |folder: &str| -> Result<BTreeMap<Suite, Cell>, ExperimentError> {
             let mut cells = BTreeMap::new();
-            for suite in Suite::ALL {
+            for (&suite, suite_shifts) in &shifts {
                 let dir = root.join(eval_folder(folder, suite));
                 if dir.join(SUMMARY_FILE).is_file() {
-                    cells.insert(suite, cell(&dir)?);
+                    cells.insert(suite, cell(&dir, suite_shifts)?);
                 }
             }
             Ok(cells)
@@ -195,9 +213,17 @@ impl Table {
                     .collect(),
                 _ => BTreeMap::new(),
             };
-            let mut training = training(root, &row.method.folder())?;
-            if let (Some(t), Some(k)) = (&mut training, row.episodes) {
-                t.demos = t.demos.min(k as u64);
+            let run = row.method.folder();
+            let mut training = training(root, &run)?;
+            if let Some(t) = &mut training {
+                let trained_on = root.join(data_folder(&run)).join("train").join("states");
+                let mut train_shifts = state_shifts(&trained_on)?;
+                if let Some(k) = row.episodes {
+                    // A data-scale row trains on the first k demonstrations.
+                    t.demos = t.demos.min(k as u64);
+                    train_shifts = train_shifts.into_iter().take(k).collect();
+                }
+                t.distances = spread(&train_shifts);
             }
             rows.push(Row {
                 label: row.label.clone(),
@@ -323,7 +349,8 @@ impl Table {
         for stage in &self.stages {
             let _ = writeln!(md, "| {} | {:.1} |", stage.stage, stage.wall_s);
         }
-        let _ = writeln!(md, "| all stages | {:.1} |", self.wall_s);
+        let _ = writeln!(md, "| all stages | {:.1} |\n", self.wall_s);
+        md.push_str(&distance::markdown(self));
         md
     }
 
@@ -351,11 +378,20 @@ mod tests {
             rate: 0.25,
             wilson_95: wilson_95(1, 4),
             rule: Some("released-eval".into()),
+            by_distance: vec![
+                BinCount { successes: 1, n: 2 },
+                BinCount { successes: 0, n: 2 },
+            ],
         };
         let training = |demos| Training {
             demos,
             states_perturbed: 3,
             synthesis_success_rate: demos as f64 / 3.0,
+            distances: Spread {
+                states: vec![3, 0],
+                median_m: Some(0.012),
+                max_m: Some(0.02),
+            },
         };
         let table = Table {
             settings: test_settings("src,dg@released", Vec::new()),
@@ -365,11 +401,17 @@ mod tests {
                     suite: Suite::DgTest,
                     states: 4,
                     built: true,
+                    distances: Spread {
+                        states: vec![2, 2],
+                        median_m: Some(0.03),
+                        max_m: Some(0.05),
+                    },
                 },
                 SuiteSize {
                     suite: Suite::SmgTest,
                     states: 0,
                     built: true,
+                    distances: Spread::default(),
                 },
             ],
             rows: vec![
@@ -411,5 +453,27 @@ mod tests {
         assert!(line("dg@released").contains("no policy: no training demonstrations"));
         assert!(md.contains("Rule deciding success: released-eval."), "{md}");
         assert!(md.contains("| all stages | 2.0 |"), "{md}");
+        // By distance: the suite with states only, its bins' sizes, the row's bins.
+        let section = md
+            .split("## Success by the state's distance from the source")
+            .nth(1)
+            .unwrap_or_else(|| panic!("no distance section in\n{md}"));
+        assert!(
+            section.contains("### dg-test (median 3.0 cm, largest 5.0 cm)"),
+            "{md}"
+        );
+        assert!(
+            !section.contains("### smg-test"),
+            "an empty suite has no bins: {md}"
+        );
+        assert!(
+            section.contains("| < 3 cm (2 states) | 3-6 cm (2 states) |"),
+            "{md}"
+        );
+        assert!(
+            section.contains("| src | 1.2 cm (2.0 cm) | 1 of 2 | 0 of 2 |"),
+            "{md}"
+        );
+        assert!(!section.contains("| dg@released |"), "not evaluated: {md}");
     }
 }

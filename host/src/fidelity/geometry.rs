@@ -20,7 +20,7 @@ pub struct Frame {
 impl Frame {
     /// The frame of `points`.
     pub fn of(points: &[Vec3]) -> Self {
-        let (low, high) = bounds(&points);
+        let (low, high) = bounds(points);
         let size = high - low;
         let (long, cross) = if size.x >= size.y {
             (Vec3::X, Vec3::Y)

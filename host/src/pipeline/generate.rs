@@ -388,18 +388,24 @@ fn make_episodes(
             config.preset,
             &inputs.task.spec.warping,
         );
-        let settle_simulator = std::cell::RefCell::new(Simulator::new(SimulatorConfig {
+        let one_thread = SimulatorConfig {
             threads: 1,
             ..inputs.simulator
-        })?);
+        };
+        // One simulator per state settling at a time, kept for the next state.
+        let idle = Mutex::new(Simulator::for_workers(one_thread, workers)?);
         let first = inputs.demo.commands.first().copied().unwrap_or_default();
         let settle = |positions: &[[f32; 3]]| {
-            settled_state(
-                inputs.task,
-                positions,
-                &first,
-                &mut settle_simulator.borrow_mut(),
-            )
+            let kept = idle.lock().ok().and_then(|mut idle| idle.pop());
+            let mut simulator = match kept {
+                Some(simulator) => simulator,
+                None => Simulator::new(one_thread).map_err(|e| e.to_string())?,
+            };
+            let settled = settled_state(inputs.task, positions, &first, &mut simulator);
+            if let Ok(mut idle) = idle.lock() {
+                idle.push(simulator);
+            }
+            settled
         };
         let job = WarpJob {
             plugin: warp,
@@ -409,6 +415,7 @@ fn make_episodes(
             demo: &inputs.demo.commands,
             demo_file: inputs.demo_file,
             settle: Some(&settle),
+            workers,
         };
         warp_states(
             &job,

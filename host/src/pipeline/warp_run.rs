@@ -128,10 +128,14 @@ pub struct WarpJob<'a> {
     /// in the scene), so the warp targets where the object will be; the
     /// saved state itself when `None`.
     pub settle: Option<&'a SettleFn<'a>>,
+    /// States settled at once, each on its own thread (the warps
+    /// themselves run one after another, in state order).
+    pub workers: usize,
 }
 
-/// A state (object order) to the state the episode starts from, or why not.
-pub type SettleFn<'a> = dyn Fn(&[[f32; 3]]) -> Result<Vec<[f32; 3]>, String> + 'a;
+/// A state (object order) to the state the episode starts from, or why
+/// not; called from several threads at once.
+pub type SettleFn<'a> = dyn Fn(&[[f32; 3]]) -> Result<Vec<[f32; 3]>, String> + Sync + 'a;
 
 /// The trajectory file of state `i`.
 pub fn trajectory_file(state: u64) -> String {
@@ -178,21 +182,31 @@ pub fn warp_states(
         total: entries.len() as u64,
     });
     let mut lines = Vec::new();
-    let made = entries.iter().try_for_each(|(&state, entry)| {
-        let target_file = states.join(entry.file.as_deref().unwrap_or_default());
-        let line = warp_one(
-            job,
-            state,
-            (&source_file, &source),
-            &target_file,
-            out,
-            progress,
-        )?;
-        if let Some(why) = &line.error {
-            progress(Progress::note(format!("state {state}: warp failed: {why}")));
+    let targets: Vec<(u64, PathBuf)> = entries
+        .iter()
+        .map(|(&state, entry)| {
+            (
+                state,
+                states.join(entry.file.as_deref().unwrap_or_default()),
+            )
+        })
+        .collect();
+    let made = targets.chunks(job.workers.max(1)).try_for_each(|chunk| {
+        for ((state, target_file), target) in chunk.iter().zip(targets_of(job, chunk)) {
+            let line = warp_one(
+                job,
+                *state,
+                (&source_file, &source),
+                (target_file, target?),
+                out,
+                progress,
+            )?;
+            if let Some(why) = &line.error {
+                progress(Progress::note(format!("state {state}: warp failed: {why}")));
+            }
+            lines.push(line);
+            progress(Progress::Advanced { stage: stage() });
         }
-        lines.push(line);
-        progress(Progress::Advanced { stage: stage() });
         Ok(())
     });
     progress(Progress::Finished { stage: stage() });
@@ -200,23 +214,46 @@ pub fn warp_states(
     made.map(|()| lines)
 }
 
-/// Warps state `state` (its saved positions in `target_file`) and writes
-/// its trajectory, or returns the line of its failure.
+/// The positions each state of `chunk` (index and saved file) is warped
+/// onto: read, and settled when the job settles, one thread per state.
+fn targets_of(job: &WarpJob, chunk: &[(u64, PathBuf)]) -> Vec<Result<Vec<[f32; 3]>, WarpRunError>> {
+    let target = |&(state, ref file): &(u64, PathBuf)| {
+        let saved: Vec<[f32; 3]> = read_particle_arrays(file)?;
+        match job.settle {
+            Some(settle) => {
+                settle(&saved).map_err(|message| WarpRunError::Settle { state, message })
+            }
+            None => Ok(saved),
+        }
+    };
+    if chunk.len() == 1 || job.settle.is_none() {
+        return chunk.iter().map(target).collect();
+    }
+    std::thread::scope(|scope| {
+        let running: Vec<_> = chunk
+            .iter()
+            .map(|one| scope.spawn(move || target(one)))
+            .collect();
+        running
+            .into_iter()
+            .map(|r| {
+                r.join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
+    })
+}
+
+/// Warps state `state` onto `target` (settled from its saved positions in
+/// `target_file`) and writes its trajectory, or returns the line of its failure.
 fn warp_one(
     job: &WarpJob,
     state: u64,
     (source_file, source): (&Path, &[[f32; 3]]),
-    target_file: &Path,
+    (target_file, target): (&Path, Vec<[f32; 3]>),
     out: &Path,
     progress: ProgressSink,
 ) -> Result<TrajectoryEntry, WarpRunError> {
-    let target: Vec<[f32; 3]> = read_particle_arrays(target_file)?;
-    let target = match job.settle {
-        Some(settle) => {
-            settle(&target).map_err(|message| WarpRunError::Settle { state, message })?
-        }
-        None => target,
-    };
     progress(Progress::Begun {
         stage: WARP_STAGE.into(),
         item: state,

@@ -139,7 +139,7 @@ pub struct RopeRoutingResult {
 /// Springs crossing the plane through the rest rope's middle, square to its
 /// longest extent: the rope's cross-section count.
 pub fn section_springs(springs: &Springs, rest: &[Vec3]) -> usize {
-    let (lo, hi) = bounds(&rest);
+    let (lo, hi) = bounds(rest);
     let axis = (hi - lo).max_position();
     let middle = 0.5 * (lo[axis] + hi[axis]);
     springs
