@@ -268,7 +268,20 @@ fn a_table_of_the_stages_done_so_far_shows_what_is_missing() {
     let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("experiment-tiny-partial");
     let _ = std::fs::remove_dir_all(&out);
     let dir = out.to_str().unwrap();
-    let refused = deformgen(&experiment_args(dir, &["--table"]));
+    // Every policy repeated with a further seed.
+    let args = |extra: &[&'static str]| {
+        let mut more = vec!["--more-seeds", "3"];
+        more.extend_from_slice(extra);
+        experiment_args(dir, &more)
+            .iter()
+            .map(|a| a.to_string())
+            .collect::<Vec<_>>()
+    };
+    let run = |extra: &[&'static str]| {
+        let args = args(extra);
+        deformgen(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let refused = run(&["--table"]);
     assert!(
         !refused.status.success(),
         "a table of no experiment was written"
@@ -280,9 +293,16 @@ fn a_table_of_the_stages_done_so_far_shows_what_is_missing() {
     );
     assert!(!out.exists(), "the refused table wrote {dir}");
 
-    let src = deformgen(&experiment_args(dir, &["--only", "generate src"]));
-    assert!(src.status.success(), "{}", text(&src));
-    let partial = deformgen(&experiment_args(dir, &["--table"]));
+    for stage in ["generate src", "train src seed 3"] {
+        let done = run(&["--only", stage]);
+        assert!(done.status.success(), "{stage}: {}", text(&done));
+    }
+    let trained: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("policies/src-seed3/train.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(trained["settings"]["seed"], 3, "{trained}");
+    let partial = run(&["--table"]);
     assert!(partial.status.success(), "{}", text(&partial));
     assert!(
         !text(&partial).contains("every stage is done already"),
@@ -291,11 +311,11 @@ fn a_table_of_the_stages_done_so_far_shows_what_is_missing() {
     );
     let table = table(&out);
     let rows = table["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 2, "{table}");
-    assert_eq!(rows[0]["label"], "src");
+    let labels: Vec<&str> = rows.iter().map(|r| r["label"].as_str().unwrap()).collect();
+    assert_eq!(labels, ["src", "src seed 3", "dg", "dg seed 3"], "{table}");
     assert_eq!(rows[0]["training"]["demos"], 1, "{table}");
-    assert_eq!(rows[1]["label"], "dg");
-    assert!(rows[1]["training"].is_null(), "{table}");
+    assert_eq!(rows[1]["repeats"], "src", "{table}");
+    assert!(rows[2]["training"].is_null(), "{table}");
     assert!(
         rows.iter()
             .all(|r| r["cells"].as_object().unwrap().is_empty())
@@ -306,7 +326,7 @@ fn a_table_of_the_stages_done_so_far_shows_what_is_missing() {
         .iter()
         .map(|s| s["stage"].as_str().unwrap())
         .collect();
-    assert_eq!(stages, ["generate src"]);
+    assert_eq!(stages, ["generate src", "train src seed 3"]);
     let markdown = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(
         markdown.contains("| dg | not generated yet |"),
@@ -320,7 +340,7 @@ fn a_table_of_the_stages_done_so_far_shows_what_is_missing() {
 fn bad_input_is_refused_with_what_was_wrong() {
     let (_turn, (root, _)) = experiment();
     let missing = root.join("suites/nowhere");
-    let cases: [(Vec<String>, &str); 4] = [
+    let cases: [(Vec<String>, &str); 5] = [
         (
             ["experiment", "eval", "--suite", missing.to_str().unwrap()]
                 .into_iter()
@@ -357,6 +377,13 @@ fn bad_input_is_refused_with_what_was_wrong() {
                 .map(|a| if a == "src,dg" { "dg,dg".into() } else { a })
                 .collect(),
             "names dg twice",
+        ),
+        (
+            experiment_args("unused", &["--more-seeds", "0"])
+                .into_iter()
+                .map(String::from)
+                .collect(),
+            "--more-seeds 0: give seeds other than --seed 0",
         ),
     ];
     for (args, expected) in cases {

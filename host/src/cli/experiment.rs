@@ -83,6 +83,9 @@ struct RunArgs {
     /// DG's data-scale policies: demonstration counts, comma-separated, each a row trained on the first K of DG's.
     #[arg(long, value_delimiter = ',')]
     scale: Vec<usize>,
+    /// Further training seeds, comma-separated: every policy trained and evaluated once more with each (rows `LABEL seed S`), and the table's rows summed up over the seeds.
+    #[arg(long, value_delimiter = ',')]
+    more_seeds: Vec<u64>,
     /// Parallel jobs in generation and evaluation (default: all cores).
     #[arg(long)]
     workers: Option<usize>,
@@ -168,6 +171,7 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
         threads: run.threads.unwrap_or_else(default_threads),
         replan: run.replan,
         scale: run.scale.clone(),
+        more_seeds: run.more_seeds.clone(),
     };
     let seeds = Seeds {
         base: task.spec.augmentation.seed_base,

@@ -16,6 +16,7 @@ pub mod ledger;
 pub mod method;
 pub mod paper;
 pub mod plan;
+pub mod seeds;
 pub mod served;
 pub mod stage;
 pub mod steps;
@@ -88,6 +89,10 @@ pub struct ExperimentSettings {
     /// the first K of DG's demonstrations).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub scale: Vec<usize>,
+    /// Further training seeds: every policy trained and evaluated once
+    /// more with each, on the same data, to show what the seed alone moves.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub more_seeds: Vec<u64>,
 }
 
 /// Why an experiment could not run.
@@ -227,6 +232,14 @@ impl ExperimentSettings {
                 return refuse(&format!(
                     "--scale {k}: give distinct counts from 1 to under --train {} (DG's own row has all of them)",
                     self.train
+                ));
+            }
+        }
+        for (i, &seed) in self.more_seeds.iter().enumerate() {
+            if seed == self.seed || self.more_seeds[..i].contains(&seed) {
+                return refuse(&format!(
+                    "--more-seeds {seed}: give seeds other than --seed {} and each other",
+                    self.seed
                 ));
             }
         }
@@ -654,5 +667,6 @@ pub(crate) fn test_settings(methods: &str, scale: Vec<usize>) -> ExperimentSetti
         threads: 1,
         replan: 10,
         scale,
+        more_seeds: Vec::new(),
     }
 }

@@ -55,6 +55,11 @@ pub struct PolicyRow {
     pub method: MethodSpec,
     /// Only the first this many of those demonstrations (all when none).
     pub episodes: Option<usize>,
+    /// Its training seed.
+    pub seed: u64,
+    /// The label of the row it repeats with another seed (none for a row
+    /// trained with the experiment's own seed).
+    pub repeats: Option<String>,
 }
 
 /// The method DG under our default preset, whose data the data-scale policies share.
@@ -64,21 +69,37 @@ pub const DG: MethodSpec = MethodSpec {
 };
 
 /// The policies of `settings`, in the table's order: each method's, then
-/// DG's data-scale ones.
+/// DG's data-scale ones, each followed by its repeats with the further seeds.
 pub fn policy_rows(settings: &ExperimentSettings) -> Vec<PolicyRow> {
     let methods = settings.methods.iter().map(|&method| PolicyRow {
         label: method.to_string(),
         folder: method.folder(),
         method,
         episodes: None,
+        seed: settings.seed,
+        repeats: None,
     });
     let scale = settings.scale.iter().map(|&k| PolicyRow {
         label: format!("dg N={k}"),
         folder: format!("dg-n{k}"),
         method: DG,
         episodes: Some(k),
+        seed: settings.seed,
+        repeats: None,
     });
-    methods.chain(scale).collect()
+    methods
+        .chain(scale)
+        .flat_map(|row| {
+            let repeats = settings.more_seeds.iter().map(|&seed| PolicyRow {
+                label: format!("{} seed {seed}", row.label),
+                folder: format!("{}-seed{seed}", row.folder),
+                seed,
+                repeats: Some(row.label.clone()),
+                ..row.clone()
+            });
+            std::iter::once(row.clone()).chain(repeats.collect::<Vec<_>>())
+        })
+        .collect()
 }
 
 /// The experiment's stages and folders.
@@ -288,7 +309,7 @@ fn train_stage(settings: &ExperimentSettings, row: &PolicyRow, root: &Path) -> C
         "--batch",
         &settings.batch.to_string(),
         "--seed",
-        &settings.seed.to_string(),
+        &row.seed.to_string(),
         "--threads",
         &settings.threads.to_string(),
         "--quiet",
@@ -434,6 +455,58 @@ mod tests {
                 .iter()
                 .any(|s| s.stage == "generate suite-smg-star")
         );
+    }
+
+    #[test]
+    fn further_seeds_repeat_every_policy_on_its_own_data() {
+        let mut more = settings("src,dg", vec![50]);
+        more.more_seeds = vec![7];
+        let plan = Plan::new(&more, SEEDS, Path::new("/x"), 2);
+        let rows: Vec<(&str, &str, u64)> = plan
+            .train
+            .iter()
+            .map(|(r, _)| (r.label.as_str(), r.folder.as_str(), r.seed))
+            .collect();
+        assert_eq!(
+            rows,
+            [
+                ("src", "src", 0),
+                ("src seed 7", "src-seed7", 7),
+                ("dg", "dg", 0),
+                ("dg seed 7", "dg-seed7", 7),
+                ("dg N=50", "dg-n50", 0),
+                ("dg N=50 seed 7", "dg-n50-seed7", 7),
+            ]
+        );
+        let (row, stage) = &plan.train[5];
+        assert_eq!(row.repeats.as_deref(), Some("dg N=50"));
+        assert_eq!(value_after(&stage.args, "--seed"), Some("7"));
+        assert_eq!(value_after(&stage.args, "--episodes"), Some("50"));
+        assert_eq!(
+            value_after(&stage.args, "--dataset"),
+            Some("/x/data/dg/train/lerobot-v3"),
+            "the same data as the row it repeats"
+        );
+        assert_eq!(value_after(&plan.train[4].1.args, "--seed"), Some("0"));
+        // No data run of its own: the same ones as without the seeds.
+        assert_eq!(
+            plan.data.len(),
+            Plan::new(&settings("src,dg", vec![50]), SEEDS, Path::new("/x"), 2)
+                .data
+                .len()
+        );
+        // A seed twice, or the experiment's own, is refused.
+        for seeds in [vec![0], vec![3, 3]] {
+            more.more_seeds = seeds;
+            assert!(
+                more.check()
+                    .unwrap_err()
+                    .to_string()
+                    .contains("--more-seeds"),
+                "{:?}",
+                more.more_seeds
+            );
+        }
     }
 
     #[test]

@@ -12,6 +12,7 @@ use super::distance::{self, BinCount, Spread, by_distance, spread, state_shifts}
 use super::ledger::Ledger;
 use super::paper::{PAPER_NOTE, act_success};
 use super::plan::{EVALS_DIR, data_folder, eval_folder, policy_rows};
+use super::seeds;
 use super::suites::{SUITES_DIR, Suite, read_suite};
 use super::{ExperimentError, ExperimentSettings, io_error, read_json};
 use crate::eval::results::{Summary, wilson_95};
@@ -76,6 +77,12 @@ pub struct Row {
     pub label: String,
     /// Whether the experiment trained it (else it was added by `experiment eval`).
     pub trained: bool,
+    /// Its training seed (none for an external policy).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// The row it repeats with another seed, if it does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub repeats: Option<String>,
     /// Its training data: for a method whose data run is done (none for
     /// an external policy, or a method not generated yet).
     pub training: Option<Training>,
@@ -206,8 +213,8 @@ impl Table {
         let mut rows = Vec::new();
         let own = policy_rows(settings);
         for row in &own {
-            let paper = match (row.method.paper_method(), row.episodes) {
-                (Some(m), None) => Suite::ALL
+            let paper = match (row.method.paper_method(), row.episodes, &row.repeats) {
+                (Some(m), None, None) => Suite::ALL
                     .into_iter()
                     .filter_map(|s| act_success(&task, s, m).map(|v| (s, v)))
                     .collect(),
@@ -228,6 +235,8 @@ impl Table {
             rows.push(Row {
                 label: row.label.clone(),
                 trained: true,
+                seed: Some(row.seed),
+                repeats: row.repeats.clone(),
                 training,
                 cells: cells(&row.folder)?,
                 paper,
@@ -240,6 +249,8 @@ impl Table {
                     cells: cells(&label)?,
                     label,
                     trained: false,
+                    seed: None,
+                    repeats: None,
                     training: None,
                     paper: BTreeMap::new(),
                 });
@@ -350,6 +361,7 @@ impl Table {
             let _ = writeln!(md, "| {} | {:.1} |", stage.stage, stage.wall_s);
         }
         let _ = writeln!(md, "| all stages | {:.1} |\n", self.wall_s);
+        md.push_str(&seeds::markdown(self));
         md.push_str(&distance::markdown(self));
         md
     }
@@ -418,13 +430,33 @@ mod tests {
                 Row {
                     label: "src".into(),
                     trained: true,
+                    seed: Some(0),
+                    repeats: None,
                     training: Some(training(1)),
-                    cells: BTreeMap::from([(Suite::DgTest, cell)]),
+                    cells: BTreeMap::from([(Suite::DgTest, cell.clone())]),
                     paper: BTreeMap::from([(Suite::DgTest, 0.0)]),
+                },
+                Row {
+                    label: "src seed 1".into(),
+                    trained: true,
+                    seed: Some(1),
+                    repeats: Some("src".into()),
+                    training: Some(training(1)),
+                    cells: BTreeMap::from([(
+                        Suite::DgTest,
+                        Cell {
+                            successes: 3,
+                            rate: 0.75,
+                            ..cell.clone()
+                        },
+                    )]),
+                    paper: BTreeMap::new(),
                 },
                 Row {
                     label: "dg@released".into(),
                     trained: true,
+                    seed: Some(0),
+                    repeats: None,
                     training: Some(training(0)),
                     cells: BTreeMap::new(),
                     paper: BTreeMap::new(),
@@ -453,6 +485,16 @@ mod tests {
         assert!(line("dg@released").contains("no policy: no training demonstrations"));
         assert!(md.contains("Rule deciding success: released-eval."), "{md}");
         assert!(md.contains("| all stages | 2.0 |"), "{md}");
+        // Over the seeds: the row and its repeat, each seed's count and the mean.
+        let seeds = md
+            .split("## Over the training seeds")
+            .nth(1)
+            .unwrap_or_else(|| panic!("no seeds section in\n{md}"));
+        assert!(
+            seeds.contains("| src | 0, 1 | 1, 3 of 4 (mean 50.0 %) | not evaluated |"),
+            "{md}"
+        );
+        assert!(!seeds.contains("| dg@released |"), "not repeated: {md}");
         // By distance: the suite with states only, its bins' sizes, the row's bins.
         let section = md
             .split("## Success by the state's distance from the source")
