@@ -51,14 +51,14 @@ pub fn markdown(table: &Table) -> String {
                 .map(|c| c.map_or("-".into(), |c| c.successes.to_string()))
                 .collect();
             let rates: Vec<f64> = cells.iter().flatten().map(|c| c.rate).collect();
-            let text = match (rates.is_empty(), cells.iter().flatten().next()) {
-                (false, Some(first)) => format!(
+            let text = match cells.iter().flatten().next() {
+                Some(first) => format!(
                     "{} of {} (mean {:.1} %)",
                     counts.join(", "),
                     first.n,
                     100.0 * rates.iter().sum::<f64>() / rates.len() as f64
                 ),
-                _ => "not evaluated".into(),
+                None => "not evaluated".into(),
             };
             let _ = write!(md, " {text} |");
         }
