@@ -83,7 +83,7 @@ struct RunArgs {
     /// DG's data-scale policies: demonstration counts, comma-separated, each a row trained on the first K of DG's.
     #[arg(long, value_delimiter = ',')]
     scale: Vec<usize>,
-    /// Further training seeds, comma-separated: every policy trained and evaluated once more with each (rows `LABEL seed S`), and the table's rows summed up over the seeds.
+    /// Further training seeds, comma-separated: every policy trained and evaluated once more with each (rows `LABEL seed S`), and a table section with each seed's successes and their mean.
     #[arg(long, value_delimiter = ',')]
     more_seeds: Vec<u64>,
     /// Parallel jobs in generation and evaluation (default: all cores).

@@ -85,22 +85,20 @@ pub fn spread(shifts: &BTreeMap<u64, f64>) -> Spread {
         states[bin_of(d)] += 1;
     }
     let values: Vec<f64> = shifts.values().copied().collect();
+    let max_m = values.iter().copied().reduce(f64::max);
     Spread {
         states,
-        median_m: (!values.is_empty()).then(|| median(values.clone())),
-        max_m: values.into_iter().reduce(f64::max),
+        median_m: max_m.map(|_| median(values)),
+        max_m,
     }
 }
 
-/// The episodes of an `episodes.jsonl` text counted per bin of their
+/// The `episodes` (lines of an `episodes.jsonl`) counted per bin of their
 /// state's distance in `shifts`; episodes of states not in `shifts` are
 /// left out.
-pub fn by_distance(episodes: &str, shifts: &BTreeMap<u64, f64>) -> Vec<BinCount> {
+pub fn by_distance(episodes: &[serde_json::Value], shifts: &BTreeMap<u64, f64>) -> Vec<BinCount> {
     let mut bins = vec![BinCount::default(); BIN_EDGES_M.len() + 1];
-    for line in episodes.lines() {
-        let Ok(episode) = serde_json::from_str::<serde_json::Value>(line) else {
-            continue;
-        };
+    for episode in episodes {
         let Some(d) = episode["state"].as_u64().and_then(|s| shifts.get(&s)) else {
             continue;
         };
@@ -113,11 +111,11 @@ pub fn by_distance(episodes: &str, shifts: &BTreeMap<u64, f64>) -> Vec<BinCount>
 
 /// A bin's heading, in centimetres.
 fn bin_name(bin: usize) -> String {
-    let cm = |m: f64| format!("{:.0}", 100.0 * m);
+    let edge = |b: usize| format!("{:.0}", 100.0 * BIN_EDGES_M[b]);
     match bin {
-        0 => format!("< {} cm", cm(BIN_EDGES_M[0])),
-        b if b == BIN_EDGES_M.len() => format!(">= {} cm", cm(BIN_EDGES_M[b - 1])),
-        b => format!("{}-{} cm", cm(BIN_EDGES_M[b - 1]), cm(BIN_EDGES_M[b])),
+        0 => format!("< {} cm", edge(0)),
+        b if b == BIN_EDGES_M.len() => format!(">= {} cm", edge(b - 1)),
+        b => format!("{}-{} cm", edge(b - 1), edge(b)),
     }
 }
 
@@ -231,8 +229,9 @@ mod tests {
         assert_eq!(s.states, [1, 1, 0, 1]);
         assert!((s.median_m.unwrap() - 0.04).abs() < 1e-6);
         assert!((s.max_m.unwrap() - 0.12).abs() < 1e-6);
-        let episodes = "{\"state\":0,\"success\":true}\n{\"state\":1,\"success\":false}\n{\"state\":3,\"success\":true}\n{\"state\":2,\"success\":true}\n";
-        let bins = by_distance(episodes, &shifts);
+        let episodes = [(0, true), (1, false), (3, true), (2, true)]
+            .map(|(state, success)| serde_json::json!({"state": state, "success": success}));
+        let bins = by_distance(&episodes, &shifts);
         let pairs: Vec<(u64, u64)> = bins.iter().map(|b| (b.successes, b.n)).collect();
         assert_eq!(pairs, [(1, 1), (0, 1), (0, 0), (1, 1)]);
         // A folder without states has no distances.

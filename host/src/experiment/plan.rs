@@ -62,6 +62,19 @@ pub struct PolicyRow {
     pub repeats: Option<String>,
 }
 
+impl PolicyRow {
+    /// The same policy trained with `seed` on the same data, as a row of its own.
+    fn with_seed(&self, seed: u64) -> Self {
+        Self {
+            label: format!("{} seed {seed}", self.label),
+            folder: format!("{}-seed{seed}", self.folder),
+            seed,
+            repeats: Some(self.label.clone()),
+            ..self.clone()
+        }
+    }
+}
+
 /// The method DG under our default preset, whose data the data-scale policies share.
 pub const DG: MethodSpec = MethodSpec {
     method: GenerateMethod::Dg,
@@ -90,14 +103,12 @@ pub fn policy_rows(settings: &ExperimentSettings) -> Vec<PolicyRow> {
     methods
         .chain(scale)
         .flat_map(|row| {
-            let repeats = settings.more_seeds.iter().map(|&seed| PolicyRow {
-                label: format!("{} seed {seed}", row.label),
-                folder: format!("{}-seed{seed}", row.folder),
-                seed,
-                repeats: Some(row.label.clone()),
-                ..row.clone()
-            });
-            std::iter::once(row.clone()).chain(repeats.collect::<Vec<_>>())
+            let repeats: Vec<PolicyRow> = settings
+                .more_seeds
+                .iter()
+                .map(|&s| row.with_seed(s))
+                .collect();
+            std::iter::once(row).chain(repeats)
         })
         .collect()
 }

@@ -125,9 +125,12 @@ fn cell(dir: &Path, shifts: &BTreeMap<u64, f64>) -> Result<Cell, ExperimentError
     let summary: Summary = read_json(&dir.join(SUMMARY_FILE))?;
     let episodes = dir.join(EPISODES_FILE);
     let text = std::fs::read_to_string(&episodes).map_err(io_error(&episodes))?;
-    let rule = text
+    let lines: Vec<serde_json::Value> = text
         .lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    let rule = lines
+        .iter()
         .find_map(|v| v["outcome"]["rule"].as_str().map(String::from));
     Ok(Cell {
         successes: summary.successes,
@@ -135,7 +138,7 @@ fn cell(dir: &Path, shifts: &BTreeMap<u64, f64>) -> Result<Cell, ExperimentError
         rate: summary.success_rate,
         wilson_95: wilson_95(summary.successes, summary.episodes),
         rule,
-        by_distance: by_distance(&text, shifts),
+        by_distance: by_distance(&lines, shifts),
     })
 }
 
@@ -211,6 +214,8 @@ impl Table {
             Ok(cells)
         };
         let mut rows = Vec::new();
+        // Each data run's training states, read once for all the rows trained on them.
+        let mut trained_on: BTreeMap<String, BTreeMap<u64, f64>> = BTreeMap::new();
         let own = policy_rows(settings);
         for row in &own {
             let paper = match (row.method.paper_method(), row.episodes, &row.repeats) {
@@ -223,8 +228,11 @@ impl Table {
             let run = row.method.folder();
             let mut training = training(root, &run)?;
             if let Some(t) = &mut training {
-                let trained_on = root.join(data_folder(&run)).join("train").join("states");
-                let mut train_shifts = state_shifts(&trained_on)?;
+                if !trained_on.contains_key(&run) {
+                    let states = root.join(data_folder(&run)).join("train").join("states");
+                    trained_on.insert(run.clone(), state_shifts(&states)?);
+                }
+                let mut train_shifts = trained_on[&run].clone();
                 if let Some(k) = row.episodes {
                     // A data-scale row trains on the first k demonstrations.
                     t.demos = t.demos.min(k as u64);

@@ -392,8 +392,8 @@ fn make_episodes(
             threads: 1,
             ..inputs.simulator
         };
-        // One simulator per state settling at a time, kept for the next state.
-        let idle = Mutex::new(Simulator::for_workers(one_thread, workers)?);
+        // A simulator for each state settling at once, kept for the next.
+        let idle: Mutex<Vec<Simulator>> = Mutex::new(Vec::new());
         let first = inputs.demo.commands.first().copied().unwrap_or_default();
         let settle = |positions: &[[f32; 3]]| {
             let kept = idle.lock().ok().and_then(|mut idle| idle.pop());
