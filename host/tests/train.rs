@@ -114,7 +114,7 @@ fn the_loss_falls_and_the_same_seed_gives_the_same_weights() {
 }
 
 #[test]
-fn episodes_limits_training_to_the_first_ones_and_too_many_are_refused() {
+fn episodes_and_skip_episodes_choose_which_to_train_on_and_too_many_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let one = dir.path().join("one");
     let record = trained(&one, &["--threads", "1", "--episodes", "1"]);
@@ -135,6 +135,31 @@ fn episodes_limits_training_to_the_first_ones_and_too_many_are_refused() {
         !dir.path().join("three").exists(),
         "a refused run wrote its folder"
     );
+    let second = dir.path().join("second");
+    let record = trained(&second, &["--threads", "1", "--skip-episodes", "1"]);
+    assert_eq!(record["episodes"], serde_json::json!([1, 0]), "one skipped");
+    assert_eq!(record["settings"]["skip_episodes"], 1);
+    assert_eq!(
+        weights(&one),
+        weights(&second),
+        "the two episodes are the same, so either alone gives the same weights"
+    );
+    for (extra, says) in [
+        (
+            ["--skip-episodes", "2", "--episodes", "1"],
+            "--skip-episodes 2: leave at least one of the 2 episodes",
+        ),
+        (
+            ["--skip-episodes", "1", "--episodes", "2"],
+            "--episodes 2: give 1 to the 1 episodes the datasets hold (after any skipped)",
+        ),
+    ] {
+        let refused = dir.path().join("refused");
+        let run = train(&refused, &extra);
+        assert!(!run.status.success(), "{extra:?}");
+        assert!(text(&run).contains(says), "{extra:?}: {}", text(&run));
+        assert!(!refused.exists(), "a refused run wrote its folder");
+    }
 }
 
 #[test]

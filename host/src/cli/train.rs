@@ -53,6 +53,10 @@ pub struct TrainArgs {
     /// Train on the first K episodes of the datasets only, in order (for data-scale runs).
     #[arg(long)]
     episodes: Option<usize>,
+    /// Leave out the first K episodes of the datasets (with `--episodes`, a
+    /// window of them: `--skip-episodes 100 --episodes 100` trains on 100-199).
+    #[arg(long)]
+    skip_episodes: Option<usize>,
     /// Stop after this step's checkpoint, as if killed there (the next run resumes).
     #[arg(long)]
     stop_after: Option<usize>,
@@ -86,6 +90,7 @@ pub fn run(args: &TrainArgs) -> Result<(), String> {
         },
         checkpoint_every: args.checkpoint_every,
         episodes: args.episodes,
+        skip_episodes: args.skip_episodes,
         image_size: args.image_size,
     };
     let bar = stage_bar("train", "steps", args.steps as u64, !args.quiet);

@@ -147,6 +147,10 @@ pub struct TrainSettings {
     /// Only the first this many episodes of the datasets, in order (all when none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub episodes: Option<usize>,
+    /// Leave out this many episodes at the start of the datasets, before
+    /// `episodes` counts (none left out when none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skip_episodes: Option<usize>,
     /// The size the image policy shrinks both cameras to (none for the keypoints policy).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub image_size: Option<ImageSize>,
@@ -250,10 +254,19 @@ pub fn train(
         }
     };
     let mut data = TrainingData::read(&settings.datasets, settings.policy.name(), image)?;
+    if let Some(skip) = settings.skip_episodes {
+        if skip >= data.episodes.len() {
+            return Err(TrainError::Settings(format!(
+                "--skip-episodes {skip}: leave at least one of the {} episodes the datasets hold",
+                data.episodes.len()
+            )));
+        }
+        data.episodes.drain(..skip);
+    }
     if let Some(wanted) = settings.episodes {
         if wanted == 0 || wanted > data.episodes.len() {
             return Err(TrainError::Settings(format!(
-                "--episodes {wanted}: give 1 to the {} episodes the datasets hold",
+                "--episodes {wanted}: give 1 to the {} episodes the datasets hold (after any skipped)",
                 data.episodes.len()
             )));
         }
