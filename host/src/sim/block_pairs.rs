@@ -3,7 +3,8 @@
 //! particles in Morton order), and the pairs of blocks that can hold a
 //! candidate at all. A pair of blocks whose every particle pair is closer at
 //! rest than the rest exclusion radius never does, whatever the state, so it
-//! is dropped once per body; the rest are tested each frame by bounding box.
+//! is dropped once per body; the rest keep a mask of their particle pairs
+//! that are far apart at rest, and are tested each frame by bounding box.
 
 use glam::Vec3;
 
@@ -44,30 +45,80 @@ fn box_span_squared(a: &(Vec3, Vec3), b: &(Vec3, Vec3)) -> f32 {
     sum_of_squares(span)
 }
 
-/// The block pairs `[a, b]` (a <= b) that may hold a pair of particles at
-/// least the exclusion radius apart at rest, in increasing order.
+/// Two blocks `[a, b]` (a <= b) and which of their particle pairs are at
+/// least the exclusion radius apart at rest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlockPair {
+    /// The two blocks.
+    pub blocks: [u32; 2],
+    /// Bit `BLOCK * p + q` is set when particle `p` of block `a` and
+    /// particle `q` of block `b` are far apart at rest (within one block,
+    /// only for `p < q`).
+    far_at_rest: [u64; BLOCK * BLOCK / 64],
+}
+
+impl BlockPair {
+    /// The particle pairs `[i, j]` (storage slots, i < j) far apart at rest,
+    /// in increasing order.
+    pub fn far_pairs(&self) -> impl Iterator<Item = [usize; 2]> + '_ {
+        let [a, b] = self.blocks.map(|k| k as usize * BLOCK);
+        self.far_at_rest
+            .iter()
+            .enumerate()
+            .flat_map(move |(word, &bits)| {
+                let mut left = bits;
+                std::iter::from_fn(move || {
+                    (left != 0).then(|| {
+                        let bit = word * 64 + left.trailing_zeros() as usize;
+                        left &= left - 1;
+                        [a + bit / BLOCK, b + bit % BLOCK]
+                    })
+                })
+            })
+    }
+}
+
+/// The block pairs that hold a pair of particles at least the exclusion
+/// radius apart at rest, in increasing order, each with those pairs marked.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct BlockPairs {
-    pairs: Vec<[u32; 2]>,
+    pairs: Vec<BlockPair>,
 }
 
 impl BlockPairs {
     /// The block pairs of a body with rest positions `rest` and rest
-    /// exclusion radius `exclusion`.
+    /// exclusion radius `exclusion`. A pair of particles is far apart when
+    /// its squared distance, as `Vec3::distance_squared` computes it, is at
+    /// least the radius squared.
     pub fn new(rest: &[Vec3], exclusion: f32) -> Self {
         let boxes = block_boxes(rest);
-        let exclusion_sq = exclusion * exclusion;
+        let exclusion_sq = exclusion.powi(2);
+        let block = |k: usize| k * BLOCK..((k + 1) * BLOCK).min(rest.len());
         let pairs = (0..boxes.len())
-            .flat_map(|a| (a..boxes.len()).map(move |b| [a as u32, b as u32]))
-            .filter(|&[a, b]| {
-                box_span_squared(&boxes[a as usize], &boxes[b as usize]) >= exclusion_sq
+            .flat_map(|a| (a..boxes.len()).map(move |b| [a, b]))
+            .filter(|&[a, b]| box_span_squared(&boxes[a], &boxes[b]) >= exclusion_sq)
+            .filter_map(|[a, b]| {
+                let mut far_at_rest = [0u64; BLOCK * BLOCK / 64];
+                for i in block(a) {
+                    let others = if a == b { i + 1 } else { block(b).start };
+                    for j in others..block(b).end {
+                        if rest[i].distance_squared(rest[j]) >= exclusion_sq {
+                            let bit = (i - block(a).start) * BLOCK + (j - block(b).start);
+                            far_at_rest[bit / 64] |= 1 << (bit % 64);
+                        }
+                    }
+                }
+                far_at_rest.iter().any(|&w| w != 0).then_some(BlockPair {
+                    blocks: [a as u32, b as u32],
+                    far_at_rest,
+                })
             })
             .collect();
         Self { pairs }
     }
 
     /// The block pairs, in increasing order.
-    pub fn pairs(&self) -> &[[u32; 2]] {
+    pub fn pairs(&self) -> &[BlockPair] {
         &self.pairs
     }
 }
@@ -114,10 +165,40 @@ mod tests {
         // close at rest, the two together are not.
         let mut rest: Vec<Vec3> = (0..BLOCK).map(|i| Vec3::splat(i as f32 * 1e-4)).collect();
         rest.extend((0..BLOCK).map(|i| Vec3::new(1.0, 0.0, 0.0) + Vec3::splat(i as f32 * 1e-4)));
-        assert_eq!(BlockPairs::new(&rest, 0.025).pairs(), &[[0, 1]]);
-        assert_eq!(
-            BlockPairs::new(&rest, 0.001).pairs(),
-            &[[0, 0], [0, 1], [1, 1]]
-        );
+        let blocks = |exclusion| {
+            BlockPairs::new(&rest, exclusion)
+                .pairs()
+                .iter()
+                .map(|p| p.blocks)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(blocks(0.025), [[0, 1]]);
+        assert_eq!(blocks(0.001), [[0, 0], [0, 1], [1, 1]]);
+    }
+
+    #[test]
+    fn the_far_pairs_are_every_pair_far_apart_at_rest() {
+        // A partial last block, and a radius that splits most block pairs.
+        let rest = points(3 * BLOCK + 5, 11);
+        let exclusion = 0.06;
+        let marked: Vec<[usize; 2]> = BlockPairs::new(&rest, exclusion)
+            .pairs()
+            .iter()
+            .flat_map(|p| p.far_pairs().collect::<Vec<_>>())
+            .collect();
+        let mut by_definition = Vec::new();
+        for a in 0..4 {
+            for b in a..4 {
+                for i in a * BLOCK..((a + 1) * BLOCK).min(rest.len()) {
+                    for j in b * BLOCK..((b + 1) * BLOCK).min(rest.len()) {
+                        if i < j && rest[i].distance_squared(rest[j]) >= exclusion * exclusion {
+                            by_definition.push([i, j]);
+                        }
+                    }
+                }
+            }
+        }
+        assert!(by_definition.len() > 100 && by_definition.len() < 1000);
+        assert_eq!(marked, by_definition, "in order, and none missed or extra");
     }
 }

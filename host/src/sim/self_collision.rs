@@ -6,7 +6,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::block_pairs::{BLOCK, block_boxes, box_gap_squared};
+use super::block_pairs::{block_boxes, box_gap_squared};
 use super::body::Body;
 use super::contact::{APPROACH_EPS, impact_response};
 
@@ -23,28 +23,23 @@ impl Candidates {
     /// Finds the candidates of every particle at positions `x`: the particles
     /// within the candidate radius (inclusive) that are at least the rest
     /// exclusion radius away at rest. Only the body's [`super::block_pairs::BlockPairs`] whose
-    /// boxes come within the radius are searched pair by pair.
+    /// boxes come within the radius are searched, over the particle pairs
+    /// each marks as far apart at rest.
     pub fn build(body: &Body, x: &[Vec3]) -> Self {
-        let material = body.material();
-        let radius_sq = material.candidate_radius().powi(2);
-        let exclude_sq = material.rest_exclusion_radius().powi(2);
-        let rest = body.rest();
+        let radius_sq = body.material().candidate_radius().powi(2);
         let boxes = block_boxes(x);
-        let block = |b: u32| b as usize * BLOCK..((b as usize + 1) * BLOCK).min(x.len());
         let found: Vec<[u32; 2]> = body
             .block_pairs()
             .pairs()
             .par_iter()
-            .filter(|&&[a, b]| box_gap_squared(&boxes[a as usize], &boxes[b as usize]) <= radius_sq)
-            .flat_map_iter(|&[a, b]| {
-                block(a).flat_map(move |i| {
-                    let others = if a == b { i + 1 } else { block(b).start };
-                    (others..block(b).end).filter_map(move |j| {
-                        (x[i].distance_squared(x[j]) <= radius_sq
-                            && rest[i].distance_squared(rest[j]) >= exclude_sq)
-                            .then_some([i as u32, j as u32])
-                    })
-                })
+            .filter(|pair| {
+                let [a, b] = pair.blocks.map(|k| k as usize);
+                box_gap_squared(&boxes[a], &boxes[b]) <= radius_sq
+            })
+            .flat_map_iter(|pair| {
+                pair.far_pairs()
+                    .filter(|&[i, j]| x[i].distance_squared(x[j]) <= radius_sq)
+                    .map(|[i, j]| [i as u32, j as u32])
             })
             .collect();
         let mut offsets = vec![0u32; x.len() + 1];
