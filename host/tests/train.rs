@@ -106,6 +106,23 @@ fn the_loss_falls_and_the_same_seed_gives_the_same_weights() {
     );
     assert_eq!(config["shape"]["environment_dim"], 96);
     assert!(std::fs::metadata(a.join("loss.png")).unwrap().len() > 1000);
+    // The held-out episode is the dataset's one episode, so the open-loop
+    // error on the dataset is the last validation loss, to the bit.
+    let scored = deformgen(&[
+        "policy",
+        "loss",
+        "--checkpoint",
+        a.to_str().unwrap(),
+        "--dataset",
+        dataset().to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(scored.status.success(), "{}", text(&scored));
+    let score: serde_json::Value = serde_json::from_slice(&scored.stdout).unwrap();
+    assert_eq!(score["normalised"], validation[3]["loss"], "{score}");
+    assert_eq!(score["episodes"], 1);
+    let position_m = score["by_component"][0].as_f64().unwrap();
+    assert!(position_m > 0.0 && position_m < 0.05, "{score}");
     trained(&b, &["--threads", "1"]);
     assert_eq!(weights(&a), weights(&b), "same seed, same weights");
     let c = dir.path().join("c");
@@ -160,6 +177,44 @@ fn episodes_and_skip_episodes_choose_which_to_train_on_and_too_many_are_refused(
         assert!(text(&run).contains(says), "{extra:?}: {}", text(&run));
         assert!(!refused.exists(), "a refused run wrote its folder");
     }
+}
+
+#[test]
+fn policy_loss_refuses_what_it_cannot_measure() {
+    let dir = tempfile::tempdir().unwrap();
+    let loss = |checkpoint: &Path, data: &Path| {
+        deformgen(&[
+            "policy",
+            "loss",
+            "--checkpoint",
+            checkpoint.to_str().unwrap(),
+            "--dataset",
+            data.to_str().unwrap(),
+        ])
+    };
+    let empty = dir.path().join("not-a-checkpoint");
+    std::fs::create_dir_all(&empty).unwrap();
+    let run = loss(&empty, dataset());
+    assert!(!run.status.success());
+    assert!(
+        text(&run).contains("cannot load the checkpoint")
+            && text(&run).contains("not-a-checkpoint/config.json"),
+        "{}",
+        text(&run)
+    );
+    let checkpoint = dir.path().join("checkpoint");
+    trained(&checkpoint, &["--threads", "1", "--episodes", "1"]);
+    let blind = without_features(
+        &dir.path().join("blind"),
+        &["observation.environment_state"],
+    );
+    let run = loss(&checkpoint, &blind);
+    assert!(!run.status.success());
+    assert!(
+        text(&run).contains("observation.environment_state"),
+        "{}",
+        text(&run)
+    );
 }
 
 #[test]
@@ -391,10 +446,10 @@ fn policy_serve_refuses_what_it_cannot_serve() {
     let mut config: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&config_path).unwrap()).unwrap();
     for (kind, says) in [
-        ("telepathy", "a `telepathy` policy; this server runs"),
+        ("telepathy", "a `telepathy` policy; deformgen runs"),
         (
             "image",
-            "a `image` policy without its image size; this server runs",
+            "a `image` policy without its image size; deformgen runs",
         ),
     ] {
         config["policy"] = kind.into();

@@ -16,6 +16,7 @@ pub mod dataset;
 pub mod images;
 pub mod mlp;
 pub mod network;
+pub mod open_loop;
 pub mod policy;
 pub mod samples;
 
@@ -191,23 +192,46 @@ fn batch_rows(seed: u64, step: usize, samples: usize, batch: usize) -> Vec<u32> 
         .collect()
 }
 
+/// Components of an action: position, quaternion, gripper.
+const ACTION_DIM: usize = 8;
+
 /// Rows per batch when a whole sample set is measured.
 const MEASURE_ROWS: usize = 256;
 
-/// Mean L1 loss of `model` on every sample of `set` (normalised units).
-fn mean_loss(model: &Network, set: &SampleSet) -> Result<f64, TrainError> {
-    let (mut sum, mut count) = (0f64, 0usize);
+/// The absolute errors of a model's chunks on a sample set, summed.
+struct ChunkErrors {
+    /// Sums per action component (normalised units).
+    sums: [f64; ACTION_DIM],
+    /// Actions each sum covers.
+    count: usize,
+}
+
+impl ChunkErrors {
+    /// The mean over every component (the L1 loss).
+    fn mean(&self) -> f64 {
+        self.sums.iter().sum::<f64>() / (self.count * ACTION_DIM).max(1) as f64
+    }
+}
+
+/// `model`'s absolute chunk errors on every sample of `set`.
+fn absolute_errors(model: &Network, set: &SampleSet) -> Result<ChunkErrors, candle_core::Error> {
+    let (mut sums, mut count) = ([0f64; ACTION_DIM], 0usize);
     let rows: Vec<usize> = (0..set.rows()).collect();
     for part in rows.chunks(MEASURE_ROWS) {
         let batch = set.batch(part)?;
         let predicted = model.forward(&batch.dense, batch.images.as_ref())?;
-        sum += (predicted - &batch.targets)?
+        let actions = batch.targets.elem_count() / ACTION_DIM;
+        let per_component = (predicted - &batch.targets)?
             .abs()?
-            .sum_all()?
-            .to_scalar::<f32>()? as f64;
-        count += batch.targets.elem_count();
+            .reshape((actions, ACTION_DIM))?
+            .sum(0)?
+            .to_vec1::<f32>()?;
+        for (sum, part) in sums.iter_mut().zip(per_component) {
+            *sum += part as f64;
+        }
+        count += actions;
     }
-    Ok(sum / count.max(1) as f64)
+    Ok(ChunkErrors { sums, count })
 }
 
 /// Trains the policy of `settings` into the folder `out`, resuming the
@@ -371,7 +395,7 @@ pub fn train(
                 if let Some(set) = &validation {
                     record.validation.push(Validation {
                         step: record.steps_done,
-                        loss: mean_loss(&model, set)?,
+                        loss: absolute_errors(&model, set)?.mean(),
                     });
                 }
                 record.seconds = seconds_before + started.elapsed().as_secs_f64();

@@ -32,6 +32,28 @@ struct EpisodeMemory {
     plan: Option<(u64, Vec<[f32; 8]>)>,
 }
 
+/// The policy description and the network of the checkpoint in `dir`, a
+/// `keypoints` or an `image` policy.
+pub fn load_checkpoint(dir: &Path) -> Result<(PolicyConfig, Network), TrainError> {
+    let config = read_config(dir)?;
+    let kind = PolicyKind::of_name(&config.policy);
+    let known = kind.is_some();
+    if !known || (kind == Some(PolicyKind::Image)) != config.image.is_some() {
+        return Err(TrainError::Checkpoint {
+            path: dir.join(super::checkpoint::CONFIG_FILE),
+            reason: format!(
+                "a `{}` policy{}; deformgen runs `keypoints` and `image` policies only",
+                config.policy,
+                if known { " without its image size" } else { "" }
+            ),
+        });
+    }
+    let path = dir.join(MODEL_FILE);
+    let model = Network::from_named(&config, &load_tensors(&path)?)
+        .map_err(|reason| TrainError::Checkpoint { path, reason })?;
+    Ok((config, model))
+}
+
 /// A loaded checkpoint with each episode's history and plan.
 pub struct TrainedPolicy {
     config: PolicyConfig,
@@ -43,28 +65,13 @@ pub struct TrainedPolicy {
 impl TrainedPolicy {
     /// The checkpoint in `dir`, planning anew every `replan` frames (1 to its chunk).
     pub fn load(dir: &Path, replan: usize) -> Result<Self, TrainError> {
-        let config = read_config(dir)?;
-        let kind = PolicyKind::of_name(&config.policy);
-        let known = kind.is_some();
-        if !known || (kind == Some(PolicyKind::Image)) != config.image.is_some() {
-            return Err(TrainError::Checkpoint {
-                path: dir.join(super::checkpoint::CONFIG_FILE),
-                reason: format!(
-                    "a `{}` policy{}; this server runs `keypoints` and `image` policies",
-                    config.policy,
-                    if known { " without its image size" } else { "" }
-                ),
-            });
-        }
+        let (config, model) = load_checkpoint(dir)?;
         if replan == 0 || replan > config.shape.chunk {
             return Err(TrainError::Settings(format!(
                 "--replan {replan}: give 1 to the checkpoint's chunk of {}",
                 config.shape.chunk
             )));
         }
-        let path = dir.join(MODEL_FILE);
-        let model = Network::from_named(&config, &load_tensors(&path)?)
-            .map_err(|reason| TrainError::Checkpoint { path, reason })?;
         Ok(Self {
             config,
             model,
