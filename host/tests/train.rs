@@ -346,9 +346,9 @@ fn recorded_frames(mcap: &Path) -> Vec<([f32; 8], Vec<f32>, [f32; 8])> {
         .collect()
 }
 
-/// `policy serve` of `checkpoint` replanning every `replan` frames, once
+/// `policy serve` of `checkpoint` replanning every `replan` frames (its whole chunk when none), once
 /// it says `ready`, and its `eval --policy` address.
-fn served(checkpoint: &Path, replan: &str, ready: &str) -> (common::Background, String) {
+fn served(checkpoint: &Path, replan: Option<&str>, ready: &str) -> (common::Background, String) {
     let service = format!("deformgen/{}/policy", common::unique("trained"));
     let mut server = Command::new(env!("CARGO_BIN_EXE_deformgen"));
     server.args([
@@ -358,9 +358,10 @@ fn served(checkpoint: &Path, replan: &str, ready: &str) -> (common::Background, 
         checkpoint.to_str().unwrap(),
         "--service",
         &service,
-        "--replan",
-        replan,
     ]);
+    if let Some(replan) = replan {
+        server.args(["--replan", replan]);
+    }
     (
         common::Background::start(server, ready),
         format!("iox2:{service}"),
@@ -377,7 +378,9 @@ fn a_served_checkpoint_acts_as_the_policy_in_process() {
     let dir = tempfile::tempdir().unwrap();
     let checkpoint = dir.path().join("checkpoint");
     trained(&checkpoint, &["--threads", "2"]);
-    let (_server, policy_address) = served(&checkpoint, "5", "serving the keypoints policy");
+    // Without --replan the server executes the checkpoint's whole chunk.
+    drop(served(&checkpoint, None, "chunk 50, replan 50)"));
+    let (_server, policy_address) = served(&checkpoint, Some("5"), "serving the keypoints policy");
     let evaluate = |out: &Path, episodes: &str| {
         let extra = [
             "--cameras",
@@ -400,7 +403,7 @@ fn a_served_checkpoint_acts_as_the_policy_in_process() {
     evaluate(&out, "1");
     let frames = recorded_frames(&out.join("rollouts/episode_000000.mcap"));
     assert_eq!(frames.len(), 30);
-    let mut policy = TrainedPolicy::load(&checkpoint, 5).unwrap();
+    let mut policy = TrainedPolicy::load(&checkpoint, Some(5)).unwrap();
     for (f, (state, environment, action)) in frames.iter().enumerate() {
         let chunk = policy.act(0, f as u64, *state, environment).unwrap();
         assert_eq!(chunk.len(), 50 - f % 5, "frame {f}: the rest of the chunk");
@@ -512,7 +515,7 @@ fn the_image_policy_learns_from_the_videos_and_drives_a_rollout() {
     assert!(run.status.success(), "{}", text(&run));
     assert_eq!(weights(&a), weights(&b), "same seed, same weights");
     // Served, it drives a rollout that sends both cameras.
-    let (_server, address) = served(&a, "10", "serving the image policy of");
+    let (_server, address) = served(&a, Some("10"), "serving the image policy of");
     let out = dir.path().join("eval");
     let extra = ["--size", "64x36", "--max-frames", "20", "--fail-fast"];
     let run = common::eval_source(&address, &out, &extra);

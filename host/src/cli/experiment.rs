@@ -77,8 +77,10 @@ struct RunArgs {
     /// Training threads (default: all cores; the weights depend on them).
     #[arg(long)]
     threads: Option<usize>,
-    /// Frames between the served policies' new chunks.
-    #[arg(long, default_value_t = 10)]
+    /// Frames between the served policies' new chunks (default 50: the
+    /// whole chunk the experiment trains; at 10 the keypoints policies
+    /// stalled at the grasp's pause, benches/README.md).
+    #[arg(long, default_value_t = 50)]
     replan: usize,
     /// DG's data-scale policies: demonstration counts, comma-separated, each a row trained on the first K of DG's.
     #[arg(long, value_delimiter = ',')]

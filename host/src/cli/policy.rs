@@ -46,9 +46,11 @@ pub struct ServeArgs {
     /// The iceoryx2 service, e.g. `deformgen/default/policy`.
     #[arg(long)]
     service: String,
-    /// Frames between new chunks: observations in between get the rest of the current chunk.
-    #[arg(long, default_value_t = 10)]
-    replan: usize,
+    /// Frames between new chunks: observations in between get the rest of
+    /// the current chunk (default: the checkpoint's whole chunk; shorter
+    /// lets a memoryless policy wait where its demonstrations paused).
+    #[arg(long)]
+    replan: Option<usize>,
 }
 
 /// Runs a `policy` subcommand (`serve` until the process is stopped).
@@ -89,6 +91,7 @@ fn loss(args: &LossArgs) -> Result<(), String> {
 fn serve(args: &ServeArgs) -> Result<(), String> {
     let mut policy = TrainedPolicy::load(&args.checkpoint, args.replan).map_err(|e| chain(&e))?;
     let shape = policy.config().shape;
+    let replan = policy.replan();
     let kind = policy.config().policy.clone();
     let sees = match policy.config().image {
         Some(size) => format!("both cameras at {size}"),
@@ -101,7 +104,7 @@ fn serve(args: &ServeArgs) -> Result<(), String> {
             args.checkpoint.display(),
             args.service,
             shape.chunk,
-            args.replan
+            replan
         )
     };
     serve_policy(

@@ -26,7 +26,7 @@ impl ServedPolicy {
             detail,
         };
         let mut policy =
-            TrainedPolicy::load(checkpoint, replan).map_err(|e| failed(e.to_string()))?;
+            TrainedPolicy::load(checkpoint, Some(replan)).map_err(|e| failed(e.to_string()))?;
         let chunk = policy.config().shape.chunk;
         let stop = Arc::new(AtomicBool::new(false));
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();

@@ -63,9 +63,11 @@ pub struct TrainedPolicy {
 }
 
 impl TrainedPolicy {
-    /// The checkpoint in `dir`, planning anew every `replan` frames (1 to its chunk).
-    pub fn load(dir: &Path, replan: usize) -> Result<Self, TrainError> {
+    /// The checkpoint in `dir`, planning anew every `replan` frames (1 to
+    /// its chunk; the whole chunk when none).
+    pub fn load(dir: &Path, replan: Option<usize>) -> Result<Self, TrainError> {
         let (config, model) = load_checkpoint(dir)?;
+        let replan = replan.unwrap_or(config.shape.chunk);
         if replan == 0 || replan > config.shape.chunk {
             return Err(TrainError::Settings(format!(
                 "--replan {replan}: give 1 to the checkpoint's chunk of {}",
@@ -78,6 +80,11 @@ impl TrainedPolicy {
             replan,
             episodes: BTreeMap::new(),
         })
+    }
+
+    /// Frames between new chunks.
+    pub fn replan(&self) -> usize {
+        self.replan
     }
 
     /// The policy's description.
