@@ -7,19 +7,14 @@ set -u
 B=/work/runs-bin2/deformgen
 A="--assets /work/runs-bin/assets"
 X=/work/runs/rope-table
+. "$(dirname "$0")/eval_row.sh"
 mkdir -p /work/runs/replan-study
 # label checkpoint suite
 while read -r label checkpoint suite; do
   done_file=/work/runs/replan-study/$label.done
   [ "$suite" != dg-test ] && done_file=/work/runs/replan-study/$label-$suite.done
   if [ -f $done_file ]; then continue; fi
-  svc=deformgen/replan-study/$label-$suite
-  $B policy serve $A --checkpoint $checkpoint --service $svc --replan 50 > /work/runs/replan-study/$label-$suite.serve.log 2>&1 &
-  spid=$!
-  sleep 5
-  echo "=== $(date -u +%FT%TZ) eval $label on $suite"
-  $B experiment eval $A --suite $X/suites/$suite --policy iox2:$svc --as "$label" --replan 1 --workers 2 --cameras none 2>&1 | tail -1
-  kill $spid; wait $spid 2>/dev/null
+  eval_row "$label" $checkpoint $suite 50
   touch $done_file
 done <<'L'
 dg-replan50 /work/runs/rope-table/policies/dg dg-test
@@ -28,6 +23,7 @@ dg-replan50 /work/runs/rope-table/policies/dg smg-test
 smg-star-replan50 /work/runs/rope-table/policies/smg-star dg-test
 smg-star-replan50 /work/runs/rope-table/policies/smg-star smg-test
 dg-star-replan50 /work/runs/rope-table/policies/dg-star dg-test
+dg-released-replan50 /work/runs/rope-table/policies/dg-released dg-test
 dg-replan50 /work/runs/rope-table/policies/dg hard
 dg-seed1-replan50 /work/runs/seed-study/dg-seed1 dg-test
 dg-star-seed1-replan50 /work/runs/seed-study/dg-star-seed1 dg-test

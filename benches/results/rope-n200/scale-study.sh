@@ -7,6 +7,7 @@ set -u
 B=/work/runs-bin2/deformgen
 A="--assets /work/runs-bin/assets"
 X=/work/runs/rope-table
+. "$(dirname "$0")/eval_row.sh"
 # label skip episodes(0: all) seed steps
 while read -r label skip episodes seed steps; do
   out=/work/runs/scale-study/$label
@@ -15,13 +16,7 @@ while read -r label skip episodes seed steps; do
   [ "$skip" != 0 ] && extra="$extra --skip-episodes $skip"
   echo "=== $(date -u +%FT%TZ) train $label"
   $B train $A --dataset $X/data/dg/train/lerobot-v3 --policy keypoints --steps $steps --batch 64 --seed $seed --threads 2 --quiet --out $out $extra || exit 1
-  svc=deformgen/scale-study/$label
-  $B policy serve $A --checkpoint $out --service $svc --replan 10 > $out.serve.log 2>&1 &
-  spid=$!
-  sleep 5
-  echo "=== $(date -u +%FT%TZ) eval $label"
-  $B experiment eval $A --suite $X/suites/dg-test --policy iox2:$svc --as "$label" --replan 1 --workers 2 --cameras none 2>&1 | tail -3
-  kill $spid; wait $spid 2>/dev/null
+  eval_row "$label" $out dg-test 10
   touch $out.done
 done <<'L'
 dg-d100to199-seed0 100 100 0 10000

@@ -6,6 +6,7 @@ set -u
 B=/work/runs-bin/deformgen
 A="--assets /work/runs-bin/assets"
 X=/work/runs/rope-table
+. "$(dirname "$0")/eval_row.sh"
 # name data-run episodes(0: all) seed steps
 while read -r name run episodes seed steps; do
   label="$name-seed$seed"; [ "$steps" != 10000 ] && label="$label-steps$steps"
@@ -14,13 +15,7 @@ while read -r name run episodes seed steps; do
   extra=""; [ "$episodes" != 0 ] && extra="--episodes $episodes"
   echo "=== $(date -u +%FT%TZ) train $label"
   $B train $A --dataset $X/data/$run/train/lerobot-v3 --policy keypoints --steps $steps --batch 64 --seed $seed --threads 2 --quiet --out $out $extra || exit 1
-  svc=deformgen/seed-study/$label
-  $B policy serve $A --checkpoint $out --service $svc --replan 10 > $out.serve.log 2>&1 &
-  spid=$!
-  sleep 5
-  echo "=== $(date -u +%FT%TZ) eval $label"
-  $B experiment eval $A --suite $X/suites/dg-test --policy iox2:$svc --as "$label" --replan 1 --workers 2 --cameras none 2>&1 | tail -3
-  kill $spid; wait $spid 2>/dev/null
+  eval_row "$label" $out dg-test 10
   touch $out.done
 done <<'L'
 dg dg 0 1 10000
