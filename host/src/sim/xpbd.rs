@@ -11,8 +11,9 @@
 //! The same loop with [`super::projective`]'s global solve in place of the
 //! projections is the integrator `pd`.
 
-use glam::{Vec3, Vec3A};
+use glam::Vec3;
 use rapier3d::math::Pose;
+use wide::f32x4;
 
 use super::body::{Body, ParticleState};
 use super::contact::friction_scale;
@@ -118,8 +119,8 @@ pub struct Xpbd {
     v_prev: Vec<Vec3>,
     snapshot: Vec<Vec3>,
     impulse: Vec<f32>,
-    coefficients: Vec<[f32; 3]>,
-    padded: Padded,
+    coefficients: Vec<f32x4>,
+    rows: Rows,
     poses: Vec<Pose>,
     /// The global spring solve that replaces the projections, for `pd`.
     projective: Option<ProjectiveSolve>,
@@ -136,92 +137,189 @@ impl Xpbd {
             snapshot: Vec::new(),
             impulse: Vec::new(),
             coefficients: Vec::new(),
-            padded: Padded::default(),
+            rows: Rows::default(),
             poses: Vec::new(),
         }
     }
 }
 
-/// Per packed spring, for sub-steps of `h` seconds: its damping factor gamma
-/// and, for each end, its inverse mass over the XPBD denominator (zero for
-/// springs that do nothing), so a projection reads no masses.
-fn spring_coefficients(body: &Body, h: f32, out: &mut Vec<[f32; 3]>) {
+/// Per packed spring, for sub-steps of `h` seconds: its rest length, its
+/// damping factor gamma and, for each end, its inverse mass over the XPBD
+/// denominator (zero for springs that do nothing), so a projection reads no
+/// masses.
+fn spring_coefficients(body: &Body, h: f32, out: &mut Vec<f32x4>) {
     let w = body.inv_mass();
     let dashpot = body.material().dashpot;
     out.clear();
     out.extend(body.colouring().springs.iter().map(|s| {
         let (wi, wj) = (w[s.a as usize], w[s.b as usize]);
         if !s.compliance.is_finite() || wi + wj == 0.0 {
-            return [0.0; 3];
+            return f32x4::new([s.rest_length, 0.0, 0.0, 0.0]);
         }
         let gamma = s.compliance * dashpot / h;
         let inv_denominator = 1.0 / ((1.0 + gamma) * (wi + wj) + s.compliance / (h * h));
-        [gamma, wi * inv_denominator, wj * inv_denominator]
+        f32x4::new([
+            s.rest_length,
+            gamma,
+            wi * inv_denominator,
+            wj * inv_denominator,
+        ])
     }));
 }
 
-/// One XPBD projection of spring `spring` with its `coefficients` (gamma and
-/// each end's step), on positions `x` and the sub-step's start `x_prev`,
-/// both padded to four lanes so that a particle is one SIMD load. Every
-/// component sees the same IEEE operations in the same order as in a
-/// scalar [`Vec3`] projection, so the result is the same bit for bit.
+/// Springs projected together, one per SIMD lane.
+const LANES: usize = 4;
+
+/// Up to [`LANES`] points, one per lane, as three coordinate vectors.
+#[derive(Clone, Copy)]
+struct Points {
+    x: f32x4,
+    y: f32x4,
+    z: f32x4,
+}
+
+impl Points {
+    /// The points of `rows` (x, y, z, unused), one per lane.
+    #[inline(always)]
+    fn from_rows(rows: [f32x4; LANES]) -> Self {
+        let [x, y, z, _] = f32x4::transpose(rows);
+        Self { x, y, z }
+    }
+
+    /// Each lane's point as a row (x, y, z, 0).
+    #[inline(always)]
+    fn to_rows(self) -> [f32x4; LANES] {
+        f32x4::transpose([self.x, self.y, self.z, f32x4::ZERO])
+    }
+
+    /// Lane-wise dot products, summed in [`Vec3::dot`]'s order.
+    #[inline(always)]
+    fn dot(self, other: Self) -> f32x4 {
+        self.x * other.x + self.y * other.y + self.z * other.z
+    }
+
+    /// Lane-wise `self - other`.
+    #[inline(always)]
+    fn minus(self, other: Self) -> Self {
+        Self {
+            x: self.x - other.x,
+            y: self.y - other.y,
+            z: self.z - other.z,
+        }
+    }
+
+    /// Lane-wise `self + other`.
+    #[inline(always)]
+    fn plus(self, other: Self) -> Self {
+        Self {
+            x: self.x + other.x,
+            y: self.y + other.y,
+            z: self.z + other.z,
+        }
+    }
+
+    /// Each lane's point times its lane of `s`.
+    #[inline(always)]
+    fn scaled(self, s: f32x4) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+
+    /// Each lane's point over its lane of `s`.
+    #[inline(always)]
+    fn over(self, s: f32x4) -> Self {
+        Self {
+            x: self.x / s,
+            y: self.y / s,
+            z: self.z / s,
+        }
+    }
+}
+
+/// One XPBD projection of each of `springs` (at most [`LANES`], sharing no
+/// particle) with its `coefficients`, on positions `x` and the sub-step's
+/// start `x_prev` (rows x, y, z, 0), one spring per lane. Every lane sees
+/// the same IEEE operations in the same order as the scalar [`Vec3`]
+/// projection, so the result is the same bit for bit.
 ///
 /// # Safety
-/// No other reference to the spring's two particles may be alive.
+/// No other reference to the springs' particles may be alive.
 #[inline(always)]
-unsafe fn project_one(
-    x: &Disjoint<Vec3A>,
-    spring: &PackedSpring,
-    &[gamma, step_i, step_j]: &[f32; 3],
-    x_prev: &[Vec3A],
+unsafe fn project_lanes(
+    x: &Disjoint<f32x4>,
+    springs: &[PackedSpring],
+    coefficients: &[f32x4],
+    x_prev: &[f32x4],
 ) {
-    let (i, j) = (spring.a as usize, spring.b as usize);
-    // SAFETY: the caller holds no other reference to particles i and j.
-    let (xi, xj) = unsafe { (x.get(i), x.get(j)) };
-    let d = *xj - *xi;
-    let len = d.length();
-    if len < 1e-9 {
-        return;
+    // Rows of both ends now and at the sub-step's start; absent lanes zero.
+    let mut rows = [[f32x4::ZERO; LANES]; 5];
+    for (k, (spring, c)) in springs.iter().zip(coefficients).enumerate() {
+        let (i, j) = (spring.a as usize, spring.b as usize);
+        // SAFETY: the caller holds no other reference to the springs' particles.
+        (rows[0][k], rows[1][k]) = unsafe { (*x.get(i), *x.get(j)) };
+        (rows[2][k], rows[3][k], rows[4][k]) = (x_prev[i], x_prev[j], *c);
     }
-    let n = d / len;
-    let relative_motion = n.dot((*xj - x_prev[j]) - (*xi - x_prev[i]));
-    let dl = spring.rest_length - len - gamma * relative_motion;
-    *xi -= n * (step_i * dl);
-    *xj += n * (step_j * dl);
+    let [xi, xj, pi, pj] = [0, 1, 2, 3].map(|r| Points::from_rows(rows[r]));
+    let [rest, gamma, step_i, step_j] = f32x4::transpose(rows[4]);
+
+    let d = xj.minus(xi);
+    let len = d.dot(d).sqrt();
+    let n = d.over(len);
+    let relative_motion = n.dot(xj.minus(pj).minus(xi.minus(pi)));
+    let dl = rest - len - gamma * relative_motion;
+    let moved_i = xi.minus(n.scaled(step_i * dl)).to_rows();
+    let moved_j = xj.plus(n.scaled(step_j * dl)).to_rows();
+    let skipped = len.simd_lt(f32x4::splat(1e-9)).to_bitmask();
+    for (k, spring) in springs.iter().enumerate() {
+        if skipped & (1 << k) == 0 {
+            // SAFETY: as above; the springs share no particle.
+            unsafe {
+                *x.get(spring.a as usize) = moved_i[k];
+                *x.get(spring.b as usize) = moved_j[k];
+            }
+        }
+    }
 }
 
-/// Four-lane copies of the positions the springs are projected on.
+/// Four-lane rows (x, y, z, 0) of the positions the springs are projected on.
 #[derive(Default)]
-struct Padded {
-    x: Vec<Vec3A>,
-    x_prev: Vec<Vec3A>,
+struct Rows {
+    x: Vec<f32x4>,
+    x_prev: Vec<f32x4>,
 }
 
-/// One XPBD projection of every spring, group by group, on `padded` copies
-/// of `x` and `x_prev`; the result is written back to `x`.
+/// One XPBD projection of every spring, group by group and [`LANES`]
+/// springs of a group at a time, on `rows` of `x` and `x_prev`; the result
+/// is written back to `x`.
 fn project_springs(
     body: &Body,
-    coefficients: &[[f32; 3]],
+    coefficients: &[f32x4],
     x: &mut [Vec3],
     x_prev: &[Vec3],
-    padded: &mut Padded,
+    rows: &mut Rows,
 ) {
-    padded.x.clear();
-    padded.x.extend(x.iter().map(|p| Vec3A::from(*p)));
-    padded.x_prev.clear();
-    padded.x_prev.extend(x_prev.iter().map(|p| Vec3A::from(*p)));
+    let row = |p: &Vec3| f32x4::new([p.x, p.y, p.z, 0.0]);
+    rows.x.clear();
+    rows.x.extend(x.iter().map(row));
+    rows.x_prev.clear();
+    rows.x_prev.extend(x_prev.iter().map(row));
     let colouring = body.colouring();
-    let x_prev = &padded.x_prev;
-    let moved = Disjoint::new(&mut padded.x);
+    let x_prev = &rows.x_prev;
+    let moved = Disjoint::new(&mut rows.x);
     let group_range = |g: usize| colouring.ranges[g] as usize..colouring.ranges[g + 1] as usize;
     for_each_group(colouring.groups(), group_range, |r| {
-        // SAFETY: springs of one group share no particle, and each is visited once.
-        for (spring, c) in colouring.springs[r.clone()].iter().zip(&coefficients[r]) {
-            unsafe { project_one(&moved, spring, c, x_prev) };
+        let springs = colouring.springs[r.clone()].chunks(LANES);
+        for (springs, coefficients) in springs.zip(coefficients[r].chunks(LANES)) {
+            // SAFETY: springs of one group share no particle, and each is visited once.
+            unsafe { project_lanes(&moved, springs, coefficients, x_prev) };
         }
     });
-    for (p, q) in x.iter_mut().zip(&padded.x) {
-        *p = Vec3::from(*q);
+    for (p, q) in x.iter_mut().zip(&rows.x) {
+        let [qx, qy, qz, _] = q.to_array();
+        *p = Vec3::new(qx, qy, qz);
     }
 }
 
@@ -316,7 +414,7 @@ impl Integrator for Xpbd {
                     &self.coefficients,
                     &mut state.x,
                     &self.x_prev,
-                    &mut self.padded,
+                    &mut self.rows,
                 ),
             }
             if let Some(candidates) = &candidates {
@@ -436,7 +534,7 @@ mod tests {
     }
 
     #[test]
-    fn padded_projection_is_the_scalar_one_bit_for_bit() {
+    fn projection_in_lanes_is_the_scalar_one_bit_for_bit() {
         let (body, x_start, x_prev) = moved_block();
         let mut coefficients = Vec::new();
         spring_coefficients(&body, 1.0 / 30.0 / 32.0, &mut coefficients);
@@ -444,7 +542,8 @@ mod tests {
 
         // The XPBD projection written out on plain three-float vectors.
         let mut one_at_a_time = x_start.clone();
-        for (s, &[gamma, step_i, step_j]) in colouring.springs.iter().zip(&coefficients) {
+        for (s, c) in colouring.springs.iter().zip(&coefficients) {
+            let [_, gamma, step_i, step_j] = c.to_array();
             let (i, j) = (s.a as usize, s.b as usize);
             let (xi, xj) = (one_at_a_time[i], one_at_a_time[j]);
             let d = xj - xi;
@@ -458,13 +557,13 @@ mod tests {
             one_at_a_time[i] = xi - (step_i * dl) * n;
             one_at_a_time[j] = xj + (step_j * dl) * n;
         }
-        let mut padded = x_start.clone();
+        let mut in_lanes = x_start.clone();
         project_springs(
             &body,
             &coefficients,
-            &mut padded,
+            &mut in_lanes,
             &x_prev,
-            &mut Padded::default(),
+            &mut Rows::default(),
         );
 
         assert_ne!(one_at_a_time, x_start);
@@ -473,6 +572,6 @@ mod tests {
                 .flat_map(|p| p.to_array().map(f32::to_bits))
                 .collect()
         };
-        assert_eq!(bits(&padded), bits(&one_at_a_time));
+        assert_eq!(bits(&in_lanes), bits(&one_at_a_time));
     }
 }
