@@ -254,16 +254,18 @@ unsafe fn project_lanes(
     coefficients: &[f32x4],
     x_prev: &[f32x4],
 ) {
-    // Rows of both ends now and at the sub-step's start; absent lanes zero.
-    let mut rows = [[f32x4::ZERO; LANES]; 5];
+    // Rows of both ends now and at the sub-step's start, and of the
+    // coefficients; absent lanes zero.
+    let mut ends = [[f32x4::ZERO; LANES]; 4];
+    let mut coefficient_rows = [f32x4::ZERO; LANES];
     for (k, (spring, c)) in springs.iter().zip(coefficients).enumerate() {
         let (i, j) = (spring.a as usize, spring.b as usize);
         // SAFETY: the caller holds no other reference to the springs' particles.
-        (rows[0][k], rows[1][k]) = unsafe { (*x.get(i), *x.get(j)) };
-        (rows[2][k], rows[3][k], rows[4][k]) = (x_prev[i], x_prev[j], *c);
+        (ends[0][k], ends[1][k]) = unsafe { (*x.get(i), *x.get(j)) };
+        (ends[2][k], ends[3][k], coefficient_rows[k]) = (x_prev[i], x_prev[j], *c);
     }
-    let [xi, xj, pi, pj] = [0, 1, 2, 3].map(|r| Points::from_rows(rows[r]));
-    let [rest, gamma, step_i, step_j] = f32x4::transpose(rows[4]);
+    let [xi, xj, pi, pj] = ends.map(Points::from_rows);
+    let [rest, gamma, step_i, step_j] = f32x4::transpose(coefficient_rows);
 
     let d = xj.minus(xi);
     let len = d.dot(d).sqrt();
@@ -539,6 +541,9 @@ mod tests {
         let mut coefficients = Vec::new();
         spring_coefficients(&body, 1.0 / 30.0 / 32.0, &mut coefficients);
         let colouring = body.colouring();
+        // Some group ends in a partial set of lanes.
+        let group_len = |g: usize| (colouring.ranges[g + 1] - colouring.ranges[g]) as usize;
+        assert!((0..colouring.groups()).any(|g| !group_len(g).is_multiple_of(LANES)));
 
         // The XPBD projection written out on plain three-float vectors.
         let mut one_at_a_time = x_start.clone();
