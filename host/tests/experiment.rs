@@ -1,7 +1,7 @@
 //! `deformgen experiment` as a user runs it, tiny: two methods on the
 //! rope, one training demonstration each, one state per suite, a few
 //! training steps. The table is complete; a rerun does nothing; other
-//! settings are refused; an external policy joins the table as a row and
+//! settings are refused, methods added at the end extend it; an external policy joins the table as a row and
 //! gives what the same checkpoint gave inside the experiment; bad input is
 //! refused with what was wrong; on Ray, its stages as tasks, the table is
 //! the same; the image policy runs the same stages on both cameras; a table
@@ -75,6 +75,16 @@ fn tiny_experiment() -> &'static (PathBuf, String) {
 
 fn table(root: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(root.join("table.json")).unwrap()).unwrap()
+}
+
+/// The `key` of every entry of the table's list `list`.
+fn names<'a>(table: &'a serde_json::Value, list: &str, key: &str) -> Vec<&'a str> {
+    table[list]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|entry| entry[key].as_str().unwrap())
+        .collect()
 }
 
 fn suite_states(table: &serde_json::Value, suite: &str) -> u64 {
@@ -320,12 +330,7 @@ fn a_table_of_the_stages_done_so_far_shows_what_is_missing() {
         rows.iter()
             .all(|r| r["cells"].as_object().unwrap().is_empty())
     );
-    let stages: Vec<&str> = table["stages"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s["stage"].as_str().unwrap())
-        .collect();
+    let stages = names(&table, "stages", "stage");
     assert_eq!(stages, ["generate src", "train src seed 3"]);
     let markdown = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(
@@ -334,6 +339,54 @@ fn a_table_of_the_stages_done_so_far_shows_what_is_missing() {
     );
     assert!(markdown.contains("suite not built yet"), "{markdown}");
     assert!(!markdown.contains("empty suite"), "{markdown}");
+}
+
+#[test]
+fn methods_added_at_the_end_extend_the_experiment_and_keep_what_is_done() {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("experiment-tiny-extended");
+    let _ = std::fs::remove_dir_all(&out);
+    let dir = out.to_str().unwrap();
+    let with_methods = |methods: &'static str, extra: &[&'static str]| {
+        let args: Vec<&str> = experiment_args(dir, extra)
+            .into_iter()
+            .map(|a| if a == "src,dg" { methods } else { a })
+            .collect();
+        deformgen(&args)
+    };
+    let first = with_methods("src,dg", &["--only", "generate src"]);
+    assert!(first.status.success(), "{}", text(&first));
+    let ledger = std::fs::read(out.join("stages.json")).unwrap();
+    let methods = || -> serde_json::Value {
+        let settings = std::fs::read_to_string(out.join("experiment.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&settings).unwrap()["methods"].clone()
+    };
+
+    // A method dropped, or put first, is another experiment.
+    for other in ["src", "dg-star,src,dg"] {
+        let refused = with_methods(other, &["--table"]);
+        assert!(!refused.status.success(), "--methods {other} was accepted");
+        assert!(
+            text(&refused).contains("other settings"),
+            "{}",
+            text(&refused)
+        );
+        assert_eq!(methods(), serde_json::json!(["src", "dg"]));
+    }
+
+    // One added at the end joins it: what was done stays done.
+    let extended = with_methods("src,dg,dg-star", &["--table"]);
+    assert!(extended.status.success(), "{}", text(&extended));
+    assert_eq!(methods(), serde_json::json!(["src", "dg", "dg-star"]));
+    assert_eq!(std::fs::read(out.join("stages.json")).unwrap(), ledger);
+    let table = table(&out);
+    let labels = names(&table, "rows", "label");
+    assert_eq!(labels, ["src", "dg", "dg-star"], "{table}");
+    let stages = names(&table, "stages", "stage");
+    assert_eq!(stages, ["generate src"], "{table}");
+    let again = with_methods("src,dg,dg-star", &["--only", "generate src"]);
+    assert!(again.status.success(), "{}", text(&again));
+    assert!(!text(&again).contains("generate src:"), "{}", text(&again));
+    assert_eq!(std::fs::read(out.join("stages.json")).unwrap(), ledger);
 }
 
 #[test]

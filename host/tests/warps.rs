@@ -474,7 +474,7 @@ fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
 }
 
 #[test]
-fn warp_over_a_perturb_folder_writes_trajectories_an_index_and_figures() {
+fn warp_over_a_perturb_folder_writes_trajectories_an_index_figures_and_gaps() {
     use deformgen::episode::demo::Demo;
     use deformgen::io::npy::write_f32;
     let assets = std::path::Path::new(common::WORKSPACE).join("assets");
@@ -555,6 +555,55 @@ fn warp_over_a_perturb_folder_writes_trajectories_an_index_and_figures() {
     assert!(
         !figures.join("warp_000001.png").exists(),
         "--count 1 draws one"
+    );
+    // A run against itself: no gap; the grasp moved by the state's shift.
+    let analyze_gap = |against: &std::path::Path| {
+        std::process::Command::new(deformgen)
+            .args(["analyze", "--count", "0", "--trajectories"])
+            .arg(&out)
+            .arg("--against")
+            .arg(against)
+            .arg("--out")
+            .arg(&figures)
+            .output()
+            .unwrap()
+    };
+    let same = analyze_gap(&out);
+    assert!(
+        same.status.success(),
+        "{}",
+        String::from_utf8_lossy(&same.stderr)
+    );
+    let gaps: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(figures.join("trajectory_gap.json")).unwrap())
+            .unwrap();
+    assert_eq!(gaps["summary"]["states"], 2, "{gaps}");
+    for phase in gaps["per_state"]["1"].as_array().unwrap() {
+        assert_eq!(phase["max_gap_m"], 0.0, "{phase}");
+        assert_eq!(phase["max_angle_deg"], 0.0, "{phase}");
+        if phase["phase"] == "grasp" {
+            let shift = phase["mean_shift_m"].as_f64().unwrap();
+            assert!((shift - 0.0005f64.sqrt()).abs() < 1e-3, "{phase}");
+        }
+    }
+    // Against a run whose state 1 is another state: refused, naming it.
+    let other = dir.path().join("warped-other");
+    std::fs::create_dir_all(&other).unwrap();
+    for entry in std::fs::read_dir(&out).unwrap() {
+        let path = entry.unwrap().path();
+        std::fs::copy(&path, other.join(path.file_name().unwrap())).unwrap();
+    }
+    let index = std::fs::read_to_string(out.join("index.jsonl"))
+        .unwrap()
+        .replace("state_000001.npy", "state_000000.npy");
+    std::fs::write(other.join("index.jsonl"), index).unwrap();
+    let refused = analyze_gap(&other);
+    assert!(!refused.status.success());
+    assert!(
+        String::from_utf8_lossy(&refused.stderr)
+            .contains("state 1: the two runs warped to different target states"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
     );
     let neither = std::process::Command::new(deformgen)
         .args(["warp", "--method", "field", "--out"])

@@ -7,3 +7,4 @@ pub mod plausibility;
 pub mod plots;
 pub mod procrustes;
 pub mod strain;
+pub mod trajectory_gap;

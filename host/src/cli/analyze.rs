@@ -1,7 +1,8 @@
 //! `deformgen analyze`: the state-coverage figure of the paper for one or
 //! more perturbation runs: each state split into a rigid part and a
 //! non-rigid residual against the source, PCA of all states, PNG plots and
-//! a JSON and Markdown table per strategy.
+//! a JSON and Markdown table per strategy; top views of warped
+//! trajectories, and how far two warp runs' trajectories lie apart.
 
 use crate::error::chain;
 use clap::Args;
@@ -25,6 +26,10 @@ pub struct AnalyzeArgs {
     /// A folder written by `deformgen warp --task`: draws its first trajectories over their states.
     #[arg(long)]
     trajectories: Option<PathBuf>,
+    /// A second warp run of the same states: writes how far apart its
+    /// trajectories and those of `--trajectories` are, phase by phase.
+    #[arg(long, requires = "trajectories")]
+    against: Option<PathBuf>,
     /// How many trajectories to draw.
     #[arg(long, default_value_t = 4)]
     count: usize,
@@ -69,6 +74,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<(), String> {
         .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     if let Some(dir) = &args.trajectories {
         draw_trajectories(dir, args.count, &args.out)?;
+        if let Some(second) = &args.against {
+            super::analyze_gap::run(dir, second, &args.out)?;
+        }
     }
     if args.states.is_empty() {
         return Ok(());

@@ -1,6 +1,7 @@
 //! The `deformgen` command line.
 
 mod analyze;
+mod analyze_gap;
 #[cfg(feature = "bench")]
 mod bench;
 #[cfg(feature = "bench")]

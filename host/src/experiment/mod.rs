@@ -9,7 +9,9 @@
 //! and `stages.json` records those that finished: a rerun skips them and
 //! resumes the one that was cut (generation and training resume
 //! themselves; an evaluation cut short is run again). `experiment.json`
-//! holds the settings; other settings in the same folder are refused.
+//! holds the settings; a rerun may add methods at the end of `--methods`
+//! (their stages run, the others' stay done); other settings in the same
+//! folder are refused.
 
 pub mod distance;
 pub mod ledger;
@@ -103,7 +105,7 @@ pub enum ExperimentError {
     Settings(String),
     /// The folder holds an experiment with other settings.
     #[error(
-        "{path} holds an experiment with other settings ({differences}); use another --out, or its settings to resume it"
+        "{path} holds an experiment with other settings ({differences}); use another --out, or its settings to resume it (methods may be added at the end of its --methods, unless the first SMG* would move its SMG* suite)"
     )]
     OtherSettings {
         /// The folder.
@@ -263,20 +265,26 @@ impl ExperimentSettings {
     }
 }
 
-/// Writes the settings into `root`, or checks them against those there.
-fn claim(root: &Path, settings: &ExperimentSettings) -> Result<(), ExperimentError> {
+/// Writes the settings into `root`, or checks them against those there:
+/// the same settings resume the experiment, and settings that only add
+/// methods at the end of its list extend it (the file is rewritten); any
+/// other settings are refused.
+fn claim(root: &Path, settings: &ExperimentSettings, seeds: Seeds) -> Result<(), ExperimentError> {
     let path = root.join(SETTINGS_FILE);
     match std::fs::read_to_string(&path) {
         Ok(text) => {
             let existing: ExperimentSettings = serde_json::from_str(&text)
                 .map_err(|e| io_error(&path)(format!("not an experiment's settings: {e}")))?;
-            if &existing != settings {
+            if &existing == settings {
+                return Ok(());
+            }
+            if !extends(settings, &existing, seeds, root) {
                 return Err(ExperimentError::OtherSettings {
                     path: root.into(),
                     differences: settings.differences(&existing),
                 });
             }
-            Ok(())
+            write_json(&path, settings).map_err(io_error(&path))
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             std::fs::create_dir_all(root).map_err(io_error(root))?;
@@ -284,6 +292,36 @@ fn claim(root: &Path, settings: &ExperimentSettings) -> Result<(), ExperimentErr
         }
         Err(e) => Err(io_error(&path)(e)),
     }
+}
+
+/// Whether `wider` is `existing` with methods added at the end of its
+/// list and nothing else changed: every stage of `existing` is one of
+/// `wider` with the same command, and the suites come from the same runs
+/// (adding the first SMG* would move the SMG* suite, so it is not an
+/// extension).
+fn extends(
+    wider: &ExperimentSettings,
+    existing: &ExperimentSettings,
+    seeds: Seeds,
+    root: &Path,
+) -> bool {
+    let others_equal = ExperimentSettings {
+        methods: existing.methods.clone(),
+        ..wider.clone()
+    } == *existing;
+    if !others_equal
+        || wider.methods.len() <= existing.methods.len()
+        || !wider.methods.starts_with(&existing.methods)
+    {
+        return false;
+    }
+    let (old, new) = (
+        Plan::new(existing, seeds, root, 1),
+        Plan::new(wider, seeds, root, 1),
+    );
+    old.suites == new.suites
+        && old.data.iter().all(|stage| new.data.contains(stage))
+        && old.train.iter().all(|row| new.train.contains(row))
 }
 
 /// The camera arguments of the generation and evaluation runs of
@@ -472,7 +510,7 @@ pub fn run_experiment(
     if *which == Run::Table && !root.join(SETTINGS_FILE).is_file() {
         return Err(ExperimentError::NoExperiment(root.clone()));
     }
-    claim(root, settings)?;
+    claim(root, settings, seeds)?;
     let mut ledger = Ledger::open(root)?;
     let context = Context {
         runner,
@@ -548,7 +586,7 @@ pub fn experiment_steps(
     root: &Path,
 ) -> Result<Vec<Step>, ExperimentError> {
     settings.check()?;
-    claim(root, settings)?;
+    claim(root, settings, seeds)?;
     Ok(steps(&Plan::new(settings, seeds, root, 1)))
 }
 
@@ -668,5 +706,66 @@ pub(crate) fn test_settings(methods: &str, scale: Vec<usize>) -> ExperimentSetti
         replan: 10,
         scale,
         more_seeds: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SEEDS: Seeds = Seeds {
+        base: 1600,
+        stride: 1,
+    };
+
+    /// Claims a fresh folder for `first`, then gives what claiming it for
+    /// `then` says and the settings file after it.
+    fn claim_twice(first: &str, then: &str) -> (Result<(), ExperimentError>, Vec<MethodSpec>) {
+        let root = tempfile::tempdir().unwrap();
+        claim(root.path(), &test_settings(first, vec![]), SEEDS).unwrap();
+        let result = claim(root.path(), &test_settings(then, vec![]), SEEDS);
+        let written: ExperimentSettings = read_json(&root.path().join(SETTINGS_FILE)).unwrap();
+        (result, written.methods)
+    }
+
+    fn methods(list: &str) -> Vec<MethodSpec> {
+        test_settings(list, vec![]).methods
+    }
+
+    #[test]
+    fn methods_added_at_the_end_extend_the_experiment() {
+        let (result, written) = claim_twice("src,dg", "src,dg,dg-star,dg@released");
+        result.unwrap();
+        assert_eq!(written, methods("src,dg,dg-star,dg@released"));
+        // After SMG*, another SMG* leaves the SMG* suite where it was.
+        let (result, _) = claim_twice("smg-star,dg", "smg-star,dg,smg-star@released");
+        result.unwrap();
+    }
+
+    #[test]
+    fn methods_dropped_reordered_or_moving_the_smg_suite_are_refused() {
+        for (first, then) in [
+            ("src,dg", "src"),
+            ("src,dg", "dg,src"),
+            ("src,dg", "dg-star,src,dg"),
+            ("src,dg", "src,dg,smg-star"),
+        ] {
+            let (result, written) = claim_twice(first, then);
+            let message = result.unwrap_err().to_string();
+            assert!(message.contains("other settings"), "{then}: {message}");
+            assert_eq!(written, methods(first), "{then} rewrote the settings");
+        }
+    }
+
+    #[test]
+    fn a_method_added_with_another_setting_changed_is_refused() {
+        let root = tempfile::tempdir().unwrap();
+        claim(root.path(), &test_settings("src,dg", vec![]), SEEDS).unwrap();
+        let wider = ExperimentSettings {
+            steps: 11,
+            ..test_settings("src,dg,dg-star", vec![])
+        };
+        let message = claim(root.path(), &wider, SEEDS).unwrap_err().to_string();
+        assert!(message.contains("steps: 10 there, 11 given"), "{message}");
     }
 }
