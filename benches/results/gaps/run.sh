@@ -28,3 +28,8 @@ done
 gap "$ROPE/dg" "$ROPE/dg-star" rope-dg-vs-dg-star
 gap "$ROPE/dg-released" "$ROPE/dg-star-released" rope-dg-released-vs-dg-star-released
 "$B" analyze --states "$ROPE/states" --out "$OUT/rope-states" | head -3
+
+# The toy's states by synthesis verdict (needs numpy).
+"${PYTHON:-python3}" "$(dirname "$0")/yaw_by_verdict.py" \
+  "$TOY/suite-dg" "$TOY/dg" "$TOY/dg-star" "$TOY/dg-released" "$TOY/dg-star-released" \
+  | tee "$OUT/toy-yaw-by-verdict.txt"
