@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{METHODS, warp_plugins};
+use common::{METHODS, output_text, warp_plugins};
 use deformgen::plugin::resolve;
 use deformgen::plugin::{CallError, Plugin};
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
@@ -569,11 +569,7 @@ fn warp_over_a_perturb_folder_writes_trajectories_an_index_figures_and_gaps() {
             .unwrap()
     };
     let same = analyze_gap(&out);
-    assert!(
-        same.status.success(),
-        "{}",
-        String::from_utf8_lossy(&same.stderr)
-    );
+    assert!(same.status.success(), "{}", output_text(&same));
     let gaps: serde_json::Value =
         serde_json::from_slice(&std::fs::read(figures.join("trajectory_gap.json")).unwrap())
             .unwrap();
@@ -600,10 +596,9 @@ fn warp_over_a_perturb_folder_writes_trajectories_an_index_figures_and_gaps() {
     let refused = analyze_gap(&other);
     assert!(!refused.status.success());
     assert!(
-        String::from_utf8_lossy(&refused.stderr)
-            .contains("state 1: the two runs warped to different target states"),
+        output_text(&refused).contains("state 1: the two runs warped to different target states"),
         "{}",
-        String::from_utf8_lossy(&refused.stderr)
+        output_text(&refused)
     );
     let neither = std::process::Command::new(deformgen)
         .args(["warp", "--method", "field", "--out"])

@@ -5,7 +5,8 @@
 # The toy: the experiment's own trajectories (DG, DG*, DG*@released,
 # DG@released on the training stream's states). The rope: 30 dynamics
 # states, warped by the field (DG) and the local rigid fit (DG*) under
-# `default` and `released`. Writes OUT/<pair>/trajectory_gap.md.
+# `default` and `released`. Writes OUT/<pair>/trajectory_gap.md, and
+# OUT/toy-turn-by-verdict.txt: the toy runs' states by synthesis verdict.
 set -eu
 B=$1 ASSETS=$2 TOY=$3/data OUT=$4
 mkdir -p "$OUT"
@@ -30,6 +31,10 @@ gap "$ROPE/dg-released" "$ROPE/dg-star-released" rope-dg-released-vs-dg-star-rel
 "$B" analyze --states "$ROPE/states" --out "$OUT/rope-states" | head -3
 
 # The toy's states by synthesis verdict (needs numpy).
-"${PYTHON:-python3}" "$(dirname "$0")/yaw_by_verdict.py" \
-  "$TOY/suite-dg" "$TOY/dg" "$TOY/dg-star" "$TOY/dg-released" "$TOY/dg-star-released" \
-  | tee "$OUT/toy-yaw-by-verdict.txt"
+runs=()
+for run in suite-dg dg dg-star dg-released dg-star-released; do
+  "$B" analyze --states "$TOY/$run/states" --out "$OUT/toy-states-$run" > /dev/null
+  runs+=("$TOY/$run" "$OUT/toy-states-$run/coverage.json")
+done
+"${PYTHON:-python3}" "$(dirname "$0")/turn_by_verdict.py" "${runs[@]}" \
+  | tee "$OUT/toy-turn-by-verdict.txt"

@@ -4,7 +4,7 @@
 //! the tool from the source demonstration. Two warping variants that give
 //! the same data show a gap far under their shift from the source.
 
-use glam::{Quat, Vec3};
+use deformgen_warp_math::Pose;
 use serde::Serialize;
 
 use super::coverage::median;
@@ -32,17 +32,24 @@ pub struct PhaseGap {
     pub mean_shift_m: Option<f64>,
 }
 
-/// The poses' position and rotation.
-fn split(pose: &[f32; 8]) -> (Vec3, Quat) {
-    let position = Vec3::new(pose[0], pose[1], pose[2]);
-    let rotation = Quat::from_xyzw(pose[4], pose[5], pose[6], pose[3]).normalize();
-    (position, rotation)
+/// The poses of `frames`, or which frame is not one.
+fn poses(name: &str, frames: &[[f32; 8]]) -> Result<Vec<Pose>, String> {
+    frames
+        .iter()
+        .enumerate()
+        .map(|(t, c)| Pose::from_command(c).map_err(|e| format!("the {name}, frame {t}: {e}")))
+        .collect()
 }
 
-/// The angle between two rotations (degrees).
-fn angle_deg(a: Quat, b: Quat) -> f64 {
-    let dot = a.dot(b).abs().min(1.0) as f64;
-    (2.0 * dot.acos()).to_degrees()
+/// The angle between two poses' rotations (degrees), from their unit
+/// quaternions q and p (p on q's side) as 4 atan2(|q - p|, |q + p|):
+/// stable near zero, and exactly zero for equal rotations.
+fn angle_deg(a: &Pose, b: &Pose) -> f64 {
+    let (q, mut p) = (a.rotation.coords, b.rotation.coords);
+    if q.dot(&p) < 0.0 {
+        p = -p;
+    }
+    (4.0 * (q - p).norm().atan2((q + p).norm())).to_degrees()
 }
 
 /// The gap between warped trajectories `a` and `b` on each phase of
@@ -74,11 +81,19 @@ pub fn phase_gaps(
         return Err(format!("the phases {phases:?} are not in order"));
     }
     let grasp = grasp_frame(demo).ok_or("the source demonstration never closes its gripper")?;
-    let manipulation = resample(&demo[grasp..], phases.end - phases.manipulation);
-    // The source pose each phase's frame `t` compares with, if any.
+    let (a, b) = (
+        poses("first trajectory", a)?,
+        poses("second trajectory", b)?,
+    );
+    let at_grasp = poses("source demonstration", &demo[grasp..=grasp])?[0];
+    let manipulation = poses(
+        "resampled source demonstration",
+        &resample(&demo[grasp..], phases.end - phases.manipulation),
+    )?;
+    // The source position each phase's frame `t` compares with, if any.
     let reference = |phase: &str, t: usize| match phase {
-        "grasp" => Some(split(&demo[grasp]).0),
-        "manipulation" => Some(split(&manipulation[t - phases.manipulation]).0),
+        "grasp" => Some(at_grasp.position),
+        "manipulation" => Some(manipulation[t - phases.manipulation].position),
         _ => None,
     };
     Ok(PHASE_NAMES
@@ -90,12 +105,11 @@ pub fn phase_gaps(
             let n = frames.len() as f64;
             let (mut sum, mut max_gap, mut max_angle, mut shift) = (0.0, 0.0f64, 0.0f64, 0.0);
             for t in frames.clone() {
-                let ((pa, qa), (pb, qb)) = (split(&a[t]), split(&b[t]));
-                let distance = pa.distance(pb) as f64;
+                let distance = (a[t].position - b[t].position).norm();
                 sum += distance;
                 max_gap = max_gap.max(distance);
-                max_angle = max_angle.max(angle_deg(qa, qb));
-                shift += reference(phase, t).map_or(0.0, |p| pa.distance(p) as f64);
+                max_angle = max_angle.max(angle_deg(&a[t], &b[t]));
+                shift += reference(phase, t).map_or(0.0, |p| (a[t].position - p).norm());
             }
             PhaseGap {
                 phase,
@@ -162,8 +176,8 @@ mod tests {
     };
 
     fn pose(x: f32, yaw_deg: f32, gripper: f32) -> [f32; 8] {
-        let q = Quat::from_rotation_z(yaw_deg.to_radians());
-        [x, 0.0, 0.3, q.w, q.x, q.y, q.z, gripper]
+        let (s, c) = (0.5 * yaw_deg.to_radians()).sin_cos();
+        [x, 0.0, 0.3, c, 0.0, 0.0, s, gripper]
     }
 
     /// A demonstration at x = 0 that closes its gripper at frame 2 and

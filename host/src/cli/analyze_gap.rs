@@ -3,7 +3,7 @@
 //! far the first moved it from the source demonstration; a JSON and a
 //! Markdown table.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::Path;
@@ -40,19 +40,28 @@ fn entries(dir: &Path) -> Result<BTreeMap<u64, TrajectoryEntry>, String> {
 pub fn run(first: &Path, second: &Path, out: &Path) -> Result<(), String> {
     let (a, b) = (entries(first)?, entries(second)?);
     let mut per_state = BTreeMap::new();
+    // Each demonstration read, and each pair of source files compared, once.
+    let mut demos: BTreeMap<&str, Demo> = BTreeMap::new();
+    let mut same_sources: BTreeSet<(&str, &str)> = BTreeSet::new();
     for (state, ea) in &a {
         let Some(eb) = b.get(state) else { continue };
-        for (what, x, y) in [
-            ("target state", &ea.target_state, &eb.target_state),
-            ("source state", &ea.source_state, &eb.source_state),
-        ] {
-            if read_points(Path::new(x))? != read_points(Path::new(y))? {
-                return Err(format!(
-                    "state {state}: the two runs warped to different {what}s ({x} and {y}); compare runs of the same states"
-                ));
+        let require_same = |what: &str, x: &str, y: &str| -> Result<(), String> {
+            if read_points(Path::new(x))? == read_points(Path::new(y))? {
+                return Ok(());
             }
+            Err(format!(
+                "state {state}: the two runs warped to different {what}s ({x} and {y}); compare runs of the same states"
+            ))
+        };
+        require_same("target state", &ea.target_state, &eb.target_state)?;
+        if same_sources.insert((&ea.source_state, &eb.source_state)) {
+            require_same("source state", &ea.source_state, &eb.source_state)?;
         }
-        let demo = Demo::from_file(Path::new(&ea.demo)).map_err(|e| chain(&e))?;
+        if !demos.contains_key(ea.demo.as_str()) {
+            let demo = Demo::from_file(Path::new(&ea.demo)).map_err(|e| chain(&e))?;
+            demos.insert(&ea.demo, demo);
+        }
+        let demo = &demos[ea.demo.as_str()];
         let phases = ea
             .phases
             .ok_or_else(|| format!("state {state} of {} records no phases", first.display()))?;

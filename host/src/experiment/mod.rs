@@ -294,8 +294,8 @@ fn claim(root: &Path, settings: &ExperimentSettings, seeds: Seeds) -> Result<(),
     }
 }
 
-/// Whether `wider` is `existing` with methods added at the end of its
-/// list and nothing else changed: every stage of `existing` is one of
+/// Whether `wider` (other settings than `existing`) is `existing` with
+/// methods added at the end of its list and nothing else changed: every stage of `existing` is one of
 /// `wider` with the same command, and the suites come from the same runs
 /// (adding the first SMG* would move the SMG* suite, so it is not an
 /// extension).
@@ -309,10 +309,7 @@ fn extends(
         methods: existing.methods.clone(),
         ..wider.clone()
     } == *existing;
-    if !others_equal
-        || wider.methods.len() <= existing.methods.len()
-        || !wider.methods.starts_with(&existing.methods)
-    {
+    if !others_equal || !wider.methods.starts_with(&existing.methods) {
         return false;
     }
     let (old, new) = (
