@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use super::default_threads;
 use super::progress_bars::stage_bar;
 use crate::train::adamw::AdamWSettings;
+use crate::train::allocator::keep_freed_memory;
 use crate::train::images::ImageSize;
 use crate::train::{PolicyKind, TrainSettings, train};
 
@@ -70,6 +71,7 @@ pub struct TrainArgs {
 
 /// Runs `train`.
 pub fn run(args: &TrainArgs) -> Result<(), String> {
+    keep_freed_memory();
     let settings = TrainSettings {
         policy: args.policy,
         datasets: args

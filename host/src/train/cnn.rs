@@ -4,12 +4,14 @@
 //! flattened. The weights are drawn like the dense layers' (uniform in
 //! +-1/sqrt(fan-in)), from a seeded generator.
 //!
-//! Each convolution is computed as one matrix product over the image's
-//! 4 x 4 patches, gathered from the padded image by index. Its gradient is
-//! then a matrix product and one scatter-add, where candle's own
-//! `conv2d` takes its input's gradient through a direct transposed
-//! convolution that is several times slower on the CPU (and computes it
-//! for the images too, which need none).
+//! Each convolution is computed as one matrix product per image over its
+//! 4 x 4 patches, which are four shifted windows of the padded image's
+//! 2 x 2 phases: reshapes, slices and copies, whose gradients are copies
+//! too. candle's own `conv2d` takes its input's gradient through a direct
+//! transposed convolution that is several times slower on the CPU (and
+//! computes it for the images too, which need none); gathering the
+//! patches by index instead made the gradient a scatter-add, a sixth of a
+//! training step.
 
 use candle_core::{Result, Tensor, Var};
 use rand::SeedableRng;
@@ -34,33 +36,36 @@ pub struct ConvEncoder {
 pub fn conv_halving(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
     let (n, c, h, w) = x.dims4()?;
     let o = weight.dim(0)?;
-    let (ho, wo, wp) = (h / 2, w / 2, w + 2);
-    // For each output pixel, its 4 x 4 patch's places in the padded image.
-    let places: Vec<u32> = (0..ho)
-        .flat_map(|i| (0..wo).map(move |j| (i, j)))
-        .flat_map(|(i, j)| {
-            (0..KERNEL * KERNEL)
-                .map(move |k| ((2 * i + k / KERNEL) * wp + 2 * j + k % KERNEL) as u32)
-        })
-        .collect();
-    let places = Tensor::from_vec(places, ho * wo * KERNEL * KERNEL, x.device())?;
-    let columns = x
+    let (ho, wo) = (h / 2, w / 2);
+    // The padded image's 2 x 2 phases (row parity a, column parity b) as
+    // 4C channels (a, b, c) of an (H/2 + 1) x (W/2 + 1) image: kernel row
+    // 2p + a and column 2q + b of output pixel (i, j) is then phase (a, b)
+    // at (i + p, j + q), so the convolution is a 2 x 2 stride-1 one.
+    let phases = x
         .pad_with_zeros(2, 1, 1)?
         .pad_with_zeros(3, 1, 1)?
-        .reshape((n, c, (h + 2) * wp))?
-        .index_select(&places, 2)?
-        .reshape((n, c, ho * wo, KERNEL * KERNEL))?
-        .transpose(1, 2)?
+        .reshape((n, c, ho + 1, 2, wo + 1, 2))?
+        .permute((0, 3, 5, 1, 2, 4))?
         .contiguous()?
-        // Columns in the weight's order: channel, then kernel row and column.
-        .reshape((n * ho * wo, c * KERNEL * KERNEL))?;
-    let kernel = weight.reshape((o, c * KERNEL * KERNEL))?;
-    columns
-        .matmul(&kernel.t()?)?
-        .broadcast_add(bias)?
-        .reshape((n, ho, wo, o))?
-        .permute((0, 3, 1, 2))?
-        .contiguous()
+        .reshape((n, 4 * c, ho + 1, wo + 1))?;
+    // Columns (p, q, a, b, c) by output pixel, one matrix per image.
+    let windows =
+        [(0, 0), (0, 1), (1, 0), (1, 1)].map(|(p, q)| phases.narrow(2, p, ho)?.narrow(3, q, wo));
+    let columns = Tensor::cat(&windows.into_iter().collect::<Result<Vec<_>>>()?, 1)?.reshape((
+        n,
+        16 * c,
+        ho * wo,
+    ))?;
+    // The weight's (c, 2p + a, 2q + b) in the columns' order.
+    let kernel = weight
+        .reshape((o, c, 2, 2, 2, 2))?
+        .permute((0, 2, 4, 3, 5, 1))?
+        .contiguous()?
+        .reshape((o, 16 * c))?;
+    kernel
+        .broadcast_matmul(&columns)?
+        .broadcast_add(&bias.reshape((o, 1))?)?
+        .reshape((n, o, ho, wo))
 }
 
 impl ConvEncoder {
@@ -130,14 +135,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_halving_convolution_is_candles_conv2d_and_so_is_its_gradient() {
+    fn the_halving_convolution_is_candles_conv2d_and_so_are_its_gradients() {
         use candle_core::{Device, Var};
         let mut rng = StdRng::seed_from_u64(5);
-        let x = uniform(&mut rng, 1, (2, 3, 8, 12)).unwrap();
+        let x = Var::from_tensor(&uniform(&mut rng, 1, (2, 3, 8, 12)).unwrap()).unwrap();
         let weight = Var::from_tensor(&uniform(&mut rng, 1, (5, 3, 4, 4)).unwrap()).unwrap();
         let bias = uniform(&mut rng, 1, 5).unwrap();
-        let ours = conv_halving(&x, weight.as_tensor(), &bias).unwrap();
+        let ours = conv_halving(x.as_tensor(), weight.as_tensor(), &bias).unwrap();
         let theirs = x
+            .as_tensor()
             .conv2d(weight.as_tensor(), 1, 2, 1, 1)
             .unwrap()
             .broadcast_add(&bias.reshape((1, 5, 1, 1)).unwrap())
@@ -163,10 +169,12 @@ mod tests {
                 .unwrap()
                 .backward()
                 .unwrap();
-            grads.get(weight.as_tensor()).unwrap().clone()
+            let of = |var: &Var| grads.get(var.as_tensor()).unwrap().clone();
+            (of(&weight), of(&x))
         };
-        let (g_ours, g_theirs) = (gradient(ours), gradient(theirs));
-        assert!(largest((g_ours - g_theirs).unwrap()) < 1e-2);
+        let ((w_ours, x_ours), (w_theirs, x_theirs)) = (gradient(ours), gradient(theirs));
+        assert!(largest((w_ours - w_theirs).unwrap()) < 1e-2);
+        assert!(largest((x_ours - x_theirs).unwrap()) < 1e-2);
     }
 
     #[test]

@@ -10,6 +10,7 @@
 //! uninterrupted run would have, and ends with the same weights.
 
 pub mod adamw;
+pub mod allocator;
 pub mod checkpoint;
 pub mod cnn;
 pub mod dataset;
