@@ -10,6 +10,7 @@ use crate::error::chain;
 use crate::ipc::policy_server::serve_policy;
 use crate::train::open_loop::open_loop_score;
 use crate::train::policy::TrainedPolicy;
+use crate::train::process::prepare_for_tensors;
 
 /// `policy` subcommands.
 #[derive(Debug, Subcommand)]
@@ -64,6 +65,7 @@ pub fn run(command: &PolicyCommand) -> Result<(), String> {
 /// Runs `policy loss`.
 fn loss(args: &LossArgs) -> Result<(), String> {
     let threads = args.threads.unwrap_or_else(default_threads);
+    prepare_for_tensors(threads);
     let score =
         open_loop_score(&args.checkpoint, &args.datasets, threads).map_err(|e| chain(&e))?;
     if args.json {
@@ -89,6 +91,9 @@ fn loss(args: &LossArgs) -> Result<(), String> {
 
 /// Runs `policy serve` until the process is stopped.
 fn serve(args: &ServeArgs) -> Result<(), String> {
+    // One observation at a time: no tensor is large enough to share out,
+    // and the server should not spin beside the evaluation's workers.
+    prepare_for_tensors(1);
     let mut policy = TrainedPolicy::load(&args.checkpoint, args.replan).map_err(|e| chain(&e))?;
     let shape = policy.config().shape;
     let replan = policy.replan();

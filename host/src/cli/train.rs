@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use super::default_threads;
 use super::progress_bars::stage_bar;
 use crate::train::adamw::AdamWSettings;
-use crate::train::allocator::keep_freed_memory;
 use crate::train::images::ImageSize;
+use crate::train::process::prepare_for_tensors;
 use crate::train::{PolicyKind, TrainSettings, train};
 
 /// Options of `train`.
@@ -71,7 +71,8 @@ pub struct TrainArgs {
 
 /// Runs `train`.
 pub fn run(args: &TrainArgs) -> Result<(), String> {
-    keep_freed_memory();
+    let threads = args.threads.unwrap_or_else(default_threads);
+    prepare_for_tensors(threads);
     let settings = TrainSettings {
         policy: args.policy,
         datasets: args
@@ -82,7 +83,7 @@ pub fn run(args: &TrainArgs) -> Result<(), String> {
         steps: args.steps,
         batch: args.batch,
         seed: args.seed,
-        threads: args.threads.unwrap_or_else(default_threads),
+        threads,
         history: args.history,
         chunk: args.chunk,
         hidden: args.hidden.clone(),

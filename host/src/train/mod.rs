@@ -10,7 +10,6 @@
 //! uninterrupted run would have, and ends with the same weights.
 
 pub mod adamw;
-pub mod allocator;
 pub mod checkpoint;
 pub mod cnn;
 pub mod dataset;
@@ -19,6 +18,7 @@ pub mod mlp;
 pub mod network;
 pub mod open_loop;
 pub mod policy;
+pub mod process;
 pub mod samples;
 
 use rand::rngs::StdRng;
