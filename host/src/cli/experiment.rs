@@ -17,6 +17,7 @@ use crate::experiment::{
 };
 use crate::render::Cameras;
 use crate::train::PolicyKind;
+use crate::train::process::prepare_for_tensors;
 
 /// Options of `experiment`.
 #[derive(Debug, Args)]
@@ -146,6 +147,9 @@ fn print_table(table: &Table, root: &Path) {
 
 /// Runs `experiment`.
 pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
+    // The process's own tensor work is serving checkpoints to its
+    // evaluation stages, one observation at a time, beside their workers.
+    prepare_for_tensors(1);
     if let Some(ExperimentCommand::Eval(external)) = &args.command {
         return run_external(assets, external);
     }

@@ -1,5 +1,6 @@
 //! Process-wide settings for tensor work, made once at the start of
-//! `train`, `policy loss` and `policy serve`, before any thread exists.
+//! `train`, `policy loss`, `policy serve` and `experiment` (which serves
+//! its checkpoints in process), before any thread exists.
 //!
 //! - **candle's threads.** candle runs large element-wise operations on
 //!   a pool of its own, sized once from `CANDLE_NUM_THREADS` (else every
