@@ -294,9 +294,9 @@ fn claim(root: &Path, settings: &ExperimentSettings, seeds: Seeds) -> Result<(),
     }
 }
 
-/// Whether `wider` (other settings than `existing`) is `existing` with
-/// methods added at the end of its list and nothing else changed: every stage of `existing` is one of
-/// `wider` with the same command, and the suites come from the same runs
+/// Whether `wider` (settings other than `existing`) is `existing` with
+/// methods added at the end of its list and nothing else changed: every
+/// stage of `existing` is one of `wider` with the same command, and the suites come from the same runs
 /// (adding the first SMG* would move the SMG* suite, so it is not an
 /// extension).
 fn extends(

@@ -49,13 +49,11 @@ pub fn conv_halving(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor
         .contiguous()?
         .reshape((n, 4 * c, ho + 1, wo + 1))?;
     // Columns (p, q, a, b, c) by output pixel, one matrix per image.
-    let windows =
-        [(0, 0), (0, 1), (1, 0), (1, 1)].map(|(p, q)| phases.narrow(2, p, ho)?.narrow(3, q, wo));
-    let columns = Tensor::cat(&windows.into_iter().collect::<Result<Vec<_>>>()?, 1)?.reshape((
-        n,
-        16 * c,
-        ho * wo,
-    ))?;
+    let windows = [(0, 0), (0, 1), (1, 0), (1, 1)]
+        .into_iter()
+        .map(|(p, q)| phases.narrow(2, p, ho)?.narrow(3, q, wo))
+        .collect::<Result<Vec<_>>>()?;
+    let columns = Tensor::cat(&windows, 1)?.reshape((n, 16 * c, ho * wo))?;
     // The weight's (c, 2p + a, 2q + b) in the columns' order.
     let kernel = weight
         .reshape((o, c, 2, 2, 2, 2))?

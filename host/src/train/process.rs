@@ -7,9 +7,11 @@
 //!   physical core), whatever rayon pool the caller installs, and its
 //!   threads spin while they wait for each other. Beside other busy
 //!   processes a waiting thread spins away the time slice the working
-//!   one needs: a keypoints run on `--threads 1` beside a two-worker
-//!   `generate` made 31 steps/s with candle's default pool and 254 with
-//!   one thread, the same weights.
+//!   one needs: keypoints runs on `--threads 1` beside a two-worker
+//!   `generate` made 31-47 steps/s with candle's default pool and
+//!   168-254 with one thread, the same weights. A child process inherits
+//!   the setting; one that does tensor work (`experiment`'s `train`
+//!   stages) makes its own.
 //! - **The allocator.** candle makes every intermediate tensor a new
 //!   allocation, megabytes each for the image policy, and glibc by
 //!   default returns such blocks to the kernel when they are freed, so
