@@ -199,6 +199,18 @@ const ACTION_DIM: usize = 8;
 /// Rows per batch when a whole sample set is measured.
 const MEASURE_ROWS: usize = 256;
 
+/// Rows of the held-out episodes each validation loss measures at the most.
+/// Measuring all of them every checkpoint had halved the image policy's
+/// training rate at 200 episodes (20 held out, about 10,000 rows).
+const VALIDATION_ROWS: usize = 1024;
+
+/// The rows a validation loss measures: every row of a set of `rows`, or
+/// [`VALIDATION_ROWS`] of them evenly spread from the first when it has more.
+fn validation_rows(rows: usize) -> Vec<usize> {
+    let kept = rows.min(VALIDATION_ROWS);
+    (0..kept).map(|k| k * rows / kept).collect()
+}
+
 /// The absolute errors of a model's chunks on a sample set, summed.
 struct ChunkErrors {
     /// Sums per action component (normalised units).
@@ -214,10 +226,13 @@ impl ChunkErrors {
     }
 }
 
-/// `model`'s absolute chunk errors on every sample of `set`.
-fn absolute_errors(model: &Network, set: &SampleSet) -> Result<ChunkErrors, candle_core::Error> {
+/// `model`'s absolute chunk errors on the samples `rows` of `set`.
+fn absolute_errors(
+    model: &Network,
+    set: &SampleSet,
+    rows: &[usize],
+) -> Result<ChunkErrors, candle_core::Error> {
     let (mut sums, mut count) = ([0f64; ACTION_DIM], 0usize);
-    let rows: Vec<usize> = (0..set.rows()).collect();
     for part in rows.chunks(MEASURE_ROWS) {
         let batch = set.batch(part)?;
         let predicted = model.forward(&batch.dense, batch.images.as_ref())?;
@@ -396,7 +411,7 @@ pub fn train(
                 if let Some(set) = &validation {
                     record.validation.push(Validation {
                         step: record.steps_done,
-                        loss: absolute_errors(&model, set)?.mean(),
+                        loss: absolute_errors(&model, set, &validation_rows(set.rows()))?.mean(),
                     });
                 }
                 record.seconds = seconds_before + started.elapsed().as_secs_f64();
@@ -427,4 +442,22 @@ pub fn train(
             steps_per_second: (record.steps_done - from) as f64 / elapsed,
         })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validation_measures_every_row_of_a_small_set_and_a_spread_of_a_large_one() {
+        assert_eq!(validation_rows(5), vec![0, 1, 2, 3, 4]);
+        assert_eq!(validation_rows(VALIDATION_ROWS).len(), VALIDATION_ROWS);
+        let rows = 10 * VALIDATION_ROWS + 7;
+        let kept = validation_rows(rows);
+        assert_eq!(kept.len(), VALIDATION_ROWS);
+        assert_eq!(kept[0], 0);
+        assert!(kept.windows(2).all(|w| w[1] > w[0] && w[1] - w[0] <= 11));
+        assert!(*kept.last().unwrap() >= rows - 11);
+        assert!(*kept.last().unwrap() < rows);
+    }
 }

@@ -92,7 +92,8 @@ pub fn open_loop_score(
             threads,
             reason: e.to_string(),
         })?;
-    let errors = pool.install(|| absolute_errors(&model, &set))?;
+    let every_row: Vec<usize> = (0..set.rows()).collect();
+    let errors = pool.install(|| absolute_errors(&model, &set, &every_row))?;
     let std = &config.normalisation.action.std;
     Ok(OpenLoopScore {
         episodes: episodes.len(),
