@@ -11,6 +11,7 @@ use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 use common::{Background, WORKSPACE, deformgen, generate_source, output_text as text, unique};
+use deformgen::record::video::VideoRoundTrip;
 
 const SIZE: &str = "212x120";
 
@@ -597,11 +598,7 @@ fn eval_follows_the_released_protocol_by_default() {
 #[test]
 fn observations_carry_the_object_keypoints_with_images_or_without() {
     let info = source_dataset().join("meta/info.json");
-    let indices: serde_json::Value =
-        serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&info).unwrap())
-            .unwrap()["keypoint_indices"]
-            .clone();
-    let count = indices.as_array().unwrap().len().to_string();
+    let count = source_keypoint_count();
     let script = Path::new(WORKSPACE).join("tests/python/keypoint_policy.py");
     for (websocket, cameras) in [(false, "both"), (true, "none")] {
         let logs = tempfile::tempdir().unwrap();
@@ -661,4 +658,70 @@ fn observations_carry_the_object_keypoints_with_images_or_without() {
         text(&refused)
     );
     assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0);
+}
+
+/// The front images a `keypoint_policy.py` server was shown under `--images
+/// IMAGES`, frame by frame, and the run's summary.
+fn front_images_shown(images: &str) -> (Vec<(u64, Vec<u8>)>, serde_json::Value) {
+    let logs = tempfile::tempdir().unwrap();
+    let log = logs.path().join("observed.jsonl");
+    let service = format!("deformgen/{}/policy", unique("images"));
+    let script = Path::new(WORKSPACE).join("tests/python/keypoint_policy.py");
+    let count = source_keypoint_count();
+    let _server = Background::python(
+        &[
+            script.to_str().unwrap(),
+            &service,
+            log.to_str().unwrap(),
+            &count,
+            "images",
+        ],
+        "ready",
+    );
+    let extra = ["--images", images, "--max-frames", "10", "--replan", "5"];
+    let (run, out) = eval(&format!("iox2:{service}"), &extra);
+    assert!(run.status.success(), "{images}: {}", text(&run));
+    let shown = std::fs::read_to_string(&log)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .map(|v| {
+            let bytes = v["front"].as_array().unwrap();
+            let front = bytes.iter().map(|b| b.as_u64().unwrap() as u8).collect();
+            (v["frame"].as_u64().unwrap(), front)
+        })
+        .collect();
+    (shown, results(out.path()).1)
+}
+
+fn source_keypoint_count() -> String {
+    let info = source_dataset().join("meta/info.json");
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&info).unwrap()).unwrap();
+    info["keypoint_indices"]
+        .as_array()
+        .unwrap()
+        .len()
+        .to_string()
+}
+
+#[test]
+fn video_images_are_the_rendered_frames_through_the_datasets_codec() {
+    let (rendered, summary) = front_images_shown("rendered");
+    assert_eq!(summary["images"], "rendered");
+    let (video, summary) = front_images_shown("video");
+    assert_eq!(summary["images"], "video");
+    let frames = |shown: &[(u64, Vec<u8>)]| shown.iter().map(|(f, _)| *f).collect::<Vec<_>>();
+    assert_eq!(frames(&rendered), vec![0, 5]);
+    assert_eq!(frames(&video), vec![0, 5]);
+    // The first frame of a stream depends on that frame alone: the
+    // policy's is the rendered one encoded and decoded as `train` reads it.
+    let (width, height) = (212, 120);
+    let mut expected = rendered[0].1.clone();
+    VideoRoundTrip::new((width, height), 30)
+        .unwrap()
+        .pass(&mut expected)
+        .unwrap();
+    assert!(video[0].1 == expected, "frame 0 is not the round trip's");
+    assert!(video[0].1 != rendered[0].1, "the codec changed nothing");
 }

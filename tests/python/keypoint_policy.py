@@ -5,8 +5,9 @@
 Each observation must carry KEYPOINTS keypoints (3 finite float32 each)
 and images exactly when asked for (`images`: both cameras, `none`: no
 camera); otherwise `act` raises, which fails the episode. Every
-observation's frame and keypoints go to LOG as a JSON line, to be checked
-against the rollout's recorded particles.
+observation's frame and keypoints (and its front image's bytes, when it
+has images) go to LOG as a JSON line, to be checked against the rollout's
+recorded particles.
 """
 
 import json
@@ -31,6 +32,8 @@ def main():
         if has_images != (images == "images"):
             raise ValueError(f"images sent: {has_images}, asked for: {images}")
         line = {"episode": obs.episode, "frame": obs.frame, "environment_state": environment.tolist()}
+        if has_images:
+            line["front"] = np.asarray(obs.front, dtype=np.uint8).reshape(-1).tolist()
         out.write(json.dumps(line) + "\n")
         out.flush()
         return np.tile(np.array(obs.state, dtype=np.float32), (5, 1))

@@ -201,6 +201,7 @@ fn closed_loop(assets: &Path, args: &IpcBenchArgs, service: &str) -> Result<(), 
             workers: args.workers,
             fail_fast: true,
             simulator: SimulatorConfig::new(task.spec.integrator, 1),
+            images: crate::eval::images::ObservationImages::Rendered,
         };
         let summary =
             evaluate(&task, Some(&renderer), &states, &config, |_| {}).map_err(|e| chain(&e))?;

@@ -9,6 +9,7 @@ use std::time::Duration;
 use super::progress_json::print_json_line;
 use super::{default_threads, load_task_and_demo, parse_size};
 use crate::error::chain;
+use crate::eval::images::ObservationImages;
 use crate::eval::merge::merge_evaluations;
 use crate::eval::results::Summary;
 use crate::eval::states::load_states;
@@ -68,6 +69,11 @@ pub struct EvalArgs {
     /// state and the keypoints only).
     #[arg(long, value_enum, default_value_t = Cameras::Both)]
     cameras: Cameras,
+    /// `rendered` (the frames as drawn) or `video` (each camera's frames
+    /// through the H.264 encoder and decoder of `generate`'s videos and
+    /// `train`'s reader, as a policy trained on them saw them).
+    #[arg(long, value_enum, default_value_t = ObservationImages::Rendered)]
+    images: ObservationImages,
     /// Source demonstration, for `--states source` (default: the bundled one).
     #[arg(long)]
     demo: Option<PathBuf>,
@@ -116,9 +122,15 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
         workers: args.workers.unwrap_or_else(default_threads),
         fail_fast: args.fail_fast,
         simulator: SimulatorConfig::new(args.integrator.unwrap_or(task.spec.integrator), 1),
+        images: args.images,
     };
     let images = match &renderer {
-        Some(r) => format!("{}x{} images", r.size().0, r.size().1),
+        Some(r) => format!(
+            "{}x{} {} images",
+            r.size().0,
+            r.size().1,
+            args.images.name()
+        ),
         None => "no images".into(),
     };
     println!(

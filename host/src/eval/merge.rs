@@ -124,6 +124,8 @@ fn differing(head: &RunHead, first: &RunHead) -> Option<&'static str> {
         Some("replan")
     } else if head.max_frames != first.max_frames {
         Some("frame limit")
+    } else if head.images != first.images {
+        Some("images")
     } else {
         None
     }

@@ -3,6 +3,7 @@
 //! finished episode is appended to `episodes.jsonl` at once, and
 //! `summary.json` is written at the end.
 
+pub mod images;
 pub mod merge;
 pub mod openpi;
 pub mod results;
@@ -154,6 +155,8 @@ pub struct EvalConfig {
     pub fail_fast: bool,
     /// The simulator of every episode (its thread count is ignored).
     pub simulator: SimulatorConfig,
+    /// The images the policy is shown.
+    pub images: images::ObservationImages,
 }
 
 impl EvalConfig {
@@ -277,6 +280,7 @@ pub fn evaluate(
                     let (state_index, state) = &states[(episode % states.len() as u64) as usize];
                     let settings = RolloutSettings {
                         ik_rule: config.protocol.ik_rule(),
+                        images: config.images,
                         replan: config.replan,
                         max_frames: config.max_frames,
                         mcap: config.record.then(|| {
@@ -383,6 +387,7 @@ fn summarise(
         replan: config.replan,
         max_frames: config.max_frames,
         protocol: config.protocol,
+        images: config.images,
         shard: (config.shard != Shard::ALL).then_some([config.shard.index, config.shard.count]),
     };
     Summary::of(head, results, wall_s, stopped)

@@ -73,6 +73,10 @@ pub struct RunHead {
     pub max_frames: usize,
     /// The protocol followed.
     pub protocol: super::Protocol,
+    /// The images the policy was shown (`rendered` in summaries written
+    /// before the choice existed).
+    #[serde(default)]
+    pub images: super::images::ObservationImages,
     /// `[i, n]` when the run made only episodes e with e mod n = i (`eval
     /// --shard i/n`); absent for a whole run.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 
+use super::images::{EpisodeImages, ObservationImages};
 use super::results::EpisodeResult;
 use crate::episode::scene::Scene;
 use crate::pipeline::record_episode::{FPS, Filming, SETTLE_FRAMES, settle};
@@ -31,6 +32,8 @@ pub struct RolloutSettings {
     pub mcap: Option<PathBuf>,
     /// How the arm answers poses out of the IK's reach.
     pub ik_rule: IkRule,
+    /// The images the policy is shown.
+    pub images: ObservationImages,
 }
 
 /// One episode to run.
@@ -110,6 +113,13 @@ fn run_frames(
         None => None,
     };
     let size = renderer.map_or((0, 0), Renderer::size);
+    let mut shown = match renderer {
+        Some(_) => Some(
+            EpisodeImages::new(settings.images, size)
+                .map_err(|e| Stop::Other(format!("the policy's image streams: {e}")))?,
+        ),
+        None => None,
+    };
     let mut history = Vec::with_capacity(settings.max_frames);
     let mut frame = 0usize;
     'episode: while frame < settings.max_frames {
@@ -124,11 +134,16 @@ fn run_frames(
         .with_keypoints(task.keypoints.len());
         let environment = task.keypoints.positions(&scene.state);
         let asked = Instant::now();
+        let mut image_error = None;
         let answer = policy.act(&header, &environment, &mut |front, wrist| {
-            if let Some(renderer) = renderer {
-                renderer.render_into(&scene, front, wrist)
+            if let (Some(renderer), Some(shown)) = (renderer, shown.as_mut()) {
+                renderer.render_into(&scene, front, wrist);
+                image_error = shown.show(front, wrist).err();
             }
         });
+        if let Some(e) = image_error {
+            return Err(Stop::Other(format!("the images of frame {frame}: {e}")));
+        }
         // The round trip once drawn; a failed call's whole wait.
         let waited = match answer {
             Ok(_) => policy.last_round_trip(),

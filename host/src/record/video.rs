@@ -35,6 +35,14 @@ pub enum VideoError {
         /// The stream's.
         want: (usize, usize),
     },
+    /// A frame's bytes are not a frame of the stream's size.
+    #[error("a frame of {got} bytes in a {want:?} video (width x height x 3 bytes a frame)")]
+    Bytes {
+        /// The frame's bytes.
+        got: usize,
+        /// The stream's (width, height).
+        want: (usize, usize),
+    },
     /// The stream has no parameter sets in its first frame.
     #[error("the first frame of {0} has no SPS and PPS; was it encoded by this tool?")]
     NoParameterSets(String),
@@ -94,7 +102,13 @@ impl VideoEncoder {
                 want: self.size,
             });
         }
-        let yuv = YUVBuffer::from_rgb8_source(RgbSliceU8::new(&image.rgb, self.size));
+        self.encode_rgb(&image.rgb)
+    }
+
+    /// The next frame's sample, from its RGB bytes (row after row, of the
+    /// stream's size).
+    fn encode_rgb(&mut self, rgb: &[u8]) -> Result<Sample, VideoError> {
+        let yuv = YUVBuffer::from_rgb8_source(RgbSliceU8::new(rgb, self.size));
         let stream = self
             .encoder
             .encode(&yuv)
@@ -104,6 +118,48 @@ impl VideoEncoder {
             return Err(VideoError::Encoder("a frame was skipped".into()));
         }
         Ok(sample)
+    }
+}
+
+/// One camera's frames passed through the H.264 encoder that `generate`
+/// films with and the decoder that `train` reads the videos with, frame by
+/// frame: a policy trained on the videos is then shown what it learned from,
+/// not the sharper rendered frames.
+pub struct VideoRoundTrip {
+    encoder: VideoEncoder,
+    decoder: openh264::decoder::Decoder,
+}
+
+impl VideoRoundTrip {
+    /// A round trip of `size` (width, height) frames at `fps`, starting a
+    /// stream as an episode's video does.
+    pub fn new(size: (usize, usize), fps: u32) -> Result<Self, VideoError> {
+        let decoder = openh264::decoder::Decoder::new()
+            .map_err(|e| VideoError::Encoder(format!("the decoder: {e}")))?;
+        Ok(Self {
+            encoder: VideoEncoder::new(size, fps)?,
+            decoder,
+        })
+    }
+
+    /// Replaces the frame `rgb` (row after row, of the stream's size) by
+    /// its decoded self.
+    pub fn pass(&mut self, rgb: &mut [u8]) -> Result<(), VideoError> {
+        let (width, height) = self.encoder.size;
+        if rgb.len() != width * height * 3 {
+            return Err(VideoError::Bytes {
+                got: rgb.len(),
+                want: self.encoder.size,
+            });
+        }
+        let sample = self.encoder.encode_rgb(rgb)?;
+        let decoded = self
+            .decoder
+            .decode(&sample)
+            .map_err(|e| VideoError::Encoder(format!("decoding its own frame: {e}")))?
+            .ok_or_else(|| VideoError::Encoder("the decoder held a frame back".into()))?;
+        decoded.write_rgb8(rgb);
+        Ok(())
     }
 }
 
@@ -400,6 +456,63 @@ mod tests {
         assert!(matches!(
             encoder.encode(&wrong),
             Err(VideoError::Size { .. })
+        ));
+    }
+
+    /// 96 x 56 RGB frames of a moving pattern with sharp edges.
+    fn moving_pattern(frames: usize) -> Vec<Vec<u8>> {
+        let (w, h) = (96, 56);
+        (0..frames)
+            .map(|k| {
+                let mut rgb = vec![0u8; w * h * 3];
+                for y in 0..h {
+                    for x in 0..w {
+                        let on = (x + 2 * k) % 13 < 3 || (y * 7 + x) % 29 == 0;
+                        let pixel = &mut rgb[(y * w + x) * 3..][..3];
+                        pixel.copy_from_slice(&if on { [40, 30, 200] } else { [180, 170, 150] });
+                    }
+                }
+                rgb
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_round_trip_shows_each_frame_as_the_written_video_decodes_it() {
+        let frames = moving_pattern(40);
+        let mut trip = VideoRoundTrip::new((96, 56), 30).expect("round trip");
+        let mut passed = Vec::new();
+        for frame in &frames {
+            let mut rgb = frame.clone();
+            trip.pass(&mut rgb).expect("passed");
+            passed.push(rgb);
+        }
+        let mut encoder = VideoEncoder::new((96, 56), 30).expect("encoder");
+        let samples: Vec<Sample> = frames
+            .iter()
+            .map(|rgb| encoder.encode_rgb(rgb).expect("frame"))
+            .collect();
+        let dir = tempfile::tempdir().expect("a folder");
+        let path = dir.path().join("pattern.mp4");
+        write_mp4(&path, (96, 56), 30, samples.iter()).expect("written");
+        let mut read = Vec::new();
+        decode_mp4(&path, |_, rgb| read.push(rgb.to_vec())).expect("decoded");
+        assert_eq!(read.len(), frames.len());
+        for (k, (seen, stored)) in passed.iter().zip(&read).enumerate() {
+            assert!(seen == stored, "frame {k} differs from the video's");
+        }
+        // The codec changes the frames: what the round trip is for.
+        let changed = frames
+            .iter()
+            .zip(&passed)
+            .flat_map(|(a, b)| a.iter().zip(b))
+            .filter(|(a, b)| a.abs_diff(**b) > 8)
+            .count();
+        assert!(changed > 0, "no pixel changed by more than 8");
+        let mut short = vec![0u8; 10];
+        assert!(matches!(
+            trip.pass(&mut short),
+            Err(VideoError::Bytes { got: 10, .. })
         ));
     }
 }

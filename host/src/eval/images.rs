@@ -1,0 +1,59 @@
+//! What the policy's images are: the rendered frames, or those frames after
+//! the H.264 round trip of `generate`'s videos, as a policy trained on the
+//! videos saw them.
+
+use serde::{Deserialize, Serialize};
+
+use crate::pipeline::record_episode::FPS;
+use crate::record::video::{VideoError, VideoRoundTrip};
+
+/// The images an observation carries.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum ObservationImages {
+    /// The frames as rendered.
+    #[default]
+    Rendered,
+    /// Each camera's frames encoded and decoded as a dataset's videos are,
+    /// one stream per episode.
+    Video,
+}
+
+impl ObservationImages {
+    /// The name on the command line and in `summary.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rendered => "rendered",
+            Self::Video => "video",
+        }
+    }
+}
+
+/// One episode's two camera streams under an [`ObservationImages`] choice.
+pub struct EpisodeImages {
+    streams: Option<[VideoRoundTrip; 2]>,
+}
+
+impl EpisodeImages {
+    /// The streams of an episode of `size` (width, height) frames.
+    pub fn new(images: ObservationImages, size: (usize, usize)) -> Result<Self, VideoError> {
+        let streams = match images {
+            ObservationImages::Rendered => None,
+            ObservationImages::Video => Some([
+                VideoRoundTrip::new(size, FPS)?,
+                VideoRoundTrip::new(size, FPS)?,
+            ]),
+        };
+        Ok(Self { streams })
+    }
+
+    /// Turns this frame's rendered `front` and `wrist` images into the
+    /// ones the policy is shown.
+    pub fn show(&mut self, front: &mut [u8], wrist: &mut [u8]) -> Result<(), VideoError> {
+        if let Some([front_stream, wrist_stream]) = &mut self.streams {
+            front_stream.pass(front)?;
+            wrist_stream.pass(wrist)?;
+        }
+        Ok(())
+    }
+}
