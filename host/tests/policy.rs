@@ -716,12 +716,26 @@ fn video_images_are_the_rendered_frames_through_the_datasets_codec() {
     assert_eq!(frames(&video), vec![0, 5]);
     // The first frame of a stream depends on that frame alone: the
     // policy's is the rendered one encoded and decoded as `train` reads it.
-    let (width, height) = (212, 120);
+    let (width, height) = SIZE.split_once('x').unwrap();
+    let size = (width.parse().unwrap(), height.parse().unwrap());
     let mut expected = rendered[0].1.clone();
-    VideoRoundTrip::new((width, height), 30)
+    VideoRoundTrip::new(size, 30)
         .unwrap()
         .pass(&mut expected)
         .unwrap();
     assert!(video[0].1 == expected, "frame 0 is not the round trip's");
     assert!(video[0].1 != rendered[0].1, "the codec changed nothing");
+    // Video images without cameras is a contradiction, refused before anything is written.
+    let (refused, out) = eval_sized(
+        "iox2:nobody",
+        None,
+        &["--cameras", "none", "--images", "video"],
+    );
+    assert!(!refused.status.success());
+    assert!(
+        text(&refused).contains("--images video"),
+        "{}",
+        text(&refused)
+    );
+    assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0);
 }

@@ -108,6 +108,11 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     }
     let states = load_states(&task, &args.states, &demo_file)?;
     let episodes = args.episodes.unwrap_or(states.len() as u64);
+    if args.cameras == Cameras::None && args.images == ObservationImages::Video {
+        return Err(
+            "--images video passes the cameras' frames through the datasets' codec, but --cameras none renders no images: drop one of them".into(),
+        );
+    }
     let renderer = args.cameras.renderer(&task, args.size)?;
     let config = EvalConfig {
         policy,

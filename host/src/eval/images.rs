@@ -29,31 +29,26 @@ impl ObservationImages {
     }
 }
 
-/// One episode's two camera streams under an [`ObservationImages`] choice.
+/// One episode's two camera streams through the datasets' codec
+/// ([`ObservationImages::Video`]).
 pub struct EpisodeImages {
-    streams: Option<[VideoRoundTrip; 2]>,
+    front: VideoRoundTrip,
+    wrist: VideoRoundTrip,
 }
 
 impl EpisodeImages {
     /// The streams of an episode of `size` (width, height) frames.
-    pub fn new(images: ObservationImages, size: (usize, usize)) -> Result<Self, VideoError> {
-        let streams = match images {
-            ObservationImages::Rendered => None,
-            ObservationImages::Video => Some([
-                VideoRoundTrip::new(size, FPS)?,
-                VideoRoundTrip::new(size, FPS)?,
-            ]),
-        };
-        Ok(Self { streams })
+    pub fn new(size: (usize, usize)) -> Result<Self, VideoError> {
+        Ok(Self {
+            front: VideoRoundTrip::new(size, FPS)?,
+            wrist: VideoRoundTrip::new(size, FPS)?,
+        })
     }
 
     /// Turns this frame's rendered `front` and `wrist` images into the
     /// ones the policy is shown.
     pub fn show(&mut self, front: &mut [u8], wrist: &mut [u8]) -> Result<(), VideoError> {
-        if let Some([front_stream, wrist_stream]) = &mut self.streams {
-            front_stream.pass(front)?;
-            wrist_stream.pass(wrist)?;
-        }
-        Ok(())
+        self.front.pass(front)?;
+        self.wrist.pass(wrist)
     }
 }

@@ -113,12 +113,12 @@ fn run_frames(
         None => None,
     };
     let size = renderer.map_or((0, 0), Renderer::size);
-    let mut shown = match renderer {
-        Some(_) => Some(
-            EpisodeImages::new(settings.images, size)
+    let mut codec = match (renderer, settings.images) {
+        (Some(_), ObservationImages::Video) => Some(
+            EpisodeImages::new(size)
                 .map_err(|e| Stop::Other(format!("the policy's image streams: {e}")))?,
         ),
-        None => None,
+        _ => None,
     };
     let mut history = Vec::with_capacity(settings.max_frames);
     let mut frame = 0usize;
@@ -136,9 +136,11 @@ fn run_frames(
         let asked = Instant::now();
         let mut image_error = None;
         let answer = policy.act(&header, &environment, &mut |front, wrist| {
-            if let (Some(renderer), Some(shown)) = (renderer, shown.as_mut()) {
+            if let Some(renderer) = renderer {
                 renderer.render_into(&scene, front, wrist);
-                image_error = shown.show(front, wrist).err();
+            }
+            if let Some(codec) = codec.as_mut() {
+                image_error = codec.show(front, wrist).err();
             }
         });
         if let Some(e) = image_error {

@@ -43,6 +43,9 @@ pub enum VideoError {
         /// The stream's (width, height).
         want: (usize, usize),
     },
+    /// The decoder could not be made or refused a frame.
+    #[error("H.264 decoder: {0}")]
+    Decoder(String),
     /// The stream has no parameter sets in its first frame.
     #[error("the first frame of {0} has no SPS and PPS; was it encoded by this tool?")]
     NoParameterSets(String),
@@ -108,6 +111,13 @@ impl VideoEncoder {
     /// The next frame's sample, from its RGB bytes (row after row, of the
     /// stream's size).
     fn encode_rgb(&mut self, rgb: &[u8]) -> Result<Sample, VideoError> {
+        let (width, height) = self.size;
+        if rgb.len() != width * height * 3 {
+            return Err(VideoError::Bytes {
+                got: rgb.len(),
+                want: self.size,
+            });
+        }
         let yuv = YUVBuffer::from_rgb8_source(RgbSliceU8::new(rgb, self.size));
         let stream = self
             .encoder
@@ -134,8 +144,8 @@ impl VideoRoundTrip {
     /// A round trip of `size` (width, height) frames at `fps`, starting a
     /// stream as an episode's video does.
     pub fn new(size: (usize, usize), fps: u32) -> Result<Self, VideoError> {
-        let decoder = openh264::decoder::Decoder::new()
-            .map_err(|e| VideoError::Encoder(format!("the decoder: {e}")))?;
+        let decoder =
+            openh264::decoder::Decoder::new().map_err(|e| VideoError::Decoder(e.to_string()))?;
         Ok(Self {
             encoder: VideoEncoder::new(size, fps)?,
             decoder,
@@ -145,19 +155,12 @@ impl VideoRoundTrip {
     /// Replaces the frame `rgb` (row after row, of the stream's size) by
     /// its decoded self.
     pub fn pass(&mut self, rgb: &mut [u8]) -> Result<(), VideoError> {
-        let (width, height) = self.encoder.size;
-        if rgb.len() != width * height * 3 {
-            return Err(VideoError::Bytes {
-                got: rgb.len(),
-                want: self.encoder.size,
-            });
-        }
         let sample = self.encoder.encode_rgb(rgb)?;
         let decoded = self
             .decoder
             .decode(&sample)
-            .map_err(|e| VideoError::Encoder(format!("decoding its own frame: {e}")))?
-            .ok_or_else(|| VideoError::Encoder("the decoder held a frame back".into()))?;
+            .map_err(|e| VideoError::Decoder(e.to_string()))?
+            .ok_or_else(|| VideoError::Decoder("it held a frame back".into()))?;
         decoded.write_rgb8(rgb);
         Ok(())
     }

@@ -200,8 +200,8 @@ const ACTION_DIM: usize = 8;
 const MEASURE_ROWS: usize = 256;
 
 /// Rows of the held-out episodes each validation loss measures at the most.
-/// Measuring all of them every checkpoint had halved the image policy's
-/// training rate at 200 episodes (20 held out, about 10,000 rows).
+/// All of them, at 200 episodes (20 held out, 9,600 rows) every 100 steps,
+/// cost the image policy about as much as its training steps.
 const VALIDATION_ROWS: usize = 1024;
 
 /// The rows a validation loss measures: every row of a set of `rows`, or
@@ -345,8 +345,11 @@ pub fn train(
     if rows == 0 {
         return Err(TrainError::Settings("the datasets have no frames".into()));
     }
-    let validation = (!validation_set.is_empty())
-        .then(|| SampleSet::new(&validation_set, shape, &data.normalisation, image));
+    let validation = (!validation_set.is_empty()).then(|| {
+        let set = SampleSet::new(&validation_set, shape, &data.normalisation, image);
+        let rows = validation_rows(set.rows());
+        (set, rows)
+    });
     std::fs::create_dir_all(out).map_err(|e| TrainError::Write {
         path: out.into(),
         reason: e.to_string(),
@@ -408,10 +411,10 @@ pub fn train(
             let done = record.steps_done == settings.steps;
             let stop = stop_after == Some(record.steps_done);
             if done || stop || record.steps_done % settings.checkpoint_every.max(1) == 0 {
-                if let Some(set) = &validation {
+                if let Some((set, rows)) = &validation {
                     record.validation.push(Validation {
                         step: record.steps_done,
-                        loss: absolute_errors(&model, set, &validation_rows(set.rows()))?.mean(),
+                        loss: absolute_errors(&model, set, rows)?.mean(),
                     });
                 }
                 record.seconds = seconds_before + started.elapsed().as_secs_f64();
