@@ -393,7 +393,8 @@ fn methods_added_at_the_end_extend_the_experiment_and_keep_what_is_done() {
 fn bad_input_is_refused_with_what_was_wrong() {
     let (_turn, (root, _)) = experiment();
     let missing = root.join("suites/nowhere");
-    let cases: [(Vec<String>, &str); 5] = [
+    let suite = root.join("suites/dg-test");
+    let cases: [(Vec<String>, &str); 7] = [
         (
             ["experiment", "eval", "--suite", missing.to_str().unwrap()]
                 .into_iter()
@@ -437,6 +438,22 @@ fn bad_input_is_refused_with_what_was_wrong() {
                 .map(String::from)
                 .collect(),
             "--more-seeds 0: give seeds other than --seed 0",
+        ),
+        (
+            experiment_args("unused", &["--images", "video"])
+                .into_iter()
+                .map(String::from)
+                .collect(),
+            "--images video is for --policy image",
+        ),
+        (
+            ["experiment", "eval", "--suite", suite.to_str().unwrap()]
+                .into_iter()
+                .chain(["--policy", "iox2:x/y", "--as", "mine"])
+                .chain(["--cameras", "none", "--images", "video"])
+                .map(String::from)
+                .collect(),
+            "--cameras none renders no images",
         ),
     ];
     for (args, expected) in cases {

@@ -99,6 +99,14 @@ pub struct EvalMergeArgs {
     shards: Vec<PathBuf>,
 }
 
+/// Refuses `--images video` with `--cameras none`, which renders nothing to pass through the codec.
+pub(super) fn check_images(cameras: Cameras, images: ObservationImages) -> Result<(), String> {
+    if cameras == Cameras::None && images == ObservationImages::Video {
+        return Err("--images video passes the cameras' frames through the datasets' codec, but --cameras none renders no images: drop one of them".into());
+    }
+    Ok(())
+}
+
 /// Runs `eval`.
 pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     let policy: PolicyAddress = args.policy.parse()?;
@@ -108,11 +116,7 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     }
     let states = load_states(&task, &args.states, &demo_file)?;
     let episodes = args.episodes.unwrap_or(states.len() as u64);
-    if args.cameras == Cameras::None && args.images == ObservationImages::Video {
-        return Err(
-            "--images video passes the cameras' frames through the datasets' codec, but --cameras none renders no images: drop one of them".into(),
-        );
-    }
+    check_images(args.cameras, args.images)?;
     let renderer = args.cameras.renderer(&task, args.size)?;
     let config = EvalConfig {
         policy,

@@ -6,7 +6,9 @@ use crate::error::chain;
 use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
 
+use super::eval::check_images;
 use super::{default_threads, parse_size, task_path};
+use crate::eval::images::ObservationImages;
 use crate::experiment::method::MethodSpec;
 use crate::experiment::plan::Seeds;
 use crate::experiment::stage::Runner;
@@ -83,6 +85,10 @@ struct RunArgs {
     /// stalled at the grasp's pause, benches/README.md).
     #[arg(long, default_value_t = 50)]
     replan: usize,
+    /// The image policy's evaluation images: `rendered`, or `video` (through
+    /// the datasets' H.264 encoder and decoder, as its training frames were).
+    #[arg(long, value_enum, default_value_t = ObservationImages::Rendered)]
+    images: ObservationImages,
     /// DG's data-scale policies: demonstration counts, comma-separated, each a row trained on the first K of DG's.
     #[arg(long, value_delimiter = ',')]
     scale: Vec<usize>,
@@ -130,6 +136,10 @@ struct ExternalArgs {
     /// Image size WIDTHxHEIGHT (default: the cameras').
     #[arg(long, value_parser = parse_size)]
     size: Option<(usize, usize)>,
+    /// `rendered`, or `video` (each camera's frames through the datasets'
+    /// H.264 encoder and decoder, as a policy trained on the videos saw them).
+    #[arg(long, value_enum, default_value_t = ObservationImages::Rendered)]
+    images: ObservationImages,
     /// Parallel episodes (default: all cores).
     #[arg(long)]
     workers: Option<usize>,
@@ -178,6 +188,7 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
         replan: run.replan,
         scale: run.scale.clone(),
         more_seeds: run.more_seeds.clone(),
+        images: run.images,
     };
     let seeds = Seeds {
         base: task.spec.augmentation.seed_base,
@@ -226,6 +237,7 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
 /// Runs `experiment eval`.
 fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
     args.cameras.check(args.size)?;
+    check_images(args.cameras, args.images)?;
     let mut cameras = vec![
         "--cameras".to_string(),
         clap::ValueEnum::to_possible_value(&args.cameras)
@@ -233,6 +245,9 @@ fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
     ];
     if let Some((w, h)) = args.size {
         cameras.extend(["--size".into(), format!("{w}x{h}")]);
+    }
+    if args.images != ObservationImages::Rendered {
+        cameras.extend(["--images".into(), args.images.name().into()]);
     }
     let external = ExternalPolicy {
         policy: args.policy.clone(),

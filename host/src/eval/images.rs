@@ -27,6 +27,11 @@ impl ObservationImages {
             Self::Video => "video",
         }
     }
+
+    /// Whether these are the frames as rendered (the default).
+    pub fn is_rendered(&self) -> bool {
+        *self == Self::Rendered
+    }
 }
 
 /// One episode's two camera streams through the datasets' codec

@@ -30,6 +30,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use thiserror::Error;
 
+use crate::eval::images::ObservationImages;
 use crate::io::atomic::write_json;
 use crate::train::PolicyKind;
 use ledger::{Ledger, StageRecord};
@@ -95,6 +96,11 @@ pub struct ExperimentSettings {
     /// more with each, on the same data, to show what the seed alone moves.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub more_seeds: Vec<u64>,
+    /// The image policy's evaluation images: as rendered, or through the
+    /// datasets' video codec, as its training frames were (experiments
+    /// made before the choice evaluated rendered frames).
+    #[serde(default, skip_serializing_if = "ObservationImages::is_rendered")]
+    pub images: ObservationImages,
 }
 
 /// Why an experiment could not run.
@@ -218,6 +224,11 @@ impl ExperimentSettings {
         if self.replan == 0 {
             return refuse("--replan must be at least 1");
         }
+        if self.images == ObservationImages::Video && self.policy != PolicyKind::Image {
+            return refuse(
+                "--images video is for --policy image: the keypoints policy is evaluated without cameras",
+            );
+        }
         if !(self.states_per_demo >= 1.0 && self.states_per_demo.is_finite()) {
             return refuse("--states-per-demo must be a number of at least 1");
         }
@@ -334,6 +345,16 @@ fn cameras_of(policy: PolicyKind) -> Vec<String> {
             ]
         }
     }
+}
+
+/// The camera arguments of the evaluation runs of `settings`: those of
+/// its policy, and for the image policy the images it is shown.
+fn eval_cameras_of(settings: &ExperimentSettings) -> Vec<String> {
+    let mut args = cameras_of(settings.policy);
+    if settings.images != ObservationImages::Rendered {
+        args.extend(["--images".into(), settings.images.name().into()]);
+    }
+    args
 }
 
 /// Runs `stage`; says what it does; gives its record for the ledger.
@@ -456,7 +477,7 @@ impl Context<'_> {
                     self.settings.replan,
                 )?;
                 let policy = format!("iox2:{service}");
-                let cameras = cameras_of(self.settings.policy);
+                let cameras = eval_cameras_of(self.settings);
                 let target = EvalTarget {
                     policy: &policy,
                     replan: 1,
@@ -596,7 +617,7 @@ pub struct ExternalPolicy {
     pub label: String,
     /// Actions executed from each answer.
     pub replan: usize,
-    /// `--cameras` and `--size` arguments.
+    /// `--cameras`, `--size` and `--images` arguments.
     pub cameras: Vec<String>,
 }
 
@@ -703,6 +724,7 @@ pub(crate) fn test_settings(methods: &str, scale: Vec<usize>) -> ExperimentSetti
         replan: 10,
         scale,
         more_seeds: Vec::new(),
+        images: ObservationImages::Rendered,
     }
 }
 
@@ -764,5 +786,37 @@ mod tests {
         };
         let message = claim(root.path(), &wider, SEEDS).unwrap_err().to_string();
         assert!(message.contains("steps: 10 there, 11 given"), "{message}");
+    }
+
+    #[test]
+    fn the_video_images_reach_the_image_policys_evaluations_only() {
+        let rendered = test_settings("src,dg", vec![]);
+        // Settings files from before the choice are read as rendered, and
+        // rendered settings are written as they were.
+        let text = serde_json::to_string(&rendered).unwrap();
+        assert!(!text.contains("images"), "{text}");
+        assert_eq!(
+            serde_json::from_str::<ExperimentSettings>(&text).unwrap(),
+            rendered
+        );
+        assert_eq!(eval_cameras_of(&rendered), ["--cameras", "none"]);
+        let video = ExperimentSettings {
+            policy: PolicyKind::Image,
+            images: ObservationImages::Video,
+            ..rendered.clone()
+        };
+        video.check().unwrap();
+        let args = eval_cameras_of(&video);
+        assert_eq!(args[args.len() - 2..], ["--images", "video"]);
+        assert!(!cameras_of(video.policy).contains(&"--images".to_string()));
+        let keypoints = ExperimentSettings {
+            images: ObservationImages::Video,
+            ..rendered
+        };
+        let message = keypoints.check().unwrap_err().to_string();
+        assert!(
+            message.contains("--images video is for --policy image"),
+            "{message}"
+        );
     }
 }

@@ -15,6 +15,7 @@ use super::plan::{EVALS_DIR, data_folder, eval_folder, policy_rows};
 use super::seeds;
 use super::suites::{SUITES_DIR, Suite, read_suite};
 use super::{ExperimentError, ExperimentSettings, io_error, read_json};
+use crate::eval::images::ObservationImages;
 use crate::eval::results::{Summary, wilson_95};
 use crate::eval::{EPISODES_FILE, SUMMARY_FILE};
 use crate::io::atomic::{write_atomically, write_json};
@@ -290,7 +291,7 @@ impl Table {
         let mut md = String::new();
         let _ = writeln!(
             md,
-            "# Experiment: {}, {} policy\n\n{} training demonstrations asked per method, {} steps, batch {}, seed {}; evaluation protocol: {}.\nEach cell: successes of n (rate, 95 % Wilson interval). Columns marked \"paper\" are {}, not ours.\n",
+            "# Experiment: {}, {} policy\n\n{} training demonstrations asked per method, {} steps, batch {}, seed {}; evaluation protocol: {}{}.\nEach cell: successes of n (rate, 95 % Wilson interval). Columns marked \"paper\" are {}, not ours.\n",
             s.task,
             s.policy.name(),
             s.train,
@@ -298,6 +299,11 @@ impl Table {
             s.batch,
             s.seed,
             self.protocol,
+            match s.images {
+                ObservationImages::Rendered => "",
+                ObservationImages::Video =>
+                    "; the policies' images passed through the datasets' video codec",
+            },
             self.paper
         );
         md.push_str("| row | training demonstrations (synthesis yield) |");
@@ -492,6 +498,7 @@ mod tests {
         );
         assert!(line("dg@released").contains("no policy: no training demonstrations"));
         assert!(md.contains("Rule deciding success: released-eval."), "{md}");
+        assert!(!md.contains("video codec"), "{md}");
         assert!(md.contains("| all stages | 2.0 |"), "{md}");
         // Over the seeds: the row and its repeat, each seed's count and the mean.
         let seeds = md
@@ -525,5 +532,19 @@ mod tests {
             "{md}"
         );
         assert!(!section.contains("| dg@released |"), "not evaluated: {md}");
+        let video = Table {
+            settings: ExperimentSettings {
+                images: ObservationImages::Video,
+                ..table.settings.clone()
+            },
+            ..table
+        };
+        assert!(
+            video
+                .markdown()
+                .contains("images passed through the datasets' video codec"),
+            "{}",
+            video.markdown()
+        );
     }
 }
