@@ -188,6 +188,10 @@ fn sharded_eval_over_ray_merges_to_the_unsharded_summary() {
             "none",
             "--replan",
             "10",
+            // 480 policy frames, the demonstrations' length, where the
+            // released protocol runs 900: what is merged is the same.
+            "--protocol",
+            "default",
             "--out",
             out.to_str().unwrap(),
         ]
