@@ -246,9 +246,7 @@ fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
     if let Some((w, h)) = args.size {
         cameras.extend(["--size".into(), format!("{w}x{h}")]);
     }
-    if args.images != ObservationImages::Rendered {
-        cameras.extend(["--images".into(), args.images.name().into()]);
-    }
+    cameras.extend(args.images.eval_args());
     let external = ExternalPolicy {
         policy: args.policy.clone(),
         label: args.label.clone(),

@@ -32,6 +32,14 @@ impl ObservationImages {
     pub fn is_rendered(&self) -> bool {
         *self == Self::Rendered
     }
+
+    /// The `eval` arguments that ask for these images (none for the default).
+    pub fn eval_args(self) -> Vec<String> {
+        match self {
+            Self::Rendered => Vec::new(),
+            other => vec!["--images".into(), other.name().into()],
+        }
+    }
 }
 
 /// One episode's two camera streams through the datasets' codec

@@ -351,9 +351,7 @@ fn cameras_of(policy: PolicyKind) -> Vec<String> {
 /// its policy, and for the image policy the images it is shown.
 fn eval_cameras_of(settings: &ExperimentSettings) -> Vec<String> {
     let mut args = cameras_of(settings.policy);
-    if settings.images != ObservationImages::Rendered {
-        args.extend(["--images".into(), settings.images.name().into()]);
-    }
+    args.extend(settings.images.eval_args());
     args
 }
 
