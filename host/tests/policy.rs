@@ -58,6 +58,15 @@ fn eval_sized(policy: &str, size: Option<&str>, extra: &[&str]) -> (Output, temp
     (common::eval_source(policy, out.path(), &args), out)
 }
 
+/// Asserts that an evaluation at image size `size` with `extra` is
+/// refused, saying `says`, and writes nothing into its folder.
+fn refused_writing_nothing(size: Option<&str>, extra: &[&str], says: &str) {
+    let (refused, out) = eval_sized("iox2:nobody", size, extra);
+    assert!(!refused.status.success());
+    assert!(text(&refused).contains(says), "{}", text(&refused));
+    assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0);
+}
+
 /// The episode lines and the summary of an evaluation folder.
 fn results(dir: &Path) -> (Vec<serde_json::Value>, serde_json::Value) {
     let lines = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
@@ -650,14 +659,7 @@ fn observations_carry_the_object_keypoints_with_images_or_without() {
         assert!(checked.contains("observed ok: 8 observations"), "{checked}");
     }
     // Images without cameras is a contradiction, refused before anything is written.
-    let (refused, out) = eval("iox2:nobody", &["--cameras", "none"]);
-    assert!(!refused.status.success());
-    assert!(
-        text(&refused).contains("--cameras none"),
-        "{}",
-        text(&refused)
-    );
-    assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0);
+    refused_writing_nothing(Some(SIZE), &["--cameras", "none"], "--cameras none");
 }
 
 /// The front images a `keypoint_policy.py` server was shown under `--images
@@ -726,16 +728,9 @@ fn video_images_are_the_rendered_frames_through_the_datasets_codec() {
     assert!(video[0].1 == expected, "frame 0 is not the round trip's");
     assert!(video[0].1 != rendered[0].1, "the codec changed nothing");
     // Video images without cameras is a contradiction, refused before anything is written.
-    let (refused, out) = eval_sized(
-        "iox2:nobody",
+    refused_writing_nothing(
         None,
         &["--cameras", "none", "--images", "video"],
+        "--images video",
     );
-    assert!(!refused.status.success());
-    assert!(
-        text(&refused).contains("--images video"),
-        "{}",
-        text(&refused)
-    );
-    assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0);
 }
