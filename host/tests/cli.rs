@@ -102,7 +102,8 @@ fn bench_physics_prints_json_with_every_field() {
 #[cfg(feature = "bench")]
 #[test]
 fn bench_physics_with_fidelity_adds_the_worst_measure() {
-    let text = bench_rope_xpbd("2", &["--fidelity"]);
+    // The drop alone: the shortest scene (30 frames against phystwin).
+    let text = bench_rope_xpbd("2", &["--fidelity", "--fidelity-scene", "drop"]);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(
         lines.len(),
@@ -112,8 +113,7 @@ fn bench_physics_with_fidelity_adds_the_worst_measure() {
     let row: serde_json::Value = serde_json::from_str(lines[1]).unwrap();
     assert_eq!(row["task"], "rope");
     assert_eq!(row["integrator"], "xpbd");
-    let scene = row["worst_scene"].as_str().unwrap();
-    assert!(["hang", "lift", "drop", "push"].contains(&scene), "{row}");
+    assert_eq!(row["worst_scene"], "drop", "{row}");
     let gap = row["gap"].as_f64().unwrap();
     let limit = row["bound"]["limit"].as_f64().unwrap();
     // The worst measure decides: every measure is within its bound exactly when it is.
@@ -149,6 +149,34 @@ fn bad_bench_arguments_and_missing_assets_are_reported() {
         "1",
     ]);
     assert!(err.contains("threads must be at least 1"), "{err}");
+    // Scenes the benchmark cannot run are refused before any row is printed.
+    let refused = |extra: &[&str], says: &str| {
+        let mut args = vec!["bench", "physics", "--integrator", "xpbd", "--frames", "1"];
+        args.extend_from_slice(extra);
+        let out = Command::new(env!("CARGO_BIN_EXE_deformgen"))
+            .args(&args)
+            .output()
+            .expect("run deformgen");
+        assert!(!out.status.success(), "{args:?} was accepted");
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr),
+        );
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(stdout.is_empty(), "{args:?} printed {stdout}");
+    };
+    refused(
+        &["--task", "rope", "--fidelity", "--fidelity-scene", "demo"],
+        "--fidelity-scene demo: the benchmark holds the object alone (hang, lift, drop, push)",
+    );
+    refused(
+        &["--task", "toy", "--fidelity", "--fidelity-scene", "lift"],
+        "toy allows none of the scenes asked (lift); it allows hang, drop, push",
+    );
+    refused(
+        &["--task", "rope", "--fidelity-scene", "drop"],
+        "--fidelity",
+    );
 }
 
 /// A short rope script that never grasps: 20 frames from the start pose towards the rope.

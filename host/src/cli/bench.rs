@@ -175,6 +175,10 @@ pub struct PhysicsArgs {
     /// print the worst measure (about a minute per task for the reference).
     #[arg(long)]
     fidelity: bool,
+    /// The scenes of `--fidelity` (repeat or comma-separate; default: every
+    /// one of hang, lift, drop and push the object allows).
+    #[arg(long, value_delimiter = ',', requires = "fidelity")]
+    fidelity_scene: Vec<crate::fidelity::SceneKind>,
 }
 
 /// The worst fidelity measure of one integrator on one task.
@@ -191,17 +195,59 @@ struct FidelityRow {
     all_within: bool,
 }
 
-/// Holds `config` to `phystwin` on task `task`'s fast scenes and prints the worst measure.
+/// The names of `scenes`, comma-separated.
+fn scene_names(scenes: &[crate::fidelity::SceneKind]) -> String {
+    let names: Vec<&str> = scenes.iter().map(|s| s.name()).collect();
+    names.join(", ")
+}
+
+/// Task `task` and the object-only scenes of `asked` it allows (all it
+/// allows when `asked` is empty); an error when none is left or one
+/// needs more than the object.
+fn fidelity_scenes(
+    assets: &Path,
+    task: &str,
+    asked: &[crate::fidelity::SceneKind],
+) -> Result<(crate::task::spec::Task, Vec<crate::fidelity::SceneKind>), String> {
+    use crate::fidelity::{SceneKind, allowed_scenes};
+    if let Some(other) = asked.iter().find(|s| !SceneKind::OBJECT_ONLY.contains(s)) {
+        return Err(format!(
+            "--fidelity-scene {}: the benchmark holds the object alone ({}); `deformgen fidelity --scene {}` runs it",
+            other.name(),
+            scene_names(&SceneKind::OBJECT_ONLY),
+            other.name()
+        ));
+    }
+    let task = crate::task::spec::Task::from_file(&super::task_path(assets, task))
+        .map_err(|e| chain(&e))?;
+    let asked = if asked.is_empty() {
+        &SceneKind::OBJECT_ONLY[..]
+    } else {
+        asked
+    };
+    let scenes = allowed_scenes(&task.body, asked);
+    if scenes.is_empty() {
+        return Err(format!(
+            "--fidelity-scene: {} allows none of the scenes asked ({}); it allows {}",
+            task.spec.name,
+            scene_names(asked),
+            scene_names(&allowed_scenes(&task.body, &SceneKind::OBJECT_ONLY))
+        ));
+    }
+    Ok((task, scenes))
+}
+
+/// Holds `config` to `phystwin` on task `task`'s object-only scenes
+/// `asked` (see [`fidelity_scenes`]) and prints the worst measure.
 fn fidelity_row(
     assets: &Path,
     task: &str,
+    asked: &[crate::fidelity::SceneKind],
     config: SimulatorConfig,
     json: bool,
 ) -> Result<(), String> {
-    use crate::fidelity::{FidelityConfig, SceneKind, allowed_scenes, run};
-    let task = crate::task::spec::Task::from_file(&super::task_path(assets, task))
-        .map_err(|e| chain(&e))?;
-    let scenes = allowed_scenes(&task.body, &SceneKind::OBJECT_ONLY);
+    use crate::fidelity::{FidelityConfig, run};
+    let (task, scenes) = fidelity_scenes(assets, task, asked)?;
     let report = run(&FidelityConfig {
         task: &task,
         candidate: config,
@@ -260,6 +306,12 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
             vec![i]
         });
     let threads = args.threads.map_or(vec![1, 2], |t| vec![t]);
+    if args.fidelity {
+        // Refused before any row is printed.
+        for object in &objects {
+            fidelity_scenes(assets, object.name(), &args.fidelity_scene)?;
+        }
+    }
     if !args.json {
         println!(
             "{:<6} {:<9} {:>7} {:>9} {:>8} {:>8} {:>10} {:>12}",
@@ -309,7 +361,13 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                     substeps: args.substeps,
                     threads: threads.iter().copied().max().unwrap_or(1),
                 };
-                fidelity_row(assets, object.name(), config, args.json)?;
+                fidelity_row(
+                    assets,
+                    object.name(),
+                    &args.fidelity_scene,
+                    config,
+                    args.json,
+                )?;
             }
         }
     }
