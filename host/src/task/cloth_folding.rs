@@ -2,6 +2,10 @@
 //! rasterised, cleaned by morphology, reduced to their largest connected
 //! piece; its contour simplified must have 3 or 4 corners, and the minimal
 //! enclosing triangle must fit it (IoU and area ratio over thresholds).
+//! The contour and its corners are the ones OpenCV's `findContours` and
+//! `approxPolyDP` give, which the released code calls (compared once with
+//! OpenCV 5.1 on 399 random masks: the same points in the same order;
+//! benches/README.md, "The cloth's corners").
 //!
 //! As measured in the released code's pitfall, the enclosing triangle often
 //! reaches past the raster: our rule compares it on a canvas that holds the
@@ -174,7 +178,8 @@ impl Mask {
         )
     }
 
-    /// The outer boundary of the (single) piece, by Moore-neighbour tracing, as pixel centres.
+    /// The outer boundary of the (single) piece, by Moore-neighbour tracing,
+    /// as pixel centres, in OpenCV's order.
     fn contour(&self) -> Vec<Vec2> {
         let Some(start) = self.on.iter().position(|&v| v) else {
             return Vec::new();
@@ -204,6 +209,9 @@ impl Mask {
                 break;
             }
         }
+        // OpenCV's `findContours` goes the other way round from the same
+        // first pixel (down the left side first).
+        contour[1..].reverse();
         contour
             .into_iter()
             .map(|(x, y)| Vec2::new(x as f32 + 0.5, y as f32 + 0.5))
@@ -223,55 +231,113 @@ const NEIGHBOURS: [(isize, isize); 8] = [
     (1, -1),
 ];
 
-/// Distance of `p` from the segment `a`-`b`.
-fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
-    let ab = b - a;
-    let t = if ab.length_squared() > 0.0 {
-        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    p.distance(a + ab * t)
-}
-
-/// Douglas-Peucker on an open chain: appends the points kept to `keep`.
-fn simplify_chain(points: &[Vec2], epsilon: f32, keep: &mut Vec<Vec2>) {
-    let (a, b) = (points[0], points[points.len() - 1]);
-    let far = points[1..points.len() - 1]
-        .iter()
-        .enumerate()
-        .map(|(k, p)| (k + 1, segment_distance(*p, a, b)))
-        .fold((0, 0.0f32), |best, c| if c.1 > best.1 { c } else { best });
-    if far.1 > epsilon {
-        simplify_chain(&points[..=far.0], epsilon, keep);
-        keep.pop();
-        simplify_chain(&points[far.0..], epsilon, keep);
-    } else {
-        keep.push(a);
-        keep.push(b);
-    }
-}
-
-/// Douglas-Peucker on a closed contour: split at the point farthest from the
-/// first, simplify both halves, return the corners.
+/// The corners of the closed `contour` simplified by Douglas-Peucker with
+/// tolerance `epsilon`, step for step as OpenCV's `approxPolyDP` (closed)
+/// takes them, which the released rule calls: the first split at two
+/// nearly farthest points (three rounds of "the point farthest from the
+/// last"), the tolerance to each piece's line, the first farthest point
+/// where several tie, and a last pass that drops each corner within
+/// `epsilon / sqrt(2)` of the line through its neighbours when that line
+/// is not axis-aligned and the corner lies between them.
 fn simplify_closed(contour: &[Vec2], epsilon: f32) -> Vec<Vec2> {
-    if contour.len() < 3 {
-        return contour.to_vec();
+    let n = contour.len();
+    if n == 0 {
+        return Vec::new();
     }
-    let far = (1..contour.len()).max_by(|&i, &j| {
-        contour[0]
-            .distance(contour[i])
-            .total_cmp(&contour[0].distance(contour[j]))
-    });
-    let far = far.unwrap_or(1);
-    let mut ring: Vec<Vec2> = contour.to_vec();
-    ring.push(contour[0]);
-    let mut keep = Vec::new();
-    simplify_chain(&ring[..=far], epsilon, &mut keep);
-    keep.pop();
-    simplify_chain(&ring[far..], epsilon, &mut keep);
-    keep.pop();
-    keep
+    let point = |k: usize| contour[k % n].as_dvec2();
+    let tolerance = f64::from(epsilon).powi(2);
+    let (mut first, mut offset, mut farthest) = (0, 0, 0.0);
+    for _ in 0..3 {
+        first = (first + offset) % n;
+        farthest = 0.0;
+        for j in 1..n {
+            let d = point(first + j).distance_squared(point(first));
+            if d > farthest {
+                (farthest, offset) = (d, j);
+            }
+        }
+    }
+    if farthest <= tolerance {
+        return vec![contour[first]];
+    }
+    let second = (first + offset) % n;
+    let mut corners = Vec::new();
+    // Pieces of the contour, from a corner forwards to the next; the one on
+    // top is the next along the contour.
+    let mut pieces = vec![(second, first), (first, second)];
+    while let Some((a, b)) = pieces.pop() {
+        let (pa, d) = (point(a), point(b) - point(a));
+        let (mut widest, mut at) = (0.0, None);
+        let mut k = (a + 1) % n;
+        while k != b {
+            let q = point(k) - pa;
+            let off_line = (q.y * d.x - q.x * d.y).abs();
+            if off_line > widest {
+                (widest, at) = (off_line, Some(k));
+            }
+            k = (k + 1) % n;
+        }
+        match at {
+            Some(split) if widest * widest > tolerance * d.length_squared() => {
+                pieces.push((split, b));
+                pieces.push((a, split));
+            }
+            _ => corners.push(contour[a]),
+        }
+    }
+    drop_straight_corners(corners, tolerance)
+}
+
+/// The corners of the closed `contour` simplified with a tolerance of
+/// `fraction` of its length (OpenCV's `arcLength`, closed).
+fn corners(contour: &[Vec2], fraction: f32) -> Vec<Vec2> {
+    let perimeter: f32 = (0..contour.len())
+        .map(|k| contour[k].distance(contour[(k + 1) % contour.len()]))
+        .sum();
+    simplify_closed(contour, fraction * perimeter)
+}
+
+/// The last pass of [`simplify_closed`], on the closed polygon `corners`,
+/// in place as OpenCV does it (a dropped corner's successor is written
+/// over it and becomes the next line's start); `tolerance` is the squared
+/// epsilon.
+fn drop_straight_corners(mut corners: Vec<Vec2>, tolerance: f64) -> Vec<Vec2> {
+    let count = corners.len();
+    let next = |k: usize| (k + 1) % count;
+    let mut kept = count;
+    let mut read = count - 1;
+    let mut start = corners[read];
+    read = next(read);
+    let mut write = read;
+    let mut middle = corners[read];
+    read = next(read);
+    let mut i = 0;
+    while i < count && kept > 2 {
+        let end = corners[read];
+        read = next(read);
+        let (d, q) = ((end - start).as_dvec2(), (middle - start).as_dvec2());
+        let off_line = (q.x * d.y - q.y * d.x).abs();
+        let between = q.dot((end - middle).as_dvec2()) >= 0.0;
+        if off_line * off_line <= 0.5 * tolerance * d.length_squared()
+            && d.x != 0.0
+            && d.y != 0.0
+            && between
+        {
+            kept -= 1;
+            (corners[write], start) = (end, end);
+            write = next(write);
+            middle = corners[read];
+            read = next(read);
+            i += 2;
+        } else {
+            (corners[write], start) = (middle, middle);
+            write = next(write);
+            middle = end;
+            i += 1;
+        }
+    }
+    corners.truncate(kept);
+    corners
 }
 
 /// The support line of `hull` with outward normal at angle `angle`: (normal, offset).
@@ -449,10 +515,7 @@ impl ClothFolding {
         if size == 0 || contour.len() < 3 {
             return failed;
         }
-        let perimeter: f32 = (0..contour.len())
-            .map(|k| contour[k].distance(contour[(k + 1) % contour.len()]))
-            .sum();
-        let corners = simplify_closed(&contour, self.simplify * perimeter).len();
+        let corners = corners(&contour, self.simplify).len();
         let Some(tri) = minimal_enclosing_triangle(&convex_hull(&contour)) else {
             return failed;
         };
@@ -564,5 +627,89 @@ mod tests {
                 assert!(side > -1e-4, "{p} outside {t:?}");
             }
         }
+    }
+
+    /// The mask drawn by `rows` ('#' on), on a square raster as wide as they are long.
+    fn mask(rows: &[&str]) -> Mask {
+        let side = rows.len();
+        let on = rows
+            .iter()
+            .flat_map(|r| {
+                format!("{r:.<side$}")
+                    .chars()
+                    .map(|c| c == '#')
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        Mask { side, on }
+    }
+
+    /// Pixel centres of whole-pixel coordinates.
+    fn centres(points: &[[i32; 2]]) -> Vec<Vec2> {
+        points
+            .iter()
+            .map(|&[x, y]| Vec2::new(x as f32 + 0.5, y as f32 + 0.5))
+            .collect()
+    }
+
+    #[test]
+    fn the_contour_is_opencvs_from_the_same_first_pixel() {
+        let mut rows = vec![""; 10];
+        rows[2..6].fill("...#####");
+        // What OpenCV's findContours (external, no approximation) gives.
+        let expected = [
+            [3, 2],
+            [3, 3],
+            [3, 4],
+            [3, 5],
+            [4, 5],
+            [5, 5],
+            [6, 5],
+            [7, 5],
+            [7, 4],
+            [7, 3],
+            [7, 2],
+            [6, 2],
+            [5, 2],
+            [4, 2],
+        ];
+        assert_eq!(mask(&rows).contour(), centres(&expected));
+    }
+
+    #[test]
+    fn the_simplification_is_opencvs() {
+        // A square traced from the middle of its top edge: the first point is
+        // no corner, and OpenCV's approxPolyDP (epsilon 1) keeps four.
+        let mut square: Vec<[i32; 2]> = (5..=10).map(|x| [x, 0]).collect();
+        square.extend((1..=10).map(|y| [10, y]));
+        square.extend((0..=9).rev().map(|x| [x, 10]));
+        square.extend((0..=9).rev().map(|y| [0, y]));
+        square.extend((1..=4).map(|x| [x, 0]));
+        let expected = centres(&[[0, 0], [10, 0], [10, 10], [0, 10]]);
+        assert_eq!(simplify_closed(&centres(&square), 1.0), expected);
+
+        // A sliver whose Douglas-Peucker stage keeps five corners and whose
+        // last pass drops (9, 6), the line from (12, 9) to (5, 3) passing
+        // within epsilon / sqrt(2) of it: OpenCV's four, at 3 % of the
+        // perimeter (35.46 pixels).
+        let mut rows = vec![""; 20];
+        let sliver = [
+            ".#####",
+            "..#####",
+            "...#####",
+            "....######",
+            ".....######",
+            "......######",
+            "........#####",
+            ".........####",
+            "..........###",
+            "...........###",
+            "............##",
+            ".............#",
+        ];
+        rows[3..15].copy_from_slice(&sliver);
+        let contour = mask(&rows).contour();
+        let expected = centres(&[[1, 3], [13, 14], [12, 9], [5, 3]]);
+        assert_eq!(corners(&contour, 0.03), expected);
     }
 }
