@@ -237,22 +237,20 @@ fn fidelity_scenes(
     Ok((task, scenes))
 }
 
-/// Holds `config` to `phystwin` on task `task`'s object-only scenes
-/// `asked` (see [`fidelity_scenes`]) and prints the worst measure.
+/// Holds `config` to `phystwin` on `task`'s `scenes` (from
+/// [`fidelity_scenes`]) and prints the worst measure.
 fn fidelity_row(
-    assets: &Path,
-    task: &str,
-    asked: &[crate::fidelity::SceneKind],
+    task: &crate::task::spec::Task,
+    scenes: &[crate::fidelity::SceneKind],
     config: SimulatorConfig,
     json: bool,
 ) -> Result<(), String> {
     use crate::fidelity::{FidelityConfig, run};
-    let (task, scenes) = fidelity_scenes(assets, task, asked)?;
     let report = run(&FidelityConfig {
-        task: &task,
+        task,
         candidate: config,
         reference: SimulatorConfig::new(IntegratorKind::Phystwin, config.threads),
-        scenes,
+        scenes: scenes.to_vec(),
         demo: None,
         plugin: None,
         seeds: 0,
@@ -306,12 +304,16 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
             vec![i]
         });
     let threads = args.threads.map_or(vec![1, 2], |t| vec![t]);
-    if args.fidelity {
-        // Refused before any row is printed.
-        for object in &objects {
-            fidelity_scenes(assets, object.name(), &args.fidelity_scene)?;
-        }
-    }
+    // Each object's task and scenes for the fidelity rows, loaded once and
+    // refused before any row is printed.
+    let fidelity = objects
+        .iter()
+        .map(|object| {
+            args.fidelity
+                .then(|| fidelity_scenes(assets, object.name(), &args.fidelity_scene))
+                .transpose()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     if !args.json {
         println!(
             "{:<6} {:<9} {:>7} {:>9} {:>8} {:>8} {:>10} {:>12}",
@@ -325,7 +327,7 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
             "ns/spring/ss"
         );
     }
-    for object in objects {
+    for (object, fidelity) in objects.into_iter().zip(&fidelity) {
         let spec = ObjectSpec::from_file(&assets.join("objects").join(object.file()))
             .map_err(|e| chain(&e))?;
         for &integrator in &integrators {
@@ -355,19 +357,15 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                     )
                 })?;
             }
-            if args.fidelity && integrator != IntegratorKind::Phystwin {
+            if let Some((task, scenes)) = fidelity
+                && integrator != IntegratorKind::Phystwin
+            {
                 let config = SimulatorConfig {
                     integrator,
                     substeps: args.substeps,
                     threads: threads.iter().copied().max().unwrap_or(1),
                 };
-                fidelity_row(
-                    assets,
-                    object.name(),
-                    &args.fidelity_scene,
-                    config,
-                    args.json,
-                )?;
+                fidelity_row(task, scenes, config, args.json)?;
             }
         }
     }

@@ -290,7 +290,7 @@ fn simplify_closed(contour: &[Vec2], epsilon: f32) -> Vec<Vec2> {
 
 /// The corners of the closed `contour` simplified with a tolerance of
 /// `fraction` of its length (OpenCV's `arcLength`, closed).
-fn corners(contour: &[Vec2], fraction: f32) -> Vec<Vec2> {
+fn contour_corners(contour: &[Vec2], fraction: f32) -> Vec<Vec2> {
     let perimeter: f32 = (0..contour.len())
         .map(|k| contour[k].distance(contour[(k + 1) % contour.len()]))
         .sum();
@@ -515,7 +515,7 @@ impl ClothFolding {
         if size == 0 || contour.len() < 3 {
             return failed;
         }
-        let corners = corners(&contour, self.simplify).len();
+        let corners = contour_corners(&contour, self.simplify).len();
         let Some(tri) = minimal_enclosing_triangle(&convex_hull(&contour)) else {
             return failed;
         };
@@ -710,6 +710,6 @@ mod tests {
         rows[3..15].copy_from_slice(&sliver);
         let contour = mask(&rows).contour();
         let expected = centres(&[[1, 3], [13, 14], [12, 9], [5, 3]]);
-        assert_eq!(corners(&contour, 0.03), expected);
+        assert_eq!(contour_corners(&contour, 0.03), expected);
     }
 }
