@@ -296,6 +296,38 @@ mod tests {
     }
 
     #[test]
+    fn a_task_s_method_table_reaches_that_method_s_calls_whatever_the_preset() {
+        let warping: Warping = toml::from_str(
+            r#"
+            grasp_k = 5
+            decay = { kind = "none" }
+            rotation = "yaw"
+            approach_frames = 120
+            grasp_frames = 30
+            rotate_frames = 30
+            manipulation_frames = 300
+            [methods.field]
+            query = "tcp"
+            "#,
+        )
+        .expect("a valid warping table");
+        let call = |name: &str| {
+            let method = Method::new(name, Preset::Released, &warping);
+            let params = method.params(None, Decay::None, RotationMode::Full);
+            let params: serde_json::Value = serde_json::from_str(&params).expect("JSON");
+            (params["preset"].clone(), params["method"].clone())
+        };
+        assert_eq!(
+            call("field"),
+            ("released".into(), serde_json::json!({"query": "tcp"}))
+        );
+        assert_eq!(
+            call("local-rigid"),
+            ("released".into(), serde_json::json!({}))
+        );
+    }
+
+    #[test]
     fn the_approach_descends_onto_the_grasp_or_runs_straight_to_it() {
         use nalgebra::{UnitQuaternion, Vector3};
         let start = Pose {
