@@ -13,10 +13,12 @@
 //! ([`ClothRule::Released`]) draws it on the raster, clipped, as the
 //! released code does (its raster origin at the particles' minimum less 8 %
 //! of their span on each axis, scale (side - 1) / span, particles and
-//! triangle on whole pixels), so a flat square sheet passes it.
+//! triangle on whole pixels, the triangle filled as OpenCV's
+//! `fillConvexPoly` fills it), so a flat square sheet passes it.
 
 use glam::{Vec2, Vec3};
 
+use super::convex_fill::fill_convex_polygon;
 use crate::analysis::hull::convex_hull;
 use serde::{Deserialize, Serialize};
 
@@ -461,7 +463,10 @@ impl ClothFolding {
             let c = (p.truncate() - origin) * scale;
             match rule {
                 ClothRule::Ours => c,
-                ClothRule::Released => c.round().clamp(Vec2::ZERO, last) + Vec2::splat(0.5),
+                ClothRule::Released => {
+                    let c = Vec2::new(c.x.round_ties_even(), c.y.round_ties_even());
+                    c.clamp(Vec2::ZERO, last) + Vec2::splat(0.5)
+                }
             }
         };
         let mut mask = Mask {
@@ -488,6 +493,49 @@ impl ClothFolding {
             }
         }
         mask
+    }
+
+    /// Ours: IoU and area ratio of `piece` (of `size` pixels) against the
+    /// whole triangle `tri`, on a canvas that holds both, the triangle's
+    /// area from its vertices.
+    fn fit_whole(&self, piece: &Mask, size: usize, tri: &[Vec2; 3]) -> (f32, f32) {
+        let lo = tri.iter().fold(Vec2::ZERO, |lo, v| lo.min(*v)).floor();
+        let hi = tri
+            .iter()
+            .fold(Vec2::splat(self.resolution as f32), |hi, v| hi.max(*v))
+            .ceil();
+        let (mut both, mut either) = (0usize, 0usize);
+        for py in lo.y as isize..hi.y as isize {
+            for px in lo.x as isize..hi.x as isize {
+                let m = piece.get(px, py) == Some(true);
+                let t = inside_triangle(Vec2::new(px as f32 + 0.5, py as f32 + 0.5), tri);
+                both += (m && t) as usize;
+                either += (m || t) as usize;
+            }
+        }
+        (both as f32 / either.max(1) as f32, size as f32 / area(tri))
+    }
+
+    /// The released code's: the triangle's vertices rounded to whole pixels
+    /// (half to even, as numpy rounds) and filled on the raster as OpenCV's
+    /// `fillConvexPoly` fills it, so clipped; its area the pixels it covers.
+    fn fit_on_raster(&self, piece: &Mask, size: usize, tri: &[Vec2; 3]) -> (f32, f32) {
+        // Pixel centres here are OpenCV's whole coordinates plus a half.
+        let corners = tri.map(|v| {
+            let p = v - Vec2::splat(0.5);
+            [p.x.round_ties_even() as i64, p.y.round_ties_even() as i64]
+        });
+        let drawn = fill_convex_polygon(&corners, self.resolution);
+        let (mut both, mut either, mut covered) = (0usize, 0usize, 0usize);
+        for (m, t) in piece.on.iter().zip(&drawn) {
+            both += (*m && *t) as usize;
+            either += (*m || *t) as usize;
+            covered += *t as usize;
+        }
+        (
+            both as f32 / either.max(1) as f32,
+            size as f32 / covered.max(1) as f32,
+        )
     }
 
     /// Evaluates the final frame `x` under `rule`.
@@ -519,37 +567,9 @@ impl ClothFolding {
         let Some(tri) = minimal_enclosing_triangle(&convex_hull(&contour)) else {
             return failed;
         };
-        // Ours: a canvas holding both the raster and the whole triangle, the
-        // triangle's area from its vertices. Released: the raster alone, the
-        // triangle on whole pixels, its area the pixels it covers there.
-        let (tri, lo, hi) = match rule {
-            ClothRule::Ours => (
-                tri,
-                tri.iter().fold(Vec2::ZERO, |lo, v| lo.min(*v)).floor(),
-                tri.iter()
-                    .fold(Vec2::splat(self.resolution as f32), |hi, v| hi.max(*v))
-                    .ceil(),
-            ),
-            ClothRule::Released => (
-                tri.map(|v| (v - Vec2::splat(0.5)).round() + Vec2::splat(0.5)),
-                Vec2::ZERO,
-                Vec2::splat(self.resolution as f32),
-            ),
-        };
-        let (mut both, mut either, mut covered) = (0usize, 0usize, 0usize);
-        for py in lo.y as isize..hi.y as isize {
-            for px in lo.x as isize..hi.x as isize {
-                let m = piece.get(px, py) == Some(true);
-                let t = inside_triangle(Vec2::new(px as f32 + 0.5, py as f32 + 0.5), &tri);
-                both += (m && t) as usize;
-                either += (m || t) as usize;
-                covered += t as usize;
-            }
-        }
-        let iou = both as f32 / either.max(1) as f32;
-        let area_ratio = match rule {
-            ClothRule::Ours => size as f32 / area(&tri),
-            ClothRule::Released => size as f32 / covered.max(1) as f32,
+        let (iou, area_ratio) = match rule {
+            ClothRule::Ours => self.fit_whole(&piece, size, &tri),
+            ClothRule::Released => self.fit_on_raster(&piece, size, &tri),
         };
         let success =
             (3..=4).contains(&corners) && iou >= self.min_iou && area_ratio >= self.min_area_ratio;
@@ -612,6 +632,26 @@ mod tests {
         assert!(folded.success, "{folded:?}");
         let strip = criterion.evaluate(ClothRule::Released, &sheet(|u, v| v <= 0.05 || u <= 0.05));
         assert!(!strip.success, "an L of two thin strips: {strip:?}");
+    }
+
+    #[test]
+    fn the_released_rule_scores_a_fold_as_opencv_does() {
+        // The released rule run with OpenCV 5.1 (cv2.circle, morphologyEx,
+        // findContours, approxPolyDP, minEnclosingTriangle, fillConvexPoly)
+        // on the same particles: corners, IoU (= cover, the mask lying
+        // inside its triangle). The second triangle reaches past the raster.
+        let criterion = ClothFolding::default();
+        let folded = sheet(|u, v| v <= u);
+        let skewed = sheet(|u, v| v <= 0.7 * u + 0.2 + 0.5 / 60.0 && u + v >= 0.3 + 0.5 / 60.0);
+        for (particles, corners, opencv) in [(folded, 3, 0.997_816_85), (skewed, 4, 0.895_012_2)] {
+            let result = criterion.evaluate(ClothRule::Released, &particles);
+            assert_eq!(result.corners, corners, "{result:?}");
+            assert!(
+                (result.iou - opencv).abs() < 1e-6,
+                "{result:?} against {opencv}"
+            );
+            assert!((result.area_ratio - opencv).abs() < 1e-6, "{result:?}");
+        }
     }
 
     #[test]

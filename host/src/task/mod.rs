@@ -2,6 +2,7 @@
 //! function of the particle history and the fixture geometry.
 
 pub mod cloth_folding;
+pub mod convex_fill;
 pub mod keypoints;
 pub mod outcome;
 pub mod rope_routing;

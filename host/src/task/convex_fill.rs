@@ -1,0 +1,239 @@
+//! A convex polygon with whole-pixel vertices filled on a square raster the
+//! way OpenCV's `fillConvexPoly` fills it (8-connected outline, no shift),
+//! which the released cloth rule calls to draw its triangle: each row's
+//! span between the two edges (16-bit fixed point, rounded to the nearest
+//! pixel) and the outline drawn as 8-connected lines, clipped to the
+//! raster first. Compared with OpenCV 5.1 on 3000 random triangles and the
+//! 240 of the cloth rule's check (benches/README.md, "The cloth's
+//! triangle"): the same pixels on all.
+
+/// Fixed-point fraction bits of the edges' x.
+const SHIFT: u32 = 16;
+/// Half a pixel in fixed point.
+const HALF: i64 = 1 << (SHIFT - 1);
+
+/// The pixels (row-major, `side` x `side`) of the convex polygon with
+/// corners `corners` (x, y in pixels, in order around it).
+pub fn fill_convex_polygon(corners: &[[i64; 2]], side: usize) -> Vec<bool> {
+    let mut on = vec![false; side * side];
+    let n = corners.len();
+    if n == 0 || side == 0 {
+        return on;
+    }
+    for k in 0..n {
+        draw_line(&mut on, side, corners[k], corners[(k + 1) % n]);
+    }
+    fill_spans(&mut on, side, corners);
+    on
+}
+
+/// One edge followed down the polygon: the corner it left, its direction
+/// round the corners, its x at the current row (fixed point), x's step a
+/// row and the row it ends on.
+#[derive(Clone, Copy)]
+struct Edge {
+    corner: usize,
+    direction: usize,
+    x: i64,
+    dx: i64,
+    end_y: i64,
+}
+
+/// Fills each row between the polygon's left and right edge.
+fn fill_spans(on: &mut [bool], side: usize, corners: &[[i64; 2]]) {
+    let n = corners.len();
+    let (top, _) = corners
+        .iter()
+        .enumerate()
+        .min_by_key(|(_, c)| c[1])
+        .expect("at least one corner");
+    let y_min = corners[top][1];
+    let y_max = corners.iter().map(|c| c[1]).max().unwrap_or(y_min);
+    let x_min = corners.iter().map(|c| c[0]).min().unwrap_or(0);
+    let x_max = corners.iter().map(|c| c[0]).max().unwrap_or(0);
+    let last = side as i64 - 1;
+    if n < 3 || x_max < 0 || y_max < 0 || x_min > last || y_min > last {
+        return;
+    }
+    let y_max = y_max.min(last);
+    let start = Edge {
+        corner: top,
+        direction: 1,
+        x: -(1 << SHIFT),
+        dx: 0,
+        end_y: y_min,
+    };
+    let mut edges = [
+        start,
+        Edge {
+            direction: n - 1,
+            ..start
+        },
+    ];
+    let mut left_to_walk = n as i64;
+    let mut y = y_min;
+    loop {
+        for edge in &mut edges {
+            if y < edge.end_y {
+                continue;
+            }
+            let mut from = edge.corner;
+            let mut to = (from + edge.direction) % n;
+            while left_to_walk > 0 {
+                left_to_walk -= 1;
+                let to_y = corners[to][1];
+                if to_y > y {
+                    let (xs, xe) = (corners[from][0] << SHIFT, corners[to][0] << SHIFT);
+                    edge.end_y = to_y;
+                    edge.dx = ((xe - xs) * 2 + (to_y - y)) / (2 * (to_y - y));
+                    edge.x = xs;
+                    edge.corner = to;
+                    break;
+                }
+                from = to;
+                to = (to + edge.direction) % n;
+            }
+        }
+        if left_to_walk < 0 {
+            break;
+        }
+        if y >= 0 {
+            let (left, right) = if edges[0].x > edges[1].x {
+                (edges[1], edges[0])
+            } else {
+                (edges[0], edges[1])
+            };
+            let x1 = (left.x + HALF) >> SHIFT;
+            let x2 = (right.x + HALF) >> SHIFT;
+            if x2 >= 0 && x1 <= last {
+                let row = y as usize * side;
+                for x in x1.max(0)..=x2.min(last) {
+                    on[row + x as usize] = true;
+                }
+            }
+        }
+        for edge in &mut edges {
+            edge.x += edge.dx;
+        }
+        y += 1;
+        if y > y_max {
+            break;
+        }
+    }
+}
+
+/// Draws the 8-connected line from `a` to `b`, clipped to the raster first
+/// (OpenCV's `clipLine`, then its line iterator, left to right).
+fn draw_line(on: &mut [bool], side: usize, a: [i64; 2], b: [i64; 2]) {
+    let Some((a, b)) = clip_line(side as i64, a, b) else {
+        return;
+    };
+    let (a, b) = if b[0] < a[0] { (b, a) } else { (a, b) };
+    let (mut dx, mut dy) = (b[0] - a[0], b[1] - a[1]);
+    let step_y = if dy < 0 { -1 } else { 1 };
+    dy = dy.abs();
+    let steep = dy > dx;
+    if steep {
+        std::mem::swap(&mut dx, &mut dy);
+    }
+    let mut error = dx - 2 * dy;
+    let [mut x, mut y] = a;
+    for _ in 0..=dx {
+        if (0..side as i64).contains(&x) && (0..side as i64).contains(&y) {
+            on[y as usize * side + x as usize] = true;
+        }
+        let minor = error < 0;
+        error += -2 * dy + if minor { 2 * dx } else { 0 };
+        if steep {
+            y += step_y;
+            x += minor as i64;
+        } else {
+            x += 1;
+            y += if minor { step_y } else { 0 };
+        }
+    }
+}
+
+/// The part of the segment `a`-`b` on the raster `0..side` (each end moved
+/// to the raster's edge as OpenCV's `clipLine` moves it: rows first, then
+/// columns, in truncated double arithmetic), or `None` if it misses it.
+fn clip_line(side: i64, mut a: [i64; 2], mut b: [i64; 2]) -> Option<([i64; 2], [i64; 2])> {
+    let last = side - 1;
+    let code = |[x, y]: [i64; 2]| {
+        (x < 0) as u8 | ((x > last) as u8) << 1 | ((y < 0) as u8) << 2 | ((y > last) as u8) << 3
+    };
+    let (mut ca, mut cb) = (code(a), code(b));
+    if ca & cb == 0 && ca | cb != 0 {
+        // Along x by the change in y from `from` to `to`, and the reverse.
+        let along = |p: [i64; 2], q: [i64; 2], by: i64, axis: usize| {
+            let other = 1 - axis;
+            ((by - p[axis]) as f64 * (q[other] - p[other]) as f64 / (q[axis] - p[axis]) as f64)
+                as i64
+        };
+        if ca & 12 != 0 {
+            let row = if ca < 8 { 0 } else { last };
+            a[0] += along(a, b, row, 1);
+            a[1] = row;
+            ca = code(a) & 3;
+        }
+        if cb & 12 != 0 {
+            let row = if cb < 8 { 0 } else { last };
+            // OpenCV's slope here takes `a` as already moved.
+            b[0] += ((row - b[1]) as f64 * (b[0] - a[0]) as f64 / (b[1] - a[1]) as f64) as i64;
+            b[1] = row;
+            cb = code(b) & 3;
+        }
+        if ca & cb == 0 && ca | cb != 0 {
+            if ca != 0 {
+                let column = if ca == 1 { 0 } else { last };
+                a[1] += along(a, b, column, 0);
+                a[0] = column;
+                ca = 0;
+            }
+            if cb != 0 {
+                let column = if cb == 1 { 0 } else { last };
+                b[1] +=
+                    ((column - b[0]) as f64 * (b[1] - a[1]) as f64 / (b[0] - a[0]) as f64) as i64;
+                b[0] = column;
+                cb = 0;
+            }
+        }
+    }
+    (ca | cb == 0).then_some((a, b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn count(on: &[bool]) -> usize {
+        on.iter().filter(|p| **p).count()
+    }
+
+    #[test]
+    fn a_triangle_is_filled_with_its_outline_as_opencv_fills_it() {
+        // cv2.fillConvexPoly(np.zeros((8, 8), np.uint8), np.array([[1, 1], [6, 2], [2, 6]]), 1):
+        let expected = [
+            "........", ".###....", ".######.", ".#####..", "..###...", "..##....", "..#.....",
+            "........",
+        ];
+        let on = fill_convex_polygon(&[[1, 1], [6, 2], [2, 6]], 8);
+        let rows: Vec<String> = on
+            .chunks(8)
+            .map(|r| r.iter().map(|p| if *p { '#' } else { '.' }).collect())
+            .collect();
+        assert_eq!(rows, expected);
+    }
+
+    #[test]
+    fn a_triangle_past_the_raster_is_clipped_as_opencv_clips_it() {
+        // cv2.fillConvexPoly on 256 x 256 with [[-120, 300], [130, -40], [400, 210]]: 54304 pixels.
+        let on = fill_convex_polygon(&[[-120, 300], [130, -40], [400, 210]], 256);
+        assert_eq!(count(&on), 54304);
+        // Wholly outside: nothing.
+        assert_eq!(
+            count(&fill_convex_polygon(&[[-9, -9], [-2, -9], [-5, -1]], 16)),
+            0
+        );
+    }
+}
