@@ -520,11 +520,10 @@ impl ClothFolding {
     /// (half to even, as numpy rounds) and filled on the raster as OpenCV's
     /// `fillConvexPoly` fills it, so clipped; its area the pixels it covers.
     fn fit_on_raster(&self, piece: &Mask, size: usize, tri: &[Vec2; 3]) -> (f32, f32) {
-        // Pixel centres here are OpenCV's whole coordinates plus a half.
-        let corners = tri.map(|v| {
-            let p = v - Vec2::splat(0.5);
-            [p.x.round_ties_even() as i64, p.y.round_ties_even() as i64]
-        });
+        // Pixel centres here are OpenCV's whole coordinates plus a half;
+        // OpenCV's corners are 32-bit, so far ones are held within 1e9.
+        let whole = |c: f32| c.round_ties_even().clamp(-1.0e9, 1.0e9) as i64;
+        let corners = tri.map(|v| [whole(v.x - 0.5), whole(v.y - 0.5)]);
         let drawn = fill_convex_polygon(&corners, self.resolution);
         let (mut both, mut either, mut covered) = (0usize, 0usize, 0usize);
         for (m, t) in piece.on.iter().zip(&drawn) {

@@ -230,6 +230,9 @@ mod tests {
         // cv2.fillConvexPoly on 256 x 256 with [[-120, 300], [130, -40], [400, 210]]: 54304 pixels.
         let on = fill_convex_polygon(&[[-120, 300], [130, -40], [400, 210]], 256);
         assert_eq!(count(&on), 54304);
+        // A corner 1e9 pixels away: 51200 pixels, as OpenCV fills it.
+        let far = fill_convex_polygon(&[[0, 0], [1_000_000_000, 5], [0, 200]], 256);
+        assert_eq!(count(&far), 51200);
         // Wholly outside: nothing.
         assert_eq!(
             count(&fill_convex_polygon(&[[-9, -9], [-2, -9], [-5, -1]], 16)),
