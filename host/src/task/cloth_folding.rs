@@ -428,6 +428,39 @@ fn minimal_enclosing_triangle(hull: &[Vec2]) -> Option<[Vec2; 3]> {
     triangle(hull, angles)
 }
 
+/// Pixel counts of a mask against a triangle drawn on the same pixels.
+struct Overlap {
+    /// Pixels in both.
+    both: usize,
+    /// Pixels in either.
+    either: usize,
+    /// Pixels in the triangle.
+    triangle: usize,
+}
+
+impl Overlap {
+    /// Counts `pixels`, each (in the mask, in the triangle).
+    fn of(pixels: impl Iterator<Item = (bool, bool)>) -> Self {
+        pixels.fold(
+            Overlap {
+                both: 0,
+                either: 0,
+                triangle: 0,
+            },
+            |o, (m, t)| Overlap {
+                both: o.both + (m && t) as usize,
+                either: o.either + (m || t) as usize,
+                triangle: o.triangle + t as usize,
+            },
+        )
+    }
+
+    /// Intersection over union.
+    fn iou(&self) -> f32 {
+        self.both as f32 / self.either.max(1) as f32
+    }
+}
+
 fn inside_triangle(p: Vec2, t: &[Vec2; 3]) -> bool {
     let s = [0, 1, 2].map(|k| (t[(k + 1) % 3] - t[k]).perp_dot(p - t[k]));
     s.iter().all(|v| *v >= 0.0) || s.iter().all(|v| *v <= 0.0)
@@ -504,16 +537,14 @@ impl ClothFolding {
             .iter()
             .fold(Vec2::splat(self.resolution as f32), |hi, v| hi.max(*v))
             .ceil();
-        let (mut both, mut either) = (0usize, 0usize);
-        for py in lo.y as isize..hi.y as isize {
-            for px in lo.x as isize..hi.x as isize {
-                let m = piece.get(px, py) == Some(true);
+        let pixels = (lo.y as isize..hi.y as isize).flat_map(|py| {
+            (lo.x as isize..hi.x as isize).map(move |px| {
                 let t = inside_triangle(Vec2::new(px as f32 + 0.5, py as f32 + 0.5), tri);
-                both += (m && t) as usize;
-                either += (m || t) as usize;
-            }
-        }
-        (both as f32 / either.max(1) as f32, size as f32 / area(tri))
+                (piece.get(px, py) == Some(true), t)
+            })
+        });
+        let overlap = Overlap::of(pixels);
+        (overlap.iou(), size as f32 / area(tri))
     }
 
     /// The released code's: the triangle's vertices rounded to whole pixels
@@ -525,16 +556,8 @@ impl ClothFolding {
         let whole = |c: f32| c.round_ties_even().clamp(-1.0e9, 1.0e9) as i64;
         let corners = tri.map(|v| [whole(v.x - 0.5), whole(v.y - 0.5)]);
         let drawn = fill_convex_polygon(&corners, self.resolution);
-        let (mut both, mut either, mut covered) = (0usize, 0usize, 0usize);
-        for (m, t) in piece.on.iter().zip(&drawn) {
-            both += (*m && *t) as usize;
-            either += (*m || *t) as usize;
-            covered += *t as usize;
-        }
-        (
-            both as f32 / either.max(1) as f32,
-            size as f32 / covered.max(1) as f32,
-        )
+        let overlap = Overlap::of(piece.on.iter().copied().zip(drawn));
+        (overlap.iou(), size as f32 / overlap.triangle.max(1) as f32)
     }
 
     /// Evaluates the final frame `x` under `rule`.

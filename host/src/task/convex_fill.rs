@@ -3,9 +3,9 @@
 //! which the released cloth rule calls to draw its triangle: each row's
 //! span between the two edges (16-bit fixed point, rounded to the nearest
 //! pixel) and the outline drawn as 8-connected lines, clipped to the
-//! raster first. Compared with OpenCV 5.1 on 3000 random triangles and the
-//! 240 of the cloth rule's check (benches/README.md, "The cloth's
-//! triangle"): the same pixels on all.
+//! raster first. Compared with OpenCV 5.1 on 3000 random triangles inside,
+//! across and far past a 256 x 256 raster: the same pixels on all
+//! (benches/README.md, "The cloth's triangle").
 
 /// Fixed-point fraction bits of the edges' x.
 const SHIFT: u32 = 16;
@@ -156,7 +156,8 @@ fn draw_line(on: &mut [bool], side: usize, a: [i64; 2], b: [i64; 2]) {
 
 /// The part of the segment `a`-`b` on the raster `0..side` (each end moved
 /// to the raster's edge as OpenCV's `clipLine` moves it: rows first, then
-/// columns, in truncated double arithmetic), or `None` if it misses it.
+/// columns, each move taking the other end as already moved), or `None` if
+/// it misses it.
 fn clip_line(side: i64, mut a: [i64; 2], mut b: [i64; 2]) -> Option<([i64; 2], [i64; 2])> {
     let last = side - 1;
     let code = |[x, y]: [i64; 2]| {
@@ -164,42 +165,38 @@ fn clip_line(side: i64, mut a: [i64; 2], mut b: [i64; 2]) -> Option<([i64; 2], [
     };
     let (mut ca, mut cb) = (code(a), code(b));
     if ca & cb == 0 && ca | cb != 0 {
-        // Along x by the change in y from `from` to `to`, and the reverse.
-        let along = |p: [i64; 2], q: [i64; 2], by: i64, axis: usize| {
-            let other = 1 - axis;
-            ((by - p[axis]) as f64 * (q[other] - p[other]) as f64 / (q[axis] - p[axis]) as f64)
-                as i64
-        };
         if ca & 12 != 0 {
-            let row = if ca < 8 { 0 } else { last };
-            a[0] += along(a, b, row, 1);
-            a[1] = row;
+            move_end(&mut a, b, 1, if ca < 8 { 0 } else { last });
             ca = code(a) & 3;
         }
         if cb & 12 != 0 {
-            let row = if cb < 8 { 0 } else { last };
-            // OpenCV's slope here takes `a` as already moved.
-            b[0] += ((row - b[1]) as f64 * (b[0] - a[0]) as f64 / (b[1] - a[1]) as f64) as i64;
-            b[1] = row;
+            move_end(&mut b, a, 1, if cb < 8 { 0 } else { last });
             cb = code(b) & 3;
         }
         if ca & cb == 0 && ca | cb != 0 {
             if ca != 0 {
-                let column = if ca == 1 { 0 } else { last };
-                a[1] += along(a, b, column, 0);
-                a[0] = column;
+                move_end(&mut a, b, 0, if ca == 1 { 0 } else { last });
                 ca = 0;
             }
             if cb != 0 {
-                let column = if cb == 1 { 0 } else { last };
-                b[1] +=
-                    ((column - b[0]) as f64 * (b[1] - a[1]) as f64 / (b[0] - a[0]) as f64) as i64;
-                b[0] = column;
+                move_end(&mut b, a, 0, if cb == 1 { 0 } else { last });
                 cb = 0;
             }
         }
     }
     (ca | cb == 0).then_some((a, b))
+}
+
+/// Moves `end` along the line to `other` until its coordinate `axis` is
+/// `to`, the other coordinate in truncated double arithmetic as OpenCV's
+/// `clipLine` takes it (from which end the differences are taken does not
+/// change the result: both only change sign).
+fn move_end(end: &mut [i64; 2], other: [i64; 2], axis: usize, to: i64) {
+    let across = 1 - axis;
+    let (run, rise) = (other[axis] - end[axis], other[across] - end[across]);
+    // Multiplied before divided, as OpenCV does.
+    end[across] += ((to - end[axis]) as f64 * rise as f64 / run as f64) as i64;
+    end[axis] = to;
 }
 
 #[cfg(test)]
