@@ -253,6 +253,11 @@ impl RigidWorld {
             None => (*collider.position(), *collider.position(), Pose::IDENTITY),
         };
         let turn = end.rotation * start.rotation.inverse();
+        let shape = collider.shape();
+        let convex_parts = shape.is_convex()
+            || shape
+                .as_compound()
+                .is_some_and(|c| c.shapes().iter().all(|(_, part)| part.is_convex()));
         let mut swept = collider.shape().compute_aabb(&(start * local));
         swept.merge(&collider.shape().compute_aabb(&(end * local)));
         ColliderMotion {
@@ -267,6 +272,7 @@ impl RigidWorld {
                 .material
                 .force_face
                 .map(|f| (end * local).rotation * Vec3::from(f)),
+            distance_bounds_contact: start == end && convex_parts,
             swept,
         }
     }
@@ -336,6 +342,10 @@ pub struct ColliderMotion {
     pub material: ContactMaterial,
     /// The world direction of the face whose contacts count toward its force, if one is set.
     pub force_face: Option<Vec3>,
+    /// Whether a particle's distance from it bounds the particle's contacts
+    /// for the whole frame: it stays put during the frame and is made of
+    /// convex parts, so inside and outside are exact.
+    pub distance_bounds_contact: bool,
     swept: Aabb,
 }
 
@@ -411,6 +421,15 @@ impl FrameMotion<'_> {
                 k
             })
         })
+    }
+
+    /// The distance of point `p` from collider `k`'s solid (zero inside it)
+    /// with its body at `body_pose`.
+    #[inline]
+    pub fn solid_distance(&self, k: usize, body_pose: &Pose, p: Vec3) -> f32 {
+        let motion = &self.colliders[k];
+        let shape = self.world.colliders[motion.collider].shape();
+        shape.distance_to_point(&(*body_pose * motion.local), p, true)
     }
 
     /// The contact of point `p` with collider `k` whose body is at `body_pose`,

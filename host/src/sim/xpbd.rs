@@ -8,6 +8,8 @@
 //! friction on the sub-step's tangential displacement (the friction rule of
 //! [`super::contact`], applied to displacements) and restitution in a velocity
 //! pass; self-collision separates close pairs, then applies PhysTwin's impulse.
+//! A particle far from a fixture is not queried against it again until it has
+//! moved as far as it stood from the fixture's margin: the same contacts.
 //! The same loop with [`super::projective`]'s global solve in place of the
 //! projections is the integrator `pd`.
 
@@ -45,6 +47,24 @@ fn touch(x: &mut Vec3, surface: &Surface, depth: f32, x_prev: Vec3, h: f32) {
     *x -= (1.0 - friction_scale(surface.friction, depth, tangential.length())) * tangential;
 }
 
+/// How far a particle stands from a collider that stays put, as last
+/// measured in the frame: while it keeps within `reach` of `anchor` it cannot
+/// come within the collider's margin (its distance falls at most as fast as
+/// it moves), so its contact query is skipped, with the same result.
+#[derive(Clone, Copy)]
+enum Clearance {
+    /// Not measured yet this frame.
+    Unmeasured,
+    /// Clear of the margin while within `reach` of `anchor`.
+    Clear { anchor: Vec3, reach: f32 },
+    /// Found within reach of the margin: queried every sub-step.
+    Near,
+}
+
+/// Kept between a particle's distance from a collider and its margin before
+/// a query is skipped (metres): far above the distance's rounding error.
+const CLEARANCE_SLACK: f32 = 1e-4;
+
 /// What resolving a particle's contacts needs, for one sub-step.
 struct Contact<'a, 'w> {
     frame: &'a FrameMotion<'w>,
@@ -63,11 +83,21 @@ impl Contact<'_, '_> {
     /// touched bouncing it back by its restitution (an approaching particle,
     /// or under the released rule any particle within the margin).
     #[inline]
-    fn resolve(&self, i: usize, x: &mut Vec3, x_prev: Vec3, v_prev: Vec3, row: &mut [f32]) -> Vec3 {
+    fn resolve(
+        &self,
+        i: usize,
+        x: &mut Vec3,
+        (x_prev, v_prev): (Vec3, Vec3),
+        row: &mut [f32],
+        clearance: &mut [Clearance],
+    ) -> Vec3 {
         let mut last: Option<(Surface, ContactRule)> = None;
         for k in self.frame.near_colliders(i) {
             let collider = self.frame.collider(k);
             let m = collider.material;
+            if collider.distance_bounds_contact && self.clear_of(k, *x, &mut clearance[k]) {
+                continue;
+            }
             if let Some(c) = self.frame.contact(k, &self.poses[k], *x)
                 && c.distance < m.margin
             {
@@ -110,6 +140,30 @@ impl Contact<'_, '_> {
         }
         v
     }
+
+    /// Whether `x` is sure to stand outside collider `k`'s margin, from the
+    /// particle's `clearance` (measured again, and updated, once `x` has
+    /// left the reach of the last measurement).
+    #[inline]
+    fn clear_of(&self, k: usize, x: Vec3, clearance: &mut Clearance) -> bool {
+        match *clearance {
+            Clearance::Near => false,
+            Clearance::Clear { anchor, reach } if (x - anchor).length_squared() < reach * reach => {
+                true
+            }
+            Clearance::Clear { .. } | Clearance::Unmeasured => {
+                let margin = self.frame.collider(k).material.margin;
+                let reach =
+                    self.frame.solid_distance(k, &self.poses[k], x) - margin - CLEARANCE_SLACK;
+                *clearance = if reach > 0.0 {
+                    Clearance::Clear { anchor: x, reach }
+                } else {
+                    Clearance::Near
+                };
+                reach > 0.0
+            }
+        }
+    }
 }
 
 /// The small-step XPBD integrator.
@@ -119,6 +173,8 @@ pub struct Xpbd {
     v_prev: Vec<Vec3>,
     snapshot: Vec<Vec3>,
     impulse: Vec<f32>,
+    /// Per particle and collider, how far it stood from the collider.
+    clearance: Vec<Clearance>,
     coefficients: Vec<f32x4>,
     rows: Rows,
     poses: Vec<Pose>,
@@ -136,6 +192,7 @@ impl Xpbd {
             v_prev: Vec::new(),
             snapshot: Vec::new(),
             impulse: Vec::new(),
+            clearance: Vec::new(),
             coefficients: Vec::new(),
             rows: Rows::default(),
             poses: Vec::new(),
@@ -369,6 +426,8 @@ impl Integrator for Xpbd {
         self.snapshot.resize(n, Vec3::ZERO);
         self.impulse.clear();
         self.impulse.resize(n * colliders, 0.0);
+        self.clearance.clear();
+        self.clearance.resize(n * colliders, Clearance::Unmeasured);
         match &mut self.projective {
             Some(solve) => solve.prepare(body, h),
             None => spring_coefficients(body, h, &mut self.coefficients),
@@ -439,6 +498,7 @@ impl Integrator for Xpbd {
                     Disjoint::new(&mut self.v_prev),
                 );
                 let impulse = Disjoint::new(&mut self.impulse);
+                let clearance = Disjoint::new(&mut self.clearance);
                 let contact = Contact {
                     frame,
                     poses: &self.poses,
@@ -449,20 +509,22 @@ impl Integrator for Xpbd {
                 };
                 for_each_range(n, |range| {
                     for i in range {
-                        // SAFETY: each particle index (and its impulse row) is visited once.
-                        let (xi, vi, xpi, vpi, row) = unsafe {
+                        // SAFETY: each particle index (and its rows per collider) is visited once.
+                        let (xi, vi, xpi, vpi, row, clear) = unsafe {
+                            let own = i * colliders..(i + 1) * colliders;
                             (
                                 x.get(i),
                                 v.get(i),
                                 x_prev.get(i),
                                 v_prev.get(i),
-                                impulse.slice(i * colliders..(i + 1) * colliders),
+                                impulse.slice(own.clone()),
+                                clearance.slice(own),
                             )
                         };
                         *vi = if pinned(i) {
                             Vec3::ZERO
                         } else {
-                            contact.resolve(i, xi, *xpi, *vpi, row)
+                            contact.resolve(i, xi, (*xpi, *vpi), row, clear)
                         };
                         if candidates.is_none() && !last {
                             predict(xi, vi, xpi, vpi, i);
@@ -578,5 +640,76 @@ mod tests {
                 .collect()
         };
         assert_eq!(bits(&in_lanes), bits(&one_at_a_time));
+    }
+
+    /// Points near the container's walls, floor and corners (inside a wall
+    /// too), each measured once and then moved up to 2 cm: wherever the
+    /// clearance says clear, the contact query finds nothing within the
+    /// margin.
+    #[test]
+    fn a_skipped_contact_query_would_have_found_nothing() {
+        use crate::sim::fixture::FixtureSpec;
+        use crate::sim::material::ContactMaterial;
+        use crate::sim::rigid_world::{RigidWorld, TableSpec};
+        use rand::{RngExt, SeedableRng, rngs::StdRng};
+
+        let container = FixtureSpec::paper_container();
+        let mut world = RigidWorld::new(&TableSpec::default());
+        world
+            .add_fixture(
+                "container",
+                container.collider_shape(),
+                container.pose(),
+                ContactMaterial::FIXTURE,
+            )
+            .unwrap();
+        let state = ParticleState {
+            x: vec![Vec3::ZERO],
+            v: vec![Vec3::ZERO],
+        };
+        let frame = world.frame_motion(&state, 1.0 / 30.0);
+        assert!(frame.collider(0).distance_bounds_contact);
+        let mut poses = Vec::new();
+        frame.body_poses_into(1.0, &mut poses);
+        let contact = Contact {
+            frame: &frame,
+            poses: &poses,
+            material: &Material::default(),
+            mass: &[1.0],
+            h: 1e-3,
+            bounce_threshold: 0.0,
+        };
+        let margin = ContactMaterial::FIXTURE.margin;
+        let corners = container.vertices();
+        let mut rng = StdRng::seed_from_u64(3);
+        let mut around = |centre: Vec3, spread: f32| {
+            centre
+                + Vec3::new(
+                    rng.random_range(-spread..spread),
+                    rng.random_range(-spread..spread),
+                    rng.random_range(-spread..spread),
+                )
+        };
+        let (mut skipped, mut queried) = (0, 0);
+        for trial in 0..20_000 {
+            let anchor = around(corners[trial % corners.len()], 0.03);
+            let mut clearance = Clearance::Unmeasured;
+            contact.clear_of(0, anchor, &mut clearance);
+            let x = around(anchor, 0.02);
+            if contact.clear_of(0, x, &mut clearance) {
+                skipped += 1;
+                let found = frame.contact(0, &poses[0], x);
+                assert!(
+                    found.is_none_or(|c| c.distance >= margin),
+                    "{x:?} (measured at {anchor:?}) was skipped, but touches: {found:?}"
+                );
+            } else {
+                queried += 1;
+            }
+        }
+        assert!(
+            skipped > 1000 && queried > 1000,
+            "{skipped} skipped, {queried} queried"
+        );
     }
 }
