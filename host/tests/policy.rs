@@ -644,8 +644,17 @@ fn observations_carry_the_object_keypoints_with_images_or_without() {
         ];
         let (run, out) = eval_sized(&policy, size, &extra);
         assert!(run.status.success(), "{cameras}: {}", text(&run));
-        let (episodes, _) = results(out.path());
+        let (episodes, summary) = results(out.path());
         assert!(episodes[0]["reason"].is_null(), "{}", episodes[0]);
+        let shown = if cameras == "both" {
+            serde_json::json!("rendered")
+        } else {
+            serde_json::Value::Null
+        };
+        assert_eq!(
+            summary["images"], shown,
+            "{cameras}: the summary names the images shown"
+        );
         let mcap = out.path().join("rollouts/episode_000000.mcap");
         let checked = common::run_python(
             "check_datasets.py",

@@ -351,6 +351,7 @@ pub fn evaluate(
     let summary = summarise(
         task,
         config,
+        renderer.is_some(),
         &results,
         started.elapsed().as_secs_f64(),
         stopped.into_inner().unwrap_or(None),
@@ -376,6 +377,7 @@ fn unconnected(job: &RolloutJob, e: &PolicyError) -> EpisodeResult {
 fn summarise(
     task: &Task,
     config: &EvalConfig,
+    rendered: bool,
     results: &[EpisodeResult],
     wall_s: f64,
     stopped: Option<String>,
@@ -387,7 +389,7 @@ fn summarise(
         replan: config.replan,
         max_frames: config.max_frames,
         protocol: config.protocol,
-        images: config.images,
+        images: rendered.then_some(config.images),
         shard: (config.shard != Shard::ALL).then_some([config.shard.index, config.shard.count]),
     };
     Summary::of(head, results, wall_s, stopped)

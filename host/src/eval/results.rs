@@ -73,14 +73,20 @@ pub struct RunHead {
     pub max_frames: usize,
     /// The protocol followed.
     pub protocol: super::Protocol,
-    /// The images the policy was shown (`rendered` in summaries written
-    /// before the choice existed).
-    #[serde(default)]
-    pub images: super::images::ObservationImages,
+    /// The images the policy was shown: none (`null`) without cameras.
+    /// Summaries written before the choice existed say `rendered`, and so
+    /// do those written without cameras before 2026-12-23.
+    #[serde(default = "rendered_before_the_choice")]
+    pub images: Option<super::images::ObservationImages>,
     /// `[i, n]` when the run made only episodes e with e mod n = i (`eval
     /// --shard i/n`); absent for a whole run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shard: Option<[u64; 2]>,
+}
+
+/// What a summary written before the choice of images existed showed.
+fn rendered_before_the_choice() -> Option<super::images::ObservationImages> {
+    Some(super::images::ObservationImages::Rendered)
 }
 
 /// The run's summary (`summary.json`).
