@@ -75,7 +75,7 @@ pub struct RunHead {
     pub protocol: super::Protocol,
     /// The images the policy was shown: none (`null`) without cameras.
     /// Summaries written before the choice existed say `rendered`, and so
-    /// do those written without cameras before 2026-12-23.
+    /// do earlier builds' summaries of runs without cameras.
     #[serde(default = "rendered_before_the_choice")]
     pub images: Option<super::images::ObservationImages>,
     /// `[i, n]` when the run made only episodes e with e mod n = i (`eval
