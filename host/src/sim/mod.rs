@@ -3,6 +3,7 @@
 
 pub mod block_pairs;
 pub mod body;
+pub mod clearance;
 pub mod contact;
 pub mod fixture;
 pub mod integrator;

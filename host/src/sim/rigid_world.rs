@@ -258,8 +258,8 @@ impl RigidWorld {
             || shape
                 .as_compound()
                 .is_some_and(|c| c.shapes().iter().all(|(_, part)| part.is_convex()));
-        let mut swept = collider.shape().compute_aabb(&(start * local));
-        swept.merge(&collider.shape().compute_aabb(&(end * local)));
+        let mut swept = shape.compute_aabb(&(start * local));
+        swept.merge(&shape.compute_aabb(&(end * local)));
         ColliderMotion {
             collider: entry.collider,
             start,

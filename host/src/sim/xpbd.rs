@@ -9,7 +9,8 @@
 //! [`super::contact`], applied to displacements) and restitution in a velocity
 //! pass; self-collision separates close pairs, then applies PhysTwin's impulse.
 //! A particle far from a fixture is not queried against it again until it has
-//! moved as far as it stood from the fixture's margin: the same contacts.
+//! moved as far as it stood from the fixture's margin ([`super::clearance`]):
+//! the same contacts.
 //! The same loop with [`super::projective`]'s global solve in place of the
 //! projections is the integrator `pd`.
 
@@ -18,6 +19,7 @@ use rapier3d::math::Pose;
 use wide::f32x4;
 
 use super::body::{Body, ParticleState};
+use super::clearance::Clearance;
 use super::contact::friction_scale;
 use super::integrator::{FrameReport, Integrator, IntegratorKind, contact_forces};
 use super::material::{ContactRule, GRAVITY, Material};
@@ -46,24 +48,6 @@ fn touch(x: &mut Vec3, surface: &Surface, depth: f32, x_prev: Vec3, h: f32) {
     let tangential = moved - moved.dot(n) * n;
     *x -= (1.0 - friction_scale(surface.friction, depth, tangential.length())) * tangential;
 }
-
-/// How far a particle stands from a collider that stays put, as last
-/// measured in the frame: while it keeps within `reach` of `anchor` it cannot
-/// come within the collider's margin (its distance falls at most as fast as
-/// it moves), so its contact query is skipped, with the same result.
-#[derive(Clone, Copy)]
-enum Clearance {
-    /// Not measured yet this frame.
-    Unmeasured,
-    /// Clear of the margin while within `reach` of `anchor`.
-    Clear { anchor: Vec3, reach: f32 },
-    /// Found within reach of the margin: queried every sub-step.
-    Near,
-}
-
-/// Kept between a particle's distance from a collider and its margin before
-/// a query is skipped (metres): far above the distance's rounding error.
-const CLEARANCE_SLACK: f32 = 1e-4;
 
 /// What resolving a particle's contacts needs, for one sub-step.
 struct Contact<'a, 'w> {
@@ -95,7 +79,9 @@ impl Contact<'_, '_> {
         for k in self.frame.near_colliders(i) {
             let collider = self.frame.collider(k);
             let m = collider.material;
-            if collider.distance_bounds_contact && self.clear_of(k, *x, &mut clearance[k]) {
+            if collider.distance_bounds_contact
+                && clearance[k].holds(self.frame, k, &self.poses[k], *x)
+            {
                 continue;
             }
             if let Some(c) = self.frame.contact(k, &self.poses[k], *x)
@@ -139,30 +125,6 @@ impl Contact<'_, '_> {
             }
         }
         v
-    }
-
-    /// Whether `x` is sure to stand outside collider `k`'s margin, from the
-    /// particle's `clearance` (measured again, and updated, once `x` has
-    /// left the reach of the last measurement).
-    #[inline]
-    fn clear_of(&self, k: usize, x: Vec3, clearance: &mut Clearance) -> bool {
-        match *clearance {
-            Clearance::Near => false,
-            Clearance::Clear { anchor, reach } if (x - anchor).length_squared() < reach * reach => {
-                true
-            }
-            Clearance::Clear { .. } | Clearance::Unmeasured => {
-                let margin = self.frame.collider(k).material.margin;
-                let reach =
-                    self.frame.solid_distance(k, &self.poses[k], x) - margin - CLEARANCE_SLACK;
-                *clearance = if reach > 0.0 {
-                    Clearance::Clear { anchor: x, reach }
-                } else {
-                    Clearance::Near
-                };
-                reach > 0.0
-            }
-        }
     }
 }
 
@@ -640,76 +602,5 @@ mod tests {
                 .collect()
         };
         assert_eq!(bits(&in_lanes), bits(&one_at_a_time));
-    }
-
-    /// Points near the container's walls, floor and corners (inside a wall
-    /// too), each measured once and then moved up to 2 cm: wherever the
-    /// clearance says clear, the contact query finds nothing within the
-    /// margin.
-    #[test]
-    fn a_skipped_contact_query_would_have_found_nothing() {
-        use crate::sim::fixture::FixtureSpec;
-        use crate::sim::material::ContactMaterial;
-        use crate::sim::rigid_world::{RigidWorld, TableSpec};
-        use rand::{RngExt, SeedableRng, rngs::StdRng};
-
-        let container = FixtureSpec::paper_container();
-        let mut world = RigidWorld::new(&TableSpec::default());
-        world
-            .add_fixture(
-                "container",
-                container.collider_shape(),
-                container.pose(),
-                ContactMaterial::FIXTURE,
-            )
-            .unwrap();
-        let state = ParticleState {
-            x: vec![Vec3::ZERO],
-            v: vec![Vec3::ZERO],
-        };
-        let frame = world.frame_motion(&state, 1.0 / 30.0);
-        assert!(frame.collider(0).distance_bounds_contact);
-        let mut poses = Vec::new();
-        frame.body_poses_into(1.0, &mut poses);
-        let contact = Contact {
-            frame: &frame,
-            poses: &poses,
-            material: &Material::default(),
-            mass: &[1.0],
-            h: 1e-3,
-            bounce_threshold: 0.0,
-        };
-        let margin = ContactMaterial::FIXTURE.margin;
-        let corners = container.vertices();
-        let mut rng = StdRng::seed_from_u64(3);
-        let mut around = |centre: Vec3, spread: f32| {
-            centre
-                + Vec3::new(
-                    rng.random_range(-spread..spread),
-                    rng.random_range(-spread..spread),
-                    rng.random_range(-spread..spread),
-                )
-        };
-        let (mut skipped, mut queried) = (0, 0);
-        for trial in 0..20_000 {
-            let anchor = around(corners[trial % corners.len()], 0.03);
-            let mut clearance = Clearance::Unmeasured;
-            contact.clear_of(0, anchor, &mut clearance);
-            let x = around(anchor, 0.02);
-            if contact.clear_of(0, x, &mut clearance) {
-                skipped += 1;
-                let found = frame.contact(0, &poses[0], x);
-                assert!(
-                    found.is_none_or(|c| c.distance >= margin),
-                    "{x:?} (measured at {anchor:?}) was skipped, but touches: {found:?}"
-                );
-            } else {
-                queried += 1;
-            }
-        }
-        assert!(
-            skipped > 1000 && queried > 1000,
-            "{skipped} skipped, {queried} queried"
-        );
     }
 }
