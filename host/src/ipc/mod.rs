@@ -9,7 +9,10 @@ pub mod plugin_server;
 pub mod policy_client;
 pub mod policy_server;
 
+use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::request_response::PortFactory;
+use std::fmt::Debug;
 use thiserror::Error;
 
 use crate::error::BoxError;
@@ -85,6 +88,51 @@ pub fn parse_service_name(name: &str) -> Result<ServiceName, ServiceNameError> {
         name: name.into(),
         source: e.into(),
     })
+}
+
+/// A request-response service whose requests are slices of `Req` under
+/// header `ReqH` and whose responses are slices of `Resp` under `RespH`.
+pub type SliceService<Req, ReqH, Resp, RespH> =
+    PortFactory<ipc::Service, [Req], ReqH, [Resp], RespH>;
+
+/// A server of a [`SliceService`].
+pub type SliceServer<Req, ReqH, Resp, RespH> = Server<ipc::Service, [Req], ReqH, [Resp], RespH>;
+
+/// A [`SliceService`] and a server on it.
+pub type OpenedServer<Req, ReqH, Resp, RespH> = (
+    SliceService<Req, ReqH, Resp, RespH>,
+    SliceServer<Req, ReqH, Resp, RespH>,
+);
+
+/// Opens service `name` on `node` (creating it if no process has) and a
+/// server on it whose first responses hold up to `initial_len` elements
+/// (more are allocated in powers of two). Gives the step iceoryx2 refused
+/// and its reason.
+pub fn open_slice_server<Req, ReqH, Resp, RespH>(
+    node: &Node<ipc::Service>,
+    name: &ServiceName,
+    initial_len: usize,
+) -> Result<OpenedServer<Req, ReqH, Resp, RespH>, (&'static str, BoxError)>
+where
+    Req: Debug + ZeroCopySend + 'static,
+    ReqH: Debug + ZeroCopySend + 'static,
+    Resp: Debug + ZeroCopySend + 'static,
+    RespH: Debug + ZeroCopySend + 'static,
+{
+    let port_factory = node
+        .service_builder(name)
+        .request_response::<[Req], [Resp]>()
+        .request_user_header::<ReqH>()
+        .response_user_header::<RespH>()
+        .open_or_create()
+        .map_err(|e| ("open or create the service", e.into()))?;
+    let server = port_factory
+        .server_builder()
+        .initial_max_slice_len(initial_len)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .create()
+        .map_err(|e| ("create its server", e.into()))?;
+    Ok((port_factory, server))
 }
 
 /// How a server waits between polls that found no request: it yields for

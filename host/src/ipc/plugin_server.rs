@@ -110,19 +110,13 @@ pub fn serve_plugin(
     };
     let node = super::node("deformgen-plugin")?;
     let name = super::parse_service_name(service)?;
-    let port_factory = node
-        .service_builder(&name)
-        .request_response::<[PluginElement], [PluginElement]>()
-        .request_user_header::<PluginRequestHeader>()
-        .response_user_header::<PluginResponseHeader>()
-        .open_or_create()
-        .map_err(|e| failed("open or create the service", e.into()))?;
-    let server = port_factory
-        .server_builder()
-        .initial_max_slice_len(1024)
-        .allocation_strategy(AllocationStrategy::PowerOfTwo)
-        .create()
-        .map_err(|e| failed("create its server", e.into()))?;
+    let (port_factory, server) = super::open_slice_server::<
+        PluginElement,
+        PluginRequestHeader,
+        PluginElement,
+        PluginResponseHeader,
+    >(&node, &name, 1024)
+    .map_err(|(step, source)| failed(step, source))?;
     let instance = instance_id();
     let label = (
         identity.kind.code(),

@@ -8,7 +8,6 @@ use deformgen_ipc_schemas::services::policy::{
     ACTION_DIM, PolicyRequestHeader, PolicyResponseHeader, PolicyStatus, RequestElement,
     ResponseElement,
 };
-use iceoryx2::prelude::*;
 use thiserror::Error;
 
 use crate::error::BoxError;
@@ -54,19 +53,13 @@ pub fn serve_policy(
     };
     let node = super::node("deformgen-policy")?;
     let name = super::parse_service_name(service)?;
-    let port_factory = node
-        .service_builder(&name)
-        .request_response::<[RequestElement], [ResponseElement]>()
-        .request_user_header::<PolicyRequestHeader>()
-        .response_user_header::<PolicyResponseHeader>()
-        .open_or_create()
-        .map_err(|e| failed("open or create the service", e.into()))?;
-    let server = port_factory
-        .server_builder()
-        .initial_max_slice_len(max_horizon * ACTION_DIM)
-        .allocation_strategy(AllocationStrategy::PowerOfTwo)
-        .create()
-        .map_err(|e| failed("create its server", e.into()))?;
+    let (_service, server) = super::open_slice_server::<
+        RequestElement,
+        PolicyRequestHeader,
+        ResponseElement,
+        PolicyResponseHeader,
+    >(&node, &name, max_horizon * ACTION_DIM)
+    .map_err(|(step, source)| failed(step, source))?;
     ready();
     let mut answered = 0;
     let mut idle = super::Idle::default();
