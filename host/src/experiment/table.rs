@@ -8,7 +8,9 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::distance::{self, BinCount, Spread, by_distance, spread, state_shifts};
+use super::distance::{
+    self, BinCount, ByMeasure, Measured, Spread, by_bins, spreads, state_measures,
+};
 use super::ledger::Ledger;
 use super::paper::{PAPER_NOTE, act_success};
 use super::plan::{EVALS_DIR, data_folder, eval_folder, policy_rows};
@@ -34,9 +36,9 @@ pub struct SuiteSize {
     pub states: usize,
     /// Whether the suites stage has built it.
     pub built: bool,
-    /// How far its states lie from the source.
+    /// How far its states lie from the source, in each measure.
     #[serde(default)]
-    pub distances: Spread,
+    pub spreads: ByMeasure<Spread>,
 }
 
 /// A row's training data (methods only).
@@ -48,9 +50,10 @@ pub struct Training {
     pub states_perturbed: u64,
     /// Synthesis successes over states perturbed.
     pub synthesis_success_rate: f64,
-    /// How far the training demonstrations' states lie from the source.
+    /// How far the training demonstrations' states lie from the source,
+    /// in each measure.
     #[serde(default)]
-    pub distances: Spread,
+    pub spreads: ByMeasure<Spread>,
 }
 
 /// One row's result on one suite.
@@ -66,9 +69,9 @@ pub struct Cell {
     pub wilson_95: [f64; 2],
     /// The rule that decided the episodes (none when no episode ran to its end).
     pub rule: Option<String>,
-    /// Successes per bin of the states' distance from the source.
+    /// Successes per bin of each measure of the states against the source.
     #[serde(default)]
-    pub by_distance: Vec<BinCount>,
+    pub bins: ByMeasure<Vec<BinCount>>,
 }
 
 /// A row of the table.
@@ -121,8 +124,8 @@ pub struct Table {
     pub wall_s: f64,
 }
 
-/// The cell of the evaluation in `dir`, of a suite whose states lie at `shifts`.
-fn cell(dir: &Path, shifts: &BTreeMap<u64, f64>) -> Result<Cell, ExperimentError> {
+/// The cell of the evaluation in `dir`, of a suite whose states measure `measured`.
+fn cell(dir: &Path, measured: &BTreeMap<u64, Measured>) -> Result<Cell, ExperimentError> {
     let summary: Summary = read_json(&dir.join(SUMMARY_FILE))?;
     let episodes = dir.join(EPISODES_FILE);
     let text = std::fs::read_to_string(&episodes).map_err(io_error(&episodes))?;
@@ -139,7 +142,7 @@ fn cell(dir: &Path, shifts: &BTreeMap<u64, f64>) -> Result<Cell, ExperimentError
         rate: summary.success_rate,
         wilson_95: wilson_95(summary.successes, summary.episodes),
         rule,
-        by_distance: by_distance(&lines, shifts),
+        bins: by_bins(&lines, measured),
     })
 }
 
@@ -155,7 +158,7 @@ pub(super) fn training(root: &Path, run: &str) -> Result<Option<Training>, Exper
         demos: number("train"),
         states_perturbed: number("states_perturbed"),
         synthesis_success_rate: stats["synthesis_success_rate"].as_f64().unwrap_or(0.0),
-        distances: Spread::default(),
+        spreads: ByMeasure::new(),
     }))
 }
 
@@ -188,35 +191,35 @@ impl Table {
             .file_stem()
             .map_or(settings.task.clone(), |s| s.to_string_lossy().into_owned());
         let mut suites = Vec::new();
-        let mut shifts = BTreeMap::new();
+        let mut measured = BTreeMap::new();
         for suite in Suite::ALL {
             let dir = root.join(SUITES_DIR).join(suite.name());
             let info = read_suite(&dir).ok();
-            let suite_shifts = match info {
-                Some(_) => state_shifts(&dir.join("states"))?,
+            let suite_measured = match info {
+                Some(_) => state_measures(&dir.join("states"))?,
                 None => BTreeMap::new(),
             };
             suites.push(SuiteSize {
                 suite,
                 states: info.as_ref().map_or(0, |i| i.states),
                 built: info.is_some(),
-                distances: spread(&suite_shifts),
+                spreads: spreads(suite_measured.values()),
             });
-            shifts.insert(suite, suite_shifts);
+            measured.insert(suite, suite_measured);
         }
         let cells = |folder: &str| -> Result<BTreeMap<Suite, Cell>, ExperimentError> {
             let mut cells = BTreeMap::new();
-            for (&suite, suite_shifts) in &shifts {
+            for (&suite, suite_measured) in &measured {
                 let dir = root.join(eval_folder(folder, suite));
                 if dir.join(SUMMARY_FILE).is_file() {
-                    cells.insert(suite, cell(&dir, suite_shifts)?);
+                    cells.insert(suite, cell(&dir, suite_measured)?);
                 }
             }
             Ok(cells)
         };
         let mut rows = Vec::new();
         // Each data run's training states, read once for all the rows trained on them.
-        let mut trained_on: BTreeMap<String, BTreeMap<u64, f64>> = BTreeMap::new();
+        let mut trained_on: BTreeMap<String, BTreeMap<u64, Measured>> = BTreeMap::new();
         let own = policy_rows(settings);
         for row in &own {
             let paper = match (row.method.paper_method(), row.episodes, &row.repeats) {
@@ -231,15 +234,12 @@ impl Table {
             if let Some(t) = &mut training {
                 if !trained_on.contains_key(&run) {
                     let states = root.join(data_folder(&run)).join("train").join("states");
-                    trained_on.insert(run.clone(), state_shifts(&states)?);
+                    trained_on.insert(run.clone(), state_measures(&states)?);
                 }
-                let mut train_shifts = trained_on[&run].clone();
-                if let Some(k) = row.episodes {
-                    // A data-scale row trains on the first k demonstrations.
-                    t.demos = t.demos.min(k as u64);
-                    train_shifts = train_shifts.into_iter().take(k).collect();
-                }
-                t.distances = spread(&train_shifts);
+                // A data-scale row trains on the first k demonstrations.
+                let k = row.episodes.unwrap_or(usize::MAX);
+                t.demos = t.demos.min(k as u64);
+                t.spreads = spreads(trained_on[&run].values().take(k));
             }
             rows.push(Row {
                 label: row.label.clone(),
@@ -394,7 +394,16 @@ impl Table {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::experiment::distance::Measure;
     use crate::experiment::test_settings;
+
+    fn spread(states: Vec<u64>, median: f64, max: f64) -> Spread {
+        Spread {
+            states,
+            median: Some(median),
+            max: Some(max),
+        }
+    }
 
     #[test]
     fn the_markdown_says_which_cells_are_empty_untrained_or_measured() {
@@ -404,20 +413,25 @@ mod tests {
             rate: 0.25,
             wilson_95: wilson_95(1, 4),
             rule: Some("released-eval".into()),
-            by_distance: vec![
-                BinCount { successes: 1, n: 2 },
-                BinCount { successes: 0, n: 2 },
-            ],
+            bins: Measure::ALL
+                .into_iter()
+                .map(|m| {
+                    let bins = vec![
+                        BinCount { successes: 1, n: 2 },
+                        BinCount { successes: 0, n: 2 },
+                    ];
+                    (m, bins)
+                })
+                .collect(),
         };
         let training = |demos| Training {
             demos,
             states_perturbed: 3,
             synthesis_success_rate: demos as f64 / 3.0,
-            distances: Spread {
-                states: vec![3, 0],
-                median_m: Some(0.012),
-                max_m: Some(0.02),
-            },
+            spreads: ByMeasure::from([
+                (Measure::Shift, spread(vec![3, 0], 0.012, 0.02)),
+                (Measure::Turn, spread(vec![3, 0], 12.0, 20.0)),
+            ]),
         };
         let table = Table {
             settings: test_settings("src,dg@released", Vec::new()),
@@ -427,17 +441,16 @@ mod tests {
                     suite: Suite::DgTest,
                     states: 4,
                     built: true,
-                    distances: Spread {
-                        states: vec![2, 2],
-                        median_m: Some(0.03),
-                        max_m: Some(0.05),
-                    },
+                    spreads: ByMeasure::from([
+                        (Measure::Shift, spread(vec![2, 2], 0.03, 0.05)),
+                        (Measure::Turn, spread(vec![2, 2], 30.0, 50.0)),
+                    ]),
                 },
                 SuiteSize {
                     suite: Suite::SmgTest,
                     states: 0,
                     built: true,
-                    distances: Spread::default(),
+                    spreads: ByMeasure::new(),
                 },
             ],
             rows: vec![
@@ -514,6 +527,7 @@ mod tests {
         let section = md
             .split("## Success by the state's distance from the source")
             .nth(1)
+            .and_then(|rest| rest.split("## Success by the state's turn").next())
             .unwrap_or_else(|| panic!("no distance section in\n{md}"));
         assert!(
             section.contains("### dg-test (median 3.0 cm, largest 5.0 cm)"),
@@ -532,6 +546,26 @@ mod tests {
             "{md}"
         );
         assert!(!section.contains("| dg@released |"), "not evaluated: {md}");
+        assert!(
+            !section.contains("deg"),
+            "the turns have their own section: {md}"
+        );
+        let turns = md
+            .split("## Success by the state's turn from the source")
+            .nth(1)
+            .unwrap_or_else(|| panic!("no turn section in\n{md}"));
+        assert!(
+            turns.contains("### dg-test (median 30.0 deg, largest 50.0 deg)"),
+            "{md}"
+        );
+        assert!(
+            turns.contains("| < 20 deg (2 states) | 20-45 deg (2 states) |"),
+            "{md}"
+        );
+        assert!(
+            turns.contains("| src | 12.0 deg (20.0 deg) | 1 of 2 | 0 of 2 |"),
+            "{md}"
+        );
         let video = Table {
             settings: ExperimentSettings {
                 images: ObservationImages::Video,
