@@ -35,7 +35,7 @@ impl Measure {
     /// Upper edges of the bins, in the measure's unit; the last bin has no upper edge.
     fn edges(self) -> &'static [f64] {
         match self {
-            Self::Shift => &[0.03, 0.06, 0.09],
+            Self::Shift => &[0.03, 0.06, 0.09, 0.15],
             Self::Turn => &[20.0, 45.0, 70.0],
         }
     }
@@ -272,6 +272,7 @@ fn section(table: &Table, measure: Measure) -> String {
             md.push('\n');
         }
     }
+    md.push('\n');
     md
 }
 
@@ -324,7 +325,7 @@ mod tests {
         let bins = |measure: Measure, values: [f64; 7]| values.map(|v| measure.bin_of(v));
         assert_eq!(
             bins(Measure::Shift, [0.0, 0.0299, 0.03, 0.059, 0.06, 0.09, 1.0]),
-            [0, 0, 1, 1, 2, 3, 3]
+            [0, 0, 1, 1, 2, 3, 4]
         );
         assert_eq!(
             bins(Measure::Turn, [0.0, 19.9, 20.0, 44.0, 45.0, 70.0, 170.0]),
@@ -332,7 +333,8 @@ mod tests {
         );
         assert_eq!(Measure::Shift.bin_name(0), "< 3 cm");
         assert_eq!(Measure::Shift.bin_name(2), "6-9 cm");
-        assert_eq!(Measure::Shift.bin_name(3), ">= 9 cm");
+        assert_eq!(Measure::Shift.bin_name(3), "9-15 cm");
+        assert_eq!(Measure::Shift.bin_name(4), ">= 15 cm");
         assert_eq!(Measure::Turn.bin_name(1), "20-45 deg");
         assert_eq!(Measure::Turn.show(Some(12.34)), "12.3 deg");
         assert_eq!(Measure::Shift.show(Some(0.0123)), "1.2 cm");
@@ -359,7 +361,7 @@ mod tests {
         assert_eq!(measured.keys().copied().collect::<Vec<_>>(), [0, 1, 3]);
         let s = spreads(measured.values());
         let shift = &s[&Measure::Shift];
-        assert_eq!(shift.states, [1, 1, 0, 1]);
+        assert_eq!(shift.states, [1, 1, 0, 1, 0]);
         assert!((shift.median.unwrap() - 0.04).abs() < 1e-6);
         assert!((shift.max.unwrap() - 0.12).abs() < 1e-6);
         let turn = &s[&Measure::Turn];
@@ -369,10 +371,12 @@ mod tests {
         let episodes = [(0, true), (1, false), (3, true), (2, true)]
             .map(|(state, success)| serde_json::json!({"state": state, "success": success}));
         let bins = by_bins(&episodes, &measured);
-        for measure in Measure::ALL {
+        // State 3 lies in the shift's fourth bin of five (9-15 cm), the turn's last of four.
+        for (measure, last) in [(Measure::Shift, vec![(0, 0)]), (Measure::Turn, vec![])] {
             let pairs: Vec<(u64, u64)> =
                 bins[&measure].iter().map(|b| (b.successes, b.n)).collect();
-            assert_eq!(pairs, [(1, 1), (0, 1), (0, 0), (1, 1)], "{measure:?}");
+            let expected = [vec![(1, 1), (0, 1), (0, 0), (1, 1)], last].concat();
+            assert_eq!(pairs, expected, "{measure:?}");
         }
         // A folder without states has no measures.
         let empty = tempfile::tempdir().unwrap();
