@@ -130,7 +130,7 @@ pub struct Spread {
 }
 
 /// The horizontal (x, y) distance between the centroids of `a` and `b`.
-pub fn centroid_shift(a: &[Vec3], b: &[Vec3]) -> f64 {
+fn centroid_shift(a: &[Vec3], b: &[Vec3]) -> f64 {
     let centroid = |p: &[Vec3]| {
         let sum = p.iter().fold([0.0f64; 2], |s, v| {
             [s[0] + f64::from(v.x), s[1] + f64::from(v.y)]
@@ -143,7 +143,7 @@ pub fn centroid_shift(a: &[Vec3], b: &[Vec3]) -> f64 {
 }
 
 /// The measures of `state` against `source` (same particles, same order).
-pub fn measure(state: &[Vec3], source: &[Vec3]) -> Measured {
+fn measure(state: &[Vec3], source: &[Vec3]) -> Measured {
     let arrays = |p: &[Vec3]| p.iter().map(|v| v.to_array()).collect::<Vec<_>>();
     Measured {
         shift_m: centroid_shift(state, source),
