@@ -41,7 +41,7 @@ impl Measure {
     }
 
     /// The measure of `m`.
-    pub fn of(self, m: &Measured) -> f64 {
+    fn of(self, m: &Measured) -> f64 {
         match self {
             Self::Shift => m.shift_m,
             Self::Turn => m.turn_deg,
