@@ -252,13 +252,15 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
 
     // One state cannot fill the splits: the run makes more, as the first
     // state's yield says (two more, within the limit of 3), and gives the
-    // datasets of the run asked three states.
+    // datasets of the run asked three states. Its states are copied from
+    // that run's: their index lines are the same, wall times included.
     let topped = dir.path().join("topped");
     let formats = ["--format", "lerobot-v3,lerobot-v21,mcap"];
+    let copy_from = ["--states-from", whole.to_str().unwrap()];
     generate(
         &topped,
         "1",
-        &[&formats[..], &["--max-states", "3"]].concat(),
+        &[&formats[..], &["--max-states", "3"], &copy_from].concat(),
     );
     let made = stats(&topped);
     assert_eq!(made["states_perturbed"], 3, "{made}");
@@ -266,6 +268,16 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
     for split in ["train", "test"] {
         same_tree(&whole.join(split), &topped.join(split));
     }
+    let index_of = |run: &Path| {
+        let text = std::fs::read_to_string(run.join("states/index.jsonl")).unwrap();
+        let mut lines: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        lines.sort_by_key(|l| l["index"].as_u64());
+        lines
+    };
+    assert_eq!(index_of(&topped), index_of(&whole), "states not copied");
     // A raised limit extends the run (none is missing: none is made); a
     // lower one is other settings, and refused.
     let states = common::files(&topped.join("states"));
@@ -395,6 +407,10 @@ fn bad_settings_are_refused_and_change_nothing() {
         (
             ["--max-states", "9", "--shard", "0/2"],
             "a sharded run cannot use it",
+        ),
+        (
+            ["--method", "src", "--states-from", "elsewhere"],
+            "--states-from: method src perturbs no states",
         ),
     ] {
         let args = [

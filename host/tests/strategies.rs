@@ -109,6 +109,7 @@ fn particle_noise(source: &Source, out: &Path, workers: usize) -> (HotPlugin, Ru
         shard: Shard::ALL,
         workers,
         simulator: SimulatorConfig::new(source.task.spec.integrator, 1),
+        reuse: None,
     };
     (hot, config)
 }
@@ -237,6 +238,7 @@ fn analyze_compares_runs_in_a_table_json_and_two_plots() {
             shard: Shard::ALL,
             workers: 2,
             simulator: SimulatorConfig::new(source.task.spec.integrator, 1),
+            reuse: None,
         };
         run(&source, &hot, &config, &ignore).unwrap();
         args.extend(["--states".into(), out.display().to_string()]);
@@ -284,4 +286,59 @@ fn analyze_compares_runs_in_a_table_json_and_two_plots() {
         err.contains("cannot read /nonexistent/index.jsonl"),
         "{err}"
     );
+}
+
+#[test]
+fn states_made_from_the_same_inputs_are_copied_and_other_inputs_refused() {
+    let source = source("rope", true);
+    let [first, copying, fresh, reseeded] = [0; 4].map(|_| tempfile::tempdir().unwrap());
+    let (hot, mut config) = particle_noise(&source, first.path(), 2);
+    config.count = 3;
+    assert_eq!(run(&source, &hot, &config, &ignore).unwrap().written, 3);
+
+    // The first three copied, the fourth made; the same files as a run
+    // that made all four.
+    let (_, mut config) = particle_noise(&source, copying.path(), 2);
+    config.reuse = Some(first.path().to_path_buf());
+    let summary = run(&source, &hot, &config, &ignore).unwrap();
+    assert_eq!((summary.reused, summary.written), (3, 1));
+    let (_, config) = particle_noise(&source, fresh.path(), 2);
+    run(&source, &hot, &config, &ignore).unwrap();
+    for i in 0..4 {
+        let file = format!("state_{i:06}.npy");
+        let [a, b] = [&copying, &fresh].map(|d| std::fs::read(d.path().join(&file)).unwrap());
+        assert_eq!(a, b, "{file}: the copy differs from the state made");
+    }
+    let lines = std::fs::read_to_string(copying.path().join("index.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), 4, "{lines}");
+
+    // Other seeds: nothing to copy.
+    let (_, mut config) = particle_noise(&source, reseeded.path(), 2);
+    config.seed_base = Some(8);
+    config.reuse = Some(first.path().to_path_buf());
+    let summary = run(&source, &hot, &config, &ignore).unwrap();
+    assert_eq!((summary.reused, summary.written), (0, 4));
+
+    // A folder not made yet gives nothing, and no error.
+    let (_, mut config) = particle_noise(&source, &first.path().join("sub"), 2);
+    config.reuse = Some(first.path().join("not-made"));
+    assert_eq!(run(&source, &hot, &config, &ignore).unwrap().reused, 0);
+
+    // Another task file: its states are neither copied nor resumed.
+    let mut other = source.clone();
+    other.task.spec.augmentation.steps += 1;
+    let elsewhere = tempfile::tempdir().unwrap();
+    let (_, mut config) = particle_noise(&other, elsewhere.path(), 2);
+    config.reuse = Some(first.path().to_path_buf());
+    let error = run(&other, &hot, &config, &ignore).unwrap_err();
+    assert!(matches!(error, RunError::Reuse { .. }), "{error}");
+    let message = error.to_string();
+    assert!(
+        message.contains(&first.path().display().to_string()) && message.contains("other inputs"),
+        "{message}"
+    );
+    let (_, config) = particle_noise(&other, first.path(), 2);
+    let error = run(&other, &hot, &config, &ignore).unwrap_err();
+    assert!(matches!(error, RunError::OtherInputs { .. }), "{error}");
+    assert!(error.to_string().contains("another folder"), "{error}");
 }

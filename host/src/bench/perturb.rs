@@ -45,6 +45,7 @@ pub fn bench(
         shard: Shard::ALL,
         workers,
         simulator,
+        reuse: None,
     };
     let started = Instant::now();
     let summary = run(source, plugin, &config, &ignore).map_err(|e| e.to_string())?;

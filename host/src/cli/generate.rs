@@ -77,6 +77,11 @@ pub struct GenerateArgs {
     /// released code (`released`), or its warp at the tool centre (`yawonly`).
     #[arg(long, value_enum, default_value_t = Preset::Default)]
     preset: Preset,
+    /// A run folder of the same task, demonstration, integrator, strategy
+    /// and seed (DG's for DG*, which the paper gives DG's states): its
+    /// perturbed states are copied instead of made again.
+    #[arg(long)]
+    states_from: Option<PathBuf>,
     #[command(flatten)]
     source: super::perturb::SourceOptions,
     /// Hide the progress bars.
@@ -147,6 +152,9 @@ pub(super) fn execute(
     if args.workers == Some(0) {
         return Err("--workers must be at least 1".into());
     }
+    if args.states_from.is_some() && args.method == GenerateMethod::Src {
+        return Err("--states-from: method src perturbs no states to copy".into());
+    }
     // Before anything is written; the perturbation run checks it again.
     check_count(args.states).map_err(|e| chain(&e))?;
     let (mut task, demo, demo_file) =
@@ -201,6 +209,7 @@ pub(super) fn execute(
         perturb: source.as_ref().map(|(s, _)| s).zip(perturb.as_ref()),
         warp: warp.as_ref(),
         simulator,
+        states_from: args.states_from.as_deref(),
     };
     let config = GenerateConfig {
         task: task.spec.name.clone(),

@@ -119,6 +119,7 @@ pub fn run_command(assets: &Path, args: &PerturbArgs) -> Result<(), String> {
         shard: args.shard,
         workers: args.workers.unwrap_or_else(default_threads),
         simulator,
+        reuse: None,
     };
     println!(
         "perturbing task {} with {} (plugin {name} {version} from {}), states 0..{} shard {}/{}, {} workers",

@@ -241,6 +241,7 @@ impl Plan {
             .iter()
             .find(|m| m.method == GenerateMethod::SmgStar);
         let mut smg_suite = None;
+        let mut dynamics_before: Option<String> = None;
         for &method in &settings.methods {
             let run = method.folder();
             let stage = match method.method {
@@ -259,13 +260,22 @@ impl Plan {
                         None,
                     )
                 }
-                _ => generate(
-                    &run,
-                    method,
-                    states_for(settings.train, per_demo),
-                    (settings.train, 0),
-                    None,
-                ),
+                GenerateMethod::Dg | GenerateMethod::DgStar => {
+                    let mut stage = generate(
+                        &run,
+                        method,
+                        states_for(settings.train, per_demo),
+                        (settings.train, 0),
+                        None,
+                    );
+                    // One set of dynamics states for every DG row: each
+                    // copies those the row before it made.
+                    if let Some(before) = dynamics_before.replace(run.clone()) {
+                        let folder = root.join(data_folder(&before));
+                        stage.args.extend(["--states-from".into(), arg(&folder)]);
+                    }
+                    stage
+                }
             };
             data.push(stage);
         }
@@ -415,6 +425,13 @@ mod tests {
         assert_eq!(seed(&plan.data[0]).as_deref(), Some("1001600"));
         assert_eq!(seed(&plan.data[3]), None, "DG* on the task's own seeds");
         assert_eq!(seed(&plan.data[4]), None, "DG on the task's own seeds");
+        // One set of dynamics states: DG copies those DG* made before it.
+        let from =
+            |stage: &CommandStage| value_after(&stage.args, "--states-from").map(String::from);
+        assert_eq!(from(&plan.data[4]).as_deref(), Some("/x/data/dg-star"));
+        assert_eq!(from(&plan.data[3]), None);
+        assert_eq!(from(&plan.data[2]), None, "SMG* has its own states");
+        assert_eq!(from(&plan.data[0]), None, "the suite has its own seeds");
         assert_eq!(value_after(&plan.data[3].args, "--states"), Some("300"));
         // SMG*'s own run holds its suite: 200 to train on, 50 to test.
         assert_eq!(value_after(&plan.data[2].args, "--states"), Some("375"));

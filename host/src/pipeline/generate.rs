@@ -237,6 +237,9 @@ pub struct Inputs<'a> {
     pub warp: Option<&'a HotPlugin>,
     /// The simulator (its thread count is ignored: one per worker).
     pub simulator: SimulatorConfig,
+    /// A run folder whose perturbed states, made from the same inputs with
+    /// the same strategy and seeds, are copied instead of made again.
+    pub states_from: Option<&'a Path>,
 }
 
 /// Checks `out`'s settings file against `config`, or writes it.
@@ -379,6 +382,7 @@ fn make_episodes(
             shard,
             workers,
             simulator: inputs.simulator,
+            reuse: inputs.states_from.map(|run| run.join(STATES_DIR)),
         };
         perturb_run(source, perturb, &run, progress)?;
         times.perturb_s = started.elapsed().as_secs_f64();

@@ -1,6 +1,6 @@
 //! The pipeline's stages: `perturb` (one new object state from a plugin),
 //! `perturb_run` (many, in parallel, resumable, sharded), `state_index`
-//! (the record of a run) and `synthesis` (a demonstration transferred to a
+//! and `run_inputs` (the record of a run) and `synthesis` (a demonstration transferred to a
 //! new state by a warp plugin, in phases).
 
 pub mod assemble;
@@ -10,6 +10,7 @@ pub mod perturb_run;
 pub mod preset;
 pub mod progress;
 pub mod record_episode;
+pub mod run_inputs;
 pub mod state_index;
 pub mod synthesis;
 pub mod warp_run;

@@ -1,10 +1,12 @@
 //! A perturbation run: states `0..count` of one strategy (this shard's
 //! share), made by parallel workers, each written atomically with its line
-//! in `index.jsonl`, beside the source state (`source.npy`). States already written are skipped, so a killed run
-//! resumes; the plugin is refreshed before every job, so a rebuilt library
-//! takes over between two jobs.
+//! in `index.jsonl`, beside the source state (`source.npy`) and the run's
+//! inputs (`inputs.json`). States already written are skipped, so a killed
+//! run resumes; states another run made from the same inputs with the same
+//! seeds can be copied instead of made again; the plugin is refreshed
+//! before every job, so a rebuilt library takes over between two jobs.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -14,9 +16,10 @@ use thiserror::Error;
 
 use super::perturb::{JobError, Made, PrepareError, Source};
 use super::progress::{Progress, ProgressSink};
-use super::state_index::{Entry, PluginId, SOURCE_FILE, StateIndex, state_file};
+use super::run_inputs::RunInputs;
+use super::state_index::{Entry, PluginId, SOURCE_FILE, StateIndex, read_written, state_file};
 use crate::analysis::plausibility::Bounds;
-use crate::io::atomic::WriteError;
+use crate::io::atomic::{WriteError, write_atomically};
 use crate::io::npy::write_f32;
 use crate::plugin::hot_swap::{HotPlugin, Refresh, kept_note, swapped_note};
 use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
@@ -74,6 +77,10 @@ pub struct RunConfig {
     pub workers: usize,
     /// The simulator of every job (its thread count is ignored).
     pub simulator: SimulatorConfig,
+    /// A states folder of another run from the same inputs: its states
+    /// with this run's seeds, strategy, plugin and parameters are copied
+    /// rather than made again (none when the folder does not exist yet).
+    pub reuse: Option<PathBuf>,
 }
 
 /// Why a run could not go on.
@@ -100,6 +107,25 @@ pub enum RunError {
     /// The plugin's process is gone and none came back under its name.
     #[error("{0}")]
     PluginLost(String),
+    /// The output folder holds states made from other inputs.
+    #[error(
+        "{dir} holds states made from other inputs (the task, its demonstration or the integrator differ): write this run to another folder, or remove that one"
+    )]
+    OtherInputs {
+        /// The output folder.
+        dir: PathBuf,
+    },
+    /// The folder to copy states from cannot be copied from.
+    #[error("cannot copy states from {dir}: {why}")]
+    Reuse {
+        /// The folder.
+        dir: PathBuf,
+        /// Why.
+        why: String,
+    },
+    /// A folder's `inputs.json` could not be read.
+    #[error("{0}")]
+    Inputs(String),
 }
 
 /// States one run may hold (its index and queue are sized by the count).
@@ -120,6 +146,8 @@ pub struct RunSummary {
     pub written: usize,
     /// States found written already.
     pub skipped: usize,
+    /// States copied from the [`RunConfig::reuse`] folder.
+    pub reused: usize,
     /// Jobs that failed (recorded in the index, retried by a rerun).
     pub failed: usize,
     /// Plugin versions swapped in, as (previous, new).
@@ -155,7 +183,17 @@ pub fn run(
         return Err(RunError::NoWorkers);
     }
     check_count(config.count)?;
+    let inputs = RunInputs::of(source, &config.simulator);
+    if RunInputs::read(&config.out)
+        .map_err(RunError::Inputs)?
+        .is_some_and(|recorded| recorded != inputs)
+    {
+        return Err(RunError::OtherInputs {
+            dir: config.out.clone(),
+        });
+    }
     let mut index = StateIndex::open(&config.out)?;
+    inputs.write(&config.out)?;
     let body = &source.task.body;
     let initial: Vec<f32> = source.initial.iter().flatten().copied().collect();
     write_f32(
@@ -169,13 +207,35 @@ pub fn run(
     let owned: Vec<u64> = (0..config.count)
         .filter(|&i| config.shard.owns(i))
         .collect();
+    let skipped = owned.iter().filter(|&&i| index.is_done(i)).count();
+    let reused = match &config.reuse {
+        Some(from) => {
+            let wanted = Wanted {
+                inputs: &inputs,
+                strategy: &config.strategy,
+                plugin: &plugin.listed(),
+                source,
+                seed_of: &seed_of,
+            };
+            let copied = copy_states(from, &wanted, &owned, &mut index)?;
+            if copied > 0 {
+                progress(Progress::note(format!(
+                    "{copied} states copied from {}",
+                    from.display()
+                )));
+            }
+            copied
+        }
+        None => 0,
+    };
     let todo: Vec<u64> = owned
         .iter()
         .copied()
         .filter(|&i| !index.is_done(i))
         .collect();
     let mut summary = RunSummary {
-        skipped: owned.len() - todo.len(),
+        skipped,
+        reused,
         ..RunSummary::default()
     };
     let stage = || config.strategy.clone();
@@ -322,6 +382,79 @@ pub fn run(
         Some(why) => Err(RunError::PluginLost(why)),
         None => Ok(summary),
     }
+}
+
+/// What a copied state must have been made with.
+struct Wanted<'a> {
+    inputs: &'a RunInputs,
+    strategy: &'a str,
+    plugin: &'a crate::plugin::Plugin,
+    source: &'a Source,
+    seed_of: &'a dyn Fn(u64) -> u64,
+}
+
+/// Copies into `index`'s folder the states of `from` among `owned` that
+/// are not written yet and were made as `wanted` says; how many.
+fn copy_states(
+    from: &Path,
+    wanted: &Wanted,
+    owned: &[u64],
+    index: &mut StateIndex,
+) -> Result<usize, RunError> {
+    if !from.join("index.jsonl").is_file() {
+        return Ok(0);
+    }
+    let refuse = |why: String| RunError::Reuse {
+        dir: from.to_path_buf(),
+        why,
+    };
+    match RunInputs::read(from).map_err(refuse)? {
+        None => return Err(refuse("it records no inputs.json (a run older than the file), so whether its states fit this run is unknown".into())),
+        Some(theirs) if &theirs != wanted.inputs => {
+            return Err(refuse(format!(
+                "its states were made from other inputs ({} on {}; this run: {} on {}, or the task file or demonstration differ)",
+                theirs.task, theirs.integrator, wanted.inputs.task, wanted.inputs.integrator
+            )));
+        }
+        Some(_) => {}
+    }
+    let theirs = read_written(from).map_err(|e| refuse(e.to_string()))?;
+    let id = PluginId {
+        name: wanted.plugin.name().to_string(),
+        version: wanted.plugin.version().to_string(),
+    };
+    let parameters: serde_json::Value =
+        serde_json::from_str(&wanted.source.task.spec.strategy_params(&id.name))
+            .unwrap_or_default();
+    let missing: Vec<u64> = owned
+        .iter()
+        .copied()
+        .filter(|&i| !index.is_done(i))
+        .collect();
+    let mut copied = 0;
+    for i in missing {
+        let Some(entry) = theirs.get(&i) else {
+            continue;
+        };
+        let same = entry.seed == (wanted.seed_of)(i)
+            && entry.strategy == wanted.strategy
+            && entry.plugin == id
+            && entry.parameters == parameters;
+        let Some(file) = entry.file.as_ref().filter(|_| same) else {
+            continue;
+        };
+        let bytes = std::fs::read(from.join(file)).map_err(|e| refuse(format!("{file}: {e}")))?;
+        let mine = state_file(i);
+        write_atomically(&index.folder().join(&mine), |w| {
+            std::io::Write::write_all(w, &bytes)
+        })?;
+        index.append(Entry {
+            file: Some(mine),
+            ..entry.clone()
+        })?;
+        copied += 1;
+    }
+    Ok(copied)
 }
 
 #[cfg(test)]

@@ -119,6 +119,11 @@ impl StateIndex {
         Ok(Self { path, file, done })
     }
 
+    /// The folder of the index and its states.
+    pub fn folder(&self) -> &Path {
+        self.path.parent().unwrap_or(Path::new("."))
+    }
+
     /// Whether state `index` is already written.
     pub fn is_done(&self, index: u64) -> bool {
         self.done.contains_key(&index)

@@ -66,6 +66,7 @@ pub fn run_job(
                 shard: Shard::ALL,
                 workers: (*workers).max(1),
                 simulator,
+                reuse: None,
             };
             // What the run notes (swaps, failed states) is in its summary.
             let summary = run(&source, &plugin, &config, &ignore).map_err(|e| chain(&e))?;
