@@ -406,8 +406,8 @@ fn a_killed_run_resumes_to_exactly_the_states_asked_for() {
     assert_eq!(states, 6, "{files:?}");
     assert_eq!(
         files.len(),
-        8,
-        "only the states, the source and the index: {files:?}"
+        9,
+        "only the states, the source, the inputs and the index: {files:?}"
     );
     for i in 0..6 {
         let bytes = std::fs::read(out.join(format!("state_{i:06}.npy"))).unwrap();
