@@ -280,7 +280,13 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
     assert_eq!(index_of(&topped), index_of(&whole), "states not copied");
     // A raised limit extends the run (none is missing: none is made); a
     // lower one is other settings, and refused.
+    // Nor is any warped again: its trajectory files are the same files.
     let states = common::files(&topped.join("states"));
+    let inode = |i: u64| {
+        let file = topped.join(format!("trajectories/traj_{i:06}.npy"));
+        std::os::unix::fs::MetadataExt::ino(&std::fs::metadata(file).unwrap())
+    };
+    let trajectories: Vec<u64> = (0..3).map(inode).collect();
     generate(
         &topped,
         "1",
@@ -288,6 +294,7 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
     );
     assert_eq!(stats(&topped)["states_perturbed"], 3);
     assert_eq!(common::files(&topped.join("states")), states);
+    assert_eq!((0..3).map(inode).collect::<Vec<_>>(), trajectories);
     let lower = deformgen(&generate_args(
         &topped,
         "1",

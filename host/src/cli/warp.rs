@@ -159,6 +159,7 @@ fn synthesise_all(assets: &Path, task: &str, states: &Path, args: &WarpArgs) -> 
         demo_file: &demo_file,
         settle: None,
         workers: 1,
+        keep_written: false,
     };
     let bars = StageBars::new(true);
     let progress =

@@ -420,6 +420,7 @@ fn make_episodes(
             demo_file: inputs.demo_file,
             settle: Some(&settle),
             workers,
+            keep_written: true,
         };
         warp_states(
             &job,

@@ -131,6 +131,11 @@ pub struct WarpJob<'a> {
     /// States settled at once, each on its own thread (the warps
     /// themselves run one after another, in state order).
     pub workers: usize,
+    /// Keep the trajectories already in the folder that this job would
+    /// make again: the same state, plugin version, method, preset,
+    /// settling, source, target and demonstration files. Only for a folder
+    /// whose task and method cannot have changed since (`generate`'s).
+    pub keep_written: bool,
 }
 
 /// A state (object order) to the state the episode starts from, or why
@@ -182,15 +187,33 @@ pub fn warp_states(
         total: entries.len() as u64,
     });
     let mut lines = Vec::new();
-    let targets: Vec<(u64, PathBuf)> = entries
-        .iter()
-        .map(|(&state, entry)| {
-            (
-                state,
-                states.join(entry.file.as_deref().unwrap_or_default()),
-            )
-        })
-        .collect();
+    let kept = if job.keep_written {
+        read_warped(out).unwrap_or_default()
+    } else {
+        BTreeMap::new()
+    };
+    let plugin = job.plugin.listed();
+    let mut targets: Vec<(u64, PathBuf)> = Vec::new();
+    for (&state, entry) in &entries {
+        let target = states.join(entry.file.as_deref().unwrap_or_default());
+        let line = kept.get(&state).filter(|line| {
+            line.method == job.label
+                && line.preset == job.method.preset
+                && line.plugin.name == plugin.name()
+                && line.plugin.version == plugin.version()
+                && line.settled == job.settle.is_some()
+                && line.source_state == absolute(&source_file)
+                && line.target_state == absolute(&target)
+                && line.demo == absolute(job.demo_file)
+        });
+        match line {
+            Some(line) => {
+                lines.push(line.clone());
+                progress(Progress::Advanced { stage: stage() });
+            }
+            None => targets.push((state, target)),
+        }
+    }
     let made = targets.chunks(job.workers.max(1)).try_for_each(|chunk| {
         for ((state, target_file), target) in chunk.iter().zip(targets_of(job, chunk)) {
             let line = warp_one(
@@ -210,6 +233,7 @@ pub fn warp_states(
         Ok(())
     });
     progress(Progress::Finished { stage: stage() });
+    lines.sort_by_key(|line| line.state);
     write_json_lines(&out.join(INDEX_FILE), &lines)?;
     made.map(|()| lines)
 }
