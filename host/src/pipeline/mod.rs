@@ -1,7 +1,8 @@
 //! The pipeline's stages: `perturb` (one new object state from a plugin),
 //! `perturb_run` (many, in parallel, resumable, sharded), `state_index`
-//! and `run_inputs` (the record of a run) and `synthesis` (a demonstration transferred to a
-//! new state by a warp plugin, in phases).
+//! and `run_inputs` (the record of a run), `synthesis` (a demonstration
+//! transferred to a new state by a warp plugin, in phases) and `warp_run`
+//! (a trajectory for every state of a run).
 
 pub mod assemble;
 pub mod generate;

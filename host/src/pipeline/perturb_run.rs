@@ -210,14 +210,15 @@ pub fn run(
     let skipped = owned.iter().filter(|&&i| index.is_done(i)).count();
     let reused = match &config.reuse {
         Some(from) => {
-            let wanted = Wanted {
-                inputs: &inputs,
-                strategy: &config.strategy,
-                plugin: &plugin.listed(),
-                source,
-                seed_of: &seed_of,
+            let id = PluginId::of(&plugin.listed());
+            let parameters = recorded_parameters(source, &id.name);
+            let made_alike = |i: u64, entry: &Entry| {
+                entry.seed == seed_of(i)
+                    && entry.strategy == config.strategy
+                    && entry.plugin == id
+                    && entry.parameters == parameters
             };
-            let copied = copy_states(from, &wanted, &owned, &mut index)?;
+            let copied = copy_states(from, &inputs, &made_alike, &owned, &mut index)?;
             if copied > 0 {
                 progress(Progress::note(format!(
                     "{copied} states copied from {}",
@@ -291,10 +292,7 @@ pub fn run(
                     let report = Report::Done {
                         index: i,
                         seed: seed_of(i),
-                        plugin: PluginId {
-                            name: current.name().to_string(),
-                            version: current.version().to_string(),
-                        },
+                        plugin: PluginId::of(&current),
                         result,
                         wall_time_s: started.elapsed().as_secs_f64(),
                     };
@@ -325,9 +323,7 @@ pub fn run(
                     result,
                     wall_time_s,
                 } => {
-                    let parameters: serde_json::Value =
-                        serde_json::from_str(&source.task.spec.strategy_params(&id.name))
-                            .unwrap_or_default();
+                    let parameters = recorded_parameters(source, &id.name);
                     let mut entry = Entry {
                         index: i,
                         seed,
@@ -384,20 +380,18 @@ pub fn run(
     }
 }
 
-/// What a copied state must have been made with.
-struct Wanted<'a> {
-    inputs: &'a RunInputs,
-    strategy: &'a str,
-    plugin: &'a crate::plugin::Plugin,
-    source: &'a Source,
-    seed_of: &'a dyn Fn(u64) -> u64,
+/// The parameters a state's index line records for plugin `name`.
+fn recorded_parameters(source: &Source, name: &str) -> serde_json::Value {
+    serde_json::from_str(&source.task.spec.strategy_params(name)).unwrap_or_default()
 }
 
 /// Copies into `index`'s folder the states of `from` among `owned` that
-/// are not written yet and were made as `wanted` says; how many.
+/// are not written yet and whose line `made_alike` accepts; how many.
+/// `from` must have been made from `inputs`.
 fn copy_states(
     from: &Path,
-    wanted: &Wanted,
+    inputs: &RunInputs,
+    made_alike: &dyn Fn(u64, &Entry) -> bool,
     owned: &[u64],
     index: &mut StateIndex,
 ) -> Result<usize, RunError> {
@@ -410,39 +404,23 @@ fn copy_states(
     };
     match RunInputs::read(from).map_err(refuse)? {
         None => return Err(refuse("it records no inputs.json (a run older than the file), so whether its states fit this run is unknown".into())),
-        Some(theirs) if &theirs != wanted.inputs => {
+        Some(theirs) if &theirs != inputs => {
             return Err(refuse(format!(
                 "its states were made from other inputs ({} on {}; this run: {} on {}, or the task file or demonstration differ)",
-                theirs.task, theirs.integrator, wanted.inputs.task, wanted.inputs.integrator
+                theirs.task, theirs.integrator, inputs.task, inputs.integrator
             )));
         }
         Some(_) => {}
     }
     let theirs = read_written(from).map_err(|e| refuse(e.to_string()))?;
-    let id = PluginId {
-        name: wanted.plugin.name().to_string(),
-        version: wanted.plugin.version().to_string(),
-    };
-    let parameters: serde_json::Value =
-        serde_json::from_str(&wanted.source.task.spec.strategy_params(&id.name))
-            .unwrap_or_default();
-    let missing: Vec<u64> = owned
+    let copies: Vec<(u64, &Entry)> = owned
         .iter()
-        .copied()
-        .filter(|&i| !index.is_done(i))
+        .filter(|&&i| !index.is_done(i))
+        .filter_map(|&i| theirs.get(&i).map(|entry| (i, entry)))
+        .filter(|&(i, entry)| made_alike(i, entry))
         .collect();
-    let mut copied = 0;
-    for i in missing {
-        let Some(entry) = theirs.get(&i) else {
-            continue;
-        };
-        let same = entry.seed == (wanted.seed_of)(i)
-            && entry.strategy == wanted.strategy
-            && entry.plugin == id
-            && entry.parameters == parameters;
-        let Some(file) = entry.file.as_ref().filter(|_| same) else {
-            continue;
-        };
+    for &(i, entry) in &copies {
+        let file = entry.file.as_deref().unwrap_or_default();
         let bytes = std::fs::read(from.join(file)).map_err(|e| refuse(format!("{file}: {e}")))?;
         let mine = state_file(i);
         write_atomically(&index.folder().join(&mine), |w| {
@@ -452,9 +430,8 @@ fn copy_states(
             file: Some(mine),
             ..entry.clone()
         })?;
-        copied += 1;
     }
-    Ok(copied)
+    Ok(copies.len())
 }
 
 #[cfg(test)]

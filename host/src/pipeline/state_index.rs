@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use crate::analysis::plausibility::Plausibility;
 use crate::io::atomic::{WriteError, remove_leftovers, write_json_lines};
+use crate::plugin::Plugin;
 
 /// The plugin that made a state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -18,6 +19,16 @@ pub struct PluginId {
     pub name: String,
     /// Its version.
     pub version: String,
+}
+
+impl PluginId {
+    /// The name and version of `plugin`.
+    pub fn of(plugin: &Plugin) -> Self {
+        Self {
+            name: plugin.name().to_string(),
+            version: plugin.version().to_string(),
+        }
+    }
 }
 
 /// One line of `index.jsonl`.

@@ -13,6 +13,7 @@ use super::state_index::{PluginId, SOURCE_FILE, read_written};
 use super::synthesis::{Method, Phases, SynthesisError, synthesise};
 use crate::io::atomic::{WriteError, write_json_lines};
 use crate::io::npy::write_f32;
+use crate::plugin::Plugin;
 use crate::plugin::hot_swap::{HotPlugin, Refresh, kept_note, swapped_note};
 use crate::sim::particle_file::{ParticleFileError, read_particle_arrays};
 use crate::task::spec::Warping;
@@ -196,17 +197,15 @@ pub fn warp_states(
     let mut targets: Vec<(u64, PathBuf)> = Vec::new();
     for (&state, entry) in &entries {
         let target = states.join(entry.file.as_deref().unwrap_or_default());
-        let line = kept.get(&state).filter(|line| {
-            line.method == job.label
-                && line.preset == job.method.preset
-                && line.plugin.name == plugin.name()
-                && line.plugin.version == plugin.version()
-                && line.settled == job.settle.is_some()
-                && line.source_state == absolute(&source_file)
-                && line.target_state == absolute(&target)
-                && line.demo == absolute(job.demo_file)
-        });
-        match line {
+        let unmade = unmade_line(job, state, &plugin, &source_file, &target);
+        let same = |line: &&TrajectoryEntry| {
+            TrajectoryEntry {
+                file: None,
+                phases: None,
+                ..(*line).clone()
+            } == unmade
+        };
+        match kept.get(&state).filter(same) {
             Some(line) => {
                 lines.push(line.clone());
                 progress(Progress::Advanced { stage: stage() });
@@ -268,6 +267,30 @@ fn targets_of(job: &WarpJob, chunk: &[(u64, PathBuf)]) -> Vec<Result<Vec<[f32; 3
     })
 }
 
+/// The line of state `state` before its warp: what `plugin` warps, from
+/// which files, with neither trajectory nor failure yet.
+fn unmade_line(
+    job: &WarpJob,
+    state: u64,
+    plugin: &Plugin,
+    source_file: &Path,
+    target_file: &Path,
+) -> TrajectoryEntry {
+    TrajectoryEntry {
+        state,
+        file: None,
+        method: job.label.into(),
+        preset: job.method.preset,
+        phases: None,
+        plugin: PluginId::of(plugin),
+        source_state: absolute(source_file),
+        target_state: absolute(target_file),
+        settled: job.settle.is_some(),
+        demo: absolute(job.demo_file),
+        error: None,
+    }
+}
+
 /// Warps state `state` onto `target` (settled from its saved positions in
 /// `target_file`) and writes its trajectory, or returns the line of its failure.
 fn warp_one(
@@ -292,22 +315,7 @@ fn warp_one(
         Refresh::Kept(e) => progress(Progress::note(kept_note(&e.to_string()))),
     }
     let file = trajectory_file(state);
-    let mut line = TrajectoryEntry {
-        state,
-        file: None,
-        method: job.label.into(),
-        preset: job.method.preset,
-        phases: None,
-        plugin: PluginId {
-            name: plugin.name().into(),
-            version: plugin.version().into(),
-        },
-        source_state: absolute(source_file),
-        target_state: absolute(target_file),
-        settled: job.settle.is_some(),
-        demo: absolute(job.demo_file),
-        error: None,
-    };
+    let mut line = unmade_line(job, state, &plugin, source_file, target_file);
     match synthesise(&plugin, job.method, job.warping, source, &target, job.demo) {
         Ok(made) => {
             let flat: Vec<f32> = made.commands.iter().flatten().copied().collect();
