@@ -10,13 +10,9 @@ X=/work/runs/rope-table
 # name data-run episodes(0: all) seed steps
 while read -r name run episodes seed steps; do
   label="$name-seed$seed"; [ "$steps" != 10000 ] && label="$label-steps$steps"
-  out=/work/runs/seed-study/$label
-  if [ -f $out.done ]; then continue; fi
   extra=""; [ "$episodes" != 0 ] && extra="--episodes $episodes"
-  echo "=== $(date -u +%FT%TZ) train $label"
-  $B train $A --dataset $X/data/$run/train/lerobot-v3 --policy keypoints --steps $steps --batch 64 --seed $seed --threads 2 --quiet --out $out $extra || exit 1
-  eval_row "$label" $out dg-test 10
-  touch $out.done
+  study_row "$label" /work/runs/seed-study/$label 10 \
+    --dataset $X/data/$run/train/lerobot-v3 --steps $steps --seed $seed $extra
 done <<'L'
 dg dg 0 1 10000
 dg dg 0 2 10000

@@ -10,14 +10,9 @@ X=$3
 . "$(dirname "$0")/../rope-n200/eval_row.sh"
 # label episodes(0: all) seed
 while read -r label episodes seed; do
-  out=$X/seed-study/$label
-  if [ -f $out.done ]; then continue; fi
-  mkdir -p $X/seed-study
   extra=""; [ "$episodes" != 0 ] && extra="--episodes $episodes"
-  echo "=== $(date -u +%FT%TZ) train $label"
-  nice -n 5 $B train $A --dataset $X/data/dg/train/lerobot-v3 --policy keypoints --steps 10000 --batch 64 --seed $seed --threads 2 --quiet --out $out $extra || exit 1
-  eval_row "$label" $out dg-test 50
-  touch $out.done
+  study_row "$label" $X/seed-study/$label 50 \
+    --dataset $X/data/dg/train/lerobot-v3 --steps 10000 --seed $seed $extra
 done <<'L'
 dg-n50-seed1 50 1
 dg-n50-seed2 50 2
