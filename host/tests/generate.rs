@@ -513,32 +513,3 @@ fn a_run_without_cameras_writes_state_action_and_keypoints_only() {
         info(&other.join("train/lerobot-v3"))["keypoint_indices"]
     );
 }
-
-/// LeRobot's own reader on a two-episode dataset. It needs `lerobot` 0.4.4
-/// (which pulls torch): `pip install -r tests/python/lerobot-requirements.txt`,
-/// then `DEFORMGEN_PYTHON=<that python> cargo test -p deformgen --test generate -- --ignored`.
-#[test]
-#[ignore = "needs lerobot 0.4.4 and torch; see the README"]
-fn lerobot_dataset_loads_the_v3_dataset() {
-    let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("run");
-    generate(&run, "3", &[]);
-    let printed = run_python(
-        "check_lerobot.py",
-        &[run.join("train/lerobot-v3").to_str().unwrap()],
-    );
-    assert!(
-        printed.contains("LeRobotDataset ok: 2 episodes"),
-        "{printed}"
-    );
-    let blind = dir.path().join("blind");
-    ok(&generate_args(&blind, "3", &["--cameras", "none"])
-        .into_iter()
-        .filter(|a| *a != "--size" && *a != SIZE)
-        .collect::<Vec<_>>());
-    let printed = run_python(
-        "check_lerobot.py",
-        &[blind.join("train/lerobot-v3").to_str().unwrap()],
-    );
-    assert!(printed.contains("0 cameras"), "{printed}");
-}

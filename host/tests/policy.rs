@@ -331,52 +331,6 @@ fn the_ipc_benchmark_reports_every_peer_and_the_closed_loop() {
     assert!(loops.iter().all(|r| r["frames"] == 20), "{loops:?}");
 }
 
-/// Needs lerobot and torch (`tests/python/lerobot-requirements.txt`, plus
-/// iceoryx2 and this package): run with `-- --ignored`.
-#[test]
-#[ignore = "needs lerobot and torch"]
-fn a_lerobot_checkpoint_is_served_through_the_wrapper() {
-    let checkpoint = tempfile::tempdir().unwrap();
-    let script = Path::new(WORKSPACE).join("tests/python/make_act_checkpoint.py");
-    common::run_python(
-        script.file_name().unwrap().to_str().unwrap(),
-        &[
-            source_dataset().to_str().unwrap(),
-            checkpoint.path().to_str().unwrap(),
-        ],
-    );
-    let service = format!("deformgen/{}/policy", unique("lerobot"));
-    let _server = Background::python(
-        &[
-            "-m",
-            "deformgen_policy.lerobot_policy",
-            checkpoint.path().to_str().unwrap(),
-            "--service",
-            &service,
-        ],
-        "serving",
-    );
-    let (out, dir) = eval(
-        &format!("iox2:{service}"),
-        &[
-            "--episodes",
-            "1",
-            "--max-frames",
-            "20",
-            "--timeout-ms",
-            "60000",
-        ],
-    );
-    assert!(out.status.success(), "{}", text(&out));
-    let (episodes, _) = results(dir.path());
-    let e = &episodes[0];
-    assert_eq!(
-        e["policy_fault"], false,
-        "the wrapper answered valid chunks: {e}"
-    );
-    assert!(e["requests"].as_u64().unwrap() >= 1, "{e}");
-}
-
 #[test]
 fn the_openpi_bridge_carries_the_replay_from_shared_memory_to_a_websocket_server() {
     let ws = replay_server(&["--ws-port", "0"]);

@@ -135,18 +135,35 @@ pub fn python() -> String {
     std::env::var("DEFORMGEN_PYTHON").unwrap_or_else(|_| "python3".into())
 }
 
+/// How to make the LeRobot lane's Python, for messages.
+pub const LEROBOT_SETUP: &str = "python3 -m venv V && V/bin/pip install -r tests/python/lerobot-requirements.txt && V/bin/pip install --no-deps ./plugins/policy-python, then set DEFORMGEN_LEROBOT_PYTHON=V/bin/python, as .ci/run does";
+
+/// The Python that has LeRobot, torch and this package
+/// (`DEFORMGEN_LEROBOT_PYTHON`; the tests that need it fail without it,
+/// saying how to make it).
+pub fn lerobot_python() -> String {
+    std::env::var("DEFORMGEN_LEROBOT_PYTHON")
+        .unwrap_or_else(|_| panic!("DEFORMGEN_LEROBOT_PYTHON is not set: {LEROBOT_SETUP}"))
+}
+
 /// Runs `tests/python/<script>` with `args` and fails with its output when it fails.
 pub fn run_python(script: &str, args: &[&str]) -> String {
+    run_python_in(&python(), script, args)
+}
+
+/// Runs `tests/python/<script>` with `args` under `python` and fails with
+/// its output when it fails.
+pub fn run_python_in(python: &str, script: &str, args: &[&str]) -> String {
     let path = Path::new(WORKSPACE).join("tests/python").join(script);
-    let out = Command::new(python())
+    let out = Command::new(python)
         .arg(&path)
         .args(args)
         .output()
-        .unwrap_or_else(|e| panic!("cannot run {}: {e}; set DEFORMGEN_PYTHON", python()));
+        .unwrap_or_else(|e| panic!("cannot run {python}: {e}; set DEFORMGEN_PYTHON"));
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(
         out.status.success(),
-        "{script} {args:?} failed (Python packages: pip install -r tests/python/requirements.txt, then set DEFORMGEN_PYTHON):\n{stdout}\n{}",
+        "{script} {args:?} failed under {python} (Python packages: tests/python/requirements.txt, or for LeRobot: {LEROBOT_SETUP}):\n{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
     stdout
@@ -220,6 +237,13 @@ impl Background {
         command.args(args);
         let hint = " (install tests/python/requirements.txt, openpi-client --no-deps and plugins/policy-python into a venv and set DEFORMGEN_PYTHON to its python, as .ci/run does)";
         Self::start_or_say(command, ready, hint)
+    }
+
+    /// Starts the LeRobot lane's Python ([`lerobot_python`]) on `args`.
+    pub fn lerobot(args: &[&str], ready: &str) -> Self {
+        let mut command = Command::new(lerobot_python());
+        command.args(args);
+        Self::start_or_say(command, ready, &format!(" ({LEROBOT_SETUP})"))
     }
 }
 
