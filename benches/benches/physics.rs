@@ -6,10 +6,10 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use deformgen::bench::physics::PUSH_SPEED;
 use deformgen::sim::integrator::IntegratorKind;
 use deformgen::sim::object::ObjectSpec;
-use deformgen::sim::phystwin::spring_forces;
 use deformgen::sim::push_scene::PushScene;
+use deformgen::sim::simd::SimdLevel;
 use deformgen::sim::simulator::{Simulator, SimulatorConfig};
-use glam::Vec3;
+use deformgen::sim::spring_kernel::{SpringForces, spring_forces};
 use std::path::Path;
 
 fn object(name: &str) -> ObjectSpec {
@@ -38,13 +38,13 @@ fn frame(c: &mut Criterion) {
     group.finish();
 }
 
-/// PhysTwin's spring and dashpot force pass alone, on one thread: the figure
-/// to set beside a plain scalar port's 6-13 ns per spring.
+/// PhysTwin's spring and dashpot force pass alone, on one thread, at every
+/// SIMD level this CPU has: the figure to set beside a plain scalar port's
+/// 6-13 ns per spring.
 fn phystwin_spring_forces(c: &mut Criterion) {
     let body = object("cloth").build().expect("bundled object builds");
     let state = body.rest_state();
-    let mut by_second_end = vec![Vec3::ZERO; body.springs().len()];
-    let mut own = vec![Vec3::ZERO; body.len()];
+    let mut forces = SpringForces::default();
     let mut group = c.benchmark_group("phystwin_spring_forces");
     group.throughput(Throughput::Elements(body.springs().len() as u64));
     // Outside a simulator's pool the kernel runs on rayon's global pool: make it one thread.
@@ -52,9 +52,11 @@ fn phystwin_spring_forces(c: &mut Criterion) {
     let _ = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build_global();
-    group.bench_function("cloth", |b| {
-        b.iter(|| spring_forces(&body, &state.x, &state.v, &mut by_second_end, &mut own))
-    });
+    for level in SimdLevel::available() {
+        group.bench_function(format!("cloth/{level}"), |b| {
+            b.iter(|| spring_forces(level, &body, &state.x, &state.v, &mut forces))
+        });
+    }
     group.finish();
 }
 

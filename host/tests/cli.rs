@@ -101,6 +101,71 @@ fn bench_physics_prints_json_with_every_field() {
 
 #[cfg(feature = "bench")]
 #[test]
+fn bench_physics_runs_every_simd_level_side_by_side() {
+    use deformgen::sim::simd::SimdLevel;
+    let text = bench_rope_xpbd("1", &["--simd", "all"]);
+    let levels: Vec<String> = text
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["simd"].to_string())
+        .collect();
+    let available: Vec<String> = SimdLevel::available()
+        .iter()
+        .map(|l| format!("\"{l}\""))
+        .collect();
+    assert_eq!(levels, available, "{text}");
+}
+
+/// Runs deformgen with `DEFORMGEN_SIMD` set to `level`.
+fn with_simd(level: &str, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_deformgen"))
+        .env("DEFORMGEN_SIMD", level)
+        .args(args)
+        .output()
+        .expect("run deformgen")
+}
+
+#[test]
+fn an_unknown_or_missing_simd_level_is_refused_and_nothing_is_written() {
+    use deformgen::sim::simd::SimdLevel;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let foreign = if cfg!(target_arch = "aarch64") {
+        "avx2"
+    } else {
+        "neon"
+    };
+    for (level, says) in [("avx1024", "names no SIMD level"), (foreign, "has no")] {
+        let run = with_simd(
+            level,
+            &[
+                "generate",
+                "--task",
+                "rope",
+                "--states",
+                "1",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{level}: {stderr}");
+        assert!(stderr.contains(says) && stderr.contains(level), "{stderr}");
+        for available in SimdLevel::available() {
+            assert!(stderr.contains(available.name()), "{stderr}");
+        }
+        assert!(!out.exists(), "{level}: the run wrote {}", out.display());
+    }
+    let widest = SimdLevel::widest();
+    let run = with_simd(widest.name(), &["tasks"]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
+#[cfg(feature = "bench")]
+#[test]
 fn bench_physics_with_fidelity_adds_the_worst_measure() {
     // The drop alone: the shortest scene (30 frames against phystwin).
     let text = bench_rope_xpbd("2", &["--fidelity", "--fidelity-scene", "drop"]);

@@ -154,17 +154,27 @@ fn served_whole(episode: &serde_json::Value) {
     assert!(episode["requests"].as_u64().unwrap() >= 1, "{episode}");
 }
 
+/// Generates a dataset into `dir` with `extra` arguments, checks that
+/// LeRobot's reader says `reader_says` of it, and trains an ACT on it;
+/// gives the checkpoint.
+fn read_and_trained(dir: &Path, extra: &[&str], reader_says: &str) -> PathBuf {
+    let dataset = dataset(&dir.join("run"), extra);
+    let printed = run_python_in(
+        &lerobot_python(),
+        "check_lerobot.py",
+        &[dataset.to_str().unwrap()],
+    );
+    assert!(
+        printed.contains("LeRobotDataset ok: 2 episodes") && printed.contains(reader_says),
+        "{printed}"
+    );
+    lerobot_train(&dataset, &dir.join("act"))
+}
+
 #[test]
 fn a_camera_less_dataset_is_read_trained_on_and_its_act_checkpoint_served() {
     let dir = tempfile::tempdir().unwrap();
-    let dataset = dataset(&dir.path().join("run"), &["--cameras", "none"]);
-    let python = lerobot_python();
-    let printed = run_python_in(&python, "check_lerobot.py", &[dataset.to_str().unwrap()]);
-    assert!(
-        printed.contains("LeRobotDataset ok: 2 episodes") && printed.contains("0 cameras"),
-        "{printed}"
-    );
-    let checkpoint = lerobot_train(&dataset, &dir.path().join("act"));
+    let checkpoint = read_and_trained(dir.path(), &["--cameras", "none"], "0 cameras");
     let (_server, policy) = serve(&checkpoint, "lerobot-blind");
     served_whole(&one_episode(&policy, &["--cameras", "none"]));
 }
@@ -172,14 +182,7 @@ fn a_camera_less_dataset_is_read_trained_on_and_its_act_checkpoint_served() {
 #[test]
 fn a_camera_dataset_is_read_trained_on_and_its_checkpoint_refuses_a_blind_eval() {
     let dir = tempfile::tempdir().unwrap();
-    let dataset = dataset(&dir.path().join("run"), &["--size", SIZE]);
-    let python = lerobot_python();
-    let printed = run_python_in(&python, "check_lerobot.py", &[dataset.to_str().unwrap()]);
-    assert!(
-        printed.contains("LeRobotDataset ok: 2 episodes") && printed.contains("2 cameras 3x64x96"),
-        "{printed}"
-    );
-    let checkpoint = lerobot_train(&dataset, &dir.path().join("act"));
+    let checkpoint = read_and_trained(dir.path(), &["--size", SIZE], "2 cameras 3x64x96");
     let (_server, policy) = serve(&checkpoint, "lerobot-cameras");
     served_whole(&one_episode(&policy, &["--size", SIZE]));
 

@@ -6,6 +6,7 @@ use deformgen::sim::integrator::IntegratorKind;
 use deformgen::sim::material::{Material, SpringParams};
 use deformgen::sim::rigid_world::RigidWorld;
 use deformgen::sim::shape::{Placement, ShapeSpec};
+use deformgen::sim::simd::SimdLevel;
 use deformgen::sim::simulator::{Simulator, SimulatorConfig};
 use glam::Vec3;
 
@@ -56,6 +57,15 @@ pub fn cloth(side: f32, position: [f32; 3], self_collision: bool) -> Body {
 /// A simulator with the integrator's default sub-steps.
 pub fn simulator(kind: IntegratorKind, threads: usize) -> Simulator {
     Simulator::new(SimulatorConfig::new(kind, threads)).expect("valid simulator config")
+}
+
+/// A simulator whose kernels run at SIMD level `simd` (one this CPU has).
+pub fn simulator_at(kind: IntegratorKind, threads: usize, simd: SimdLevel) -> Simulator {
+    Simulator::new(SimulatorConfig {
+        simd: Some(simd),
+        ..SimulatorConfig::new(kind, threads)
+    })
+    .expect("valid simulator config")
 }
 
 /// Runs `frames` frames.

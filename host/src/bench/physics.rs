@@ -9,6 +9,7 @@ use crate::sim::integrator::IntegratorKind;
 use crate::sim::object::{ObjectError, ObjectSpec};
 use crate::sim::push_scene::PushScene;
 use crate::sim::rigid_world::RigidWorldError;
+use crate::sim::simd::SimdLevel;
 use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
 
 /// Pusher speed in the benchmark (m/s).
@@ -47,6 +48,8 @@ pub struct PhysicsBenchResult {
     pub integrator: IntegratorKind,
     /// Worker threads.
     pub threads: usize,
+    /// The SIMD level of the kernels.
+    pub simd: SimdLevel,
     /// Particles.
     pub particles: usize,
     /// Springs.
@@ -97,6 +100,7 @@ pub fn run(
         task: object.name.clone(),
         integrator: config.integrator,
         threads: sim.threads(),
+        simd: sim.simd(),
         particles: scene.body.len(),
         springs,
         substeps: sim.substeps(),

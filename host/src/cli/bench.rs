@@ -11,6 +11,7 @@ use super::print_result;
 use crate::bench::{perturb, physics, warp};
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::object::ObjectSpec;
+use crate::sim::simd::SimdLevel;
 use crate::sim::simulator::SimulatorConfig;
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
 
@@ -167,6 +168,11 @@ pub struct PhysicsArgs {
     /// Sub-steps per frame (default: the integrator's).
     #[arg(long)]
     substeps: Option<usize>,
+    /// SIMD level of the kernels: sse2, avx2, avx512, neon, or `all` (every
+    /// level this CPU has, side by side); default: `DEFORMGEN_SIMD`, else
+    /// the widest this CPU has.
+    #[arg(long, value_parser = parse_simd_choice)]
+    simd: Option<SimdChoice>,
     /// Print one JSON object per run instead of a table row.
     #[arg(long)]
     json: bool,
@@ -179,6 +185,36 @@ pub struct PhysicsArgs {
     /// one of hang, lift, drop and push the object allows).
     #[arg(long, value_delimiter = ',', requires = "fidelity")]
     fidelity_scene: Vec<crate::fidelity::SceneKind>,
+}
+
+/// The SIMD levels `bench physics` runs at.
+#[derive(Clone, Debug)]
+enum SimdChoice {
+    /// Every level this CPU has.
+    All,
+    /// One level.
+    One(SimdLevel),
+}
+
+/// Parses `--simd`: a level this CPU has, or `all`.
+fn parse_simd_choice(text: &str) -> Result<SimdChoice, String> {
+    if text == "all" {
+        return Ok(SimdChoice::All);
+    }
+    SimdLevel::parse(text)
+        .map(SimdChoice::One)
+        .map_err(|e| e.to_string().replace("DEFORMGEN_SIMD=", "--simd "))
+}
+
+impl SimdChoice {
+    /// The levels chosen; `None` for the simulator's own choice.
+    fn levels(choice: Option<&SimdChoice>) -> Vec<Option<SimdLevel>> {
+        match choice {
+            None => vec![None],
+            Some(SimdChoice::One(level)) => vec![Some(*level)],
+            Some(SimdChoice::All) => SimdLevel::available().into_iter().map(Some).collect(),
+        }
+    }
 }
 
 /// The worst fidelity measure of one integrator on one task.
@@ -316,9 +352,10 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
         .collect::<Result<Vec<_>, _>>()?;
     if !args.json {
         println!(
-            "{:<6} {:<9} {:>7} {:>9} {:>8} {:>8} {:>10} {:>12}",
+            "{:<6} {:<9} {:<6} {:>7} {:>9} {:>8} {:>8} {:>10} {:>12}",
             "task",
             "integr.",
+            "simd",
             "threads",
             "particles",
             "springs",
@@ -331,11 +368,15 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
         let spec = ObjectSpec::from_file(&assets.join("objects").join(object.file()))
             .map_err(|e| chain(&e))?;
         for &integrator in &integrators {
-            for &t in &threads {
+            for (simd, &t) in SimdChoice::levels(args.simd.as_ref())
+                .into_iter()
+                .flat_map(|simd| threads.iter().map(move |t| (simd, t)))
+            {
                 let config = SimulatorConfig {
                     integrator,
                     substeps: args.substeps,
                     threads: t,
+                    simd,
                 };
                 let frames = args.frames.unwrap_or(match integrator {
                     IntegratorKind::Phystwin | IntegratorKind::PhystwinDouble => 5,
@@ -345,9 +386,10 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                     physics::run(&spec, config, args.warmup, frames).map_err(|e| chain(&e))?;
                 print_result(args.json, &result, || {
                     format!(
-                        "{:<6} {:<9} {:>7} {:>9} {:>8} {:>8} {:>10.1} {:>12.2}",
+                        "{:<6} {:<9} {:<6} {:>7} {:>9} {:>8} {:>8} {:>10.1} {:>12.2}",
                         result.task,
                         result.integrator.name(),
+                        result.simd.name(),
                         result.threads,
                         result.particles,
                         result.springs,
@@ -364,6 +406,7 @@ fn physics_bench(assets: &Path, args: &PhysicsArgs) -> Result<(), String> {
                     integrator,
                     substeps: args.substeps,
                     threads: threads.iter().copied().max().unwrap_or(1),
+                    simd: None,
                 };
                 fidelity_row(task, scenes, config, args.json)?;
             }

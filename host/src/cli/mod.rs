@@ -204,6 +204,11 @@ fn default_threads() -> usize {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let assets = cli.assets.unwrap_or_else(|| PathBuf::from(BUNDLED_ASSETS));
+    // A SIMD level the CPU lacks is refused before any command writes a file.
+    if let Err(e) = crate::sim::simd::SimdLevel::from_env() {
+        eprintln!("error: {e}");
+        return ExitCode::FAILURE;
+    }
     let result = match cli.command {
         #[cfg(feature = "bench")]
         Command::Bench(command) => bench::run(&assets, command),

@@ -5,7 +5,6 @@
 
 use glam::Vec3;
 use rapier3d::math::Pose;
-use wide::f32x4;
 
 use super::body::{Body, ParticleState};
 use super::contact::{APPROACH_EPS, impact_response, margin_response};
@@ -14,28 +13,31 @@ use super::material::{ContactRule, GRAVITY};
 use super::parallel::{Disjoint, for_each_range};
 use super::rigid_world::FrameMotion;
 use super::self_collision::{Candidates, collision_velocity};
-use super::springs::Incidence;
+use super::simd::SimdLevel;
+use super::spring_kernel::{SpringForces, spring_forces};
 
 /// The semi-implicit Euler integrator of PhysTwin.
 pub struct PhysTwin {
     substeps: usize,
+    /// The SIMD level of its kernels.
+    simd: SimdLevel,
     /// The released double position update (see [`IntegratorKind::PhystwinDouble`]).
     double_update: bool,
-    spring_force: Vec<Vec3>,
-    own_force: Vec<Vec3>,
+    forces: SpringForces,
     poses: Vec<Pose>,
     v_before: Vec<Vec3>,
     impulse: Vec<f32>,
 }
 
 impl PhysTwin {
-    /// An integrator taking `substeps` sub-steps per frame.
-    pub fn new(substeps: usize) -> Self {
+    /// An integrator taking `substeps` sub-steps per frame, its kernels at
+    /// `simd` (a level the CPU has).
+    pub fn new(substeps: usize, simd: SimdLevel) -> Self {
         Self {
             substeps: substeps.max(1),
+            simd,
             double_update: false,
-            spring_force: Vec::new(),
-            own_force: Vec::new(),
+            forces: SpringForces::default(),
             poses: Vec::new(),
             v_before: Vec::new(),
             impulse: Vec::new(),
@@ -45,100 +47,12 @@ impl PhysTwin {
 
 impl PhysTwin {
     /// The integrator with Real2Sim-Eval's double position update when colliders are present.
-    pub fn with_double_update(substeps: usize) -> Self {
+    pub fn with_double_update(substeps: usize, simd: SimdLevel) -> Self {
         Self {
             double_update: true,
-            ..Self::new(substeps)
+            ..Self::new(substeps, simd)
         }
     }
-}
-
-/// Spring and dashpot forces, particle by particle: for each spring whose
-/// first end is `i`, the force on `i` (elastic: strain times Y; dashpot:
-/// along the spring) goes to its second-end slot of `by_second_end`, and
-/// their sum to `own[i]`.
-/// Four springs at a time in SIMD lanes (a short last block repeats its last
-/// spring in the spare lanes and ignores them), so every spring is computed
-/// by the same lane arithmetic whatever its place.
-pub fn spring_forces(
-    body: &Body,
-    x: &[Vec3],
-    v: &[Vec3],
-    by_second_end: &mut [Vec3],
-    own: &mut [Vec3],
-) {
-    let springs = body.springs();
-    let (b, stiffness, inv_rest) = (&springs.b, body.stiffness(), body.inv_rest_length());
-    let incidence = body.incidence();
-    let dashpot = f32x4::splat(body.material().dashpot);
-    let (one, tiny) = (f32x4::splat(1.0), f32x4::splat(1e-6));
-    let (by_second_end, own) = (Disjoint::new(by_second_end), Disjoint::new(own));
-    for_each_range(x.len(), |range| {
-        for i in range {
-            let (xi, vi) = (x[i], v[i]);
-            let row = incidence.first_end(i);
-            let (b, stiffness, inv_rest) = (
-                &b[row.clone()],
-                &stiffness[row.clone()],
-                &inv_rest[row.clone()],
-            );
-            let slots = &incidence.second_slot[row];
-            let mut sum = [f32x4::ZERO; 3];
-            for start in (0..b.len()).step_by(4) {
-                let last = b.len() - 1;
-                let lanes = [
-                    start,
-                    (start + 1).min(last),
-                    (start + 2).min(last),
-                    (start + 3).min(last),
-                ];
-                let js = lanes.map(|k| b[k] as usize);
-                let (xj, vj) = (js.map(|j| x[j]), js.map(|j| v[j]));
-                let d = [
-                    f32x4::from(xj.map(|p| p.x)) - f32x4::splat(xi.x),
-                    f32x4::from(xj.map(|p| p.y)) - f32x4::splat(xi.y),
-                    f32x4::from(xj.map(|p| p.z)) - f32x4::splat(xi.z),
-                ];
-                let dv = [
-                    f32x4::from(vj.map(|p| p.x)) - f32x4::splat(vi.x),
-                    f32x4::from(vj.map(|p| p.y)) - f32x4::splat(vi.y),
-                    f32x4::from(vj.map(|p| p.z)) - f32x4::splat(vi.z),
-                ];
-                let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                let inv_len = one / len.max(tiny);
-                let strain = len * f32x4::from(lanes.map(|k| inv_rest[k])) - one;
-                let closing = dv[0] * d[0] + dv[1] * d[1] + dv[2] * d[2];
-                let magnitude =
-                    f32x4::from(lanes.map(|k| stiffness[k])) * strain + dashpot * closing * inv_len;
-                let scale = magnitude * inv_len;
-                let f = d.map(|dc| (scale * dc).to_array());
-                let valid = (b.len() - start).min(4);
-                for k in 0..valid {
-                    // SAFETY: every spring has its own slot, and each spring is visited once.
-                    unsafe {
-                        *by_second_end.get(slots[start + k] as usize) =
-                            Vec3::new(f[0][k], f[1][k], f[2][k])
-                    };
-                }
-                let keep = f32x4::from([0, 1, 2, 3].map(|k| if k < valid { 1.0 } else { 0.0 }));
-                for c in 0..3 {
-                    sum[c] += scale * d[c] * keep;
-                }
-            }
-            let total = sum.map(|s| s.to_array().iter().sum::<f32>());
-            // SAFETY: each particle index is visited once.
-            unsafe { *own.get(i) = Vec3::from(total) };
-        }
-    });
-}
-
-/// Total spring force on particle `i`: its first-end sum minus the forces of
-/// the springs it ends, read in one run of `by_second_end`.
-#[inline]
-fn gathered_force(incidence: &Incidence, by_second_end: &[Vec3], own: &[Vec3], i: usize) -> Vec3 {
-    by_second_end[incidence.second_end(i)]
-        .iter()
-        .fold(own[i], |f, g| f - *g)
 }
 
 /// Contact of one particle with the colliders it is near, on its predicted
@@ -283,8 +197,6 @@ impl Integrator for PhysTwin {
             material.ground_elasticity,
             material.ground_friction,
         );
-        self.spring_force.resize(body.springs().len(), Vec3::ZERO);
-        self.own_force.resize(n, Vec3::ZERO);
         self.v_before.resize(n, Vec3::ZERO);
         self.impulse.clear();
         self.impulse.resize(n * colliders, 0.0);
@@ -296,14 +208,8 @@ impl Integrator for PhysTwin {
 
         for s in 0..self.substeps {
             frame.body_poses_into((s + 1) as f32 / self.substeps as f32, &mut self.poses);
-            spring_forces(
-                body,
-                &state.x,
-                &state.v,
-                &mut self.spring_force,
-                &mut self.own_force,
-            );
-            let (spring_force, own, poses) = (&self.spring_force, &self.own_force, &self.poses);
+            spring_forces(self.simd, body, &state.x, &state.v, &mut self.forces);
+            let (forces, poses) = (&self.forces, &self.poses);
             let step = Step {
                 frame,
                 poses,
@@ -318,7 +224,7 @@ impl Integrator for PhysTwin {
                 let impulse = Disjoint::new(&mut self.impulse);
                 for_each_range(n, |range| {
                     for i in range {
-                        let f = gathered_force(incidence, spring_force, own, i);
+                        let f = forces.on_particle(incidence, i);
                         // SAFETY: each particle index is visited once.
                         let vi = unsafe { v.get(i) };
                         *vi = if body.is_pinned(i) {

@@ -8,6 +8,7 @@ use super::body::{Body, ParticleState};
 use super::integrator::{FrameReport, Integrator, IntegratorKind};
 use super::phystwin::PhysTwin;
 use super::rigid_world::RigidWorld;
+use super::simd::{SimdError, SimdLevel};
 use super::xpbd::Xpbd;
 
 /// Frames per second of the simulation, as the paper's.
@@ -24,6 +25,9 @@ pub enum SimulatorError {
         /// Its value.
         value: usize,
     },
+    /// The SIMD level asked for (by the config or `DEFORMGEN_SIMD`) cannot be used.
+    #[error(transparent)]
+    Simd(#[from] SimdError),
     /// The thread pool could not be started.
     #[error("could not start {threads} simulation threads: {source}")]
     ThreadPool {
@@ -43,6 +47,9 @@ pub struct SimulatorConfig {
     pub substeps: Option<usize>,
     /// Worker threads.
     pub threads: usize,
+    /// The kernels' SIMD level; when `None`, the one `DEFORMGEN_SIMD`
+    /// names, else the widest the CPU has.
+    pub simd: Option<SimdLevel>,
 }
 
 impl SimulatorConfig {
@@ -52,6 +59,7 @@ impl SimulatorConfig {
             integrator,
             substeps: None,
             threads,
+            simd: None,
         }
     }
 }
@@ -61,6 +69,7 @@ impl SimulatorConfig {
 pub struct Simulator {
     integrator: Box<dyn Integrator>,
     pool: ThreadPool,
+    simd: SimdLevel,
 }
 
 impl Simulator {
@@ -81,6 +90,10 @@ impl Simulator {
                 value: 0,
             });
         }
+        let simd = match config.simd {
+            Some(level) => SimdLevel::parse(level.name())?,
+            None => SimdLevel::from_env()?,
+        };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(config.threads)
             .thread_name(|i| format!("deformgen-sim-{i}"))
@@ -90,12 +103,18 @@ impl Simulator {
                 source,
             })?;
         let integrator: Box<dyn Integrator> = match config.integrator {
-            IntegratorKind::Phystwin => Box::new(PhysTwin::new(substeps)),
-            IntegratorKind::PhystwinDouble => Box::new(PhysTwin::with_double_update(substeps)),
-            IntegratorKind::Xpbd => Box::new(Xpbd::new(substeps)),
-            IntegratorKind::Pd => Box::new(Xpbd::projective(substeps)),
+            IntegratorKind::Phystwin => Box::new(PhysTwin::new(substeps, simd)),
+            IntegratorKind::PhystwinDouble => {
+                Box::new(PhysTwin::with_double_update(substeps, simd))
+            }
+            IntegratorKind::Xpbd => Box::new(Xpbd::new(substeps, simd)),
+            IntegratorKind::Pd => Box::new(Xpbd::projective(substeps, simd)),
         };
-        Ok(Self { integrator, pool })
+        Ok(Self {
+            integrator,
+            pool,
+            simd,
+        })
     }
 
     /// `count` simulators as configured, one per parallel worker, every one
@@ -113,6 +132,11 @@ impl Simulator {
     /// Sub-steps per frame.
     pub fn substeps(&self) -> usize {
         self.integrator.substeps()
+    }
+
+    /// The SIMD level its kernels run at.
+    pub fn simd(&self) -> SimdLevel {
+        self.simd
     }
 
     /// Worker threads.

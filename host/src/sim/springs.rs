@@ -93,6 +93,8 @@ pub struct Incidence {
     pub second: Vec<u32>,
     /// The slot of each spring in second-end order.
     pub second_slot: Vec<u32>,
+    /// The spring of each slot (the inverse of `second_slot`).
+    pub by_second: Vec<u32>,
 }
 
 /// Prefix sums of per-particle counts: offsets of `n` consecutive ranges.
@@ -121,11 +123,16 @@ impl Incidence {
                 cursor[b as usize] += 1;
                 cursor[b as usize] - 1
             })
-            .collect();
+            .collect::<Vec<u32>>();
+        let mut by_second = vec![0u32; second_slot.len()];
+        for (spring, &slot) in second_slot.iter().enumerate() {
+            by_second[slot as usize] = spring as u32;
+        }
         Self {
             first,
             second,
             second_slot,
+            by_second,
         }
     }
 

@@ -16,7 +16,6 @@
 
 use glam::Vec3;
 use rapier3d::math::Pose;
-use wide::f32x4;
 
 use super::body::{Body, ParticleState};
 use super::clearance::Clearance;
@@ -27,6 +26,7 @@ use super::parallel::{Disjoint, for_each_group, for_each_range};
 use super::projective::ProjectiveSolve;
 use super::rigid_world::FrameMotion;
 use super::self_collision::{Candidates, collision_velocity, separated_position};
+use super::simd::SimdLevel;
 use super::springs::PackedSpring;
 
 /// A surface a particle touches, at its contact point.
@@ -131,13 +131,15 @@ impl Contact<'_, '_> {
 /// The small-step XPBD integrator.
 pub struct Xpbd {
     substeps: usize,
+    /// The SIMD level of its spring projection.
+    simd: SimdLevel,
     x_prev: Vec<Vec3>,
     v_prev: Vec<Vec3>,
     snapshot: Vec<Vec3>,
     impulse: Vec<f32>,
     /// Per particle and collider, how far it stood from the collider.
     clearance: Vec<Clearance>,
-    coefficients: Vec<f32x4>,
+    coefficients: Vec<[f32; 4]>,
     rows: Rows,
     poses: Vec<Pose>,
     /// The global spring solve that replaces the projections, for `pd`.
@@ -145,11 +147,13 @@ pub struct Xpbd {
 }
 
 impl Xpbd {
-    /// An integrator taking `substeps` sub-steps per frame.
-    pub fn new(substeps: usize) -> Self {
+    /// An integrator taking `substeps` sub-steps per frame, its projection
+    /// at `simd` (a level the CPU has).
+    pub fn new(substeps: usize, simd: SimdLevel) -> Self {
         Self {
             projective: None,
             substeps: substeps.max(1),
+            simd,
             x_prev: Vec::new(),
             v_prev: Vec::new(),
             snapshot: Vec::new(),
@@ -166,163 +170,158 @@ impl Xpbd {
 /// damping factor gamma and, for each end, its inverse mass over the XPBD
 /// denominator (zero for springs that do nothing), so a projection reads no
 /// masses.
-fn spring_coefficients(body: &Body, h: f32, out: &mut Vec<f32x4>) {
+fn spring_coefficients(body: &Body, h: f32, out: &mut Vec<[f32; 4]>) {
     let w = body.inv_mass();
     let dashpot = body.material().dashpot;
     out.clear();
     out.extend(body.colouring().springs.iter().map(|s| {
         let (wi, wj) = (w[s.a as usize], w[s.b as usize]);
         if !s.compliance.is_finite() || wi + wj == 0.0 {
-            return f32x4::new([s.rest_length, 0.0, 0.0, 0.0]);
+            return [s.rest_length, 0.0, 0.0, 0.0];
         }
         let gamma = s.compliance * dashpot / h;
         let inv_denominator = 1.0 / ((1.0 + gamma) * (wi + wj) + s.compliance / (h * h));
-        f32x4::new([
+        [
             s.rest_length,
             gamma,
             wi * inv_denominator,
             wj * inv_denominator,
-        ])
+        ]
     }));
 }
 
-/// Springs projected together, one per SIMD lane.
-const LANES: usize = 4;
+/// A point (x, y, z) and a spare zero: positions as the projection reads
+/// and writes them, one 16-byte load or store a particle.
+type Row = [f32; 4];
 
-/// Up to [`LANES`] points, one per lane, as three coordinate vectors.
-#[derive(Clone, Copy)]
-struct Points {
-    x: f32x4,
-    y: f32x4,
-    z: f32x4,
-}
-
-impl Points {
-    /// The points of `rows` (x, y, z, unused), one per lane.
-    #[inline(always)]
-    fn from_rows(rows: [f32x4; LANES]) -> Self {
-        let [x, y, z, _] = f32x4::transpose(rows);
-        Self { x, y, z }
-    }
-
-    /// Each lane's point as a row (x, y, z, 0).
-    #[inline(always)]
-    fn to_rows(self) -> [f32x4; LANES] {
-        f32x4::transpose([self.x, self.y, self.z, f32x4::ZERO])
-    }
-
-    /// Lane-wise dot products, summed in [`Vec3::dot`]'s order.
-    #[inline(always)]
-    fn dot(self, other: Self) -> f32x4 {
-        self.x * other.x + self.y * other.y + self.z * other.z
-    }
-
-    /// Lane-wise `self - other`.
-    #[inline(always)]
-    fn minus(self, other: Self) -> Self {
-        Self {
-            x: self.x - other.x,
-            y: self.y - other.y,
-            z: self.z - other.z,
-        }
-    }
-
-    /// Lane-wise `self + other`.
-    #[inline(always)]
-    fn plus(self, other: Self) -> Self {
-        Self {
-            x: self.x + other.x,
-            y: self.y + other.y,
-            z: self.z + other.z,
-        }
-    }
-
-    /// Each lane's point times its lane of `s`.
-    #[inline(always)]
-    fn scaled(self, s: f32x4) -> Self {
-        Self {
-            x: self.x * s,
-            y: self.y * s,
-            z: self.z * s,
-        }
-    }
-
-    /// Each lane's point over its lane of `s`.
-    #[inline(always)]
-    fn over(self, s: f32x4) -> Self {
-        Self {
-            x: self.x / s,
-            y: self.y / s,
-            z: self.z / s,
-        }
-    }
-}
-
-/// One XPBD projection of each of `springs` (at most [`LANES`], sharing no
+/// One XPBD projection of each of `springs` (at most `L`, sharing no
 /// particle) with its `coefficients`, on positions `x` and the sub-step's
-/// start `x_prev` (rows x, y, z, 0), one spring per lane. Every lane sees
-/// the same IEEE operations in the same order as the scalar [`Vec3`]
-/// projection, so the result is the same bit for bit.
+/// start `x_prev`, one spring per lane. Every lane sees the same IEEE
+/// operations in the same order as the scalar [`Vec3`] projection, so the
+/// result is the same bit for bit at every lane count.
 ///
 /// # Safety
 /// No other reference to the springs' particles may be alive.
 #[inline(always)]
-unsafe fn project_lanes(
-    x: &Disjoint<f32x4>,
+unsafe fn project_lanes<const L: usize>(
+    x: &Disjoint<Row>,
     springs: &[PackedSpring],
-    coefficients: &[f32x4],
-    x_prev: &[f32x4],
+    coefficients: &[[f32; 4]],
+    x_prev: &[Row],
 ) {
-    // Rows of both ends now and at the sub-step's start, and of the
-    // coefficients; absent lanes zero.
-    let mut ends = [[f32x4::ZERO; LANES]; 4];
-    let mut coefficient_rows = [f32x4::ZERO; LANES];
-    for (k, (spring, c)) in springs.iter().zip(coefficients).enumerate() {
+    // Both ends now and at the sub-step's start, coordinate by coordinate,
+    // and the coefficients; absent lanes zero.
+    let mut ends = [[[0.0f32; L]; 3]; 4];
+    let mut c = [[0.0f32; L]; 4];
+    for (k, (spring, coefficient)) in springs.iter().zip(coefficients).enumerate() {
         let (i, j) = (spring.a as usize, spring.b as usize);
         // SAFETY: the caller holds no other reference to the springs' particles.
-        (ends[0][k], ends[1][k]) = unsafe { (*x.get(i), *x.get(j)) };
-        (ends[2][k], ends[3][k], coefficient_rows[k]) = (x_prev[i], x_prev[j], *c);
+        let rows = unsafe { [*x.get(i), *x.get(j), x_prev[i], x_prev[j]] };
+        for (end, row) in ends.iter_mut().zip(rows) {
+            for axis in 0..3 {
+                end[axis][k] = row[axis];
+            }
+        }
+        for (term, value) in c.iter_mut().zip(coefficient) {
+            term[k] = *value;
+        }
     }
-    let [xi, xj, pi, pj] = ends.map(Points::from_rows);
-    let [rest, gamma, step_i, step_j] = f32x4::transpose(coefficient_rows);
-
-    let d = xj.minus(xi);
-    let len = d.dot(d).sqrt();
-    let n = d.over(len);
-    let relative_motion = n.dot(xj.minus(pj).minus(xi.minus(pi)));
-    let dl = rest - len - gamma * relative_motion;
-    let moved_i = xi.minus(n.scaled(step_i * dl)).to_rows();
-    let moved_j = xj.plus(n.scaled(step_j * dl)).to_rows();
-    let skipped = len.simd_lt(f32x4::splat(1e-9)).to_bitmask();
+    let [xi, xj, pi, pj] = ends;
+    let [rest, gamma, step_i, step_j] = c;
+    let mut moved = [[[0.0f32; L]; 3]; 2];
+    let mut skipped = [false; L];
+    for k in 0..L {
+        let d = [
+            xj[0][k] - xi[0][k],
+            xj[1][k] - xi[1][k],
+            xj[2][k] - xi[2][k],
+        ];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let n = [d[0] / len, d[1] / len, d[2] / len];
+        let motion = |a: usize| (xj[a][k] - pj[a][k]) - (xi[a][k] - pi[a][k]);
+        let relative_motion = n[0] * motion(0) + n[1] * motion(1) + n[2] * motion(2);
+        let dl = rest[k] - len - gamma[k] * relative_motion;
+        let (push_i, push_j) = (step_i[k] * dl, step_j[k] * dl);
+        for a in 0..3 {
+            moved[0][a][k] = xi[a][k] - n[a] * push_i;
+            moved[1][a][k] = xj[a][k] + n[a] * push_j;
+        }
+        skipped[k] = len < 1e-9;
+    }
     for (k, spring) in springs.iter().enumerate() {
-        if skipped & (1 << k) == 0 {
+        if !skipped[k] {
+            let row = |end: usize| [moved[end][0][k], moved[end][1][k], moved[end][2][k], 0.0];
             // SAFETY: as above; the springs share no particle.
             unsafe {
-                *x.get(spring.a as usize) = moved_i[k];
-                *x.get(spring.b as usize) = moved_j[k];
+                *x.get(spring.a as usize) = row(0);
+                *x.get(spring.b as usize) = row(1);
             }
         }
     }
 }
 
-/// Four-lane rows (x, y, z, 0) of the positions the springs are projected on.
-#[derive(Default)]
-struct Rows {
-    x: Vec<f32x4>,
-    x_prev: Vec<f32x4>,
+/// Projects `springs` (of one colour group) `L` at a time.
+///
+/// # Safety
+/// No other reference to the springs' particles may be alive.
+#[inline(always)]
+unsafe fn project_chunks<const L: usize>(
+    x: &Disjoint<Row>,
+    springs: &[PackedSpring],
+    coefficients: &[[f32; 4]],
+    x_prev: &[Row],
+) {
+    for (springs, coefficients) in springs.chunks(L).zip(coefficients.chunks(L)) {
+        // SAFETY: as this function's contract.
+        unsafe { project_lanes::<L>(x, springs, coefficients, x_prev) };
+    }
 }
 
-/// One XPBD projection of every spring, group by group and [`LANES`]
-/// springs of a group at a time, on `rows` of `x` and `x_prev`; the result
-/// is written back to `x`.
+/// [`project_chunks`] at 16 lanes.
+///
+/// # Safety
+/// As [`project_chunks`], with AVX-512 F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn project_avx512(x: &Disjoint<Row>, s: &[PackedSpring], c: &[[f32; 4]], p: &[Row]) {
+    // SAFETY: as this function's contract.
+    unsafe { project_chunks::<16>(x, s, c, p) }
+}
+
+/// [`project_chunks`] at 8 lanes.
+///
+/// # Safety
+/// As [`project_chunks`], with AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn project_avx2(x: &Disjoint<Row>, s: &[PackedSpring], c: &[[f32; 4]], p: &[Row]) {
+    // SAFETY: as this function's contract.
+    unsafe { project_chunks::<8>(x, s, c, p) }
+}
+
+/// Positions as rows, which the projection reads and writes.
+#[derive(Default)]
+struct Rows {
+    x: Vec<Row>,
+    x_prev: Vec<Row>,
+}
+
+/// One XPBD projection of every spring, group by group and as many
+/// springs of a group at a time as `level` has lanes, on `rows` of `x` and
+/// `x_prev`; the result is written back to `x`.
 fn project_springs(
+    level: SimdLevel,
     body: &Body,
-    coefficients: &[f32x4],
+    coefficients: &[[f32; 4]],
     x: &mut [Vec3],
     x_prev: &[Vec3],
     rows: &mut Rows,
 ) {
-    let row = |p: &Vec3| f32x4::new([p.x, p.y, p.z, 0.0]);
+    assert!(
+        level.is_available(),
+        "SIMD level {level} is not available on this CPU"
+    );
+    let row = |p: &Vec3| [p.x, p.y, p.z, 0.0];
     rows.x.clear();
     rows.x.extend(x.iter().map(row));
     rows.x_prev.clear();
@@ -332,25 +331,31 @@ fn project_springs(
     let moved = Disjoint::new(&mut rows.x);
     let group_range = |g: usize| colouring.ranges[g] as usize..colouring.ranges[g + 1] as usize;
     for_each_group(colouring.groups(), group_range, |r| {
-        let springs = colouring.springs[r.clone()].chunks(LANES);
-        for (springs, coefficients) in springs.zip(coefficients[r].chunks(LANES)) {
-            // SAFETY: springs of one group share no particle, and each is visited once.
-            unsafe { project_lanes(&moved, springs, coefficients, x_prev) };
+        let (springs, coefficients) = (&colouring.springs[r.clone()], &coefficients[r]);
+        // SAFETY: springs of one group share no particle, each is visited
+        // once, and the level was checked above.
+        unsafe {
+            match level {
+                #[cfg(target_arch = "x86_64")]
+                SimdLevel::Avx512 => project_avx512(&moved, springs, coefficients, x_prev),
+                #[cfg(target_arch = "x86_64")]
+                SimdLevel::Avx2 => project_avx2(&moved, springs, coefficients, x_prev),
+                _ => project_chunks::<4>(&moved, springs, coefficients, x_prev),
+            }
         }
     });
     for (p, q) in x.iter_mut().zip(&rows.x) {
-        let [qx, qy, qz, _] = q.to_array();
-        *p = Vec3::new(qx, qy, qz);
+        *p = Vec3::new(q[0], q[1], q[2]);
     }
 }
 
 impl Xpbd {
     /// The same sub-steps with projective dynamics' global spring solve in
     /// place of the Gauss-Seidel projections (integrator `pd`).
-    pub fn projective(substeps: usize) -> Self {
+    pub fn projective(substeps: usize, simd: SimdLevel) -> Self {
         Self {
             projective: Some(ProjectiveSolve::default()),
-            ..Self::new(substeps)
+            ..Self::new(substeps, simd)
         }
     }
 }
@@ -433,6 +438,7 @@ impl Integrator for Xpbd {
             match &mut self.projective {
                 Some(solve) => solve.solve(body, &mut state.x),
                 None => project_springs(
+                    self.simd,
                     body,
                     &self.coefficients,
                     &mut state.x,
@@ -567,12 +573,12 @@ mod tests {
         let colouring = body.colouring();
         // Some group ends in a partial set of lanes.
         let group_len = |g: usize| (colouring.ranges[g + 1] - colouring.ranges[g]) as usize;
-        assert!((0..colouring.groups()).any(|g| !group_len(g).is_multiple_of(LANES)));
+        assert!((0..colouring.groups()).any(|g| !group_len(g).is_multiple_of(16)));
 
         // The XPBD projection written out on plain three-float vectors.
         let mut one_at_a_time = x_start.clone();
         for (s, c) in colouring.springs.iter().zip(&coefficients) {
-            let [_, gamma, step_i, step_j] = c.to_array();
+            let [_, gamma, step_i, step_j] = *c;
             let (i, j) = (s.a as usize, s.b as usize);
             let (xi, xj) = (one_at_a_time[i], one_at_a_time[j]);
             let d = xj - xi;
@@ -586,21 +592,23 @@ mod tests {
             one_at_a_time[i] = xi - (step_i * dl) * n;
             one_at_a_time[j] = xj + (step_j * dl) * n;
         }
-        let mut in_lanes = x_start.clone();
-        project_springs(
-            &body,
-            &coefficients,
-            &mut in_lanes,
-            &x_prev,
-            &mut Rows::default(),
-        );
-
         assert_ne!(one_at_a_time, x_start);
         let bits = |v: &[Vec3]| -> Vec<u32> {
             v.iter()
                 .flat_map(|p| p.to_array().map(f32::to_bits))
                 .collect()
         };
-        assert_eq!(bits(&in_lanes), bits(&one_at_a_time));
+        for level in SimdLevel::available() {
+            let mut in_lanes = x_start.clone();
+            project_springs(
+                level,
+                &body,
+                &coefficients,
+                &mut in_lanes,
+                &x_prev,
+                &mut Rows::default(),
+            );
+            assert_eq!(bits(&in_lanes), bits(&one_at_a_time), "at {level}");
+        }
     }
 }
