@@ -4,7 +4,7 @@
 #   run.sh DEFORMGEN ASSETS OUT LEROBOT_PYTHON
 # 1. The experiment with DG alone: its data, its suites, our policy's row.
 # 2. ACT trained by lerobot-train on the same data (CPU-sized: dim 128,
-#    2 encoder layers, chunk 50; 10,000 steps of 32 at lr 1e-4).
+#    2 encoder layers, chunk 50; 5,000 steps of 32 at lr 1e-4).
 # 3. ACT served by deformgen_policy.lerobot_policy and evaluated on every
 #    suite with states as the table's row lerobot-act.
 set -u
@@ -30,7 +30,7 @@ if [ ! -f "$act.done" ]; then
     --policy.dim_model=128 --policy.n_heads=8 --policy.dim_feedforward=512 \
     --policy.n_encoder_layers=2 --policy.n_decoder_layers=1 --policy.n_vae_encoder_layers=2 \
     --policy.chunk_size=50 --policy.n_action_steps=50 --policy.optimizer_lr=1e-4 \
-    --batch_size=32 --steps=10000 --save_freq=1000 --log_freq=500 --num_workers=1 \
+    --batch_size=32 --steps=5000 --save_freq=1000 --log_freq=500 --num_workers=1 \
     --seed=0 --wandb.enable=false "--output_dir=$act" "${resume[@]}" \
     >> "$X/logs/lerobot-train.log" 2>&1 || { echo "lerobot-train failed: see $X/logs/lerobot-train.log"; exit 1; }
   touch "$act.done"
