@@ -127,17 +127,24 @@ impl SimdLevel {
 
     /// The level `name` names, if this CPU has it.
     pub fn parse(name: &str) -> Result<SimdLevel, SimdError> {
-        let level = SimdLevel::from_name(name).ok_or_else(|| SimdError::Unknown {
-            given: name.into(),
-            available: Self::available(),
-        })?;
-        if !level.is_available() {
-            return Err(SimdError::Unavailable {
-                level,
+        SimdLevel::from_name(name)
+            .ok_or_else(|| SimdError::Unknown {
+                given: name.into(),
                 available: Self::available(),
-            });
+            })?
+            .checked()
+    }
+
+    /// This level, if this CPU has it.
+    pub fn checked(self) -> Result<SimdLevel, SimdError> {
+        if self.is_available() {
+            Ok(self)
+        } else {
+            Err(SimdError::Unavailable {
+                level: self,
+                available: Self::available(),
+            })
         }
-        Ok(level)
     }
 
     /// The level `DEFORMGEN_SIMD` forces, else the widest this CPU has.

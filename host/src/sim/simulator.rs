@@ -91,7 +91,7 @@ impl Simulator {
             });
         }
         let simd = match config.simd {
-            Some(level) => SimdLevel::parse(level.name())?,
+            Some(level) => level.checked()?,
             None => SimdLevel::from_env()?,
         };
         let pool = rayon::ThreadPoolBuilder::new()

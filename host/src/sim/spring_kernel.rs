@@ -34,7 +34,7 @@ pub struct SpringForces {
 impl SpringForces {
     /// The force of spring `s` on its first end.
     #[inline]
-    pub fn of(&self, s: usize) -> Vec3 {
+    fn of(&self, s: usize) -> Vec3 {
         Vec3::new(self.x[s], self.y[s], self.z[s])
     }
 
