@@ -513,3 +513,152 @@ fn a_run_without_cameras_writes_state_action_and_keypoints_only() {
         info(&other.join("train/lerobot-v3"))["keypoint_indices"]
     );
 }
+
+/// The staged episode's verdicts by rule.
+fn staged_verdicts(run: &Path, state: u64) -> serde_json::Value {
+    let file = run.join(format!("episodes/state_{state:06}/episode.json"));
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap())
+        .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    meta["outcome"]["success_by_rule"].clone()
+}
+
+#[test]
+fn a_reference_check_judges_every_rule_and_a_killed_one_resumes_without_checking_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut args: Vec<String> = [
+            "generate",
+            "--task",
+            "rope",
+            "--states",
+            "4",
+            "--train",
+            "2",
+            "--test",
+            "0",
+            "--cameras",
+            "none",
+            "--seed",
+            "1605",
+            "--check",
+            "phystwin:0.5",
+            "--out",
+        ]
+        .map(String::from)
+        .to_vec();
+        args.push(run.to_string_lossy().into_owned());
+        args.extend(extra.iter().map(|s| s.to_string()));
+        args
+    };
+    // Checking the reference against itself is refused before anything is written.
+    let same = deformgen(
+        &[
+            &args(&["--quiet"])[..],
+            &["--integrator".into(), "phystwin".into()],
+        ]
+        .concat()
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>(),
+    );
+    assert!(!same.status.success());
+    let message = String::from_utf8_lossy(&same.stderr);
+    assert!(
+        message.contains("integrator is phystwin already"),
+        "{message}"
+    );
+    assert!(!run.exists(), "nothing written");
+    // Killed once the first of the two chosen episodes is checked (one
+    // worker: the other is not begun).
+    let mut command = Command::new(env!("CARGO_BIN_EXE_deformgen"));
+    command
+        .args(args(&[
+            "--quiet",
+            "--workers",
+            "1",
+            "--hold-after-checks",
+            "1",
+        ]))
+        .arg("--plugins")
+        .arg(all_plugins())
+        .stderr(Stdio::piped());
+    let mut held = Held::start(command, "generate: holding after 1 checks");
+    let checks = |run: &Path| common::files(&run.join("reference_check"));
+    let first = checks(&run);
+    assert_eq!(first.len(), 1, "{first:?}");
+    let first_file = run.join("reference_check").join(&first[0]);
+    let first_bytes = std::fs::read(&first_file).unwrap();
+    held.child.kill().unwrap();
+    held.child.wait().unwrap();
+    assert!(!run.join("stats.json").exists());
+    // The rerun checks the other one only (its simulators on both
+    // workers' threads: the same bits as on one).
+    let printed = ok(&args(&["--progress-json", "--workers", "2"])
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    let checked = printed
+        .lines()
+        .filter(|l| l.contains(r#""event":"advanced""#) && l.contains(r#""stage":"check""#))
+        .count();
+    assert_eq!(checked, 1, "{printed}");
+    assert_eq!(checks(&run).len(), 2);
+    assert_eq!(
+        std::fs::read(&first_file).unwrap(),
+        first_bytes,
+        "not checked again"
+    );
+    let summary = &stats(&run)["reference_check"];
+    assert_eq!(summary["chosen"], 2, "{summary}");
+    assert_eq!(summary["episodes"], 2, "{summary}");
+    assert_eq!(summary["integrator"], "xpbd");
+    assert_eq!(summary["reference"], "phystwin");
+    let p50 = summary["chamfer_of_extent"]["p50"].as_f64().unwrap();
+    let max = summary["chamfer_of_extent"]["max"].as_f64().unwrap();
+    assert!(p50 > 0.0 && p50 <= max && max.is_finite(), "{summary}");
+    for name in checks(&run) {
+        let name = name.display().to_string();
+        let text = std::fs::read_to_string(run.join("reference_check").join(&name)).unwrap();
+        let check: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let state = check["state"].as_u64().unwrap();
+        // The run's integrator, executed again, gives the verdicts the
+        // recorded episode has, under every rule of the task.
+        let recorded = staged_verdicts(&run, state);
+        assert_eq!(check["run"]["success_by_rule"], recorded, "{name}");
+        let rules = recorded.as_object().unwrap();
+        assert!(rules.len() >= 3, "every rope rule: {recorded}");
+        let reference = check["reference"]["success_by_rule"].as_object().unwrap();
+        assert_eq!(
+            reference.keys().collect::<Vec<_>>(),
+            rules.keys().collect::<Vec<_>>(),
+            "{name}"
+        );
+        assert_eq!(check["reference"]["integrator"], "phystwin");
+        // Frames 0, 30, 60, ... and the last of the warped trajectory.
+        let length = check["run"]["frames"].as_u64().unwrap() as usize;
+        assert!(length > 300, "{name}: the whole trajectory ran");
+        let frames = check["frames"].as_array().unwrap();
+        assert_eq!(
+            frames.len(),
+            (length - 1) / 30 + 1 + usize::from(!(length - 1).is_multiple_of(30)),
+            "{name}"
+        );
+        assert_eq!(
+            check["reference"]["frames"], check["run"]["frames"],
+            "{name}"
+        );
+        assert!(
+            frames.iter().all(|f| f["of_extent"]
+                .as_f64()
+                .is_some_and(|d| d.is_finite() && d >= 0.0)),
+            "{name}"
+        );
+        for rule in rules.keys() {
+            assert!(
+                summary["agreement_by_rule"][rule].is_number(),
+                "{rule}: {summary}"
+            );
+        }
+    }
+}

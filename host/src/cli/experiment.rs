@@ -17,6 +17,7 @@ use crate::experiment::{
     ExperimentSettings, ExternalPolicy, Run, evaluate_external, experiment_root, experiment_steps,
     run_experiment,
 };
+use crate::pipeline::reference_check::CheckSpec;
 use crate::render::Cameras;
 use crate::train::PolicyKind;
 use crate::train::process::prepare_for_tensors;
@@ -95,6 +96,11 @@ struct RunArgs {
     /// Further training seeds, comma-separated: every policy trained and evaluated once more with each (rows `LABEL seed S`), and a table section with each seed's successes and their mean.
     #[arg(long, value_delimiter = ',')]
     more_seeds: Vec<u64>,
+    /// Check every method's data against a reference integrator, as
+    /// `generate --check INTEGRATOR[:FRACTION]` does; the table gives each
+    /// method's verdict agreement and distances.
+    #[arg(long)]
+    check: Option<CheckSpec>,
     /// Parallel jobs in generation and evaluation (default: all cores).
     #[arg(long)]
     workers: Option<usize>,
@@ -189,6 +195,7 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
         scale: run.scale.clone(),
         more_seeds: run.more_seeds.clone(),
         images: run.images,
+        check: run.check,
     };
     let seeds = Seeds {
         base: task.spec.augmentation.seed_base,

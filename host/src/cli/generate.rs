@@ -7,6 +7,7 @@ use super::progress_json::print_json_line;
 use crate::error::chain;
 use crate::pipeline::preset::Preset;
 use crate::pipeline::progress::Progress;
+use crate::pipeline::reference_check::{CHECK_STAGE, CheckError, CheckSpec};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -82,6 +83,14 @@ pub struct GenerateArgs {
     /// perturbed states are copied instead of made again.
     #[arg(long)]
     states_from: Option<PathBuf>,
+    /// Execute a share of the episodes again with a reference integrator
+    /// from the same start state under the same trajectory, and record both
+    /// verdicts under every rule and the Chamfer distance every 30th frame
+    /// (`reference_check/`, summarised in stats.json): INTEGRATOR[:FRACTION],
+    /// say `phystwin` (a tenth) or `phystwin:0.5`; the episodes are chosen by
+    /// the run's seed.
+    #[arg(long)]
+    check: Option<CheckSpec>,
     #[command(flatten)]
     source: super::perturb::SourceOptions,
     /// Hide the progress bars.
@@ -96,6 +105,10 @@ pub struct GenerateArgs {
     /// lands exactly there.
     #[arg(long, hide = true)]
     hold_after_episodes: Option<u64>,
+    /// A hook for tests: as `--hold-after-episodes`, once this many
+    /// episodes are checked.
+    #[arg(long, hide = true)]
+    hold_after_checks: Option<u64>,
 }
 
 /// Options of `merge`.
@@ -161,6 +174,10 @@ pub(super) fn execute(
         super::load_task_and_demo(assets, &args.task, args.source.demo.as_deref())?;
     if args.preset == Preset::Released {
         task.success.decide_by_released_rules(false);
+    }
+    let integrator = args.source.integrator.unwrap_or(task.spec.integrator);
+    if args.check.is_some_and(|c| c.integrator == integrator) {
+        return Err(chain(&CheckError::SameIntegrator(integrator)));
     }
     let method_name = clap::ValueEnum::to_possible_value(&args.method)
         .map_or_else(String::new, |v| v.get_name().to_string());
@@ -230,6 +247,7 @@ pub(super) fn execute(
         strategy: args.strategy.clone(),
         warp: args.warp.clone(),
         max_states: args.max_states,
+        check: args.check,
     };
     args.cameras.check(args.size)?;
     let workers = args.workers.unwrap_or_else(default_threads);
@@ -245,18 +263,26 @@ pub(super) fn execute(
         );
     }
     let bars = StageBars::new(!args.quiet && !args.progress_json);
-    let recorded = AtomicU64::new(0);
+    let (recorded, checked) = (AtomicU64::new(0), AtomicU64::new(0));
     let progress = |event: Progress| {
-        let episode = matches!(&event, Progress::Advanced { stage } if stage == REPLAY_STAGE);
+        let hold = match &event {
+            Progress::Advanced { stage } if stage == REPLAY_STAGE => {
+                Some((&recorded, args.hold_after_episodes, "episodes"))
+            }
+            Progress::Advanced { stage } if stage == CHECK_STAGE => {
+                Some((&checked, args.hold_after_checks, "checks"))
+            }
+            _ => None,
+        };
         if args.progress_json {
             print_json_line(&event);
         } else {
             bars.render(event);
         }
-        if episode {
-            let done = recorded.fetch_add(1, Ordering::Relaxed) + 1;
-            if args.hold_after_episodes == Some(done) {
-                super::hold(&format!("generate: holding after {done} episodes"));
+        if let Some((count, hold_at, what)) = hold {
+            let done = count.fetch_add(1, Ordering::Relaxed) + 1;
+            if hold_at == Some(done) {
+                super::hold(&format!("generate: holding after {done} {what}"));
             }
         }
     };

@@ -25,6 +25,7 @@ pub mod steps;
 pub mod suites;
 pub mod table;
 
+use crate::pipeline::reference_check::CheckSpec;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -101,6 +102,9 @@ pub struct ExperimentSettings {
     /// made before the choice evaluated rendered frames).
     #[serde(default, skip_serializing_if = "ObservationImages::is_rendered")]
     pub images: ObservationImages,
+    /// The reference check of every method's data run (`generate --check`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub check: Option<CheckSpec>,
 }
 
 /// Why an experiment could not run.
@@ -723,6 +727,7 @@ pub(crate) fn test_settings(methods: &str, scale: Vec<usize>) -> ExperimentSetti
         scale,
         more_seeds: Vec::new(),
         images: ObservationImages::Rendered,
+        check: None,
     }
 }
 

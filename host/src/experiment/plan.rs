@@ -244,7 +244,7 @@ impl Plan {
         let mut dynamics_before: Option<String> = None;
         for &method in &settings.methods {
             let run = method.folder();
-            let stage = match method.method {
+            let mut stage = match method.method {
                 GenerateMethod::Src => generate(&run, method, 1, (1, 0), None),
                 GenerateMethod::SmgStar => {
                     let wanted = settings.train + settings.test_others;
@@ -277,6 +277,9 @@ impl Plan {
                     stage
                 }
             };
+            if let Some(check) = settings.check {
+                stage.args.extend(["--check".into(), check.to_string()]);
+            }
             data.push(stage);
         }
         let train = policy_rows(settings)
@@ -458,6 +461,29 @@ mod tests {
         assert_eq!(
             suites[2],
             (Suite::Hard, PathBuf::from("data/suite-dg/hard"))
+        );
+    }
+
+    #[test]
+    fn a_reference_check_is_asked_of_every_method_and_of_no_suite() {
+        let settings = ExperimentSettings {
+            check: Some("phystwin:0.25".parse().unwrap()),
+            ..settings("src,dg", vec![])
+        };
+        let plan = Plan::new(&settings, SEEDS, Path::new("/x"), 2);
+        let checks: Vec<(&str, Option<&str>)> = plan
+            .data
+            .iter()
+            .map(|s| (s.stage.as_str(), value_after(&s.args, "--check")))
+            .collect();
+        assert_eq!(
+            checks,
+            [
+                ("generate suite-dg", None),
+                ("generate src", Some("phystwin:0.25")),
+                ("generate dg", Some("phystwin:0.25")),
+                ("generate suite-smg-star", None),
+            ]
         );
     }
 

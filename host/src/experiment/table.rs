@@ -3,6 +3,7 @@
 //! Wilson interval and the rule that decided; each method's training data;
 //! the stages' wall times; the paper's ACT figures beside ours.
 
+use crate::pipeline::reference_check::CheckSummary;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -54,6 +55,9 @@ pub struct Training {
     /// in each measure.
     #[serde(default)]
     pub spreads: ByMeasure<Spread>,
+    /// The data run's check against the reference integrator, if asked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_check: Option<CheckSummary>,
 }
 
 /// One row's result on one suite.
@@ -159,6 +163,7 @@ pub(super) fn training(root: &Path, run: &str) -> Result<Option<Training>, Exper
         states_perturbed: number("states_perturbed"),
         synthesis_success_rate: stats["synthesis_success_rate"].as_f64().unwrap_or(0.0),
         spreads: ByMeasure::new(),
+        reference_check: serde_json::from_value(stats["reference_check"].clone()).ok(),
     }))
 }
 
@@ -370,6 +375,7 @@ impl Table {
             false => rules.join(", "),
         };
         let _ = writeln!(md, "\nRule deciding success: {rules}.\n");
+        md.push_str(&self.reference_check_markdown());
         md.push_str("| stage | wall time (s) |\n|---|---|\n");
         for stage in &self.stages {
             let _ = writeln!(md, "| {} | {:.1} |", stage.stage, stage.wall_s);
@@ -377,6 +383,47 @@ impl Table {
         let _ = writeln!(md, "| all stages | {:.1} |\n", self.wall_s);
         md.push_str(&seeds::markdown(self));
         md.push_str(&distance::markdown(self));
+        md
+    }
+
+    /// Each method's reference check as a Markdown table (nothing when none was asked).
+    fn reference_check_markdown(&self) -> String {
+        let checked: Vec<(&str, &CheckSummary)> = self
+            .rows
+            .iter()
+            .filter_map(|r| {
+                let check = r.training.as_ref()?.reference_check.as_ref()?;
+                Some((r.label.as_str(), check))
+            })
+            .collect();
+        if checked.is_empty() {
+            return String::new();
+        }
+        let mut md = String::from(
+            "Each method's data executed again by the reference integrator (`--check`): episodes checked, deciding verdicts that agree, successes under each integrator, and the Chamfer distance every 30th frame as a share of the object's extent.\n\n| row | integrator, reference | checked | verdict agreement | successes (run, reference) | Chamfer p50 / p95 / max |\n|---|---|---|---|---|---|\n",
+        );
+        for (label, c) in checked {
+            let integrator = c.integrator.map_or("-".into(), |i| i.to_string());
+            let chamfer = c.chamfer_of_extent.map_or("-".into(), |s| {
+                format!(
+                    "{:.2} / {:.2} / {:.2} %",
+                    100.0 * s.p50,
+                    100.0 * s.p95,
+                    100.0 * s.max
+                )
+            });
+            let _ = writeln!(
+                md,
+                "| {label} | {integrator}, {} | {} of {} | {:.1} % | {}, {} | {chamfer} |",
+                c.reference,
+                c.episodes,
+                c.chosen,
+                100.0 * c.verdict_agreement,
+                c.successes[0],
+                c.successes[1],
+            );
+        }
+        md.push('\n');
         md
     }
 
@@ -396,6 +443,8 @@ mod tests {
     use super::*;
     use crate::experiment::distance::Measure;
     use crate::experiment::test_settings;
+    use crate::pipeline::reference_check::Spread as CheckSpread;
+    use crate::sim::integrator::IntegratorKind;
 
     fn spread(states: Vec<u64>, median: f64, max: f64) -> Spread {
         Spread {
@@ -432,6 +481,27 @@ mod tests {
                 (Measure::Shift, spread(vec![3, 0], 0.012, 0.02)),
                 (Measure::Turn, spread(vec![3, 0], 12.0, 20.0)),
             ]),
+            reference_check: None,
+        };
+        let checked = Training {
+            reference_check: Some(CheckSummary {
+                integrator: Some(IntegratorKind::Xpbd),
+                reference: IntegratorKind::Phystwin,
+                fraction: 0.5,
+                chosen: 2,
+                episodes: 2,
+                verdict_agreement: 0.5,
+                agreement_by_rule: BTreeMap::from([("released".into(), 0.5)]),
+                successes: [1, 2],
+                disagreeing_states: vec![3],
+                chamfer_of_extent: Some(CheckSpread {
+                    p50: 0.0125,
+                    p95: 0.03,
+                    max: 0.04,
+                }),
+                settled_of_extent: None,
+            }),
+            ..training(1)
         };
         let table = Table {
             settings: test_settings("src,dg@released", Vec::new()),
@@ -459,7 +529,7 @@ mod tests {
                     trained: true,
                     seed: Some(0),
                     repeats: None,
-                    training: Some(training(1)),
+                    training: Some(checked),
                     cells: BTreeMap::from([(Suite::DgTest, cell.clone())]),
                     paper: BTreeMap::from([(Suite::DgTest, 0.0)]),
                 },
@@ -511,6 +581,10 @@ mod tests {
         );
         assert!(line("dg@released").contains("no policy: no training demonstrations"));
         assert!(md.contains("Rule deciding success: released-eval."), "{md}");
+        assert!(
+            md.contains("| src | xpbd, phystwin | 2 of 2 | 50.0 % | 1, 2 | 1.25 / 3.00 / 4.00 % |"),
+            "the reference check: {md}"
+        );
         assert!(!md.contains("video codec"), "{md}");
         assert!(md.contains("| all stages | 2.0 |"), "{md}");
         // Over the seeds: the row and its repeat, each seed's count and the mean.

@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+use super::reference_check::{CheckError, CheckSpec, summarise};
 use super::state_index::{Entry, SOURCE_FILE, read_written};
 use super::warp_run::{read_lines, trajectory_file};
 use crate::io::atomic::{WriteError, write_json, write_json_lines};
@@ -83,6 +84,9 @@ pub struct StageWallTimes {
     pub warp_s: f64,
     /// Replay with rendering and recording.
     pub episodes_s: f64,
+    /// The reference check (runs before it had none).
+    #[serde(default)]
+    pub check_s: f64,
 }
 
 impl std::ops::AddAssign for StageWallTimes {
@@ -90,6 +94,7 @@ impl std::ops::AddAssign for StageWallTimes {
         self.perturb_s += o.perturb_s;
         self.warp_s += o.warp_s;
         self.episodes_s += o.episodes_s;
+        self.check_s += o.check_s;
     }
 }
 
@@ -113,6 +118,9 @@ pub enum AssembleError {
     /// A file could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
+    /// The reference check's files could not be read.
+    #[error(transparent)]
+    Check(#[from] CheckError),
     /// Two run folders hold the same state.
     #[error("state {state} is staged in both {first} and {second}: are these shards of one run?")]
     Duplicate {
@@ -151,6 +159,8 @@ pub struct AssembleConfig<'a> {
     pub formats: &'a [Format],
     /// Facts of the run recorded in `stats.json` as given (task, method, states asked for...).
     pub run: serde_json::Value,
+    /// The reference check asked for, with the seed that chose its episodes.
+    pub check: Option<(CheckSpec, u64)>,
 }
 
 /// What was assembled.
@@ -341,7 +351,7 @@ pub fn assemble(
             n as f64 / all.len() as f64
         }
     };
-    let stats = serde_json::json!({
+    let mut stats = serde_json::json!({
         "run": config.run,
         "states_perturbed": perturbed,
         "warp_failures": warp_failed.len(),
@@ -361,11 +371,24 @@ pub fn assemble(
             "perturb": stage_times.perturb_s,
             "warp": stage_times.warp_s,
             "episodes": stage_times.episodes_s,
+            "check": stage_times.check_s,
             "assemble": started.elapsed().as_secs_f64(),
         },
         "episode_time_s": episode_times,
         "states": assembled,
     });
+    if let Some((spec, seed)) = config.check {
+        let mut staged: BTreeMap<&PathBuf, Vec<u64>> = BTreeMap::new();
+        for (state, (run, _)) in &all {
+            staged.entry(run).or_default().push(*state);
+        }
+        let runs: Vec<(PathBuf, Vec<u64>)> = staged
+            .into_iter()
+            .map(|(run, states)| (run.clone(), states))
+            .collect();
+        stats["reference_check"] =
+            serde_json::to_value(summarise(&runs, spec, seed)?).unwrap_or_default();
+    }
     write_json(&out.join("stats.json"), &stats)?;
     Ok(assembled)
 }

@@ -26,8 +26,12 @@ use super::progress::{Progress, ProgressSink};
 use super::record_episode::{
     EpisodeJob, RecordError, RecordSettings, record_episode, settled_state,
 };
+use super::reference_check::{
+    CheckError, CheckJob, CheckSpec, check_episodes, chosen, read_checked,
+};
 use super::synthesis::Method;
 use super::warp_run::{WarpJob, WarpRunError, read_warped, trajectory_file, warp_states};
+use super::work_queue::drain;
 use crate::episode::demo::Demo;
 use crate::io::atomic::{WriteError, write_json};
 use crate::plugin::hot_swap::HotPlugin;
@@ -108,6 +112,9 @@ pub struct GenerateConfig {
     /// top-up when `None`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_states: Option<u64>,
+    /// The share of episodes executed again with a reference integrator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub check: Option<CheckSpec>,
 }
 
 impl GenerateConfig {
@@ -148,10 +155,12 @@ impl GenerateConfig {
         Ok(())
     }
 
-    /// Whether `self` is `existing` with a higher (or the same) top-up limit.
+    /// Whether `self` is `existing` with a higher (or the same) top-up
+    /// limit, and any reference check.
     fn extends(&self, existing: &GenerateConfig) -> bool {
         let same_but_limit = GenerateConfig {
             max_states: existing.max_states,
+            check: existing.check,
             ..self.clone()
         };
         same_but_limit == *existing && self.state_limit() >= existing.state_limit()
@@ -218,6 +227,9 @@ pub enum GenerateError {
     /// The simulator configuration is invalid.
     #[error(transparent)]
     Simulator(#[from] SimulatorError),
+    /// The reference check failed.
+    #[error(transparent)]
+    Check(#[from] CheckError),
     /// A method other than `src` without its plugins.
     #[error("method {0:?} needs its perturbation and warp plugins")]
     NoPlugins(GenerateMethod),
@@ -272,15 +284,17 @@ fn add_stage_times(out: &Path, add: super::assemble::StageWallTimes) -> Result<(
 /// The episodes still to record: (state, initial state, commands).
 type Todo = Vec<(u64, ParticleState, Vec<[f32; 8]>)>;
 
-fn episodes_to_record(
+/// The start state and commands of the episodes of `out` that `wanted`
+/// picks (by state), of those whose trajectory was made.
+fn episode_inputs(
     inputs: &Inputs,
     config: &GenerateConfig,
     out: &Path,
+    wanted: impl Fn(u64) -> bool,
 ) -> Result<Todo, GenerateError> {
-    let staged = read_staged(out).map_err(|e| GenerateError::Read(e.to_string()))?;
     let body = &inputs.task.body;
     if config.method == GenerateMethod::Src {
-        if staged.contains_key(&0) {
+        if !wanted(0) {
             return Ok(Vec::new());
         }
         let state = inputs
@@ -297,7 +311,7 @@ fn episodes_to_record(
     let mut todo = Vec::new();
     for (&state, entry) in &index {
         // A state whose warp failed has no episode (its line says why).
-        if staged.contains_key(&state) || !warped.contains_key(&state) {
+        if !wanted(state) || !warped.contains_key(&state) {
             continue;
         }
         let file = out
@@ -327,6 +341,9 @@ pub fn generate(
     progress: ProgressSink,
 ) -> Result<Option<Assembled>, GenerateError> {
     config.check_limit()?;
+    if let Some(spec) = config.check {
+        check_job(inputs, config, spec).validate()?;
+    }
     let shard = config.share();
     claim(out, config)?;
     let needed = config.train + config.test;
@@ -344,6 +361,9 @@ pub fn generate(
         )));
         states = more;
     }
+    if let Some(spec) = config.check {
+        check_run(inputs, config, spec, out, workers, progress)?;
+    }
     if shard != Shard::ALL {
         return Ok(None);
     }
@@ -353,6 +373,49 @@ pub fn generate(
         &assemble_config(inputs.task, config),
     )?;
     Ok(Some(assembled))
+}
+
+/// The seed that chooses a run's checked episodes: its state 0's.
+pub fn check_seed(task: &Task, config: &GenerateConfig) -> u64 {
+    config.seed.unwrap_or(task.spec.augmentation.seed_base)
+}
+
+fn check_job<'a>(inputs: &Inputs<'a>, config: &GenerateConfig, spec: CheckSpec) -> CheckJob<'a> {
+    CheckJob {
+        task: inputs.task,
+        run: inputs.simulator,
+        spec,
+        ik_rule: config.preset.ik_rule(),
+    }
+}
+
+/// Checks the episodes of `out` that `spec` chooses and no earlier run
+/// checked, adding the stage's wall time to the run's.
+fn check_run(
+    inputs: &Inputs,
+    config: &GenerateConfig,
+    spec: CheckSpec,
+    out: &Path,
+    workers: usize,
+    progress: ProgressSink,
+) -> Result<(), GenerateError> {
+    let job = check_job(inputs, config, spec);
+    let started = Instant::now();
+    let staged = read_staged(out).map_err(|e| GenerateError::Read(e.to_string()))?;
+    let states: Vec<u64> = staged.keys().copied().collect();
+    let done = read_checked(out)?;
+    let wanted = chosen(&states, check_seed(inputs.task, config), spec.fraction);
+    let todo = episode_inputs(inputs, config, out, |s| {
+        wanted.binary_search(&s).is_ok() && !done.contains_key(&s)
+    })?;
+    check_episodes(&job, todo, out, workers, progress)?;
+    add_stage_times(
+        out,
+        super::assemble::StageWallTimes {
+            check_s: started.elapsed().as_secs_f64(),
+            ..Default::default()
+        },
+    )
 }
 
 /// Perturbs states `0..states` (this shard's), warps each, and records
@@ -432,7 +495,8 @@ fn make_episodes(
     }
     let started = Instant::now();
     remove_partial(out).map_err(|e| GenerateError::Read(e.to_string()))?;
-    let todo = episodes_to_record(inputs, config, out)?;
+    let staged = read_staged(out).map_err(|e| GenerateError::Read(e.to_string()))?;
+    let todo = episode_inputs(inputs, config, out, |s| !staged.contains_key(&s))?;
     let renderer = config
         .cameras
         .renderer(inputs.task, config.size)
@@ -449,56 +513,33 @@ fn make_episodes(
     });
     // No more workers than episodes to record.
     let workers = workers.min(todo.len());
-    let queue = Mutex::new(todo.into_iter());
     let one_thread = SimulatorConfig {
         threads: 1,
         ..inputs.simulator
     };
-    let failure: Mutex<Option<RecordError>> = Mutex::new(None);
     let simulators = Simulator::for_workers(one_thread, workers)?;
-    std::thread::scope(|scope| {
-        for mut simulator in simulators {
-            let (queue, failure, renderer) = (&queue, &failure, renderer.as_ref());
-            scope.spawn(move || {
-                loop {
-                    let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);
-                    let Some((index, state, commands)) = next else {
-                        break;
-                    };
-                    let job = EpisodeJob {
-                        index,
-                        state,
-                        commands: &commands,
-                    };
-                    match record_episode(inputs.task, renderer, &mut simulator, job, settings, out)
-                    {
-                        Ok(meta) => {
-                            progress(Progress::Advanced { stage: stage() });
-                            progress(Progress::Judged {
-                                success: meta.success,
-                            });
-                        }
-                        Err(e) => {
-                            if let Ok(mut slot) = failure.lock() {
-                                slot.get_or_insert(e);
-                            }
-                            if let Ok(mut q) = queue.lock() {
-                                q.by_ref().for_each(drop);
-                            }
-                            break;
-                        }
-                    }
-                }
+    let renderer = renderer.as_ref();
+    let recorded = drain(
+        todo,
+        simulators,
+        |simulator, (index, state, commands): (u64, ParticleState, Vec<[f32; 8]>)| {
+            let job = EpisodeJob {
+                index,
+                state,
+                commands: &commands,
+            };
+            let meta = record_episode(inputs.task, renderer, simulator, job, settings, out)?;
+            progress(Progress::Advanced { stage: stage() });
+            progress(Progress::Judged {
+                success: meta.success,
             });
-        }
-    });
+            Ok::<(), RecordError>(())
+        },
+    );
     progress(Progress::Finished { stage: stage() });
     times.episodes_s = started.elapsed().as_secs_f64();
     add_stage_times(out, times)?;
-    if let Some(e) = failure.into_inner().ok().flatten() {
-        return Err(e.into());
-    }
-    Ok(())
+    Ok(recorded?)
 }
 
 /// The assembly settings of a run (also used by `merge`).
@@ -518,7 +559,9 @@ pub fn assemble_config<'a>(task: &'a Task, config: &'a GenerateConfig) -> Assemb
             "shards": config.shard.1,
             "size": config.size,
             "cameras": config.cameras,
+            "check": config.check,
         }),
+        check: config.check.map(|spec| (spec, check_seed(task, config))),
     }
 }
 
@@ -557,6 +600,7 @@ mod tests {
             strategy: None,
             warp: None,
             max_states: None,
+            check: None,
         };
         let raised = GenerateConfig {
             max_states: Some(90),

@@ -31,7 +31,8 @@ pub struct FeatureStats {
     pub quantiles: Vec<Vec<f64>>,
 }
 
-fn quantile(sorted: &[f64], q: f64) -> f64 {
+/// The `q` quantile of `sorted` (ascending), interpolated linearly; 0 when empty.
+pub(crate) fn quantile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return 0.0;
     }
