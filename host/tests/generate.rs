@@ -419,6 +419,10 @@ fn bad_settings_are_refused_and_change_nothing() {
             ["--method", "src", "--states-from", "elsewhere"],
             "--states-from: method src perturbs no states",
         ),
+        (
+            ["--states", "1", "--states-from", "elsewhere"],
+            "--states-from elsewhere: no states to copy there",
+        ),
     ] {
         let args = [
             &["generate", "--task", "rope", "--out", run.to_str().unwrap()][..],

@@ -53,7 +53,7 @@ fn dataset(out: &Path, extra: &[&str]) -> PathBuf {
 }
 
 /// Trains a small ACT with `lerobot-train` on `dataset` for 3 steps into
-/// `out`, as the README's recipe does (no hub, PyAV decoding, no
+/// `out`, as docs/lerobot.md's recipe does (no hub, PyAV decoding, no
 /// downloaded backbone); gives its `pretrained_model` folder.
 fn lerobot_train(dataset: &Path, out: &Path) -> PathBuf {
     let flag = |name: &str, value: &str| format!("--{name}={value}");

@@ -205,7 +205,7 @@ fn dynamics_deforms_far_more_than_the_rigid_grid_and_stays_plausible_unlike_heav
         );
     }
     // Dynamics states may break the strain bound now and then (19 of 20 on
-    // the rope pass in README's table; here state 2 stretches one spring
+    // the rope pass in docs/reproducing-the-paper.md's table; here state 2 stretches one spring
     // 2.6 times), which is what the bounds are there to catch.
     let plausible = dynamic_states
         .iter()

@@ -19,6 +19,7 @@ mod plugin_options;
 mod policy;
 mod progress_bars;
 mod progress_json;
+pub mod reference;
 mod render;
 mod replay;
 mod serve;

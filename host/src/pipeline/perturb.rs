@@ -134,7 +134,22 @@ impl Source {
     /// `integrator` (the task's when `None`); with the one-thread simulator
     /// configuration every state is made with.
     pub fn load(
+        task: Task,
+        demo_file: &Path,
+        integrator: Option<IntegratorKind>,
+        plugin: &str,
+        set: toml::Table,
+    ) -> Result<(Self, SimulatorConfig), SourceLoadError> {
+        let demo = Demo::from_file(demo_file)?;
+        Self::from_demo(task, &demo, demo_file, integrator, plugin, set)
+    }
+
+    /// As [`Source::load`], from a demonstration already read from `demo_file`
+    /// (so that a caller that has loaded the task and its demonstration
+    /// hands down the copies it holds).
+    pub fn from_demo(
         mut task: Task,
+        demo: &Demo,
         demo_file: &Path,
         integrator: Option<IntegratorKind>,
         plugin: &str,
@@ -145,11 +160,10 @@ impl Source {
             .entry(plugin.to_string())
             .or_default()
             .extend(set);
-        let demo = Demo::from_file(demo_file)?;
         let initial = demo.initial_state_for(demo_file, &task.spec.name, &task.body)?;
         let simulator = SimulatorConfig::new(integrator.unwrap_or(task.spec.integrator), 1);
         let mut prepare = Simulator::new(simulator)?;
-        let source = Self::prepare(&task, &demo, initial, &mut prepare)?;
+        let source = Self::prepare(&task, demo, initial, &mut prepare)?;
         Ok((source, simulator))
     }
 

@@ -17,7 +17,9 @@ use thiserror::Error;
 use super::perturb::{JobError, Made, PrepareError, Source};
 use super::progress::{Progress, ProgressSink};
 use super::run_inputs::RunInputs;
-use super::state_index::{Entry, PluginId, SOURCE_FILE, StateIndex, read_written, state_file};
+use super::state_index::{
+    Entry, INDEX_FILE, PluginId, SOURCE_FILE, StateIndex, read_written, state_file,
+};
 use crate::analysis::plausibility::Bounds;
 use crate::io::atomic::{WriteError, write_atomically};
 use crate::io::npy::write_f32;
@@ -395,7 +397,7 @@ fn copy_states(
     owned: &[u64],
     index: &mut StateIndex,
 ) -> Result<usize, RunError> {
-    if !from.join("index.jsonl").is_file() {
+    if !from.join(INDEX_FILE).is_file() {
         return Ok(0);
     }
     let refuse = |why: String| RunError::Reuse {

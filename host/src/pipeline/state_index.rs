@@ -12,6 +12,9 @@ use crate::analysis::plausibility::Plausibility;
 use crate::io::atomic::{WriteError, remove_leftovers, write_json_lines};
 use crate::plugin::Plugin;
 
+/// The record's file name in a perturbation run's folder.
+pub const INDEX_FILE: &str = "index.jsonl";
+
 /// The plugin that made a state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PluginId {
@@ -77,7 +80,7 @@ pub fn state_file(index: u64) -> String {
 /// The entries of `dir/index.jsonl` whose state file exists, by index
 /// (failed, torn and dangling lines left out). Reads only.
 pub fn read_written(dir: &Path) -> std::io::Result<BTreeMap<u64, Entry>> {
-    let text = std::fs::read_to_string(dir.join("index.jsonl"))?;
+    let text = std::fs::read_to_string(dir.join(INDEX_FILE))?;
     let mut done = BTreeMap::new();
     for line in text.lines() {
         let Ok(entry) = serde_json::from_str::<Entry>(line) else {

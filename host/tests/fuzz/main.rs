@@ -5,7 +5,7 @@
 //! and iceoryx2 policy responses. Each input must end in `Ok` or a typed
 //! error: never a panic, a hang or an allocation the input sizes without
 //! bound. `DEFORMGEN_FUZZ_CASES` and `DEFORMGEN_FUZZ_SEED` set the run
-//! (README: "Fuzzing").
+//! (docs/guide.md, "Testing in depth").
 
 #[path = "../common/mod.rs"]
 mod common;
