@@ -7,7 +7,7 @@ use super::progress_json::print_json_line;
 use crate::error::chain;
 use crate::pipeline::preset::Preset;
 use crate::pipeline::progress::Progress;
-use crate::pipeline::reference_check::{CHECK_STAGE, CheckError, CheckSpec};
+use crate::pipeline::reference_check::{CHECK_STAGE, CheckSpec};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -188,8 +188,8 @@ pub(super) fn execute(
         task.success.decide_by_released_rules(false);
     }
     let integrator = args.source.integrator.unwrap_or(task.spec.integrator);
-    if args.check.is_some_and(|c| c.integrator == integrator) {
-        return Err(chain(&CheckError::SameIntegrator(integrator)));
+    if let Some(check) = args.check {
+        check.against(integrator).map_err(|e| chain(&e))?;
     }
     let method_name = clap::ValueEnum::to_possible_value(&args.method)
         .map_or_else(String::new, |v| v.get_name().to_string());

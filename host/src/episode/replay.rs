@@ -65,15 +65,27 @@ pub fn replay_watched(
     state: ParticleState,
     commands: &[[f32; 8]],
     config: SimulatorConfig,
-    mut on_frame: impl FnMut(usize, &Scene),
+    on_frame: impl FnMut(usize, &Scene),
 ) -> Result<Episode, ReplayError> {
     let mut simulator = Simulator::new(config)?;
-    let mut scene = Scene::new(task, state)?;
+    let scene = Scene::new(task, state)?;
+    replay_scene(task, scene, &mut simulator, commands, on_frame)
+}
+
+/// [`replay_watched`] from a scene already built (and settled, or its arm
+/// set up) on a simulator of the caller's.
+pub fn replay_scene(
+    task: &Task,
+    mut scene: Scene,
+    simulator: &mut Simulator,
+    commands: &[[f32; 8]],
+    mut on_frame: impl FnMut(usize, &Scene),
+) -> Result<Episode, ReplayError> {
     let mut history = Vec::with_capacity(commands.len());
     let mut executed = Vec::with_capacity(commands.len());
     for (frame, command) in commands.iter().enumerate() {
         scene
-            .step(&mut simulator, command)
+            .step(simulator, command)
             .map_err(|source| ReplayError::Command { frame, source })?;
         if !scene.state.is_finite() {
             return Err(ReplayError::Diverged { frame });

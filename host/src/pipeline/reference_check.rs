@@ -18,6 +18,7 @@ use super::progress::{Progress, ProgressSink};
 use super::record_episode::{SETTLE_FRAMES, settle};
 use super::work_queue::drain;
 use crate::analysis::chamfer::{chamfer_distance, extent};
+use crate::episode::replay::replay_scene;
 use crate::episode::scene::Scene;
 use crate::io::atomic::{WriteError, write_json};
 use crate::record::stats::quantile;
@@ -81,6 +82,16 @@ impl FromStr for CheckSpec {
             integrator,
             fraction,
         })
+    }
+}
+
+impl CheckSpec {
+    /// Refuses checking a run on `run` against the same integrator.
+    pub fn against(self, run: IntegratorKind) -> Result<(), CheckError> {
+        match run == self.integrator {
+            true => Err(CheckError::SameIntegrator(run)),
+            false => Ok(()),
+        }
     }
 }
 
@@ -287,23 +298,17 @@ fn run_frames(
     settle(&mut scene, simulator, first, SETTLE_FRAMES)
         .map_err(|(frame, e)| format!("settling frame {frame}: {e}"))?;
     executed.settled = scene.state.x.clone();
-    let mut history = Vec::with_capacity(commands.len());
-    for (frame, command) in commands.iter().enumerate() {
-        scene
-            .step(simulator, command)
-            .map_err(|e| format!("command of frame {frame} refused: {e}"))?;
-        if !scene.state.is_finite() {
-            return Err(format!("the simulation diverged at frame {frame}"));
-        }
-        history.push(scene.state.x.clone());
-        executed.execution.frames = frame + 1;
+    let (frames, reached) = (&mut executed.frames, &mut executed.execution.frames);
+    let episode = replay_scene(task, scene, simulator, commands, |frame, scene| {
+        *reached = frame + 1;
         if frame % EVERY == 0 || frame + 1 == commands.len() {
-            executed.frames.push((frame, scene.state.x.clone()));
+            frames.push((frame, scene.state.x.clone()));
         }
-    }
-    let outcome = task.success.evaluate(&scene.body, &history);
-    executed.execution.success = outcome.success();
-    executed.execution.success_by_rule = outcome
+    })
+    .map_err(|e| e.to_string())?;
+    executed.execution.success = episode.outcome.success();
+    executed.execution.success_by_rule = episode
+        .outcome
         .success_by_rule
         .iter()
         .map(|(rule, ok)| (rule.to_string(), *ok))
@@ -363,10 +368,7 @@ pub struct CheckJob<'a> {
 impl CheckJob<'_> {
     /// Refuses a check of an integrator against itself.
     pub fn validate(&self) -> Result<(), CheckError> {
-        match self.run.integrator == self.spec.integrator {
-            true => Err(CheckError::SameIntegrator(self.spec.integrator)),
-            false => Ok(()),
-        }
+        self.spec.against(self.run.integrator)
     }
 }
 
