@@ -2,9 +2,7 @@
 
 pub mod chamfer;
 pub mod coverage;
-pub mod hull;
 pub mod plausibility;
 pub mod plots;
 pub mod procrustes;
 pub mod strain;
-pub mod trajectory_gap;

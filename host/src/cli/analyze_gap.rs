@@ -9,10 +9,10 @@ use std::io::Write as _;
 use std::path::Path;
 
 use super::read_points;
-use crate::analysis::trajectory_gap::{GapSummary, PhaseGap, phase_gaps, summarise};
 use crate::episode::demo::Demo;
 use crate::error::chain;
 use crate::io::atomic::{write_atomically, write_json};
+use crate::pipeline::trajectory_gap::{GapSummary, PhaseGap, phase_gaps, summarise};
 use crate::pipeline::warp_run::{TrajectoryEntry, read_warped};
 use crate::sim::particle_file::read_trajectory;
 

@@ -2,6 +2,7 @@
 
 use crate::error::chain;
 use crate::pipeline::preset::Preset;
+use crate::pipeline::reference_check::CheckSpec;
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::Path;
 
@@ -56,7 +57,13 @@ pub struct GenerateBenchArgs {
     /// Synthesis presets, each run in turn (default: `default` and `released`).
     #[arg(long, value_enum)]
     preset: Vec<Preset>,
-    /// Keep the runs in DIR/<task>-<preset> (a rerun resumes them) instead of a temporary folder.
+    /// Integrators, each run in turn on the same seeded states (default: the task's).
+    #[arg(long, value_enum)]
+    integrator: Vec<IntegratorKind>,
+    /// Check each run whose integrator is not this one against it (`generate --check`).
+    #[arg(long)]
+    check: Option<CheckSpec>,
+    /// Keep the runs in DIR/<task>-<preset>-<integrator> (a rerun resumes them) instead of a temporary folder.
     #[arg(long)]
     out: Option<std::path::PathBuf>,
     /// Print one JSON object per task instead of a table row.
@@ -494,7 +501,7 @@ struct GenerateWords {
 fn generate_bench(assets: &Path, args: &GenerateBenchArgs) -> Result<(), String> {
     if !args.json {
         println!(
-            "task   preset    states  successes  demos/hour  physics  render  encode  write  success by rule"
+            "task   preset    integrator  states  successes  demos/hour  physics  render  encode  write  agrees  success by rule"
         );
     }
     let presets = match args.preset.is_empty() {
@@ -502,26 +509,52 @@ fn generate_bench(assets: &Path, args: &GenerateBenchArgs) -> Result<(), String>
         false => args.preset.clone(),
     };
     for task in ObjectName::selected(args.task) {
+        let integrators = match args.integrator.is_empty() {
+            true => {
+                let path = super::task_path(assets, task.name());
+                let spec = crate::task::spec::Task::from_file(&path).map_err(|e| chain(&e))?;
+                vec![spec.spec.integrator]
+            }
+            false => args.integrator.clone(),
+        };
         for preset in &presets {
-            let scratch = tempfile::tempdir().map_err(|e| chain(&e))?;
-            let out = match &args.out {
-                Some(dir) => dir.join(format!("{}-{}", task.name(), preset.name())),
-                None => scratch.path().join("run"),
-            };
-            generate_bench_row(assets, args, task, *preset, &out)?;
+            for integrator in &integrators {
+                let scratch = tempfile::tempdir().map_err(|e| chain(&e))?;
+                let name = format!("{}-{}-{integrator}", task.name(), preset.name());
+                let out = match &args.out {
+                    Some(dir) => dir.join(name),
+                    None => scratch.path().join("run"),
+                };
+                let run = GenerateBenchRun {
+                    task,
+                    preset: *preset,
+                    integrator: *integrator,
+                    check: args.check.filter(|c| c.integrator != *integrator),
+                };
+                generate_bench_row(assets, args, &run, &out)?;
+            }
         }
     }
     Ok(())
 }
 
-/// One `generate` run of `task` with `preset` into `out`, and its row.
+/// What one `bench generate` row runs.
+struct GenerateBenchRun {
+    task: ObjectName,
+    preset: Preset,
+    integrator: IntegratorKind,
+    /// The reference check, for every integrator but the reference.
+    check: Option<CheckSpec>,
+}
+
+/// One `generate` run into `out`, and its row.
 fn generate_bench_row(
     assets: &Path,
     args: &GenerateBenchArgs,
-    task: ObjectName,
-    preset: Preset,
+    run: &GenerateBenchRun,
     out: &Path,
 ) -> Result<(), String> {
+    let (task, preset) = (run.task, run.preset);
     use clap::Parser as _;
     let states = args.states.to_string();
     let workers = args.workers.to_string();
@@ -554,6 +587,11 @@ fn generate_bench_row(
     if let Some(p) = &plugins {
         words.extend(["--plugins", p]);
     }
+    words.extend(["--integrator", run.integrator.name()]);
+    let check = run.check.map(|c| c.to_string());
+    if let Some(c) = &check {
+        words.extend(["--check", c]);
+    }
     let parsed = GenerateWords::try_parse_from(words).map_err(|e| chain(&e))?;
     super::generate::execute(assets, &parsed.args, false)?;
     let text = std::fs::read_to_string(out.join("stats.json")).map_err(|e| chain(&e))?;
@@ -571,12 +609,14 @@ fn generate_bench_row(
         println!(
             "{}",
             serde_json::json!({
-                "task": task.name(), "preset": preset.name(), "states": args.states,
+                "task": task.name(), "preset": preset.name(),
+                "integrator": run.integrator.name(), "states": args.states,
                 "successes": successes, "wall_s": wall, "demos_per_hour": per_hour,
                 "synthesis_success_rate": stats["synthesis_success_rate"],
                 "success_by_rule": stats["success_by_rule"],
                 "stage_wall_time_s": stats["stage_wall_time_s"],
                 "episode_time_s": stats["episode_time_s"],
+                "reference_check": stats["reference_check"],
             })
         );
     } else {
@@ -591,10 +631,16 @@ fn generate_bench_row(
                     .collect()
             })
             .unwrap_or_default();
+        let check = &stats["reference_check"];
+        let agrees = match check["verdict_agreement"].as_f64() {
+            Some(rate) => format!("{:.0}% of {}", 100.0 * rate, check["episodes"]),
+            None => "-".into(),
+        };
         println!(
-            "{:<6} {:<9} {:>6}  {:>9}  {:>10.0}  {:>6.0}%  {:>5.0}%  {:>5.0}%  {:>4.0}%  {}",
+            "{:<6} {:<9} {:<10} {:>7}  {:>9}  {:>10.0}  {:>6.0}%  {:>5.0}%  {:>5.0}%  {:>4.0}%  {:>6}  {}",
             task.name(),
             preset.name(),
+            run.integrator.name(),
             args.states,
             successes,
             per_hour,
@@ -602,6 +648,7 @@ fn generate_bench_row(
             100.0 * parts[1] / total,
             100.0 * parts[2] / total,
             100.0 * parts[3] / total,
+            agrees,
             by_rule.join(", "),
         );
     }

@@ -157,7 +157,7 @@ fn this_binary() -> Result<PathBuf, String> {
 }
 
 fn print_table(table: &Table, root: &Path) {
-    println!("{}", table.markdown());
+    println!("{}", crate::experiment::report::markdown(table));
     println!("table in {}", root.join(TABLE_MD).display());
 }
 

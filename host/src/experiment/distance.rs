@@ -7,10 +7,8 @@
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::Path;
 
-use super::table::Table;
 use super::{ExperimentError, io_error};
 use crate::analysis::coverage::median;
 use crate::analysis::procrustes::split;
@@ -57,7 +55,7 @@ impl Measure {
     }
 
     /// A value as the table shows it, or `-`.
-    fn show(self, value: Option<f64>) -> String {
+    pub fn show(self, value: Option<f64>) -> String {
         value.map_or("-".into(), |v| {
             let (v, unit) = self.shown(v);
             format!("{v:.1} {unit}")
@@ -73,7 +71,7 @@ impl Measure {
     }
 
     /// A bin's heading.
-    fn bin_name(self, bin: usize) -> String {
+    pub fn bin_name(self, bin: usize) -> String {
         let edges = self.edges();
         let (_, unit) = self.shown(0.0);
         let edge = |b: usize| format!("{:.0}", self.shown(edges[b]).0);
@@ -85,7 +83,7 @@ impl Measure {
     }
 
     /// The Markdown section's heading and what it measures.
-    fn section(self) -> &'static str {
+    pub fn section(self) -> &'static str {
         match self {
             Self::Shift => {
                 "## Success by the state's distance from the source\n\nDistance: the horizontal shift of the object's centroid from the source demonstration's state. Training states: median (largest) distance of the row's training demonstrations' states.\n"
@@ -127,6 +125,13 @@ pub struct Spread {
     pub median: Option<f64>,
     /// Largest, in the measure's unit; none for no states.
     pub max: Option<f64>,
+}
+
+impl Spread {
+    /// Whether it counts any state.
+    pub fn has_states(&self) -> bool {
+        self.states.iter().any(|&n| n > 0)
+    }
 }
 
 /// The horizontal (x, y) distance between the centroids of `a` and `b`.
@@ -216,69 +221,6 @@ pub fn by_bins(
             (measure, bins)
         })
         .collect()
-}
-
-/// The Markdown sections of `table`, one per measure: per suite with
-/// states, each evaluated row's successes per bin, and its training
-/// states' median and largest.
-pub fn markdown(table: &Table) -> String {
-    let mut md = String::new();
-    for measure in Measure::ALL {
-        md.push_str(&section(table, measure));
-    }
-    md
-}
-
-/// The Markdown section of `table` in `measure`.
-fn section(table: &Table, measure: Measure) -> String {
-    let mut md = String::from(measure.section());
-    let empty = Spread::default();
-    for size in &table.suites {
-        let spread = size.spreads.get(&measure).unwrap_or(&empty);
-        if !has_states(spread) {
-            continue;
-        }
-        let _ = write!(
-            md,
-            "\n### {} (median {}, largest {})\n\n| row | training states |",
-            size.suite.name(),
-            measure.show(spread.median),
-            measure.show(spread.max)
-        );
-        for (bin, n) in spread.states.iter().enumerate() {
-            let _ = write!(md, " {} ({n} states) |", measure.bin_name(bin));
-        }
-        md.push_str("\n|---|---|");
-        md.push_str(&"---|".repeat(spread.states.len()));
-        md.push('\n');
-        for row in &table.rows {
-            let Some(cell) = row.cells.get(&size.suite) else {
-                continue;
-            };
-            let training = match &row.training {
-                Some(t) if t.states_perturbed == 0 => {
-                    format!("the source ({})", measure.show(Some(0.0)))
-                }
-                Some(t) => {
-                    let s = t.spreads.get(&measure).unwrap_or(&empty);
-                    format!("{} ({})", measure.show(s.median), measure.show(s.max))
-                }
-                None => "-".into(),
-            };
-            let _ = write!(md, "| {} | {training} |", row.label);
-            for bin in cell.bins.get(&measure).into_iter().flatten() {
-                let _ = write!(md, " {} of {} |", bin.successes, bin.n);
-            }
-            md.push('\n');
-        }
-    }
-    md.push('\n');
-    md
-}
-
-/// Whether `spread` counts any state.
-fn has_states(spread: &Spread) -> bool {
-    spread.states.iter().any(|&n| n > 0)
 }
 
 #[cfg(test)]
@@ -382,6 +324,6 @@ mod tests {
         let empty = tempfile::tempdir().unwrap();
         assert!(state_measures(empty.path()).unwrap().is_empty());
         let none = spreads(std::iter::empty::<&Measured>());
-        assert!(Measure::ALL.iter().all(|m| !has_states(&none[m])));
+        assert!(Measure::ALL.iter().all(|m| !none[m].has_states()));
     }
 }

@@ -14,10 +14,12 @@
 //! folder are refused.
 
 pub mod distance;
+pub mod distance_report;
 pub mod ledger;
 pub mod method;
 pub mod paper;
 pub mod plan;
+pub mod report;
 pub mod seeds;
 pub mod served;
 pub mod stage;
@@ -545,12 +547,12 @@ pub fn run_experiment(
                 context.run(&mut ledger, step, &mut say)?;
             }
             let table = Table::gather(root, settings, &ledger)?;
-            table.write(root)?;
+            report::write(&table, root)?;
             Ok(Some(table))
         }
         Run::Table => {
             let table = Table::gather(root, settings, &ledger)?;
-            table.write(root)?;
+            report::write(&table, root)?;
             Ok(Some(table))
         }
         Run::Only(name) => {
@@ -679,7 +681,7 @@ pub fn evaluate_external(
         say(&format!("{stage}: done already"));
     }
     let table = Table::gather(&root, &settings, &ledger)?;
-    table.write(&root)?;
+    report::write(&table, &root)?;
     Ok(table)
 }
 

@@ -3,8 +3,8 @@
 
 use glam::Vec3;
 
-use super::compare::FidelityError;
 use super::measure::{Bound, Measure, worst_chamfer};
+use super::scene::FidelityError;
 use crate::episode::demo::Demo;
 use crate::episode::replay::replay;
 use crate::sim::simulator::SimulatorConfig;

@@ -4,9 +4,9 @@
 
 use glam::{Quat, Vec3};
 
-use super::compare::{FidelityError, simulate};
 use super::geometry::Frame;
 use super::measure::Measure;
+use super::scene::{FidelityError, simulate};
 use crate::sim::body::{Body, ParticleState};
 use crate::sim::rigid_world::{RigidWorld, TableSpec};
 use crate::sim::simulator::SimulatorConfig;

@@ -4,9 +4,9 @@
 
 use glam::Vec3;
 
-use super::compare::{FidelityError, simulate};
 use super::geometry::Frame;
 use super::measure::{Bound, Measure};
+use super::scene::{FidelityError, simulate};
 use crate::analysis::strain::Strains;
 use crate::sim::body::Body;
 use crate::sim::rigid_world::{RigidWorld, TableSpec};

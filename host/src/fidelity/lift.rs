@@ -6,9 +6,9 @@ use glam::Vec3;
 use rapier3d::geometry::SharedShape;
 use rapier3d::math::Pose;
 
-use super::compare::{FidelityError, simulate};
 use super::geometry::Frame;
 use super::measure::{Bound, Measure};
+use super::scene::{FidelityError, simulate};
 use crate::sim::body::Body;
 use crate::sim::material::ContactMaterial;
 use crate::sim::rigid_world::{RigidWorld, TableSpec};

@@ -13,9 +13,11 @@ mod lift;
 mod measure;
 mod perturb;
 mod push;
+mod scene;
 
-pub use compare::{FidelityConfig, FidelityError, FidelityReport, SceneReport, run};
+pub use compare::{FidelityConfig, FidelityReport, SceneReport, run};
 pub use measure::{Bound, Measure};
+pub use scene::FidelityError;
 
 /// The scenes, by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]

@@ -4,8 +4,8 @@
 use glam::Vec3;
 use std::path::Path;
 
-use super::compare::FidelityError;
 use super::measure::{Measure, worst_chamfer};
+use super::scene::FidelityError;
 use crate::analysis::strain::Strains;
 use crate::pipeline::perturb::Source;
 use crate::plugin::Plugin;

@@ -3,8 +3,8 @@
 
 use glam::Vec3;
 
-use super::compare::{FidelityError, check_finite};
 use super::measure::Measure;
+use super::scene::{FidelityError, check_finite};
 use crate::analysis::chamfer::chamfer_distance;
 use crate::sim::body::Body;
 use crate::sim::push_scene::PushScene;

@@ -7,6 +7,7 @@
 //! reference integrator), `assemble` (the datasets) and `generate` (all of
 //! it in one run folder); `work_queue` runs items on a set of workers.
 
+pub mod approach;
 pub mod assemble;
 pub mod generate;
 pub mod perturb;
@@ -18,5 +19,6 @@ pub mod reference_check;
 pub mod run_inputs;
 pub mod state_index;
 pub mod synthesis;
+pub mod trajectory_gap;
 pub mod warp_run;
 pub mod work_queue;

@@ -17,7 +17,7 @@
 //! | approach | straight down onto the grasp for its last frames (the task's `descent_height`, `descent_frames`) | a straight line from the first pose | the same | the same |
 //! | a pose the IK does not reach | refused: the episode fails | the same | the same | taken within 1 cm and 0.4 degrees at the flange, else the arm holds (Real2Sim-Eval) |
 
-use super::synthesis::Descent;
+use super::approach::Descent;
 use crate::robot::controller::IkRule;
 use crate::task::spec::{Decay, RotationMode, Warping};
 

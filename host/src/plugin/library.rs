@@ -5,12 +5,11 @@ use deformgen_ipc_schemas::plugin::abi::{
     ABI_VERSION, AbiLayout, CallStatus, ENTRY_SYMBOL, EntryFn, PerturbRequest, PerturbResponse,
     PluginKind, PluginVTable, RawStr, RawVec, WarpRequest, response, status,
 };
-use deformgen_ipc_schemas::plugin::author::{PerturbInput, WarpInput};
+use deformgen_ipc_schemas::plugin::author::{PerturbInput, Perturbation, WarpInput};
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::error::{CallError, LoadError};
-use super::handle::PerturbAnswer;
 
 /// A loaded plugin library. Dropping it closes the library (which the C
 /// library may keep mapped, for example when the plugin registered
@@ -145,7 +144,7 @@ impl Library {
         plugin: &str,
         call: &PerturbInput<'_>,
         out: &mut [[f32; 3]],
-    ) -> Result<PerturbAnswer, CallError> {
+    ) -> Result<Perturbation, CallError> {
         let bad = |problem: String| CallError::BadAnswer {
             plugin: plugin.to_string(),
             problem,
@@ -176,8 +175,8 @@ impl Library {
         unsafe { (self.vtable().free_plan)(answer.plan) };
         self.check(plugin, status)?;
         match answer.kind {
-            response::EDITED => Ok(PerturbAnswer::Edited),
-            response::PLAN => Ok(PerturbAnswer::Plan(plan)),
+            response::EDITED => Ok(Perturbation::Edited),
+            response::PLAN => Ok(Perturbation::Plan(plan)),
             kind => Err(bad(format!("unknown response kind {kind}"))),
         }
     }

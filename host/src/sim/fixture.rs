@@ -28,7 +28,7 @@ impl OrientedBox {
     /// standing on the table, this is the minimal oriented bounding box.
     pub fn around(points: &[Vec3]) -> Option<Self> {
         let footprint: Vec<glam::Vec2> = points.iter().map(|p| p.truncate()).collect();
-        let hull = crate::analysis::hull::convex_hull(&footprint);
+        let hull = crate::sim::hull::convex_hull(&footprint);
         let (lo_z, hi_z) = points.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| {
             (lo.min(p.z), hi.max(p.z))
         });

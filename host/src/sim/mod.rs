@@ -6,6 +6,7 @@ pub mod body;
 pub mod clearance;
 pub mod contact;
 pub mod fixture;
+pub mod hull;
 pub mod integrator;
 pub mod material;
 pub mod object;

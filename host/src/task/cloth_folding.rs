@@ -19,7 +19,7 @@
 use glam::{Vec2, Vec3};
 
 use super::convex_fill::fill_convex_polygon;
-use crate::analysis::hull::convex_hull;
+use crate::sim::hull::convex_hull;
 use serde::{Deserialize, Serialize};
 
 /// One way of judging a cloth episode.

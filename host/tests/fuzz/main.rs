@@ -7,7 +7,7 @@
 //! bound. `DEFORMGEN_FUZZ_CASES` and `DEFORMGEN_FUZZ_SEED` set the run
 //! (docs/guide.md, "Testing in depth").
 
-#[path = "../common/mod.rs"]
+#[path = "../it/common.rs"]
 mod common;
 mod harness;
 

@@ -6,13 +6,11 @@
 //! to the unsharded summary; and a simulated two-node cluster runs shards
 //! on both nodes.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::{Mutex, OnceLock};
 
-use common::{Background, all_plugins, output_text, python, same_tree, unique};
+use crate::common::{Background, all_plugins, output_text, python, same_tree, unique};
 
 /// One Ray cluster at a time on this machine: the tests take turns.
 static ONE_CLUSTER: Mutex<()> = Mutex::new(());

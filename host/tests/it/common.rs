@@ -254,9 +254,12 @@ impl Drop for Background {
     }
 }
 
-/// A name unique to this test process and `label`, for iceoryx2 services.
+/// A name of `label` unique to this call in this test process (the
+/// modules share one process), for iceoryx2 services.
 pub fn unique(label: &str) -> String {
-    format!("t{}-{label}", std::process::id())
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    format!("t{}-{call}-{label}", std::process::id())
 }
 
 /// Runs the `deformgen` binary with `args`.

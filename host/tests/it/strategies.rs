@@ -4,9 +4,7 @@
 //! than `rigid-grid` and stays within the plausibility bounds, while large
 //! per-particle noise does not.
 
-mod common;
-
-use common::{STRATEGIES, WORKSPACE, strategy_plugins};
+use crate::common::{STRATEGIES, WORKSPACE, strategy_plugins};
 use deformgen::analysis::plausibility::Bounds;
 use deformgen::analysis::procrustes::split;
 use deformgen::episode::demo::Demo;

@@ -5,13 +5,11 @@
 //! a checkpoint resumes to the uninterrupted run's weights, and bad input
 //! is refused with what was wrong and nothing lost.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-use common::{deformgen, generate_source, output_text as text};
+use crate::common::{deformgen, generate_source, output_text as text};
 use deformgen::train::policy::TrainedPolicy;
 
 /// The source demonstration as a LeRobot v3.0 dataset with both cameras
@@ -348,8 +346,12 @@ fn recorded_frames(mcap: &Path) -> Vec<([f32; 8], Vec<f32>, [f32; 8])> {
 
 /// `policy serve` of `checkpoint` replanning every `replan` frames (its whole chunk when none), once
 /// it says `ready`, and its `eval --policy` address.
-fn served(checkpoint: &Path, replan: Option<&str>, ready: &str) -> (common::Background, String) {
-    let service = format!("deformgen/{}/policy", common::unique("trained"));
+fn served(
+    checkpoint: &Path,
+    replan: Option<&str>,
+    ready: &str,
+) -> (crate::common::Background, String) {
+    let service = format!("deformgen/{}/policy", crate::common::unique("trained"));
     let mut server = Command::new(env!("CARGO_BIN_EXE_deformgen"));
     server.args([
         "policy",
@@ -363,7 +365,7 @@ fn served(checkpoint: &Path, replan: Option<&str>, ready: &str) -> (common::Back
         server.args(["--replan", replan]);
     }
     (
-        common::Background::start(server, ready),
+        crate::common::Background::start(server, ready),
         format!("iox2:{service}"),
     )
 }
@@ -396,7 +398,7 @@ fn a_served_checkpoint_acts_as_the_policy_in_process() {
             "--mcap",
             "--fail-fast",
         ];
-        let run = common::eval_source(&policy_address, out, &extra);
+        let run = crate::common::eval_source(&policy_address, out, &extra);
         assert!(run.status.success(), "{}", text(&run));
     };
     let out = dir.path().join("eval");
@@ -518,7 +520,7 @@ fn the_image_policy_learns_from_the_videos_and_drives_a_rollout() {
     let (_server, address) = served(&a, Some("10"), "serving the image policy of");
     let out = dir.path().join("eval");
     let extra = ["--size", "64x36", "--max-frames", "20", "--fail-fast"];
-    let run = common::eval_source(&address, &out, &extra);
+    let run = crate::common::eval_source(&address, &out, &extra);
     assert!(run.status.success(), "{}", text(&run));
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
@@ -526,7 +528,7 @@ fn the_image_policy_learns_from_the_videos_and_drives_a_rollout() {
     // Without cameras the server refuses, saying what to do.
     let blind = dir.path().join("blind");
     let extra = ["--cameras", "none", "--max-frames", "5", "--fail-fast"];
-    let run = common::eval_source(&address, &blind, &extra);
+    let run = crate::common::eval_source(&address, &blind, &extra);
     assert!(
         text(&run).contains("the image policy needs both cameras"),
         "{}",

@@ -1,12 +1,10 @@
 //! `deformgen generate` and `merge` end to end on the rope task, at a small
 //! image size and few states, read back with pyarrow, pandas, PyAV and mcap.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-use common::{Held, all_plugins, run_python, same_tree};
+use crate::common::{Held, all_plugins, run_python, same_tree};
 
 const SIZE: &str = "212x120";
 
@@ -130,8 +128,8 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
     // by the Python replay policy over iceoryx2, succeeds again on its state
     // in closed loop.
     let test = whole.join("test");
-    let service = format!("deformgen/{}/policy", common::unique("heldout"));
-    let _policy = common::Background::python(
+    let service = format!("deformgen/{}/policy", crate::common::unique("heldout"));
+    let _policy = crate::common::Background::python(
         &[
             "-m",
             "deformgen_policy.replay",
@@ -281,7 +279,7 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
     // A raised limit extends the run (none is missing: none is made); a
     // lower one is other settings, and refused.
     // Nor is any warped again: its trajectory files are the same files.
-    let states = common::files(&topped.join("states"));
+    let states = crate::common::files(&topped.join("states"));
     let inode = |i: u64| {
         let file = topped.join(format!("trajectories/traj_{i:06}.npy"));
         std::os::unix::fs::MetadataExt::ino(&std::fs::metadata(file).unwrap())
@@ -293,7 +291,7 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
         &[&formats[..], &["--max-states", "5"]].concat(),
     );
     assert_eq!(stats(&topped)["states_perturbed"], 3);
-    assert_eq!(common::files(&topped.join("states")), states);
+    assert_eq!(crate::common::files(&topped.join("states")), states);
     assert_eq!((0..3).map(inode).collect::<Vec<_>>(), trajectories);
     let lower = deformgen(&generate_args(
         &topped,
@@ -471,7 +469,7 @@ fn bad_settings_are_refused_and_change_nothing() {
 fn a_run_without_cameras_writes_state_action_and_keypoints_only() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
-    let made = common::generate_source(
+    let made = crate::common::generate_source(
         &run,
         &[
             "--cameras",
@@ -480,7 +478,11 @@ fn a_run_without_cameras_writes_state_action_and_keypoints_only() {
             "lerobot-v3,lerobot-v21,mcap",
         ],
     );
-    assert!(made.status.success(), "{}", common::output_text(&made));
+    assert!(
+        made.status.success(),
+        "{}",
+        crate::common::output_text(&made)
+    );
     let train = run.join("train");
     let v3 = train.join("lerobot-v3");
     let printed = run_python("check_datasets.py", &["v3", v3.to_str().unwrap()]);
@@ -508,8 +510,12 @@ fn a_run_without_cameras_writes_state_action_and_keypoints_only() {
     };
     // The same indices as a run with cameras (made by another process).
     let other = dir.path().join("other");
-    let made = common::generate_source(&other, &["--size", SIZE]);
-    assert!(made.status.success(), "{}", common::output_text(&made));
+    let made = crate::common::generate_source(&other, &["--size", SIZE]);
+    assert!(
+        made.status.success(),
+        "{}",
+        crate::common::output_text(&made)
+    );
     let picked = info(&v3)["keypoint_indices"].clone();
     assert_eq!(picked.as_array().unwrap().len(), 32);
     assert_eq!(
@@ -588,7 +594,7 @@ fn a_reference_check_judges_every_rule_and_a_killed_one_resumes_without_checking
         .arg(all_plugins())
         .stderr(Stdio::piped());
     let mut held = Held::start(command, "generate: holding after 1 checks");
-    let checks = |run: &Path| common::files(&run.join("reference_check"));
+    let checks = |run: &Path| crate::common::files(&run.join("reference_check"));
     let first = checks(&run);
     assert_eq!(first.len(), 1, "{first:?}");
     let first_file = run.join("reference_check").join(&first[0]);

@@ -7,7 +7,7 @@
 use deformgen_warp_math::Pose;
 use serde::Serialize;
 
-use super::coverage::median;
+use crate::analysis::coverage::median;
 use crate::episode::demo::grasp_frame;
 use crate::pipeline::synthesis::{Phases, resample};
 

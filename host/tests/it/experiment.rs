@@ -7,13 +7,11 @@
 //! the same; the image policy runs the same stages on both cameras; a table
 //! of a run half done says what is missing.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
-use common::{Background, all_plugins, deformgen, output_text as text, python, unique};
+use crate::common::{Background, all_plugins, deformgen, output_text as text, python, unique};
 
 /// The plugin libraries the tests built, as an argument.
 fn plugins() -> &'static str {

@@ -5,12 +5,10 @@
 //! over iceoryx2. They need the LeRobot lane's Python
 //! (`DEFORMGEN_LEROBOT_PYTHON`, which `.ci/run` makes).
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::{
+use crate::common::{
     Background, all_plugins, deformgen, eval_source, lerobot_python, output_text as text,
     run_python_in, unique,
 };

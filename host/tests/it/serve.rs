@@ -3,13 +3,11 @@
 //! watched by two Python subscribers at once; a user other than the
 //! host's cannot attach.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-use common::{Background, probe_build, unique};
+use crate::common::{Background, probe_build, unique};
 
 fn deformgen(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_deformgen"))

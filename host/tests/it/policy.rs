@@ -4,13 +4,13 @@
 //! `openpi-client`'s msgpack helpers. Servers that are missing, die, hang,
 //! answer bad actions or mirror the payloads wrongly.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-use common::{Background, WORKSPACE, deformgen, generate_source, output_text as text, unique};
+use crate::common::{
+    Background, WORKSPACE, deformgen, generate_source, output_text as text, unique,
+};
 use deformgen::record::video::VideoRoundTrip;
 
 const SIZE: &str = "212x120";
@@ -55,7 +55,7 @@ fn eval_sized(policy: &str, size: Option<&str>, extra: &[&str]) -> (Output, temp
         args.extend_from_slice(&["--size", size]);
     }
     args.extend_from_slice(extra);
-    (common::eval_source(policy, out.path(), &args), out)
+    (crate::common::eval_source(policy, out.path(), &args), out)
 }
 
 /// Asserts that an evaluation at image size `size` with `extra` is
@@ -262,7 +262,7 @@ fn the_python_mirrors_match_the_rust_layouts() {
     let out = deformgen(&["schemas"]);
     assert!(out.status.success());
     let rust: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let python = Command::new(common::python())
+    let python = Command::new(crate::common::python())
         .args([
             "-c",
             "import json, deformgen_policy; print(json.dumps(deformgen_policy.layouts()))",
@@ -295,7 +295,7 @@ fn the_ipc_benchmark_reports_every_peer_and_the_closed_loop() {
         "--workers",
         "1",
         "--python",
-        &common::python(),
+        &crate::common::python(),
         "--json",
     ]);
     assert!(out.status.success(), "{}", text(&out));
@@ -447,7 +447,7 @@ fn bad_evaluation_settings_are_refused_and_nothing_is_lost() {
 
 #[test]
 fn states_come_from_a_perturbation_folder() {
-    let probe = common::probe_build("probe", &[]);
+    let probe = crate::common::probe_build("probe", &[]);
     let folder = tempfile::tempdir().unwrap();
     let states = folder.path().join("states");
     let perturbed = Command::new(env!("CARGO_BIN_EXE_deformgen"))
@@ -610,7 +610,7 @@ fn observations_carry_the_object_keypoints_with_images_or_without() {
             "{cameras}: the summary names the images shown"
         );
         let mcap = out.path().join("rollouts/episode_000000.mcap");
-        let checked = common::run_python(
+        let checked = crate::common::run_python(
             "check_datasets.py",
             &[
                 "observed",

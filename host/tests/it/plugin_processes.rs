@@ -4,9 +4,7 @@
 //! replaced under its name between two states, and answers the host must
 //! refuse.
 
-mod common;
-
-use common::{Background, Held, all_plugins, deformgen, output_text, python, unique};
+use crate::common::{Background, Held, all_plugins, deformgen, output_text, python, unique};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
@@ -37,7 +35,7 @@ fn plugin_host(library: &str, name: &str, run: &str, extra: &[&str]) -> Backgrou
 
 /// `tests/python/plugin_peer.py MODE NAME RUN [VERSION]`, once it serves.
 fn peer(mode: &str, name: &str, run: &str, version: &str) -> Background {
-    let script = Path::new(common::WORKSPACE).join("tests/python/plugin_peer.py");
+    let script = Path::new(crate::common::WORKSPACE).join("tests/python/plugin_peer.py");
     Background::python(
         &[script.to_str().unwrap(), mode, name, run, version],
         "serving",
@@ -276,7 +274,7 @@ np.save("{tr}", np.array(demo["commands"], dtype=np.float32))
         s = paths[0].display(),
         t = paths[1].display(),
         tr = paths[2].display(),
-        demo = Path::new(common::WORKSPACE)
+        demo = Path::new(crate::common::WORKSPACE)
             .join("assets/demos/rope.json")
             .display(),
     );

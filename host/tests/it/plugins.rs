@@ -6,9 +6,7 @@
 //! `target/plugin-tests`, in variants set by environment variables at build
 //! time (see `common`).
 
-mod common;
-
-use common::{Held, WORKSPACE, library_name, probe_build};
+use crate::common::{Held, WORKSPACE, library_name, probe_build};
 use deformgen::plugin::hot_swap::{HotPlugin, Refresh};
 use deformgen::plugin::{CallError, LoadError, PerturbAnswer, Plugin};
 use deformgen_ipc_schemas::plugin::abi::{AbiLayout, PluginKind};

@@ -2,9 +2,7 @@
 //! displacement, a pure translation, a rigid turn and shift, and degenerate
 //! input; and the bare `deformgen warp` command.
 
-mod common;
-
-use common::{METHODS, output_text, warp_plugins};
+use crate::common::{METHODS, output_text, warp_plugins};
 use deformgen::plugin::resolve;
 use deformgen::plugin::{CallError, Plugin};
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
@@ -381,7 +379,7 @@ fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
     use deformgen::pipeline::preset::Preset;
     use deformgen::pipeline::synthesis::{Method, synthesise};
     use deformgen::task::spec::Task;
-    let assets = std::path::Path::new(common::WORKSPACE).join("assets");
+    let assets = std::path::Path::new(crate::common::WORKSPACE).join("assets");
     let task = Task::from_file(&assets.join("tasks/rope.toml")).unwrap();
     let demo = Demo::from_file(&assets.join("demos/rope.json")).unwrap();
     let source: Vec<[f32; 3]> = demo.initial_state.clone();
@@ -477,7 +475,7 @@ fn synthesis_builds_the_four_phases_around_the_warped_grasp() {
 fn warp_over_a_perturb_folder_writes_trajectories_an_index_figures_and_gaps() {
     use deformgen::episode::demo::Demo;
     use deformgen::io::npy::write_f32;
-    let assets = std::path::Path::new(common::WORKSPACE).join("assets");
+    let assets = std::path::Path::new(crate::common::WORKSPACE).join("assets");
     let demo = Demo::from_file(&assets.join("demos/rope.json")).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let states = dir.path().join("states");

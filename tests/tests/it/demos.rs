@@ -93,7 +93,7 @@ fn the_rope_demo_succeeds_on_replay_with_phystwin_too() {
 /// The reference integrator takes 667 sub-steps a frame: these two replays
 /// take about three minutes on two cores, so they run on demand.
 #[test]
-#[ignore = "3 minutes: cargo test -p deformgen-tests --test demos -- --ignored"]
+#[ignore = "3 minutes: cargo test -p deformgen-tests --test it demos:: -- --ignored"]
 fn the_toy_and_cloth_demos_succeed_on_replay_with_phystwin_too() {
     for name in ["toy", "cloth"] {
         succeeds_with_phystwin(name);
