@@ -1,24 +1,22 @@
 //! deformgen: from one demonstration of a deformable-object task, many
 //! physically valid demonstrations, simulated on a CPU.
 
+pub use deformgen_sim::{error, io, names, robot, sim};
+
 pub mod analysis;
 #[cfg(feature = "bench")]
 pub mod bench;
 pub mod cli;
 pub mod episode;
-pub mod error;
 pub mod eval;
 pub mod experiment;
 pub mod fidelity;
-pub mod io;
 pub mod ipc;
 pub mod pipeline;
 pub mod plugin;
 pub mod policy;
 pub mod record;
 pub mod render;
-pub mod robot;
 pub mod serve;
-pub mod sim;
 pub mod task;
 pub mod train;

@@ -58,7 +58,7 @@ pub struct GenerateBenchArgs {
     #[arg(long, value_enum)]
     preset: Vec<Preset>,
     /// Integrators, each run in turn on the same seeded states (default: the task's).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>())]
     integrator: Vec<IntegratorKind>,
     /// Check each run whose integrator is not this one against it (`generate --check`).
     #[arg(long)]
@@ -161,7 +161,7 @@ pub struct PhysicsArgs {
     #[arg(long = "task")]
     task: Option<ObjectName>,
     /// Integrator; both when absent.
-    #[arg(long)]
+    #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>())]
     integrator: Option<IntegratorKind>,
     /// Worker threads; 1 and 2 when absent.
     #[arg(long)]

@@ -78,7 +78,7 @@ pub struct EvalArgs {
     #[arg(long)]
     demo: Option<PathBuf>,
     /// Integrator (default: the task's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>())]
     integrator: Option<IntegratorKind>,
     /// Only episodes e with e mod n = i; join the shards with `deformgen eval-merge`.
     #[arg(long, default_value = "0/1")]

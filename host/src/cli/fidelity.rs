@@ -24,13 +24,13 @@ pub struct FidelityArgs {
     #[arg(long, value_delimiter = ',')]
     scene: Vec<SceneKind>,
     /// The integrator under test (default: the task's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>())]
     candidate: Option<IntegratorKind>,
     /// Its sub-steps per frame (default: the integrator's).
     #[arg(long)]
     substeps: Option<usize>,
     /// The integrator it is held to.
-    #[arg(long, default_value = "phystwin")]
+    #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>(), default_value = "phystwin")]
     reference: IntegratorKind,
     /// Worker threads of both.
     #[arg(long)]

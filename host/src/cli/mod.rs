@@ -13,6 +13,7 @@ mod eval;
 mod experiment;
 mod fidelity;
 mod generate;
+mod named_choice;
 mod perturb;
 mod plugin_host;
 mod plugin_options;

@@ -22,7 +22,7 @@ pub struct SourceOptions {
     #[arg(long)]
     pub demo: Option<PathBuf>,
     /// Integrator (default: the task's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>())]
     pub integrator: Option<IntegratorKind>,
     #[command(flatten)]
     pub plugins: PluginOptions,

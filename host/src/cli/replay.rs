@@ -24,7 +24,7 @@ pub struct ReplayArgs {
     #[arg(long)]
     demo: Option<PathBuf>,
     /// Integrator (default: the task's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>())]
     integrator: Option<IntegratorKind>,
     /// Worker threads (default: all cores).
     #[arg(long)]

@@ -36,7 +36,7 @@ pub struct ServeArgs {
     #[arg(long)]
     demo: Option<PathBuf>,
     /// Integrator (default: the task's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>())]
     integrator: Option<IntegratorKind>,
     /// The folder jobs may write under (default: the current folder); a job whose output lies outside it is refused.
     #[arg(long)]

@@ -21,6 +21,7 @@ use crate::analysis::chamfer::{chamfer_distance, extent};
 use crate::episode::replay::replay_scene;
 use crate::episode::scene::Scene;
 use crate::io::atomic::{WriteError, write_json};
+use crate::names::Named;
 use crate::record::stats::quantile;
 use crate::robot::controller::IkRule;
 use crate::sim::body::ParticleState;
@@ -54,20 +55,12 @@ impl FromStr for CheckSpec {
             Some((name, fraction)) => (name, Some(fraction)),
             None => (text, None),
         };
-        let names: Vec<&str> = <IntegratorKind as clap::ValueEnum>::value_variants()
-            .iter()
-            .map(|k| k.name())
-            .collect();
-        let integrator = <IntegratorKind as clap::ValueEnum>::value_variants()
-            .iter()
-            .copied()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| {
-                format!(
-                    "unknown integrator `{name}` in `{text}`: give INTEGRATOR[:FRACTION] with one of {}",
-                    names.join(", ")
-                )
-            })?;
+        let integrator = IntegratorKind::of_name(name).ok_or_else(|| {
+            format!(
+                "unknown integrator `{name}` in `{text}`: give INTEGRATOR[:FRACTION] with one of {}",
+                IntegratorKind::names()
+            )
+        })?;
         let fraction = match fraction {
             None => DEFAULT_FRACTION,
             Some(f) => f

@@ -29,7 +29,12 @@ fn layers() -> BTreeMap<String, usize> {
     layers
 }
 
-/// Every module of `host/src` by its path (`sim::body`), with its file.
+/// The library's crates, lowest first: `deformgen` re-exports the
+/// simulator crate's modules under their own names, so the two share one
+/// namespace of modules.
+const SOURCES: [&str; 2] = ["host/sim/src", "host/src"];
+
+/// Every module of the library's crates by its path (`sim::body`), with its file.
 fn modules() -> BTreeMap<String, PathBuf> {
     fn walk(dir: &Path, prefix: &[String], out: &mut BTreeMap<String, PathBuf>) {
         for entry in std::fs::read_dir(dir).unwrap() {
@@ -50,7 +55,9 @@ fn modules() -> BTreeMap<String, PathBuf> {
         }
     }
     let mut out = BTreeMap::new();
-    walk(&Path::new(WORKSPACE).join("host/src"), &[], &mut out);
+    for src in SOURCES {
+        walk(&Path::new(WORKSPACE).join(src), &[], &mut out);
+    }
     out
 }
 

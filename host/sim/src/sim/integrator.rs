@@ -5,9 +5,10 @@ use serde::{Deserialize, Serialize};
 
 use super::body::{Body, ParticleState};
 use super::rigid_world::FrameMotion;
+use crate::names::Named;
 
 /// The integrators, by name.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum IntegratorKind {
     /// PhysTwin's semi-implicit Euler at dt = 1/30/667 s: the fidelity reference.
@@ -24,15 +25,39 @@ pub enum IntegratorKind {
     PhystwinDouble,
 }
 
-impl IntegratorKind {
+impl Named for IntegratorKind {
+    const ALL: &'static [Self] = &[Self::Phystwin, Self::Xpbd, Self::Pd, Self::PhystwinDouble];
+
     /// The name used on the command line and in files.
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             IntegratorKind::Phystwin => "phystwin",
             IntegratorKind::Xpbd => "xpbd",
             IntegratorKind::Pd => "pd",
             IntegratorKind::PhystwinDouble => "phystwin-double",
         }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            IntegratorKind::Phystwin => {
+                "PhysTwin's semi-implicit Euler at dt = 1/30/667 s: the fidelity reference"
+            }
+            IntegratorKind::Xpbd => "Extended position-based dynamics with small steps",
+            IntegratorKind::Pd => {
+                "Projective dynamics with small steps: xpbd's sub-steps, contacts and friction, the springs solved globally (a factored system) each sub-step"
+            }
+            IntegratorKind::PhystwinDouble => {
+                "PhysTwin as Real2Sim-Eval runs it with robot meshes present: the mesh-contact kernel and the ground kernel each advance the positions, so they move twice per sub-step, and the colliders' velocities are halved in the contact response (pipeline.md). For measuring only"
+            }
+        }
+    }
+}
+
+impl IntegratorKind {
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        Named::name(self)
     }
 
     /// Sub-steps per frame unless told otherwise.
