@@ -49,13 +49,13 @@ pub struct GenerateBenchArgs {
     #[arg(long)]
     size: Option<String>,
     /// `both` or `none` (state, action and keypoints only: nothing rendered or encoded).
-    #[arg(long, value_enum, default_value_t = crate::render::Cameras::Both)]
+    #[arg(long, value_parser = super::named_choice::named::<crate::render::Cameras>(), default_value = "both")]
     cameras: crate::render::Cameras,
     /// Folder of plugin libraries (default: the one holding this executable).
     #[arg(long, env = "DEFORMGEN_PLUGINS")]
     plugins: Option<std::path::PathBuf>,
     /// Synthesis presets, each run in turn (default: `default` and `released`).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named_choice::preset())]
     preset: Vec<Preset>,
     /// Integrators, each run in turn on the same seeded states (default: the task's).
     #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>())]
@@ -190,7 +190,7 @@ pub struct PhysicsArgs {
     fidelity: bool,
     /// The scenes of `--fidelity` (repeat or comma-separate; default: every
     /// one of hang, lift, drop and push the object allows).
-    #[arg(long, value_delimiter = ',', requires = "fidelity")]
+    #[arg(long, value_parser = super::named_choice::named::<crate::fidelity::SceneKind>(), value_delimiter = ',', requires = "fidelity")]
     fidelity_scene: Vec<crate::fidelity::SceneKind>,
 }
 

@@ -39,7 +39,7 @@ pub struct EvalArgs {
     /// `released` (the released code's: 900 policy frames after the 30
     /// settling ones, one rollout per state, the released rules deciding) or
     /// `default` (480 frames, the task file's rules).
-    #[arg(long, value_enum, default_value_t = Protocol::Released)]
+    #[arg(long, value_parser = super::named_choice::named::<Protocol>(), default_value = "released")]
     protocol: Protocol,
     /// Folder for `episodes.jsonl`, `summary.json` and the recordings.
     #[arg(long)]
@@ -67,12 +67,12 @@ pub struct EvalArgs {
     size: Option<(usize, usize)>,
     /// `both` (front and wrist images in every observation) or `none` (the
     /// state and the keypoints only).
-    #[arg(long, value_enum, default_value_t = Cameras::Both)]
+    #[arg(long, value_parser = super::named_choice::named::<Cameras>(), default_value = "both")]
     cameras: Cameras,
     /// `rendered` (the frames as drawn) or `video` (each camera's frames
     /// through the H.264 encoder and decoder of `generate`'s videos and
     /// `train`'s reader, as a policy trained on them saw them).
-    #[arg(long, value_enum, default_value_t = ObservationImages::Rendered)]
+    #[arg(long, value_parser = super::named_choice::named::<ObservationImages>(), default_value = "rendered")]
     images: ObservationImages,
     /// Source demonstration, for `--states source` (default: the bundled one).
     #[arg(long)]

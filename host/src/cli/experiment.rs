@@ -67,7 +67,7 @@ struct RunArgs {
     #[arg(long, default_value_t = crate::experiment::DEFAULT_MAX_STATES_PER_DEMO)]
     max_states_per_demo: f64,
     /// The policy trained for every method.
-    #[arg(long, value_enum, default_value_t = PolicyKind::Keypoints)]
+    #[arg(long, value_parser = super::named_choice::named::<PolicyKind>(), default_value = "keypoints")]
     policy: PolicyKind,
     /// Optimiser steps of each policy.
     #[arg(long, default_value_t = 3000)]
@@ -88,7 +88,7 @@ struct RunArgs {
     replan: usize,
     /// The image policy's evaluation images: `rendered`, or `video` (through
     /// the datasets' H.264 encoder and decoder, as its training frames were).
-    #[arg(long, value_enum, default_value_t = ObservationImages::Rendered)]
+    #[arg(long, value_parser = super::named_choice::named::<ObservationImages>(), default_value = "rendered")]
     images: ObservationImages,
     /// DG's data-scale policies: demonstration counts, comma-separated, each a row trained on the first K of DG's.
     #[arg(long, value_delimiter = ',')]
@@ -137,14 +137,14 @@ struct ExternalArgs {
     #[arg(long, default_value_t = 10)]
     replan: usize,
     /// `both` (front and wrist images) or `none` (state and keypoints only).
-    #[arg(long, value_enum, default_value_t = Cameras::Both)]
+    #[arg(long, value_parser = super::named_choice::named::<Cameras>(), default_value = "both")]
     cameras: Cameras,
     /// Image size WIDTHxHEIGHT (default: the cameras').
     #[arg(long, value_parser = parse_size)]
     size: Option<(usize, usize)>,
     /// `rendered`, or `video` (each camera's frames through the datasets'
     /// H.264 encoder and decoder, as a policy trained on the videos saw them).
-    #[arg(long, value_enum, default_value_t = ObservationImages::Rendered)]
+    #[arg(long, value_parser = super::named_choice::named::<ObservationImages>(), default_value = "rendered")]
     images: ObservationImages,
     /// Parallel episodes (default: all cores).
     #[arg(long)]
@@ -247,8 +247,7 @@ fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
     check_images(args.cameras, args.images)?;
     let mut cameras = vec![
         "--cameras".to_string(),
-        clap::ValueEnum::to_possible_value(&args.cameras)
-            .map_or("both".into(), |v| v.get_name().to_string()),
+        crate::names::Named::name(args.cameras).to_string(),
     ];
     if let Some((w, h)) = args.size {
         cameras.extend(["--size".into(), format!("{w}x{h}")]);

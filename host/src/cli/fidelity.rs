@@ -21,7 +21,7 @@ pub struct FidelityArgs {
     task: String,
     /// Scenes to run (repeat or comma-separate); the default runs every
     /// scene the object allows (`lift` only for objects the fingers open around).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_parser = super::named_choice::named::<SceneKind>(), value_delimiter = ',')]
     scene: Vec<SceneKind>,
     /// The integrator under test (default: the task's).
     #[arg(long, value_parser = super::named_choice::named::<IntegratorKind>())]
@@ -78,10 +78,16 @@ pub fn run_command(assets: &Path, args: &FidelityArgs) -> Result<(), String> {
         None
     };
     let current = plugin.as_ref().map(|p| p.for_next_job().0);
+    let integrator = args.candidate.unwrap_or(task.spec.integrator);
+    if integrator == args.reference && args.substeps.is_none() {
+        return Err(format!(
+            "the candidate is {integrator}, the reference already (the task's integrator, or --candidate): give --candidate xpbd or pd, or --substeps to compare sub-step counts"
+        ));
+    }
     let threads = args.threads.unwrap_or_else(default_threads);
     let candidate = SimulatorConfig {
         substeps: args.substeps,
-        ..SimulatorConfig::new(args.candidate.unwrap_or(task.spec.integrator), threads)
+        ..SimulatorConfig::new(integrator, threads)
     };
     let config = FidelityConfig {
         task: &task,

@@ -33,7 +33,7 @@ pub struct GenerateArgs {
     #[arg(long)]
     task: String,
     /// The method: dg (DeformGen), dg-star, smg-star, or src (the source demonstration alone).
-    #[arg(long, value_enum, default_value = "dg")]
+    #[arg(long, value_parser = super::named_choice::named::<GenerateMethod>(), default_value = "dg")]
     method: GenerateMethod,
     /// The method's perturbation plugin replaced: a library's name or path, or `iox2:NAME`.
     #[arg(long)]
@@ -74,11 +74,11 @@ pub struct GenerateArgs {
     #[arg(long, value_parser = parse_size)]
     size: Option<(usize, usize)>,
     /// `both` (front and wrist videos) or `none` (state, action and keypoints only).
-    #[arg(long, value_enum, default_value_t = Cameras::Both)]
+    #[arg(long, value_parser = super::named_choice::named::<Cameras>(), default_value = "both")]
     cameras: Cameras,
     /// Synthesis preset: ours (`default`), the paper's text (`paper`), the
     /// released code (`released`), or its warp at the tool centre (`yawonly`).
-    #[arg(long, value_enum, default_value_t = Preset::Default)]
+    #[arg(long, value_parser = super::named_choice::preset(), default_value = "default")]
     preset: Preset,
     /// A run folder of the same task, demonstration, integrator, strategy
     /// and seed (DG's for DG*, which the paper gives DG's states): its
@@ -191,8 +191,7 @@ pub(super) fn execute(
     if let Some(check) = args.check {
         check.against(integrator).map_err(|e| chain(&e))?;
     }
-    let method_name = clap::ValueEnum::to_possible_value(&args.method)
-        .map_or_else(String::new, |v| v.get_name().to_string());
+    let method_name = crate::names::Named::name(args.method).to_string();
     let out = args
         .out
         .clone()

@@ -1,44 +1,50 @@
-//! A library enum as a command-line choice: its names are the possible
+//! Library enums as command-line choices: their names are the possible
 //! values, each with its help line, and a name outside them is refused
-//! with clap's own message, listing them.
+//! with clap's own message, listing them. The library knows no clap.
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
-use std::marker::PhantomData;
+use deformgen_warp_math::{Preset, Query};
 
 use crate::names::Named;
 
-/// The value parser of a [`Named`] enum: `#[arg(value_parser = named::<T>())]`.
-#[derive(Clone, Copy, Debug)]
-pub struct NamedChoice<T>(PhantomData<T>);
-
-/// The parser of `T`'s names.
-pub fn named<T: Named>() -> NamedChoice<T> {
-    NamedChoice(PhantomData)
-}
-
-impl<T: Named> NamedChoice<T> {
-    fn possible() -> impl Iterator<Item = PossibleValue> {
-        T::ALL
-            .iter()
-            .map(|v| PossibleValue::new(v.name()).help(v.help()))
-    }
-}
-
-impl<T: Named> TypedValueParser for NamedChoice<T> {
-    type Value = T;
-
-    fn parse_ref(
-        &self,
-        cmd: &clap::Command,
-        arg: Option<&clap::Arg>,
-        value: &std::ffi::OsStr,
-    ) -> Result<T, clap::Error> {
-        let name = PossibleValuesParser::new(Self::possible()).parse_ref(cmd, arg, value)?;
+/// The choice among `all`, each named by `name` and explained by `help`.
+fn listed<T: Copy + Send + Sync + 'static>(
+    all: &'static [T],
+    name: fn(T) -> &'static str,
+    help: fn(T) -> &'static str,
+) -> impl TypedValueParser<Value = T> {
+    let possible = all
+        .iter()
+        .map(move |&v| PossibleValue::new(name(v)).help(help(v)));
+    PossibleValuesParser::new(possible).map(move |given: String| {
         // The parser above admits the names only.
-        Ok(T::of_name(&name).expect("a possible value names a value"))
-    }
+        all.iter()
+            .copied()
+            .find(|&v| name(v) == given)
+            .expect("a possible value names a value")
+    })
+}
 
-    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
-        Some(Box::new(Self::possible()))
-    }
+/// The choice of a [`Named`] enum: `#[arg(value_parser = named::<T>())]`.
+pub fn named<T: Named>() -> impl TypedValueParser<Value = T> {
+    listed(T::ALL, T::name, T::help)
+}
+
+/// `--preset`: the synthesis presets (the warp plugins' shared crate, which
+/// knows no command line, defines them).
+pub fn preset() -> impl TypedValueParser<Value = Preset> {
+    listed(&Preset::ALL, Preset::name, |p| match p {
+        Preset::Default => "Ours: the affine Jacobian at the tool centre point, the task's decay",
+        Preset::Paper => "The paper's equations and per-task decays",
+        Preset::Yawonly => "The released warp at the tool centre point",
+        Preset::Released => "The released code: its warp at the flange, no decay",
+    })
+}
+
+/// `--query`: where a warp queries each pose.
+pub fn query() -> impl TypedValueParser<Value = Query> {
+    listed(&Query::ALL, Query::name, |q| match q {
+        Query::Tcp => "The tool centre point the pose names",
+        Query::Flange => "The flange, 0.172 m behind it along the tool's z",
+    })
 }

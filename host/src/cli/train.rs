@@ -19,7 +19,7 @@ pub struct TrainArgs {
     datasets: Vec<PathBuf>,
     /// The policy: `keypoints` (the state and the object keypoints to an
     /// action chunk) or `image` (both cameras and the state to one).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named_choice::named::<PolicyKind>())]
     policy: PolicyKind,
     /// The image policy: the size both cameras are shrunk to (default 96x56).
     #[arg(long)]

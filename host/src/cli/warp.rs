@@ -64,10 +64,10 @@ pub struct WarpArgs {
     #[arg(long)]
     jacobian: Option<String>,
     /// Preset: `default`, `paper`, `yawonly` or `released` (see `pipeline::preset`).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named_choice::preset())]
     preset: Option<Preset>,
     /// Bare: where the warp queries each pose (field, local-rigid): the tool centre point or the flange.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named_choice::query())]
     query: Option<Query>,
     /// Bare: phases, only `none` (required there).
     #[arg(long, value_enum)]

@@ -8,7 +8,7 @@ use crate::pipeline::record_episode::FPS;
 use crate::record::video::{VideoError, VideoRoundTrip};
 
 /// The images an observation carries.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ObservationImages {
     /// The frames as rendered.
@@ -17,6 +17,23 @@ pub enum ObservationImages {
     /// Each camera's frames encoded and decoded as a dataset's videos are,
     /// one stream per episode.
     Video,
+}
+
+impl crate::names::Named for ObservationImages {
+    const ALL: &'static [Self] = &[Self::Rendered, Self::Video];
+
+    fn name(self) -> &'static str {
+        ObservationImages::name(self)
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            Self::Rendered => "The frames as rendered",
+            Self::Video => {
+                "Each camera's frames encoded and decoded as a dataset's videos are, one stream per episode"
+            }
+        }
+    }
 }
 
 impl ObservationImages {

@@ -28,7 +28,7 @@ use crate::policy::{PolicyClient, PolicyError};
 use crate::render::Renderer;
 use crate::robot::controller::IkRule;
 use crate::sim::body::ParticleState;
-use crate::sim::simulator::{Simulator, SimulatorConfig};
+use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
 use crate::task::spec::Task;
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 use openpi::OpenPiPolicy;
@@ -98,7 +98,7 @@ impl PolicyAddress {
 }
 
 /// An evaluation protocol.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Protocol {
     /// The released code's: 30 settling frames, 900 policy frames, one
@@ -107,6 +107,26 @@ pub enum Protocol {
     Released,
     /// Ours before: 480 policy frames, the task file's rules.
     Default,
+}
+
+impl crate::names::Named for Protocol {
+    const ALL: &'static [Self] = &[Self::Released, Self::Default];
+
+    fn name(self) -> &'static str {
+        match self {
+            Protocol::Released => "released",
+            Protocol::Default => "default",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            Protocol::Released => {
+                "The released code's: 30 settling frames, 900 policy frames, one rollout per test state, the released rules deciding"
+            }
+            Protocol::Default => "Ours before: 480 policy frames, the task file's rules",
+        }
+    }
 }
 
 impl Protocol {
@@ -198,8 +218,8 @@ pub enum EvalError {
         detail: String,
     },
     /// The simulator configuration is invalid.
-    #[error("{0}")]
-    Simulator(String),
+    #[error(transparent)]
+    Simulator(#[from] SimulatorError),
 }
 
 fn write_error(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> EvalError + '_ {
@@ -266,8 +286,7 @@ pub fn evaluate(
     };
     let (sender, receiver) = mpsc::channel::<EpisodeResult>();
     let mut results = Vec::new();
-    let simulators = Simulator::for_workers(sim_config, workers)
-        .map_err(|e| EvalError::Simulator(e.to_string()))?;
+    let simulators = Simulator::for_workers(sim_config, workers)?;
     std::thread::scope(|scope| -> Result<(), EvalError> {
         for mut simulator in simulators {
             let sender = sender.clone();

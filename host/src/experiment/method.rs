@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
+use crate::names::Named;
 use crate::pipeline::generate::GenerateMethod;
 use crate::pipeline::preset::Preset;
 
@@ -61,10 +62,10 @@ impl FromStr for MethodSpec {
 
     fn from_str(s: &str) -> Result<Self, String> {
         let (method, preset) = s.split_once('@').unwrap_or((s, "default"));
-        let method = <GenerateMethod as clap::ValueEnum>::from_str(method, false).map_err(|_| {
+        let method = GenerateMethod::of_name(method).ok_or_else(|| {
             format!("method `{s}`: the methods are src, smg-star, dg-star and dg, each optionally @PRESET")
         })?;
-        let preset = <Preset as clap::ValueEnum>::from_str(preset, false).map_err(|_| {
+        let preset = Preset::of_name(preset).ok_or_else(|| {
             format!(
                 "method `{s}`: the presets are default, paper, yawonly and released (as in dg@released)"
             )

@@ -20,7 +20,7 @@ pub use measure::{Bound, Measure};
 pub use scene::FidelityError;
 
 /// The scenes, by name.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SceneKind {
     /// The object pinned at one end of its longest axis, hanging until at rest.
@@ -65,6 +65,29 @@ impl SceneKind {
             SceneKind::Push => "push",
             SceneKind::Demo => "demo",
             SceneKind::Perturb => "perturb",
+        }
+    }
+}
+
+impl crate::names::Named for SceneKind {
+    const ALL: &'static [Self] = &SceneKind::ALL;
+
+    fn name(self) -> &'static str {
+        SceneKind::name(self)
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            SceneKind::Hang => {
+                "The object pinned at one end of its longest axis, hanging until at rest"
+            }
+            SceneKind::Lift => "Two fingers close on one end of the object and lift it 10 cm",
+            SceneKind::Drop => "The object tilted and dropped onto the table from 5 cm",
+            SceneKind::Push => "A box sweeps through the object on the table for 60 frames",
+            SceneKind::Demo => "The task's demonstration, all of it",
+            SceneKind::Perturb => {
+                "States of the `dynamics` strategy, the same plan executed by each integrator"
+            }
         }
     }
 }

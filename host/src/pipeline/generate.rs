@@ -43,7 +43,7 @@ use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
 use crate::task::spec::Task;
 
 /// A method of the paper.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum GenerateMethod {
     /// DeformGen: dynamics states, deformation-field warping.
@@ -54,6 +54,28 @@ pub enum GenerateMethod {
     SmgStar,
     /// The source demonstration alone.
     Src,
+}
+
+impl crate::names::Named for GenerateMethod {
+    const ALL: &'static [Self] = &[Self::Dg, Self::DgStar, Self::SmgStar, Self::Src];
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Dg => "dg",
+            Self::DgStar => "dg-star",
+            Self::SmgStar => "smg-star",
+            Self::Src => "src",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            Self::Dg => "DeformGen: dynamics states, deformation-field warping",
+            Self::DgStar => "DG*: dynamics states, local rigid transfer",
+            Self::SmgStar => "SoftMimicGen*: rigid grid states, deformation-field warping",
+            Self::Src => "The source demonstration alone",
+        }
+    }
 }
 
 impl GenerateMethod {

@@ -16,7 +16,7 @@ use thiserror::Error;
 
 use super::perturb::{JobError, Made, PrepareError, Source};
 use super::progress::{Progress, ProgressSink};
-use super::run_inputs::RunInputs;
+use super::run_inputs::{InputsReadError, RunInputs};
 use super::state_index::{
     Entry, INDEX_FILE, PluginId, SOURCE_FILE, StateIndex, read_written, state_file,
 };
@@ -126,8 +126,8 @@ pub enum RunError {
         why: String,
     },
     /// A folder's `inputs.json` could not be read.
-    #[error("{0}")]
-    Inputs(String),
+    #[error(transparent)]
+    Inputs(#[from] InputsReadError),
 }
 
 /// States one run may hold (its index and queue are sized by the count).
@@ -186,10 +186,7 @@ pub fn run(
     }
     check_count(config.count)?;
     let inputs = RunInputs::of(source, &config.simulator);
-    if RunInputs::read(&config.out)
-        .map_err(RunError::Inputs)?
-        .is_some_and(|recorded| recorded != inputs)
-    {
+    if RunInputs::read(&config.out)?.is_some_and(|recorded| recorded != inputs) {
         return Err(RunError::OtherInputs {
             dir: config.out.clone(),
         });
@@ -404,7 +401,7 @@ fn copy_states(
         dir: from.to_path_buf(),
         why,
     };
-    match RunInputs::read(from).map_err(refuse)? {
+    match RunInputs::read(from)? {
         None => return Err(refuse("it records no inputs.json (a run older than the file), so whether its states fit this run is unknown".into())),
         Some(theirs) if &theirs != inputs => {
             return Err(refuse(format!(

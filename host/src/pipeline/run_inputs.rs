@@ -6,11 +6,35 @@
 //! and parameters are each state's own, in `index.jsonl`.
 
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
 
 use super::perturb::Source;
 use crate::io::atomic::{WriteError, write_json};
 use crate::sim::simulator::SimulatorConfig;
+
+/// Why a folder's `inputs.json` could not be read.
+#[derive(Debug, Error)]
+pub enum InputsReadError {
+    /// The file is there but cannot be read.
+    #[error("cannot read {}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What reading it gave.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not a states folder's inputs.
+    #[error("{} is not a states folder's inputs", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What parsing it gave.
+        #[source]
+        source: serde_json::Error,
+    },
+}
 
 /// The file in a states folder.
 pub const INPUTS_FILE: &str = "inputs.json";
@@ -63,14 +87,14 @@ impl RunInputs {
 
     /// The inputs recorded in states folder `dir`: `None` when it records
     /// none (a new folder, or one written before the file existed).
-    pub fn read(dir: &Path) -> Result<Option<Self>, String> {
+    pub fn read(dir: &Path) -> Result<Option<Self>, InputsReadError> {
         let path = dir.join(INPUTS_FILE);
         match std::fs::read_to_string(&path) {
             Ok(text) => serde_json::from_str(&text)
                 .map(Some)
-                .map_err(|e| format!("{} is not a states folder's inputs: {e}", path.display())),
+                .map_err(|source| InputsReadError::Parse { path, source }),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(format!("cannot read {}: {e}", path.display())),
+            Err(source) => Err(InputsReadError::Read { path, source }),
         }
     }
 

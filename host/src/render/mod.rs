@@ -32,17 +32,7 @@ pub struct RenderOptions {
 
 /// Which cameras a run renders: both (front and wrist), or none, for
 /// policies that read only the state and the keypoints.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    Default,
-    PartialEq,
-    Eq,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Cameras {
     /// The front and the wrist camera.
@@ -50,6 +40,24 @@ pub enum Cameras {
     Both,
     /// No images: nothing is rendered or encoded.
     None,
+}
+
+impl crate::names::Named for Cameras {
+    const ALL: &'static [Self] = &[Self::Both, Self::None];
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Both => "both",
+            Self::None => "none",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            Self::Both => "The front and the wrist camera",
+            Self::None => "No images: nothing is rendered or encoded",
+        }
+    }
 }
 
 impl Cameras {

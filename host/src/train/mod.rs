@@ -39,13 +39,32 @@ use samples::{SampleSet, SampleShape};
 use crate::record::lerobot::{CAMERAS, ENVIRONMENT_KEY};
 
 /// The policies `train` makes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PolicyKind {
     /// The 8-D state and the object keypoints, with a short history, to an action chunk (an MLP).
     Keypoints,
     /// Both cameras' images (a small CNN) and the state history to an action chunk.
     Image,
+}
+
+impl crate::names::Named for PolicyKind {
+    const ALL: &'static [Self] = &[Self::Keypoints, Self::Image];
+
+    fn name(self) -> &'static str {
+        PolicyKind::name(self)
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            Self::Keypoints => {
+                "The 8-D state and the object keypoints, with a short history, to an action chunk (an MLP)"
+            }
+            Self::Image => {
+                "Both cameras' images (a small CNN) and the state history to an action chunk"
+            }
+        }
+    }
 }
 
 impl PolicyKind {
@@ -59,11 +78,7 @@ impl PolicyKind {
 
     /// The kind of `name`, if it is one.
     pub fn of_name(name: &str) -> Option<Self> {
-        use clap::ValueEnum as _;
-        Self::value_variants()
-            .iter()
-            .copied()
-            .find(|k| k.name() == name)
+        crate::names::Named::of_name(name)
     }
 
     /// The dataset features it reads, in input order.

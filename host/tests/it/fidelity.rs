@@ -123,7 +123,7 @@ fn gaps_and_verdicts_follow_from_the_values() {
 }
 
 #[test]
-fn scenes_an_object_does_not_allow_are_refused() {
+fn scenes_an_object_does_not_allow_and_an_integrator_held_to_itself_are_refused() {
     let message = refused(&["fidelity", "--task", "cloth", "--scene", "lift"]);
     assert!(
         message.contains("scene lift") && message.contains("6 cm"),
@@ -138,4 +138,10 @@ fn scenes_an_object_does_not_allow_are_refused() {
     assert!(message.contains("--substeps"), "{message}");
     let message = refused(&["fidelity", "--task", "no-such-task", "--scene", "hang"]);
     assert!(message.contains("no-such-task"), "{message}");
+    // The toy's integrator is the reference: held to itself, nothing is measured.
+    let message = refused(&["fidelity", "--task", "toy", "--scene", "hang"]);
+    assert!(
+        message.contains("the reference already") && message.contains("--candidate xpbd"),
+        "{message}"
+    );
 }

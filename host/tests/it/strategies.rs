@@ -14,15 +14,20 @@ use deformgen::pipeline::progress::{Progress, ignore};
 use deformgen::plugin::Plugin;
 use deformgen::plugin::hot_swap::HotPlugin;
 use deformgen::plugin::resolve;
+use deformgen::sim::integrator::IntegratorKind;
 use deformgen::sim::simulator::{Simulator, SimulatorConfig};
 use deformgen::task::spec::Task;
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
 use std::path::Path;
 
-/// Task `name` with its source prepared; `short` cuts the random walk and settling.
+/// Task `name` with its source prepared, under xpbd whatever the task's
+/// default (the strategies are under test, not the integrator, and the
+/// toy's default, the reference, is twenty times slower); `short` cuts the
+/// random walk and settling.
 fn source(name: &str, short: bool) -> Source {
     let assets = Path::new(WORKSPACE).join("assets");
     let mut task = Task::from_file(&assets.join(format!("tasks/{name}.toml"))).unwrap();
+    task.spec.integrator = IntegratorKind::Xpbd;
     if short {
         let a = &mut task.spec.augmentation;
         (a.steps, a.settle_before, a.settle_after, a.hold_frames) = (30, 5, 10, 5);

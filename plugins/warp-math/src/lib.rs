@@ -54,7 +54,6 @@ impl Pose {
 /// or at the flange `tool_offset` metres back along the tool's z (the
 /// released code's end-effector convention).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Query {
     /// The tool centre point the pose names.
@@ -68,6 +67,17 @@ pub enum Query {
 pub const TOOL_OFFSET: f64 = 0.172;
 
 impl Query {
+    /// Both, in the order they are listed.
+    pub const ALL: [Query; 2] = [Query::Tcp, Query::Flange];
+
+    /// The name on the command line and in run files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Query::Tcp => "tcp",
+            Query::Flange => "flange",
+        }
+    }
+
     /// The point of `pose` the warp queries.
     pub fn point(self, pose: &Pose, tool_offset: f64) -> Vector3<f64> {
         match self {
@@ -137,7 +147,6 @@ pub enum RotationMode {
 /// yaw-only fit, the local rigid transfer its pivot and query point), the
 /// host the rest (`pipeline::preset` there).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Preset {
     /// Ours: the affine Jacobian at the tool centre point, the task's decay.
@@ -152,6 +161,19 @@ pub enum Preset {
 }
 
 impl Preset {
+    /// Every preset, in the order they are listed.
+    pub const ALL: [Preset; 4] = [
+        Preset::Default,
+        Preset::Paper,
+        Preset::Yawonly,
+        Preset::Released,
+    ];
+
+    /// The preset named `name`, if one is.
+    pub fn of_name(name: &str) -> Option<Preset> {
+        Preset::ALL.into_iter().find(|p| p.name() == name)
+    }
+
     /// The name on the command line and in run files.
     pub fn name(self) -> &'static str {
         match self {

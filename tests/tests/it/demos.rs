@@ -90,12 +90,11 @@ fn the_rope_demo_succeeds_on_replay_with_phystwin_too() {
     succeeds_with_phystwin("rope");
 }
 
-/// The reference integrator takes 667 sub-steps a frame: these two replays
-/// take about three minutes on two cores, so they run on demand.
+/// The reference integrator takes 667 sub-steps a frame: this replay takes
+/// about a minute and a half on two cores, so it runs on demand (the toy's
+/// runs in the test above: the reference is its default).
 #[test]
-#[ignore = "3 minutes: cargo test -p deformgen-tests --test it demos:: -- --ignored"]
-fn the_toy_and_cloth_demos_succeed_on_replay_with_phystwin_too() {
-    for name in ["toy", "cloth"] {
-        succeeds_with_phystwin(name);
-    }
+#[ignore = "90 seconds: cargo test -p deformgen-tests --test it demos:: -- --ignored"]
+fn the_cloth_demo_succeeds_on_replay_with_phystwin_too() {
+    succeeds_with_phystwin("cloth");
 }
