@@ -3,10 +3,9 @@
 //! measures the same scene over longer runs; benches/README.md has the figures.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use deformgen::bench::physics::PUSH_SPEED;
 use deformgen::sim::integrator::IntegratorKind;
 use deformgen::sim::object::ObjectSpec;
-use deformgen::sim::push_scene::PushScene;
+use deformgen::sim::push_scene::{PUSH_SPEED, PushScene};
 use deformgen::sim::simd::SimdLevel;
 use deformgen::sim::simulator::{Simulator, SimulatorConfig};
 use deformgen::sim::spring_kernel::{SpringForces, spring_forces};

@@ -4,9 +4,6 @@
 pub use deformgen_sim::{error, io, names, robot, sim};
 
 pub mod analysis;
-#[cfg(feature = "bench")]
-pub mod bench;
-pub mod cli;
 pub mod episode;
 pub mod eval;
 pub mod experiment;

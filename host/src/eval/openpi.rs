@@ -170,7 +170,7 @@ impl PolicyClient for OpenPiPolicy {
 }
 
 /// A numpy array in openpi-client's msgpack form (bin marker keys).
-pub(crate) fn ndarray(data: &[u8], dtype: &str, shape: &[u64]) -> Value {
+pub fn ndarray(data: &[u8], dtype: &str, shape: &[u64]) -> Value {
     Value::Map(vec![
         (Value::Binary(b"__ndarray__".to_vec()), Value::Boolean(true)),
         (
@@ -185,16 +185,18 @@ pub(crate) fn ndarray(data: &[u8], dtype: &str, shape: &[u64]) -> Value {
     ])
 }
 
-pub(crate) fn f32_bytes(values: &[f32]) -> Vec<u8> {
+/// `values` as little-endian bytes, as a float32 array's data.
+pub fn f32_bytes(values: &[f32]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
-pub(crate) fn decode(bytes: &[u8]) -> Result<Value, String> {
+/// One msgpack value read from `bytes`.
+pub fn decode(bytes: &[u8]) -> Result<Value, String> {
     rmpv::decode::read_value(&mut &bytes[..]).map_err(|e| format!("not msgpack: {e}"))
 }
 
 /// The value under `key` (a str or bin key) of a msgpack map.
-pub(crate) fn get<'a>(map: &'a Value, key: &str) -> Option<&'a Value> {
+pub fn get<'a>(map: &'a Value, key: &str) -> Option<&'a Value> {
     map.as_map()?.iter().find_map(|(k, v)| {
         let matches = k.as_str() == Some(key) || k.as_slice() == Some(key.as_bytes());
         matches.then_some(v)

@@ -16,6 +16,9 @@ use crate::sim::spatial_sort::bounds;
 /// Half extents of the pusher box (metres): 10 cm wide, 2 cm thick, 6.5 cm tall.
 const PUSHER_HALF: Vec3 = Vec3::new(0.05, 0.01, 0.0325);
 
+/// The pusher's speed in `bench physics` and its criterion twin (m/s).
+pub const PUSH_SPEED: f32 = 0.1;
+
 /// An object on the table and a pusher moving along +y through its middle.
 pub struct PushScene {
     /// The object.

@@ -20,7 +20,8 @@ mod plugin_options;
 mod policy;
 mod progress_bars;
 mod progress_json;
-pub mod reference;
+#[cfg(test)]
+mod reference;
 mod render;
 mod replay;
 mod serve;
@@ -36,7 +37,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// The bundled assets, next to the workspace root.
-const BUNDLED_ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets");
+const BUNDLED_ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
 
 /// deformgen: many physically valid deformable-object demonstrations from one.
 #[derive(Debug, Parser)]

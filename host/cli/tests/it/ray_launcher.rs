@@ -312,7 +312,7 @@ fn a_two_node_cluster_runs_shards_on_both_nodes() {
     let _turn = ONE_CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("two-nodes");
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/python/ray_two_nodes.py");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/python/ray_two_nodes.py");
     let mut args: Vec<String> = ["--", "--shards", "2", "--deformgen", BIN, "--"]
         .map(String::from)
         .to_vec();

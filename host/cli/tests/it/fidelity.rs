@@ -38,7 +38,7 @@ fn refused(args: &[&str]) -> String {
 
 fn bundled(file: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../assets")
+        .join("../../assets")
         .join(file)
 }
 

@@ -7,13 +7,10 @@ use thiserror::Error;
 
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::object::{ObjectError, ObjectSpec};
-use crate::sim::push_scene::PushScene;
+use crate::sim::push_scene::{PUSH_SPEED, PushScene};
 use crate::sim::rigid_world::RigidWorldError;
 use crate::sim::simd::SimdLevel;
 use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
-
-/// Pusher speed in the benchmark (m/s).
-pub const PUSH_SPEED: f32 = 0.1;
 
 /// Why a physics benchmark could not run.
 #[derive(Debug, Error)]

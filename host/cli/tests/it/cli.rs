@@ -337,7 +337,7 @@ fn bad_replay_arguments_are_reported() {
         err.contains("cannot read demonstration /nonexistent.json"),
         "{err}"
     );
-    let toy_demo = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demos/toy.json");
+    let toy_demo = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/demos/toy.json");
     let err = failure(&["replay", "--task", "rope", "--demo", toy_demo]);
     assert!(err.contains("is for task `toy`, not `rope`"), "{err}");
     let err = failure(&[

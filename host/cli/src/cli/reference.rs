@@ -15,7 +15,7 @@ pub fn markdown() -> String {
     let mut out = String::from(
         "# Command-line reference\n\n\
          Generated from the binary's own definitions: each command's `--help`.\n\
-         Regenerate with `DEFORMGEN_WRITE_CLI_DOCS=1 cargo test -p deformgen --lib cli_reference`.\n",
+         Regenerate with `DEFORMGEN_WRITE_CLI_DOCS=1 cargo test -p deformgen-cli --bin deformgen cli_reference`.\n",
     );
     section(&mut root, "deformgen", &mut out);
     out
@@ -49,7 +49,7 @@ mod tests {
     use super::*;
 
     /// The committed reference, beside the workspace root.
-    const FILE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/cli.md");
+    const FILE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/cli.md");
 
     #[test]
     #[cfg(feature = "bench")]
@@ -62,7 +62,7 @@ mod tests {
         assert!(
             committed == generated,
             "docs/cli.md is out of date with the commands' definitions: run \
-             `DEFORMGEN_WRITE_CLI_DOCS=1 cargo test -p deformgen --lib cli_reference` and commit it"
+             `DEFORMGEN_WRITE_CLI_DOCS=1 cargo test -p deformgen-cli --bin deformgen cli_reference` and commit it"
         );
     }
 

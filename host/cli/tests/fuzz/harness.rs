@@ -115,7 +115,7 @@ fn apply(mut bytes: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
     bytes
 }
 
-/// The files of the target's committed corpus, `host/tests/fuzz/corpus/<target>/`.
+/// The files of the target's committed corpus, `host/cli/tests/fuzz/corpus/<target>/`.
 pub fn corpus(target: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fuzz/corpus")
@@ -174,7 +174,7 @@ pub fn fuzz(target: &str, seeds: Vec<Vec<u8>>, check: impl Fn(&[u8]) -> Result<(
         let path = dir.join(format!("{target}.bin"));
         std::fs::write(&path, &input).unwrap();
         panic!(
-            "{target}: {why}; the input ({} bytes) is in {}: add it to host/tests/fuzz/corpus/{target}/ once fixed",
+            "{target}: {why}; the input ({} bytes) is in {}: add it to host/cli/tests/fuzz/corpus/{target}/ once fixed",
             input.len(),
             path.display()
         );

@@ -8,7 +8,7 @@ use deformgen::render::{RenderOptions, Renderer};
 use deformgen::task::spec::Task;
 use glam::Vec3;
 
-const ROPE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/tasks/rope.toml");
+const ROPE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/tasks/rope.toml");
 
 fn render(task: &Task, shift: Vec3, threads: usize, options: RenderOptions) -> (Image, Image) {
     let mut state = task.body.rest_state();

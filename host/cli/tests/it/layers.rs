@@ -29,10 +29,10 @@ fn layers() -> BTreeMap<String, usize> {
     layers
 }
 
-/// The library's crates, lowest first: `deformgen` re-exports the
-/// simulator crate's modules under their own names, so the two share one
-/// namespace of modules.
-const SOURCES: [&str; 2] = ["host/sim/src", "host/src"];
+/// The crates, lowest first: `deformgen` re-exports the simulator crate's
+/// modules under their own names and the binary brings the library's to
+/// its root, so the three share one namespace of modules.
+const SOURCES: [&str; 3] = ["host/sim/src", "host/src", "host/cli/src"];
 
 /// Every module of the library's crates by its path (`sim::body`), with its file.
 fn modules() -> BTreeMap<String, PathBuf> {

@@ -1,5 +1,0 @@
-//! The `deformgen` command.
-
-fn main() -> std::process::ExitCode {
-    deformgen::cli::main()
-}
