@@ -355,7 +355,7 @@ fn cameras_of(policy: PolicyKind) -> Vec<String> {
 
 /// The camera arguments of the evaluation runs of `settings`: those of
 /// its policy, and for the image policy the images it is shown.
-fn eval_cameras_of(settings: &ExperimentSettings) -> Vec<String> {
+pub fn eval_cameras_of(settings: &ExperimentSettings) -> Vec<String> {
     let mut args = cameras_of(settings.policy);
     args.extend(settings.images.eval_args());
     args

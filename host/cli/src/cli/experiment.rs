@@ -178,29 +178,7 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
     }
     let task =
         crate::task::spec::Task::from_file(&task_path(assets, task_name)).map_err(|e| chain(&e))?;
-    let settings = ExperimentSettings {
-        task: task_name.clone(),
-        methods: run.methods.clone(),
-        train: run.train,
-        test: run.test,
-        test_others: run.test_others.unwrap_or(run.test / 2),
-        states_per_demo: run.states_per_demo,
-        max_states_per_demo: run.max_states_per_demo,
-        policy: run.policy,
-        steps: run.steps,
-        batch: run.batch,
-        seed: run.seed,
-        threads: run.threads.unwrap_or_else(default_threads),
-        replan: run.replan,
-        scale: run.scale.clone(),
-        more_seeds: run.more_seeds.clone(),
-        images: run.images,
-        check: run.check,
-    };
-    let seeds = Seeds {
-        base: task.spec.augmentation.seed_base,
-        stride: task.spec.augmentation.seed_stride,
-    };
+    let (settings, seeds) = settings_of(run, task_name, &task);
     let runner = Runner {
         exe: this_binary()?,
         assets: std::path::absolute(assets).unwrap_or_else(|_| assets.into()),
@@ -241,6 +219,38 @@ pub fn run(assets: &Path, args: &ExperimentArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// The settings and seeds of an experiment run of `task` (named `task_name`).
+fn settings_of(
+    run: &RunArgs,
+    task_name: &str,
+    task: &crate::task::spec::Task,
+) -> (ExperimentSettings, Seeds) {
+    let settings = ExperimentSettings {
+        task: task_name.to_string(),
+        methods: run.methods.clone(),
+        train: run.train,
+        test: run.test,
+        test_others: run.test_others.unwrap_or(run.test / 2),
+        states_per_demo: run.states_per_demo,
+        max_states_per_demo: run.max_states_per_demo,
+        policy: run.policy,
+        steps: run.steps,
+        batch: run.batch,
+        seed: run.seed,
+        threads: run.threads.unwrap_or_else(default_threads),
+        replan: run.replan,
+        scale: run.scale.clone(),
+        more_seeds: run.more_seeds.clone(),
+        images: run.images,
+        check: run.check,
+    };
+    let seeds = Seeds {
+        base: task.spec.augmentation.seed_base,
+        stride: task.spec.augmentation.seed_stride,
+    };
+    (settings, seeds)
+}
+
 /// Runs `experiment eval`.
 fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
     args.cameras.check(args.size)?;
@@ -273,4 +283,88 @@ fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
     .map_err(|e| chain(&e))?;
     print_table(&table, &experiment_root(&suite).map_err(|e| chain(&e))?);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{BUNDLED_ASSETS, Cli, Command};
+    use super::*;
+    use crate::experiment::eval_cameras_of;
+    use crate::experiment::plan::{EvalTarget, Plan, eval_args};
+    use clap::Parser as _;
+
+    /// Parses `words` as the command line would, naming `stage` if clap refuses them.
+    fn parsed(stage: &str, words: &[String]) {
+        let line = ["deformgen", "--assets", "/assets"]
+            .into_iter()
+            .map(String::from)
+            .chain(words.iter().cloned());
+        if let Err(e) = Cli::try_parse_from(line) {
+            panic!("the plan's stage {stage} is not a command line: {e}\n{words:?}");
+        }
+    }
+
+    /// Every stage an experiment plans, for each policy kind and with every
+    /// option that adds arguments, parses as the command it names: a flag
+    /// renamed in one command and not in the plan fails here.
+    #[test]
+    fn every_planned_stage_is_a_command_line_the_binary_takes() {
+        for extra in [
+            &[
+                "--check",
+                "phystwin:0.5",
+                "--scale",
+                "10",
+                "--more-seeds",
+                "7",
+            ][..],
+            &[
+                "--policy",
+                "image",
+                "--images",
+                "video",
+                "--max-states-per-demo",
+                "3",
+            ],
+        ] {
+            let words = [
+                "deformgen",
+                "experiment",
+                "--task",
+                "rope",
+                "--methods",
+                "src,smg-star,dg-star,dg,dg@released",
+                "--train",
+                "20",
+                "--test",
+                "10",
+                "--out",
+                "/x",
+            ]
+            .into_iter()
+            .chain(extra.iter().copied());
+            let cli = Cli::try_parse_from(words).unwrap();
+            let Command::Experiment(args) = cli.command else {
+                panic!("not an experiment")
+            };
+            let task =
+                crate::task::spec::Task::from_file(&task_path(Path::new(BUNDLED_ASSETS), "rope"))
+                    .unwrap();
+            let (settings, seeds) = settings_of(&args.run, "rope", &task);
+            let plan = Plan::new(&settings, seeds, Path::new("/x"), 2);
+            assert!(plan.data.len() >= 4 && !plan.train.is_empty());
+            for stage in plan.data.iter().chain(plan.train.iter().map(|(_, s)| s)) {
+                parsed(&stage.stage, &stage.args);
+            }
+            let cameras = eval_cameras_of(&settings);
+            let target = EvalTarget {
+                policy: "iox2:deformgen/x/policy",
+                replan: settings.replan,
+                workers: 2,
+                cameras: &cameras,
+            };
+            let eval = eval_args("rope", Path::new("/x/suite"), &target, Path::new("/x/eval"));
+            parsed("eval", &eval);
+        }
+    }
 }
