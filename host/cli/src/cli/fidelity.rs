@@ -78,10 +78,12 @@ pub fn run_command(assets: &Path, args: &FidelityArgs) -> Result<(), String> {
         None
     };
     let current = plugin.as_ref().map(|p| p.for_next_job().0);
+    // Held to itself on purpose (`--candidate` given), an integrator shows
+    // its determinism; by default, the reference held to itself shows nothing.
     let integrator = args.candidate.unwrap_or(task.spec.integrator);
-    if integrator == args.reference && args.substeps.is_none() {
+    if args.candidate.is_none() && integrator == args.reference && args.substeps.is_none() {
         return Err(format!(
-            "the candidate is {integrator}, the reference already (the task's integrator, or --candidate): give --candidate xpbd or pd, or --substeps to compare sub-step counts"
+            "the task's integrator is {integrator}, the reference already: give --candidate xpbd or pd, or --substeps to compare sub-step counts"
         ));
     }
     let threads = args.threads.unwrap_or_else(default_threads);
