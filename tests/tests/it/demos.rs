@@ -75,26 +75,13 @@ fn the_rope_demo_without_a_grasp_fails() {
     assert!(!episode.outcome.success());
 }
 
-/// Replays `name`'s bundled demonstration with the reference integrator and
-/// checks that it succeeds there too.
-fn succeeds_with_phystwin(name: &str) {
-    let (task, demo) = bundled(name);
-    let config = SimulatorConfig::new(IntegratorKind::Phystwin, 2);
-    let episode = replay(&task, task.body.rest_state(), &demo.commands, config).unwrap();
-    println!("{name}, phystwin: {}", episode.outcome);
-    assert!(episode.outcome.success(), "{name}: {}", episode.outcome);
-}
-
+/// The rope's default is `xpbd`: its demonstration succeeds under the
+/// reference too (the toy's and the cloth's default is the reference).
 #[test]
 fn the_rope_demo_succeeds_on_replay_with_phystwin_too() {
-    succeeds_with_phystwin("rope");
-}
-
-/// The reference integrator takes 667 sub-steps a frame: this replay takes
-/// about a minute and a half on two cores, so it runs on demand (the toy's
-/// runs in the test above: the reference is its default).
-#[test]
-#[ignore = "90 seconds: cargo test -p deformgen-tests --test it demos:: -- --ignored"]
-fn the_cloth_demo_succeeds_on_replay_with_phystwin_too() {
-    succeeds_with_phystwin("cloth");
+    let (task, demo) = bundled("rope");
+    let config = SimulatorConfig::new(IntegratorKind::Phystwin, 2);
+    let episode = replay(&task, task.body.rest_state(), &demo.commands, config).unwrap();
+    println!("rope, phystwin: {}", episode.outcome);
+    assert!(episode.outcome.success(), "rope: {}", episode.outcome);
 }

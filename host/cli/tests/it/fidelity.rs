@@ -124,7 +124,15 @@ fn gaps_and_verdicts_follow_from_the_values() {
 
 #[test]
 fn scenes_an_object_does_not_allow_and_an_integrator_held_to_itself_are_refused() {
-    let message = refused(&["fidelity", "--task", "cloth", "--scene", "lift"]);
+    let message = refused(&[
+        "fidelity",
+        "--task",
+        "cloth",
+        "--scene",
+        "lift",
+        "--candidate",
+        "xpbd",
+    ]);
     assert!(
         message.contains("scene lift") && message.contains("6 cm"),
         "{message}"
