@@ -178,7 +178,7 @@ pub fn run(assets: &Path, args: &IpcBenchArgs) -> Result<(), String> {
 /// Closed-loop frames per second of rope episodes against the Rust echo server.
 fn closed_loop(assets: &Path, args: &IpcBenchArgs, service: &str) -> Result<(), String> {
     let (task, _, demo_file) = load_task_and_demo(assets, "rope", None)?;
-    let states = load_states(&task, SOURCE, &demo_file)?;
+    let states = load_states(&task, SOURCE, &demo_file).map_err(|e| chain(&e))?;
     let renderer = Renderer::new(
         &task,
         RenderOptions {

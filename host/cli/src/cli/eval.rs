@@ -114,7 +114,7 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     if args.protocol == Protocol::Released {
         task.success.decide_by_released_rules(true);
     }
-    let states = load_states(&task, &args.states, &demo_file)?;
+    let states = load_states(&task, &args.states, &demo_file).map_err(|e| chain(&e))?;
     let episodes = args.episodes.unwrap_or(states.len() as u64);
     check_images(args.cameras, args.images)?;
     let renderer = args.cameras.renderer(&task, args.size)?;
