@@ -29,6 +29,7 @@ use super::record_episode::{
 use super::reference_check::{
     CheckError, CheckJob, CheckSpec, check_episodes, chosen, read_checked,
 };
+use super::state_index::INDEX_FILE;
 use super::synthesis::Method;
 use super::warp_run::{WarpJob, WarpRunError, read_warped, trajectory_file, warp_states};
 use super::work_queue::drain;
@@ -255,6 +256,18 @@ pub enum GenerateError {
     /// A method other than `src` without its plugins.
     #[error("method {0:?} needs its perturbation and warp plugins")]
     NoPlugins(GenerateMethod),
+    /// The run to copy states from holds none.
+    #[error(
+        "--states-from {}: no states to copy there ({} is missing); give the folder of a generate run",
+        from.display(),
+        index.display()
+    )]
+    NoStatesToCopy {
+        /// The run given.
+        from: PathBuf,
+        /// The state index it lacks.
+        index: PathBuf,
+    },
 }
 
 /// What the run is made from.
@@ -365,6 +378,15 @@ pub fn generate(
     config.check_limit()?;
     if let Some(spec) = config.check {
         check_job(inputs, config, spec).validate()?;
+    }
+    if let Some(from) = inputs.states_from {
+        let index = from.join(STATES_DIR).join(INDEX_FILE);
+        if !index.is_file() {
+            return Err(GenerateError::NoStatesToCopy {
+                from: from.to_path_buf(),
+                index,
+            });
+        }
     }
     let shard = config.share();
     claim(out, config)?;

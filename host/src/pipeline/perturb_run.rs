@@ -394,13 +394,13 @@ fn copy_states(
     owned: &[u64],
     index: &mut StateIndex,
 ) -> Result<usize, RunError> {
-    if !from.join(INDEX_FILE).is_file() {
-        return Ok(0);
-    }
     let refuse = |why: String| RunError::Reuse {
         dir: from.to_path_buf(),
         why,
     };
+    if !from.join(INDEX_FILE).is_file() {
+        return Err(refuse(format!("it holds no {INDEX_FILE}")));
+    }
     match RunInputs::read(from)? {
         None => return Err(refuse("it records no inputs.json (a run older than the file), so whether its states fit this run is unknown".into())),
         Some(theirs) if &theirs != inputs => {

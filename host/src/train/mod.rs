@@ -76,11 +76,6 @@ impl PolicyKind {
         }
     }
 
-    /// The kind of `name`, if it is one.
-    pub fn of_name(name: &str) -> Option<Self> {
-        crate::names::Named::of_name(name)
-    }
-
     /// The dataset features it reads, in input order.
     pub fn observation_keys(self) -> Vec<String> {
         match self {

@@ -17,6 +17,7 @@ use super::checkpoint::{MODEL_FILE, PolicyConfig, load_tensors, read_config};
 use super::images::{CAMERA_COUNT, shrink, to_network};
 use super::network::Network;
 use super::samples::observation_input;
+use crate::names::Named;
 use crate::policy::{PolicyAnswer, check_chunk};
 use deformgen_ipc_schemas::services::policy::PolicyRequestHeader;
 

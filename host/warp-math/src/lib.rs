@@ -78,6 +78,14 @@ impl Query {
         }
     }
 
+    /// What it is, for `--help`.
+    pub fn help(self) -> &'static str {
+        match self {
+            Query::Tcp => "The tool centre point the pose names",
+            Query::Flange => "The flange, 0.172 m behind it along the tool's z",
+        }
+    }
+
     /// The point of `pose` the warp queries.
     pub fn point(self, pose: &Pose, tool_offset: f64) -> Vector3<f64> {
         match self {
@@ -181,6 +189,18 @@ impl Preset {
             Preset::Paper => "paper",
             Preset::Yawonly => "yawonly",
             Preset::Released => "released",
+        }
+    }
+
+    /// What it is, for `--help`.
+    pub fn help(self) -> &'static str {
+        match self {
+            Preset::Default => {
+                "Ours: the affine Jacobian at the tool centre point, the task's decay"
+            }
+            Preset::Paper => "The paper's equations and per-task decays",
+            Preset::Yawonly => "The released warp at the tool centre point",
+            Preset::Released => "The released code: its warp at the flange, no decay",
         }
     }
 }

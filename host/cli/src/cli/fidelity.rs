@@ -56,6 +56,14 @@ pub fn run_command(assets: &Path, args: &FidelityArgs) -> Result<(), String> {
     }
     let (task, demo, demo_file) =
         super::load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
+    // Held to itself on purpose (`--candidate` given), an integrator shows
+    // its determinism; by default, the reference held to itself shows nothing.
+    let integrator = args.candidate.unwrap_or(task.spec.integrator);
+    if args.candidate.is_none() && integrator == args.reference && args.substeps.is_none() {
+        return Err(format!(
+            "the task's integrator is {integrator}, the reference already: give --candidate xpbd or pd, or --substeps to compare sub-step counts"
+        ));
+    }
     // Every scene the object allows, or those asked for, each once, in the order given.
     let scenes = if args.scene.is_empty() {
         crate::fidelity::allowed_scenes(&task.body, &SceneKind::ALL)
@@ -78,14 +86,6 @@ pub fn run_command(assets: &Path, args: &FidelityArgs) -> Result<(), String> {
         None
     };
     let current = plugin.as_ref().map(|p| p.for_next_job().0);
-    // Held to itself on purpose (`--candidate` given), an integrator shows
-    // its determinism; by default, the reference held to itself shows nothing.
-    let integrator = args.candidate.unwrap_or(task.spec.integrator);
-    if args.candidate.is_none() && integrator == args.reference && args.substeps.is_none() {
-        return Err(format!(
-            "the task's integrator is {integrator}, the reference already: give --candidate xpbd or pd, or --substeps to compare sub-step counts"
-        ));
-    }
     let threads = args.threads.unwrap_or_else(default_threads);
     let candidate = SimulatorConfig {
         substeps: args.substeps,

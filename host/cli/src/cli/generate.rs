@@ -13,14 +13,12 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::{default_threads, parse_size, task_path};
-use crate::pipeline::assemble::STATES_DIR;
 use crate::pipeline::assemble::{Assembled, Format, assemble};
 use crate::pipeline::generate::{
     CONFIG_FILE, GenerateConfig, GenerateMethod, Inputs, REPLAY_STAGE, assemble_config, generate,
 };
 use crate::pipeline::perturb::Source;
 use crate::pipeline::perturb_run::{Shard, check_count};
-use crate::pipeline::state_index::INDEX_FILE;
 use crate::render::Cameras;
 use crate::sim::simulator::SimulatorConfig;
 use crate::task::spec::Task;
@@ -169,16 +167,6 @@ pub(super) fn execute(
     }
     if args.states_from.is_some() && args.method == GenerateMethod::Src {
         return Err("--states-from: method src perturbs no states to copy".into());
-    }
-    if let Some(from) = &args.states_from {
-        let index = from.join(STATES_DIR).join(INDEX_FILE);
-        if !index.is_file() {
-            return Err(format!(
-                "--states-from {}: no states to copy there ({} is missing); give the folder of a generate run",
-                from.display(),
-                index.display()
-            ));
-        }
     }
     // Before anything is written; the perturbation run checks it again.
     check_count(args.states).map_err(|e| chain(&e))?;

@@ -33,18 +33,10 @@ pub fn named<T: Named>() -> impl TypedValueParser<Value = T> {
 /// `--preset`: the synthesis presets (the warp plugins' shared crate, which
 /// knows no command line, defines them).
 pub fn preset() -> impl TypedValueParser<Value = Preset> {
-    listed(&Preset::ALL, Preset::name, |p| match p {
-        Preset::Default => "Ours: the affine Jacobian at the tool centre point, the task's decay",
-        Preset::Paper => "The paper's equations and per-task decays",
-        Preset::Yawonly => "The released warp at the tool centre point",
-        Preset::Released => "The released code: its warp at the flange, no decay",
-    })
+    listed(&Preset::ALL, Preset::name, Preset::help)
 }
 
 /// `--query`: where a warp queries each pose.
 pub fn query() -> impl TypedValueParser<Value = Query> {
-    listed(&Query::ALL, Query::name, |q| match q {
-        Query::Tcp => "The tool centre point the pose names",
-        Query::Flange => "The flange, 0.172 m behind it along the tool's z",
-    })
+    listed(&Query::ALL, Query::name, Query::help)
 }

@@ -28,14 +28,8 @@ pub enum IntegratorKind {
 impl Named for IntegratorKind {
     const ALL: &'static [Self] = &[Self::Phystwin, Self::Xpbd, Self::Pd, Self::PhystwinDouble];
 
-    /// The name used on the command line and in files.
     fn name(self) -> &'static str {
-        match self {
-            IntegratorKind::Phystwin => "phystwin",
-            IntegratorKind::Xpbd => "xpbd",
-            IntegratorKind::Pd => "pd",
-            IntegratorKind::PhystwinDouble => "phystwin-double",
-        }
+        IntegratorKind::name(self)
     }
 
     fn help(self) -> &'static str {
@@ -57,7 +51,12 @@ impl Named for IntegratorKind {
 impl IntegratorKind {
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
-        Named::name(self)
+        match self {
+            IntegratorKind::Phystwin => "phystwin",
+            IntegratorKind::Xpbd => "xpbd",
+            IntegratorKind::Pd => "pd",
+            IntegratorKind::PhystwinDouble => "phystwin-double",
+        }
     }
 
     /// Sub-steps per frame unless told otherwise.
