@@ -191,6 +191,9 @@ pub fn run(
             dir: config.out.clone(),
         });
     }
+    if let Some(from) = &config.reuse {
+        check_reusable(from, &inputs)?;
+    }
     let mut index = StateIndex::open(&config.out)?;
     inputs.write(&config.out)?;
     let body = &source.task.body;
@@ -217,7 +220,7 @@ pub fn run(
                     && entry.plugin == id
                     && entry.parameters == parameters
             };
-            let copied = copy_states(from, &inputs, &made_alike, &owned, &mut index)?;
+            let copied = copy_states(from, &made_alike, &owned, &mut index)?;
             if copied > 0 {
                 progress(Progress::note(format!(
                     "{copied} states copied from {}",
@@ -384,16 +387,10 @@ fn recorded_parameters(source: &Source, name: &str) -> serde_json::Value {
     serde_json::from_str(&source.task.spec.strategy_params(name)).unwrap_or_default()
 }
 
-/// Copies into `index`'s folder the states of `from` among `owned` that
-/// are not written yet and whose line `made_alike` accepts; how many.
-/// `from` must have been made from `inputs`.
-fn copy_states(
-    from: &Path,
-    inputs: &RunInputs,
-    made_alike: &dyn Fn(u64, &Entry) -> bool,
-    owned: &[u64],
-    index: &mut StateIndex,
-) -> Result<usize, RunError> {
+/// Refuses `from` as a folder to copy states from unless it holds a
+/// state index and was made from `inputs`; checked before anything is
+/// written.
+fn check_reusable(from: &Path, inputs: &RunInputs) -> Result<(), RunError> {
     let refuse = |why: String| RunError::Reuse {
         dir: from.to_path_buf(),
         why,
@@ -402,15 +399,28 @@ fn copy_states(
         return Err(refuse(format!("it holds no {INDEX_FILE}")));
     }
     match RunInputs::read(from)? {
-        None => return Err(refuse("it records no inputs.json (a run older than the file), so whether its states fit this run is unknown".into())),
-        Some(theirs) if &theirs != inputs => {
-            return Err(refuse(format!(
-                "its states were made from other inputs ({} on {}; this run: {} on {}, or the task file or demonstration differ)",
-                theirs.task, theirs.integrator, inputs.task, inputs.integrator
-            )));
-        }
-        Some(_) => {}
+        None => Err(refuse("it records no inputs.json (a run older than the file), so whether its states fit this run is unknown".into())),
+        Some(theirs) if &theirs != inputs => Err(refuse(format!(
+            "its states were made from other inputs ({} on {}; this run: {} on {}, or the task file or demonstration differ)",
+            theirs.task, theirs.integrator, inputs.task, inputs.integrator
+        ))),
+        Some(_) => Ok(()),
     }
+}
+
+/// Copies into `index`'s folder the states of `from` among `owned` that
+/// are not written yet and whose line `made_alike` accepts; how many.
+/// `from` has passed [`check_reusable`].
+fn copy_states(
+    from: &Path,
+    made_alike: &dyn Fn(u64, &Entry) -> bool,
+    owned: &[u64],
+    index: &mut StateIndex,
+) -> Result<usize, RunError> {
+    let refuse = |why: String| RunError::Reuse {
+        dir: from.to_path_buf(),
+        why,
+    };
     let theirs = read_written(from).map_err(|e| refuse(e.to_string()))?;
     let copies: Vec<(u64, &Entry)> = owned
         .iter()

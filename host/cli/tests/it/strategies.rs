@@ -322,10 +322,14 @@ fn states_made_from_the_same_inputs_are_copied_and_other_inputs_refused() {
     let summary = run(&source, &hot, &config, &ignore).unwrap();
     assert_eq!((summary.reused, summary.written), (0, 4));
 
-    // A folder not made yet gives nothing, and no error.
-    let (_, mut config) = particle_noise(&source, &first.path().join("sub"), 2);
+    // A folder with no states is refused, and nothing is written.
+    let sub = first.path().join("sub");
+    let (_, mut config) = particle_noise(&source, &sub, 2);
     config.reuse = Some(first.path().join("not-made"));
-    assert_eq!(run(&source, &hot, &config, &ignore).unwrap().reused, 0);
+    let error = run(&source, &hot, &config, &ignore).unwrap_err();
+    assert!(matches!(error, RunError::Reuse { .. }), "{error}");
+    assert!(error.to_string().contains("index.jsonl"), "{error}");
+    assert!(!sub.exists(), "the refused run wrote {}", sub.display());
 
     // Another task file: its states are neither copied nor resumed.
     let mut other = source.clone();
@@ -335,6 +339,7 @@ fn states_made_from_the_same_inputs_are_copied_and_other_inputs_refused() {
     config.reuse = Some(first.path().to_path_buf());
     let error = run(&other, &hot, &config, &ignore).unwrap_err();
     assert!(matches!(error, RunError::Reuse { .. }), "{error}");
+    assert_eq!(std::fs::read_dir(elsewhere.path()).unwrap().count(), 0);
     let message = error.to_string();
     assert!(
         message.contains(&first.path().display().to_string()) && message.contains("other inputs"),
