@@ -73,7 +73,7 @@ impl OpenPiPolicy {
             .map_err(|e| failed("reading the metadata".into(), Some(e.into())))?
         {
             Message::Binary(bytes) => {
-                decode(&bytes).map_err(|e| failed(format!("metadata: {e}"), None))?;
+                decode(&bytes).map_err(|e| failed("metadata: not msgpack".into(), Some(e.into())))?;
             }
             other => {
                 return Err(failed(
@@ -191,8 +191,8 @@ pub fn f32_bytes(values: &[f32]) -> Vec<u8> {
 }
 
 /// One msgpack value read from `bytes`.
-pub fn decode(bytes: &[u8]) -> Result<Value, String> {
-    rmpv::decode::read_value(&mut &bytes[..]).map_err(|e| format!("not msgpack: {e}"))
+pub fn decode(bytes: &[u8]) -> Result<Value, rmpv::decode::Error> {
+    rmpv::decode::read_value(&mut &bytes[..])
 }
 
 /// The value under `key` (a str or bin key) of a msgpack map.
@@ -207,7 +207,7 @@ pub fn get<'a>(map: &'a Value, key: &str) -> Option<&'a Value> {
 /// checked, the end of the episode, or what is wrong with it.
 pub fn read_reply(reply: &[u8]) -> Result<PolicyAnswer, PolicyError> {
     let malformed = PolicyError::Malformed;
-    let value = decode(reply).map_err(malformed)?;
+    let value = decode(reply).map_err(|e| malformed(format!("not msgpack: {e}")))?;
     let actions =
         get(&value, "actions").ok_or_else(|| malformed("the reply has no \"actions\"".into()))?;
     if get(actions, "__ndarray__").is_none() {

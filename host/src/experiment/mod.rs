@@ -13,6 +13,7 @@
 //! (their stages run, the others' stay done); other settings in the same
 //! folder are refused.
 
+pub mod commands;
 pub mod distance;
 pub mod distance_report;
 pub mod ledger;
@@ -36,6 +37,7 @@ use thiserror::Error;
 use crate::eval::images::ObservationImages;
 use crate::io::atomic::write_json;
 use crate::train::PolicyKind;
+use commands::StageCameras;
 use ledger::{Ledger, StageRecord};
 use method::MethodSpec;
 use plan::{
@@ -338,27 +340,22 @@ fn extends(
         && old.train.iter().all(|row| new.train.contains(row))
 }
 
-/// The camera arguments of the generation and evaluation runs of
-/// `policy`: no cameras for the keypoints policy, both at the image
-/// policy's size for it.
-fn cameras_of(policy: PolicyKind) -> Vec<String> {
-    match policy {
-        PolicyKind::Keypoints => vec!["--cameras".into(), "none".into()],
-        PolicyKind::Image => {
-            vec![
-                "--size".into(),
-                crate::train::images::ImageSize::DEFAULT.to_string(),
-            ]
-        }
+/// How the evaluations of `settings` reach `policy` with `workers`
+/// parallel episodes: the cameras of its policy kind, and for the image
+/// policy the images it is shown.
+pub fn eval_target<'a>(
+    settings: &ExperimentSettings,
+    policy: &'a str,
+    replan: usize,
+    workers: usize,
+) -> EvalTarget<'a> {
+    EvalTarget {
+        policy,
+        replan,
+        workers,
+        cameras: StageCameras::of(settings.policy),
+        images: settings.images,
     }
-}
-
-/// The camera arguments of the evaluation runs of `settings`: those of
-/// its policy, and for the image policy the images it is shown.
-pub fn eval_cameras_of(settings: &ExperimentSettings) -> Vec<String> {
-    let mut args = cameras_of(settings.policy);
-    args.extend(settings.images.eval_args());
-    args
 }
 
 /// Runs `stage`; says what it does; gives its record for the ledger.
@@ -481,13 +478,7 @@ impl Context<'_> {
                     self.settings.replan,
                 )?;
                 let policy = format!("iox2:{service}");
-                let cameras = eval_cameras_of(self.settings);
-                let target = EvalTarget {
-                    policy: &policy,
-                    replan: 1,
-                    workers: self.workers,
-                    cameras: &cameras,
-                };
+                let target = eval_target(self.settings, &policy, 1, self.workers);
                 let out = root.join(eval_folder(&row.folder, *suite));
                 run_eval(
                     self.runner,
@@ -621,8 +612,10 @@ pub struct ExternalPolicy {
     pub label: String,
     /// Actions executed from each answer.
     pub replan: usize,
-    /// `--cameras`, `--size` and `--images` arguments.
-    pub cameras: Vec<String>,
+    /// What the cameras render.
+    pub cameras: StageCameras,
+    /// The images it is shown.
+    pub images: ObservationImages,
 }
 
 /// The experiment a suite folder `EXPERIMENT/suites/<name>` belongs to.
@@ -666,7 +659,8 @@ pub fn evaluate_external(
             policy: &external.policy,
             replan: external.replan,
             workers,
-            cameras: &external.cameras,
+            cameras: external.cameras,
+            images: external.images,
         };
         let out = root.join(eval_folder(&external.label, info.suite));
         run_eval(
@@ -804,16 +798,24 @@ mod tests {
             serde_json::from_str::<ExperimentSettings>(&text).unwrap(),
             rendered
         );
-        assert_eq!(eval_cameras_of(&rendered), ["--cameras", "none"]);
+        let eval = |settings: &ExperimentSettings| {
+            let target = eval_target(settings, "iox2:x", 1, 1);
+            plan::eval_args("rope", Path::new("/s"), &target, Path::new("/o"))
+        };
+        let args = eval(&rendered);
+        assert_eq!(args[args.len() - 2..], ["--cameras", "none"]);
         let video = ExperimentSettings {
             policy: PolicyKind::Image,
             images: ObservationImages::Video,
             ..rendered.clone()
         };
         video.check().unwrap();
-        let args = eval_cameras_of(&video);
-        assert_eq!(args[args.len() - 2..], ["--images", "video"]);
-        assert!(!cameras_of(video.policy).contains(&"--images".to_string()));
+        let args = eval(&video);
+        assert_eq!(args[args.len() - 4..], ["--size", "96x56", "--images", "video"]);
+        let plan = Plan::new(&video, plan::Seeds { base: 0, stride: 1 }, Path::new("/x"), 1);
+        for stage in &plan.data {
+            assert!(!stage.args.contains(&"--images".to_string()), "{stage:?}");
+        }
         let keypoints = ExperimentSettings {
             images: ObservationImages::Video,
             ..rendered

@@ -16,7 +16,10 @@
 use std::path::{Path, PathBuf};
 
 use super::ExperimentSettings;
+use super::commands::{EvalCommand, GenerateCommand, StageCameras, TrainCommand};
 use super::method::MethodSpec;
+use crate::eval::Protocol;
+use crate::eval::images::ObservationImages;
 use super::suites::Suite;
 use crate::pipeline::generate::GenerateMethod;
 use crate::pipeline::preset::Preset;
@@ -170,70 +173,47 @@ pub fn eval_stage(label: &str, suite: Suite) -> String {
     format!("eval {label} on {}", suite.name())
 }
 
-/// `path` as a command argument.
-fn arg(path: &Path) -> String {
-    path.to_string_lossy().into_owned()
-}
-
 impl Plan {
     /// The stages of `settings` in experiment `root`, with `workers`
     /// parallel jobs in generation.
     pub fn new(settings: &ExperimentSettings, seeds: Seeds, root: &Path, workers: usize) -> Self {
         // The suites' stream of states, apart from the training one.
         let suite_seed = Some(seeds.base + seeds.stride * SUITE_STREAM_OFFSET);
+        let cameras = StageCameras::of(settings.policy);
         let generate = |run: &str,
                         method: MethodSpec,
                         states: u64,
                         (train, test): (usize, usize),
                         seed: Option<u64>| {
-            let mut args: Vec<String> = [
-                "generate",
-                "--task",
-                &settings.task,
-                "--method",
-                method.method_name(),
-                "--preset",
-                method.preset.name(),
-                "--states",
-                &states.to_string(),
-                "--train",
-                &train.to_string(),
-                "--test",
-                &test.to_string(),
-                "--workers",
-                &workers.to_string(),
-                "--quiet",
-                "--out",
-                &arg(&root.join(data_folder(run))),
-            ]
-            .map(String::from)
-            .to_vec();
-            args.extend(super::cameras_of(settings.policy));
-            if let Some(seed) = seed {
-                args.extend(["--seed".into(), seed.to_string()]);
-            }
             // A short yield is topped up (not 1 Src's one state).
             let most = states_for(train + test, settings.max_states_per_demo);
-            if method.method != GenerateMethod::Src && most > states {
-                args.extend(["--max-states".into(), most.to_string()]);
+            let topped_up = method.method != GenerateMethod::Src && most > states;
+            GenerateCommand {
+                task: settings.task.clone(),
+                method,
+                states,
+                train,
+                test,
+                workers,
+                out: root.join(data_folder(run)),
+                cameras,
+                seed,
+                max_states: topped_up.then_some(most),
+                states_from: None,
+                check: None,
             }
-            CommandStage {
-                stage: data_stage(run),
-                args,
-            }
+        };
+        let stage = |run: &str, command: GenerateCommand| CommandStage {
+            stage: data_stage(run),
+            args: command.to_args(),
         };
         let per_demo = settings.states_per_demo;
         let mut data = Vec::new();
         let mut suites = Vec::new();
         if settings.test > 0 {
             let states = states_for(settings.test, per_demo);
-            data.push(generate(
-                SUITE_DG_RUN,
-                DG,
-                states,
-                (0, settings.test),
-                suite_seed,
-            ));
+            let command = generate(SUITE_DG_RUN, DG, states, (0, settings.test), suite_seed);
+            data.push(stage(SUITE_DG_RUN, command));
         }
         suites.push((Suite::DgTest, data_folder(SUITE_DG_RUN).join("test")));
         let first_smg = settings
@@ -244,7 +224,7 @@ impl Plan {
         let mut dynamics_before: Option<String> = None;
         for &method in &settings.methods {
             let run = method.folder();
-            let mut stage = match method.method {
+            let mut command = match method.method {
                 GenerateMethod::Src => generate(&run, method, 1, (1, 0), None),
                 GenerateMethod::SmgStar => {
                     let wanted = settings.train + settings.test_others;
@@ -261,7 +241,7 @@ impl Plan {
                     )
                 }
                 GenerateMethod::Dg | GenerateMethod::DgStar => {
-                    let mut stage = generate(
+                    let mut command = generate(
                         &run,
                         method,
                         states_for(settings.train, per_demo),
@@ -270,17 +250,14 @@ impl Plan {
                     );
                     // One set of dynamics states for every DG row: each
                     // copies those the row before it made.
-                    if let Some(before) = dynamics_before.replace(run.clone()) {
-                        let folder = root.join(data_folder(&before));
-                        stage.args.extend(["--states-from".into(), arg(&folder)]);
-                    }
-                    stage
+                    command.states_from = dynamics_before
+                        .replace(run.clone())
+                        .map(|before| root.join(data_folder(&before)));
+                    command
                 }
             };
-            if let Some(check) = settings.check {
-                stage.args.extend(["--check".into(), check.to_string()]);
-            }
-            data.push(stage);
+            command.check = settings.check;
+            data.push(stage(&run, command));
         }
         let train = policy_rows(settings)
             .into_iter()
@@ -295,13 +272,14 @@ impl Plan {
                 preset: Preset::Default,
             };
             let states = states_for(settings.test_others, per_demo);
-            data.push(generate(
+            let command = generate(
                 SUITE_SMG_RUN,
                 smg,
                 states,
                 (0, settings.test_others),
                 suite_seed,
-            ));
+            );
+            data.push(stage(SUITE_SMG_RUN, command));
             smg_suite = Some(data_folder(SUITE_SMG_RUN).join("test"));
         }
         suites.push((
@@ -322,32 +300,19 @@ fn train_stage(settings: &ExperimentSettings, row: &PolicyRow, root: &Path) -> C
     let dataset = root
         .join(data_folder(&row.method.folder()))
         .join("train/lerobot-v3");
-    let mut args: Vec<String> = [
-        "train",
-        "--dataset",
-        &arg(&dataset),
-        "--policy",
-        settings.policy.name(),
-        "--steps",
-        &settings.steps.to_string(),
-        "--batch",
-        &settings.batch.to_string(),
-        "--seed",
-        &row.seed.to_string(),
-        "--threads",
-        &settings.threads.to_string(),
-        "--quiet",
-        "--out",
-        &arg(&root.join(policy_folder(&row.folder))),
-    ]
-    .map(String::from)
-    .to_vec();
-    if let Some(k) = row.episodes {
-        args.extend(["--episodes".into(), k.to_string()]);
-    }
+    let command = TrainCommand {
+        dataset,
+        policy: settings.policy,
+        steps: settings.steps,
+        batch: settings.batch,
+        seed: row.seed,
+        threads: settings.threads,
+        out: root.join(policy_folder(&row.folder)),
+        episodes: row.episodes,
+    };
     CommandStage {
         stage: format!("train {}", row.label),
-        args,
+        args: command.to_args(),
     }
 }
 
@@ -360,34 +325,27 @@ pub struct EvalTarget<'a> {
     pub replan: usize,
     /// Parallel episodes.
     pub workers: usize,
-    /// `--cameras` and `--size` arguments.
-    pub cameras: &'a [String],
+    /// What the cameras render.
+    pub cameras: StageCameras,
+    /// The images the policy is shown.
+    pub images: ObservationImages,
 }
 
 /// The evaluation of `target` on the suite in `suite_dir` under the
 /// released protocol, written to `out`.
 pub fn eval_args(task: &str, suite_dir: &Path, target: &EvalTarget, out: &Path) -> Vec<String> {
-    let mut args: Vec<String> = [
-        "eval",
-        "--task",
-        task,
-        "--states",
-        &arg(suite_dir),
-        "--policy",
-        target.policy,
-        "--protocol",
-        "released",
-        "--replan",
-        &target.replan.to_string(),
-        "--workers",
-        &target.workers.to_string(),
-        "--out",
-        &arg(out),
-    ]
-    .map(String::from)
-    .to_vec();
-    args.extend_from_slice(target.cameras);
-    args
+    EvalCommand {
+        task: task.into(),
+        states: suite_dir.into(),
+        policy: target.policy.into(),
+        protocol: Protocol::Released,
+        replan: target.replan,
+        workers: target.workers,
+        out: out.into(),
+        cameras: target.cameras,
+        images: target.images,
+    }
+    .to_args()
 }
 
 #[cfg(test)]

@@ -54,25 +54,34 @@ impl Format {
     }
 
     /// Reads a comma-separated list of formats.
-    pub fn parse_list(text: &str) -> Result<Vec<Format>, String> {
+    pub fn parse_list(text: &str) -> Result<Vec<Format>, FormatListError> {
         let mut out = Vec::new();
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let format = [Format::LerobotV3, Format::LerobotV21, Format::Mcap]
                 .into_iter()
                 .find(|f| f.name() == part)
-                .ok_or_else(|| format!("unknown format `{part}`: use lerobot-v3, lerobot-v21 or mcap, comma-separated"))?;
+                .ok_or_else(|| FormatListError::Unknown(part.into()))?;
             if !out.contains(&format) {
                 out.push(format);
             }
         }
         if out.is_empty() {
-            return Err(
-                "no format given: use lerobot-v3, lerobot-v21 or mcap, comma-separated".into(),
-            );
+            return Err(FormatListError::Empty);
         }
         out.sort();
         Ok(out)
     }
+}
+
+/// Why a list of dataset formats was refused.
+#[derive(Debug, Error, PartialEq)]
+pub enum FormatListError {
+    /// A name that is not a format.
+    #[error("unknown format `{0}`: use lerobot-v3, lerobot-v21 or mcap, comma-separated")]
+    Unknown(String),
+    /// The list names no format.
+    #[error("no format given: use lerobot-v3, lerobot-v21 or mcap, comma-separated")]
+    Empty,
 }
 
 /// Wall time of a run folder's stages (seconds).

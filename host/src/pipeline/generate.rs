@@ -36,10 +36,10 @@ use super::work_queue::drain;
 use crate::episode::demo::Demo;
 use crate::io::atomic::{WriteError, write_json};
 use crate::plugin::hot_swap::HotPlugin;
-use crate::record::staged::{read_staged, remove_partial};
+use crate::record::staged::{StageError, read_staged, remove_partial};
 use crate::render::Cameras;
-use crate::sim::body::ParticleState;
-use crate::sim::particle_file::{read_particles, read_trajectory};
+use crate::sim::body::{BodyError, ParticleState};
+use crate::sim::particle_file::{ParticleFileError, read_particles, read_trajectory};
 use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
 use crate::task::spec::Task;
 
@@ -241,9 +241,9 @@ pub enum GenerateError {
     /// A file could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
-    /// A state or trajectory of this run could not be read.
-    #[error("{0}")]
-    Read(String),
+    /// A state, trajectory or staged episode of this run could not be read.
+    #[error(transparent)]
+    Read(#[from] RunReadError),
     /// The settings contradict each other.
     #[error("{0}")]
     Settings(String),
@@ -268,6 +268,36 @@ pub enum GenerateError {
         /// The state index it lacks.
         index: PathBuf,
     },
+}
+
+/// Why a file of a run folder could not be read back.
+#[derive(Debug, Error)]
+pub enum RunReadError {
+    /// The demonstration does not fit the task.
+    #[error(transparent)]
+    Demo(#[from] crate::episode::demo::DemoError),
+    /// An index or listing of the run could not be read.
+    #[error("{}: {source}", path.display())]
+    Listing {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A state or trajectory file is damaged.
+    #[error(transparent)]
+    File(#[from] ParticleFileError),
+    /// A state does not fit the task's object.
+    #[error("{}: {source}", path.display())]
+    State {
+        /// The state file.
+        path: PathBuf,
+        /// Why.
+        source: BodyError,
+    },
+    /// The staged episodes could not be read.
+    #[error(transparent)]
+    Staged(#[from] StageError),
 }
 
 /// What the run is made from.
@@ -335,14 +365,14 @@ fn episode_inputs(
         let state = inputs
             .demo
             .initial_state_for(inputs.demo_file, &inputs.task.spec.name, body)
-            .map_err(|e| GenerateError::Read(e.to_string()))?;
+            .map_err(RunReadError::from)?;
         return Ok(vec![(0, state, inputs.demo.commands.clone())]);
     }
+    let listing = |path: PathBuf| move |source| RunReadError::Listing { path, source };
     let index = super::state_index::read_written(&out.join(STATES_DIR))
-        .map_err(|e| GenerateError::Read(format!("{}: {e}", out.join(STATES_DIR).display())))?;
+        .map_err(listing(out.join(STATES_DIR)))?;
     let trajectories = out.join(TRAJECTORIES_DIR);
-    let warped = read_warped(&trajectories)
-        .map_err(|e| GenerateError::Read(format!("{}: {e}", trajectories.display())))?;
+    let warped = read_warped(&trajectories).map_err(listing(trajectories.clone()))?;
     let mut todo = Vec::new();
     for (&state, entry) in &index {
         // A state whose warp failed has no episode (its line says why).
@@ -352,13 +382,16 @@ fn episode_inputs(
         let file = out
             .join(STATES_DIR)
             .join(entry.file.as_deref().unwrap_or_default());
-        let positions = read_particles(&file).map_err(|e| GenerateError::Read(e.to_string()))?;
+        let positions = read_particles(&file).map_err(RunReadError::from)?;
         let initial = body
             .state_from_original_order(&positions)
-            .map_err(|e| GenerateError::Read(format!("{}: {e}", file.display())))?;
+            .map_err(|source| RunReadError::State {
+                path: file.clone(),
+                source,
+            })?;
         let trajectory = trajectories.join(trajectory_file(state));
         let commands =
-            read_trajectory(&trajectory).map_err(|e| GenerateError::Read(e.to_string()))?;
+            read_trajectory(&trajectory).map_err(RunReadError::from)?;
         todo.push((state, initial, commands));
     }
     Ok(todo)
@@ -394,7 +427,7 @@ pub fn generate(
     let mut states = config.states;
     loop {
         make_episodes(inputs, config, states, out, workers, progress)?;
-        let staged = read_staged(out).map_err(|e| GenerateError::Read(e.to_string()))?;
+        let staged = read_staged(out).map_err(RunReadError::from)?;
         let successes = staged.values().filter(|m| m.success).count();
         let Some(more) = topped_up(states, successes, needed, config.state_limit()) else {
             break;
@@ -445,7 +478,7 @@ fn check_run(
 ) -> Result<(), GenerateError> {
     let job = check_job(inputs, config, spec);
     let started = Instant::now();
-    let staged = read_staged(out).map_err(|e| GenerateError::Read(e.to_string()))?;
+    let staged = read_staged(out).map_err(RunReadError::from)?;
     let states: Vec<u64> = staged.keys().copied().collect();
     let done = read_checked(out)?;
     let wanted = chosen(&states, check_seed(inputs.task, config), spec.fraction);
@@ -538,8 +571,8 @@ fn make_episodes(
         times.warp_s = started.elapsed().as_secs_f64();
     }
     let started = Instant::now();
-    remove_partial(out).map_err(|e| GenerateError::Read(e.to_string()))?;
-    let staged = read_staged(out).map_err(|e| GenerateError::Read(e.to_string()))?;
+    remove_partial(out).map_err(RunReadError::from)?;
+    let staged = read_staged(out).map_err(RunReadError::from)?;
     let todo = episode_inputs(inputs, config, out, |s| !staged.contains_key(&s))?;
     let renderer = config
         .cameras

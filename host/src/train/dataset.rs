@@ -20,12 +20,13 @@ pub const ACTION_KEY: &str = "action";
 #[derive(Debug, Error)]
 pub enum DatasetReadError {
     /// A file of the dataset could not be read.
-    #[error("{path}: {reason}")]
+    #[error("{path}: {cause}")]
     Read {
         /// The file.
         path: PathBuf,
         /// Why.
-        reason: String,
+        #[source]
+        cause: ReadCause,
     },
     /// The folder is not a LeRobot v3.0 dataset.
     #[error("{path} is not a LeRobot v3.0 dataset: {reason}")]
@@ -69,6 +70,63 @@ pub enum DatasetReadError {
         /// Its size here.
         found: usize,
         /// Its size in the first dataset.
+        expected: usize,
+    },
+}
+
+/// Why one file of a dataset could not be read.
+#[derive(Debug, Error)]
+pub enum ReadCause {
+    /// The file could not be opened or read.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// A JSON file is not valid JSON.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// A data file is not valid Parquet.
+    #[error(transparent)]
+    Parquet(#[from] parquet::errors::ParquetError),
+    /// A Parquet batch could not be decoded.
+    #[error(transparent)]
+    Arrow(#[from] arrow_schema::ArrowError),
+    /// A video could not be decoded.
+    #[error(transparent)]
+    Video(#[from] crate::record::video::VideoError),
+    /// `meta/stats.json` lacks a statistic of a feature.
+    #[error("no `{key}` {stat}")]
+    NoStat {
+        /// The feature.
+        key: String,
+        /// The statistic (`mean`, `std`, `count`).
+        stat: &'static str,
+    },
+    /// A data file's column is missing or of another layout.
+    #[error(transparent)]
+    Column(#[from] ColumnError),
+}
+
+/// What is wrong with a column of a data file.
+#[derive(Debug, Error)]
+pub enum ColumnError {
+    /// The column is absent.
+    #[error("no column `{0}`")]
+    Missing(String),
+    /// The column holds another type.
+    #[error("`{name}` is not {expected}")]
+    Type {
+        /// The column.
+        name: String,
+        /// The type it should hold.
+        expected: &'static str,
+    },
+    /// A fixed-size list column of another width.
+    #[error("`{name}` has {found} components, not {expected}")]
+    Width {
+        /// The column.
+        name: String,
+        /// Its width.
+        found: usize,
+        /// The width expected.
         expected: usize,
     },
 }
@@ -225,24 +283,29 @@ impl TrainingData {
     }
 }
 
-fn read_error(path: &Path) -> impl Fn(String) -> DatasetReadError + '_ {
-    move |reason| DatasetReadError::Read {
+/// The error of reading `path`, from its cause.
+fn read_error<E: Into<ReadCause>>(path: &Path) -> impl Fn(E) -> DatasetReadError + '_ {
+    move |cause| DatasetReadError::Read {
         path: path.into(),
-        reason,
+        cause: cause.into(),
     }
 }
 
 /// The mean, standard deviation and count of feature `key` in the stats.json of `root`.
 fn read_moments(root: &Path, key: &str) -> Result<FeatureMoments, DatasetReadError> {
     let path = root.join("meta/stats.json");
-    let fail = read_error(&path);
-    let text = std::fs::read_to_string(&path).map_err(|e| fail(e.to_string()))?;
-    let stats: serde_json::Value = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
-    let numbers = |stat: &str| -> Result<Vec<f64>, DatasetReadError> {
+    let text = std::fs::read_to_string(&path).map_err(read_error(&path))?;
+    let stats: serde_json::Value = serde_json::from_str(&text).map_err(read_error(&path))?;
+    let numbers = |stat: &'static str| -> Result<Vec<f64>, DatasetReadError> {
         stats[key][stat]
             .as_array()
             .and_then(|a| a.iter().map(serde_json::Value::as_f64).collect())
-            .ok_or_else(|| fail(format!("no `{key}` {stat}")))
+            .ok_or_else(|| {
+                read_error(&path)(ReadCause::NoStat {
+                    key: key.into(),
+                    stat,
+                })
+            })
     };
     let count = numbers("count")?.first().copied().unwrap_or(0.0);
     Ok((numbers("mean")?, numbers("std")?, count))
@@ -260,7 +323,7 @@ fn read_dataset(
         reason: format!("no meta/info.json ({e})"),
     })?;
     let info: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| read_error(&info_path)(e.to_string()))?;
+        serde_json::from_str(&text).map_err(read_error(&info_path))?;
     if info["codebase_version"] != "v3.0" {
         return Err(DatasetReadError::NotV3 {
             path: root.into(),
@@ -293,7 +356,7 @@ fn read_dataset(
     let mut last_episode = None;
     for file in &files {
         for batch in read_batches(file)? {
-            let fail = read_error(file);
+            let fail = read_error::<ColumnError>(file);
             let states = fixed_rows(&batch, STATE_KEY, 8).map_err(&fail)?;
             let actions = fixed_rows(&batch, ACTION_KEY, 8).map_err(&fail)?;
             let environment = fixed_rows(&batch, ENVIRONMENT_KEY, 0).map_err(&fail)?;
@@ -346,7 +409,7 @@ fn read_images(
                     frame += 1;
                 }
             })
-            .map_err(|e| read_error(file)(e.to_string()))?;
+            .map_err(read_error(file))?;
         }
         if found != expected {
             return Err(DatasetReadError::Frames {
@@ -383,42 +446,56 @@ fn files_under(root: &Path, under: &Path, ext: &str) -> Result<Vec<PathBuf>, Dat
 }
 
 fn read_batches(path: &Path) -> Result<Vec<RecordBatch>, DatasetReadError> {
-    let fail = read_error(path);
-    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    let file = std::fs::File::open(path).map_err(read_error(path))?;
     let reader = ParquetRecordBatchReaderBuilder::try_new(file)
         .and_then(|b| b.build())
-        .map_err(|e| fail(e.to_string()))?;
-    reader.map(|b| b.map_err(|e| fail(e.to_string()))).collect()
+        .map_err(read_error(path))?;
+    reader.map(|b| b.map_err(read_error(path))).collect()
 }
 
 /// Column `name` of `batch` as an array of type `A` (`what` names the type for the message).
-fn column<'b, A: 'static>(batch: &'b RecordBatch, name: &str, what: &str) -> Result<&'b A, String> {
+fn column<'b, A: 'static>(
+    batch: &'b RecordBatch,
+    name: &str,
+    what: &'static str,
+) -> Result<&'b A, ColumnError> {
     batch
         .column_by_name(name)
-        .ok_or_else(|| format!("no column `{name}`"))?
+        .ok_or_else(|| ColumnError::Missing(name.into()))?
         .as_any()
         .downcast_ref::<A>()
-        .ok_or_else(|| format!("`{name}` is not {what}"))
+        .ok_or_else(|| ColumnError::Type {
+            name: name.into(),
+            expected: what,
+        })
 }
 
 /// The values of the fixed-size float32 list column `name`, row after row
 /// (`width` components each, or any if 0).
-fn fixed_rows(batch: &RecordBatch, name: &str, width: usize) -> Result<Vec<f32>, String> {
+fn fixed_rows(batch: &RecordBatch, name: &str, width: usize) -> Result<Vec<f32>, ColumnError> {
     let list: &FixedSizeListArray = column(batch, name, "a fixed-size list")?;
     let d = list.value_length() as usize;
     if width > 0 && d != width {
-        return Err(format!("`{name}` has {d} components, not {width}"));
+        return Err(ColumnError::Width {
+            name: name.into(),
+            found: d,
+            expected: width,
+        });
     }
     let values = list
         .values()
         .as_any()
         .downcast_ref::<Float32Array>()
-        .ok_or_else(|| format!("`{name}` is not float32"))?;
+        .ok_or_else(|| ColumnError::Type {
+            name: name.into(),
+            expected: "float32",
+        })?;
     let from = list.offset() * d;
     Ok(values.values()[from..from + list.len() * d].to_vec())
 }
 
-fn int_column(batch: &RecordBatch, name: &str) -> Result<Vec<i64>, String> {
+/// The values of the int64 column `name`.
+fn int_column(batch: &RecordBatch, name: &str) -> Result<Vec<i64>, ColumnError> {
     Ok(column::<Int64Array>(batch, name, "int64")?
         .values()
         .to_vec())

@@ -1,5 +1,6 @@
 //! `deformgen eval`: closed-loop evaluation of a policy server on held-out states.
 
+use crate::experiment::commands::flag;
 use clap::Args;
 
 use crate::eval::Protocol;
@@ -24,13 +25,13 @@ use crate::sim::simulator::SimulatorConfig;
 #[derive(Debug, Args)]
 pub struct EvalArgs {
     /// Task name (a file in `<assets>/tasks/`) or a task file's path.
-    #[arg(long)]
+    #[arg(long = flag::TASK)]
     task: String,
     /// Start states: a `perturb` folder, a dataset split (its `states/`), or `source` for the demo's own.
-    #[arg(long)]
+    #[arg(long = flag::STATES)]
     states: String,
     /// The policy: `iox2:SERVICE` (shared memory) or `ws://HOST:PORT` (OpenPI websocket).
-    #[arg(long)]
+    #[arg(long = flag::POLICY)]
     policy: String,
     /// Episodes to run; episode e starts from state e modulo the number of
     /// states (default: one per state).
@@ -39,13 +40,13 @@ pub struct EvalArgs {
     /// `released` (the released code's: 900 policy frames after the 30
     /// settling ones, one rollout per state, the released rules deciding) or
     /// `default` (480 frames, the task file's rules).
-    #[arg(long, value_parser = super::named_choice::named::<Protocol>(), default_value = "released")]
+    #[arg(long = flag::PROTOCOL, value_parser = super::named_choice::named::<Protocol>(), default_value = "released")]
     protocol: Protocol,
     /// Folder for `episodes.jsonl`, `summary.json` and the recordings.
-    #[arg(long)]
+    #[arg(long = flag::OUT)]
     out: PathBuf,
     /// Actions executed from each chunk before the next observation.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long = flag::REPLAN, default_value_t = 10)]
     replan: usize,
     /// Milliseconds to wait for each answer.
     #[arg(long, default_value_t = 5000)]
@@ -54,7 +55,7 @@ pub struct EvalArgs {
     #[arg(long)]
     max_frames: Option<usize>,
     /// Parallel episodes, each with its own connection (default: all cores).
-    #[arg(long)]
+    #[arg(long = flag::WORKERS)]
     workers: Option<usize>,
     /// Stop the run at the first episode the policy fails.
     #[arg(long)]
@@ -63,16 +64,16 @@ pub struct EvalArgs {
     #[arg(long)]
     mcap: bool,
     /// Image size WIDTHxHEIGHT (default: the cameras').
-    #[arg(long, value_parser = parse_size)]
+    #[arg(long = flag::SIZE, value_parser = parse_size)]
     size: Option<(usize, usize)>,
     /// `both` (front and wrist images in every observation) or `none` (the
     /// state and the keypoints only).
-    #[arg(long, value_parser = super::named_choice::named::<Cameras>(), default_value = "both")]
+    #[arg(long = flag::CAMERAS, value_parser = super::named_choice::named::<Cameras>(), default_value = "both")]
     cameras: Cameras,
     /// `rendered` (the frames as drawn) or `video` (each camera's frames
     /// through the H.264 encoder and decoder of `generate`'s videos and
     /// `train`'s reader, as a policy trained on them saw them).
-    #[arg(long, value_parser = super::named_choice::named::<ObservationImages>(), default_value = "rendered")]
+    #[arg(long = flag::IMAGES, value_parser = super::named_choice::named::<ObservationImages>(), default_value = "rendered")]
     images: ObservationImages,
     /// Source demonstration, for `--states source` (default: the bundled one).
     #[arg(long)]

@@ -10,6 +10,7 @@ use super::eval::check_images;
 use super::{default_threads, parse_size, task_path};
 use crate::eval::images::ObservationImages;
 use crate::experiment::method::MethodSpec;
+use crate::experiment::commands::StageCameras;
 use crate::experiment::plan::Seeds;
 use crate::experiment::stage::Runner;
 use crate::experiment::table::{TABLE_MD, Table};
@@ -255,19 +256,15 @@ fn settings_of(
 fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
     args.cameras.check(args.size)?;
     check_images(args.cameras, args.images)?;
-    let mut cameras = vec![
-        "--cameras".to_string(),
-        crate::names::Named::name(args.cameras).to_string(),
-    ];
-    if let Some((w, h)) = args.size {
-        cameras.extend(["--size".into(), format!("{w}x{h}")]);
-    }
-    cameras.extend(args.images.eval_args());
     let external = ExternalPolicy {
         policy: args.policy.clone(),
         label: args.label.clone(),
         replan: args.replan,
-        cameras,
+        cameras: StageCameras {
+            cameras: args.cameras,
+            size: args.size,
+        },
+        images: args.images,
     };
     let assets = std::path::absolute(assets).unwrap_or_else(|_| assets.into());
     let suite = std::path::absolute(&args.suite).unwrap_or_else(|_| args.suite.clone());
@@ -289,8 +286,8 @@ fn run_external(assets: &Path, args: &ExternalArgs) -> Result<(), String> {
 mod tests {
     use super::super::{BUNDLED_ASSETS, Cli, Command};
     use super::*;
-    use crate::experiment::eval_cameras_of;
-    use crate::experiment::plan::{EvalTarget, Plan, eval_args};
+    use crate::experiment::eval_target;
+    use crate::experiment::plan::{Plan, eval_args};
     use clap::Parser as _;
 
     /// Parses `words` as the command line would, naming `stage` if clap refuses them.
@@ -356,13 +353,7 @@ mod tests {
             for stage in plan.data.iter().chain(plan.train.iter().map(|(_, s)| s)) {
                 parsed(&stage.stage, &stage.args);
             }
-            let cameras = eval_cameras_of(&settings);
-            let target = EvalTarget {
-                policy: "iox2:deformgen/x/policy",
-                replan: settings.replan,
-                workers: 2,
-                cameras: &cameras,
-            };
+            let target = eval_target(&settings, "iox2:deformgen/x/policy", settings.replan, 2);
             let eval = eval_args("rope", Path::new("/x/suite"), &target, Path::new("/x/eval"));
             parsed("eval", &eval);
         }

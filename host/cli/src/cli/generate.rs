@@ -2,6 +2,7 @@
 //! and a test dataset (perturb, warp, replay with both cameras, split), and
 //! `deformgen merge`: the shards of one run joined into one dataset.
 
+use crate::experiment::commands::flag;
 use super::progress_bars::StageBars;
 use super::progress_json::print_json_line;
 use crate::error::chain;
@@ -28,10 +29,10 @@ use deformgen_ipc_schemas::plugin::abi::PluginKind;
 #[derive(Debug, Args)]
 pub struct GenerateArgs {
     /// Task name (a file in `<assets>/tasks/`) or a task file's path.
-    #[arg(long)]
+    #[arg(long = flag::TASK)]
     task: String,
     /// The method: dg (DeformGen), dg-star, smg-star, or src (the source demonstration alone).
-    #[arg(long, value_parser = super::named_choice::named::<GenerateMethod>(), default_value = "dg")]
+    #[arg(long = flag::METHOD, value_parser = super::named_choice::named::<GenerateMethod>(), default_value = "dg")]
     method: GenerateMethod,
     /// The method's perturbation plugin replaced: a library's name or path, or `iox2:NAME`.
     #[arg(long)]
@@ -40,27 +41,27 @@ pub struct GenerateArgs {
     #[arg(long)]
     warp: Option<String>,
     /// States to perturb (before sharding).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long = flag::STATES, default_value_t = 8)]
     states: u64,
     /// At most this many states in all: while the states made leave the
     /// training and test splits short, more are made, as many as the yield
     /// so far says are needed (default: --states, no more).
-    #[arg(long)]
+    #[arg(long = flag::MAX_STATES)]
     max_states: Option<u64>,
     /// Successful episodes for the training split.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long = flag::TRAIN, default_value_t = 5)]
     train: usize,
     /// Successful episodes for the test split, after the training ones.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long = flag::TEST, default_value_t = 2)]
     test: usize,
     /// Run folder (default: `runs/<task>-<method>`).
-    #[arg(long)]
+    #[arg(long = flag::OUT)]
     out: Option<PathBuf>,
     /// Seed of state 0 (default: the task's `augmentation.seed_base`).
-    #[arg(long)]
+    #[arg(long = flag::SEED)]
     seed: Option<u64>,
     /// Parallel jobs (default: all cores).
-    #[arg(long)]
+    #[arg(long = flag::WORKERS)]
     workers: Option<usize>,
     /// Only states equal to i modulo n; join the shards with `deformgen merge`.
     #[arg(long, default_value = "0/1")]
@@ -69,19 +70,19 @@ pub struct GenerateArgs {
     #[arg(long, default_value = "lerobot-v3")]
     format: String,
     /// Image size WIDTHxHEIGHT (default: the cameras', 848x480).
-    #[arg(long, value_parser = parse_size)]
+    #[arg(long = flag::SIZE, value_parser = parse_size)]
     size: Option<(usize, usize)>,
     /// `both` (front and wrist videos) or `none` (state, action and keypoints only).
-    #[arg(long, value_parser = super::named_choice::named::<Cameras>(), default_value = "both")]
+    #[arg(long = flag::CAMERAS, value_parser = super::named_choice::named::<Cameras>(), default_value = "both")]
     cameras: Cameras,
     /// Synthesis preset: ours (`default`), the paper's text (`paper`), the
     /// released code (`released`), or its warp at the tool centre (`yawonly`).
-    #[arg(long, value_parser = super::named_choice::preset(), default_value = "default")]
+    #[arg(long = flag::PRESET, value_parser = super::named_choice::preset(), default_value = "default")]
     preset: Preset,
     /// A run folder of the same task, demonstration, integrator, strategy
     /// and seed (DG's for DG*, which the paper gives DG's states): its
     /// perturbed states are copied instead of made again.
-    #[arg(long)]
+    #[arg(long = flag::STATES_FROM)]
     states_from: Option<PathBuf>,
     /// Execute a share of the episodes again with a reference integrator
     /// from the same start state under the same trajectory, and record both
@@ -89,12 +90,12 @@ pub struct GenerateArgs {
     /// (`reference_check/`, summarised in stats.json): INTEGRATOR[:FRACTION],
     /// say `phystwin` (a tenth) or `phystwin:0.5`; the episodes are chosen by
     /// the run's seed.
-    #[arg(long)]
+    #[arg(long = flag::CHECK)]
     check: Option<CheckSpec>,
     #[command(flatten)]
     source: super::perturb::SourceOptions,
     /// Hide the progress bars.
-    #[arg(long)]
+    #[arg(long = flag::QUIET)]
     quiet: bool,
     /// Print the progress as JSON lines on standard output (for launchers)
     /// instead of drawing bars.
@@ -243,7 +244,7 @@ pub(super) fn execute(
         test: args.test,
         seed: args.seed,
         shard: (args.shard.index, args.shard.count),
-        formats: Format::parse_list(&args.format)?,
+        formats: Format::parse_list(&args.format).map_err(|e| e.to_string())?,
         size: args.size,
         cameras: args.cameras,
         strategy: args.strategy.clone(),

@@ -1,5 +1,6 @@
 //! `deformgen train`: a policy from LeRobot v3.0 datasets, on the CPU.
 
+use crate::experiment::commands::flag;
 use crate::error::chain;
 use clap::Args;
 use std::path::PathBuf;
@@ -15,26 +16,26 @@ use crate::train::{PolicyKind, TrainSettings, train};
 #[derive(Debug, Args)]
 pub struct TrainArgs {
     /// A LeRobot v3.0 dataset (a `generate` split's `lerobot-v3`); repeat to train on several.
-    #[arg(long = "dataset", required = true)]
+    #[arg(long = flag::DATASET, required = true)]
     datasets: Vec<PathBuf>,
     /// The policy: `keypoints` (the state and the object keypoints to an
     /// action chunk) or `image` (both cameras and the state to one).
-    #[arg(long, value_parser = super::named_choice::named::<PolicyKind>())]
+    #[arg(long = flag::POLICY, value_parser = super::named_choice::named::<PolicyKind>())]
     policy: PolicyKind,
     /// The image policy: the size both cameras are shrunk to (default 96x56).
     #[arg(long)]
     image_size: Option<ImageSize>,
     /// Optimiser steps.
-    #[arg(long)]
+    #[arg(long = flag::STEPS)]
     steps: usize,
     /// Samples per step.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long = flag::BATCH, default_value_t = 64)]
     batch: usize,
     /// Seed of the weights, the validation split and the batches.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long = flag::SEED, default_value_t = 0)]
     seed: u64,
     /// Threads (default: all cores); the same seed and threads give the same weights.
-    #[arg(long)]
+    #[arg(long = flag::THREADS)]
     threads: Option<usize>,
     /// Frames of observation history.
     #[arg(long, default_value_t = 2)]
@@ -52,7 +53,7 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 100)]
     checkpoint_every: usize,
     /// Train on the first K episodes of the datasets only, in order (for data-scale runs).
-    #[arg(long)]
+    #[arg(long = flag::EPISODES)]
     episodes: Option<usize>,
     /// Leave out the first K episodes of the datasets (with `--episodes`, a
     /// window of them: `--skip-episodes 100 --episodes 100` trains on 100-199).
@@ -62,10 +63,10 @@ pub struct TrainArgs {
     #[arg(long)]
     stop_after: Option<usize>,
     /// The checkpoint folder: model.safetensors, config.json, train.json, loss.png.
-    #[arg(long)]
+    #[arg(long = flag::OUT)]
     out: PathBuf,
     /// Hide the progress bar.
-    #[arg(long)]
+    #[arg(long = flag::QUIET)]
     quiet: bool,
 }
 
