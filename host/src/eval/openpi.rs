@@ -73,7 +73,8 @@ impl OpenPiPolicy {
             .map_err(|e| failed("reading the metadata".into(), Some(e.into())))?
         {
             Message::Binary(bytes) => {
-                decode(&bytes).map_err(|e| failed("metadata: not msgpack".into(), Some(e.into())))?;
+                decode(&bytes)
+                    .map_err(|e| failed("metadata: not msgpack".into(), Some(e.into())))?;
             }
             other => {
                 return Err(failed(

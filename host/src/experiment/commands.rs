@@ -7,8 +7,8 @@
 use std::path::PathBuf;
 
 use super::method::MethodSpec;
-use crate::eval::images::ObservationImages;
 use crate::eval::Protocol;
+use crate::eval::images::ObservationImages;
 use crate::names::Named;
 use crate::pipeline::reference_check::CheckSpec;
 use crate::render::Cameras;

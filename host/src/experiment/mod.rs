@@ -811,8 +811,16 @@ mod tests {
         };
         video.check().unwrap();
         let args = eval(&video);
-        assert_eq!(args[args.len() - 4..], ["--size", "96x56", "--images", "video"]);
-        let plan = Plan::new(&video, plan::Seeds { base: 0, stride: 1 }, Path::new("/x"), 1);
+        assert_eq!(
+            args[args.len() - 4..],
+            ["--size", "96x56", "--images", "video"]
+        );
+        let plan = Plan::new(
+            &video,
+            plan::Seeds { base: 0, stride: 1 },
+            Path::new("/x"),
+            1,
+        );
         for stage in &plan.data {
             assert!(!stage.args.contains(&"--images".to_string()), "{stage:?}");
         }

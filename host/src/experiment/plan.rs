@@ -18,9 +18,9 @@ use std::path::{Path, PathBuf};
 use super::ExperimentSettings;
 use super::commands::{EvalCommand, GenerateCommand, StageCameras, TrainCommand};
 use super::method::MethodSpec;
+use super::suites::Suite;
 use crate::eval::Protocol;
 use crate::eval::images::ObservationImages;
-use super::suites::Suite;
 use crate::pipeline::generate::GenerateMethod;
 use crate::pipeline::preset::Preset;
 

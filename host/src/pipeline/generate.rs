@@ -390,8 +390,7 @@ fn episode_inputs(
                 source,
             })?;
         let trajectory = trajectories.join(trajectory_file(state));
-        let commands =
-            read_trajectory(&trajectory).map_err(RunReadError::from)?;
+        let commands = read_trajectory(&trajectory).map_err(RunReadError::from)?;
         todo.push((state, initial, commands));
     }
     Ok(todo)

@@ -322,8 +322,7 @@ fn read_dataset(
         path: root.into(),
         reason: format!("no meta/info.json ({e})"),
     })?;
-    let info: serde_json::Value =
-        serde_json::from_str(&text).map_err(read_error(&info_path))?;
+    let info: serde_json::Value = serde_json::from_str(&text).map_err(read_error(&info_path))?;
     if info["codebase_version"] != "v3.0" {
         return Err(DatasetReadError::NotV3 {
             path: root.into(),

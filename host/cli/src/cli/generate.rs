@@ -2,10 +2,10 @@
 //! and a test dataset (perturb, warp, replay with both cameras, split), and
 //! `deformgen merge`: the shards of one run joined into one dataset.
 
-use crate::experiment::commands::flag;
 use super::progress_bars::StageBars;
 use super::progress_json::print_json_line;
 use crate::error::chain;
+use crate::experiment::commands::flag;
 use crate::pipeline::preset::Preset;
 use crate::pipeline::progress::Progress;
 use crate::pipeline::reference_check::{CHECK_STAGE, CheckSpec};

@@ -1,7 +1,7 @@
 //! `deformgen train`: a policy from LeRobot v3.0 datasets, on the CPU.
 
-use crate::experiment::commands::flag;
 use crate::error::chain;
+use crate::experiment::commands::flag;
 use clap::Args;
 use std::path::PathBuf;
 
