@@ -7,6 +7,9 @@ pub mod geometry;
 pub mod raster;
 pub mod view;
 
+/// The 3D Gaussian splatting renderer (the `deformgen-splat` crate).
+pub use deformgen_splat as splat;
+
 use glam::{Affine3A, Quat, Vec3};
 use nalgebra::Isometry3;
 

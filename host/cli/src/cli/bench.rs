@@ -31,6 +31,8 @@ pub enum BenchCommand {
     Ipc(super::bench_ipc::IpcBenchArgs),
     /// Per-call p50 and p99 of plugins in process, served by `plugin-host`, and from Python.
     Plugins(super::bench_plugins::PluginBenchArgs),
+    /// Images per second of the Gaussian splatting renderer, with each stage's median time.
+    Render(super::bench_render::RenderBenchArgs),
 }
 
 /// Options of `bench generate`.
@@ -336,6 +338,7 @@ pub fn run(assets: &Path, command: BenchCommand) -> Result<(), String> {
         BenchCommand::Generate(args) => generate_bench(assets, &args),
         BenchCommand::Ipc(args) => super::bench_ipc::run(assets, &args),
         BenchCommand::Plugins(args) => super::bench_plugins::run(assets, &args),
+        BenchCommand::Render(args) => super::bench_render::run(&args),
     }
 }
 

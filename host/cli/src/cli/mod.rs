@@ -8,6 +8,8 @@ mod bench;
 mod bench_ipc;
 #[cfg(feature = "bench")]
 mod bench_plugins;
+#[cfg(feature = "bench")]
+mod bench_render;
 mod demo;
 mod eval;
 mod experiment;
@@ -23,6 +25,7 @@ mod progress_json;
 #[cfg(test)]
 mod reference;
 mod render;
+mod render_splats;
 mod replay;
 mod serve;
 #[cfg(feature = "bench")]

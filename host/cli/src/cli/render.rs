@@ -1,5 +1,6 @@
 //! `deformgen render`: both cameras' images of one frame of a demonstration
-//! in its task's scene, as `front.png` and `wrist.png`.
+//! in its task's scene, as `front.png` and `wrist.png`; or a 3DGS PLY alone
+//! from a camera file (`--splats`, in `render_splats.rs`).
 
 use crate::error::chain;
 use clap::Args;
@@ -17,8 +18,21 @@ use crate::sim::simulator::{Simulator, SimulatorConfig};
 #[derive(Debug, Args)]
 pub struct RenderArgs {
     /// Task name (a file in `<assets>/tasks/`) or a task file's path.
-    #[arg(long)]
-    task: String,
+    #[arg(long, required_unless_present = "splats", conflicts_with = "splats")]
+    task: Option<String>,
+    /// Render a 3DGS PLY (the layout 3D Gaussian splatting writes) alone
+    /// instead of a task's scene, from `--camera` at `--size`, as `rgb.png`
+    /// and `depth.png` (16-bit, millimetres, 0 where nothing is drawn).
+    #[arg(long, requires_all = ["camera", "size"], conflicts_with_all = ["demo", "state", "trajectory", "frame", "settle", "depth"])]
+    splats: Option<PathBuf>,
+    /// With `--splats`: the camera, a JSON file of `fx`, `fy`, `cx`, `cy`
+    /// (pixels) and `world_to_camera` (4 x 4, row-major; OpenCV's axes: x
+    /// right, y down, z forward; pixel (i, j) is sampled at u = i, v = j).
+    #[arg(long, requires = "splats")]
+    camera: Option<PathBuf>,
+    /// With `--splats`: the background colour R,G,B, each in 0..1 (default black).
+    #[arg(long, requires = "splats", value_parser = super::render_splats::parse_colour)]
+    background: Option<[f32; 3]>,
     /// Demonstration file (default: `<assets>/demos/<task>.json`).
     #[arg(long)]
     demo: Option<PathBuf>,
@@ -45,11 +59,11 @@ pub struct RenderArgs {
     out: PathBuf,
 }
 
-/// Writes `image` as a PNG file at `path`, atomically.
-pub(crate) fn write_png(path: &Path, image: &Image) -> Result<(), String> {
-    let buffer =
-        image::RgbImage::from_raw(image.width as u32, image.height as u32, image.rgb.clone())
-            .ok_or("the image buffer does not match its size")?;
+/// Writes `rgb` (3 bytes a pixel, row by row, of an image of `size`) as a
+/// PNG file at `path`, atomically.
+pub(crate) fn write_rgb_png(path: &Path, size: (usize, usize), rgb: &[u8]) -> Result<(), String> {
+    let buffer = image::RgbImage::from_raw(size.0 as u32, size.1 as u32, rgb.to_vec())
+        .ok_or("the image buffer does not match its size")?;
     crate::io::atomic::write_atomically(path, |w| {
         buffer
             .write_to(w, image::ImageOutputFormat::Png)
@@ -58,8 +72,18 @@ pub(crate) fn write_png(path: &Path, image: &Image) -> Result<(), String> {
     .map_err(|e| chain(&e))
 }
 
-/// Writes `depth` (metres) as a 16-bit PNG of millimetres, 0 where infinite.
-fn write_depth_png(path: &Path, image: &Image, depth: &[f32]) -> Result<(), String> {
+/// Writes `image` as a PNG file at `path`, atomically.
+fn write_png(path: &Path, image: &Image) -> Result<(), String> {
+    write_rgb_png(path, (image.width, image.height), &image.rgb)
+}
+
+/// Writes `depth` (metres, of an image of `size`) as a 16-bit PNG of
+/// millimetres, 0 where infinite.
+pub(crate) fn write_depth_png(
+    path: &Path,
+    size: (usize, usize),
+    depth: &[f32],
+) -> Result<(), String> {
     let millimetres: Vec<u16> = depth
         .iter()
         .map(|d| {
@@ -71,7 +95,7 @@ fn write_depth_png(path: &Path, image: &Image, depth: &[f32]) -> Result<(), Stri
         })
         .collect();
     let buffer: image::ImageBuffer<image::Luma<u16>, Vec<u16>> =
-        image::ImageBuffer::from_raw(image.width as u32, image.height as u32, millimetres)
+        image::ImageBuffer::from_raw(size.0 as u32, size.1 as u32, millimetres)
             .ok_or("the depth buffer does not match its size")?;
     crate::io::atomic::write_atomically(path, |w| {
         buffer
@@ -83,8 +107,16 @@ fn write_depth_png(path: &Path, image: &Image, depth: &[f32]) -> Result<(), Stri
 
 /// Runs `render`.
 pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
+    let (Some(task_name), None) = (&args.task, &args.splats) else {
+        let (Some(splats), Some(camera), Some(size)) = (&args.splats, &args.camera, args.size)
+        else {
+            return Err("--splats needs --camera and --size".into());
+        };
+        let background = args.background.unwrap_or([0.0; 3]);
+        return super::render_splats::run(splats, camera, size, background, &args.out);
+    };
     let (task, demo, demo_file) =
-        super::load_task_and_demo(assets, &args.task, args.demo.as_deref())?;
+        super::load_task_and_demo(assets, task_name, args.demo.as_deref())?;
     let commands = match &args.trajectory {
         Some(path) => read_trajectory(path).map_err(|e| chain(&e))?,
         None => demo.commands.clone(),
@@ -128,7 +160,8 @@ pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
     for (name, image) in [("front", &images.front), ("wrist", &images.wrist)] {
         write_png(&args.out.join(format!("{name}.png")), image)?;
         if let Some(depth) = &image.depth {
-            write_depth_png(&args.out.join(format!("{name}_depth.png")), image, depth)?;
+            let path = args.out.join(format!("{name}_depth.png"));
+            write_depth_png(&path, (image.width, image.height), depth)?;
         }
     }
     println!(

@@ -97,3 +97,119 @@ fn the_object_moved_one_way_moves_the_same_way_in_the_front_image() {
         "+x: ({u0}, {v0}) -> ({u_x}, {v_x})"
     );
 }
+
+#[test]
+fn a_splat_file_renders_alone_from_a_camera_file_and_bad_input_writes_nothing() {
+    use super::common::{deformgen, output_text};
+    use deformgen::render::splat::synthetic::scene;
+    use deformgen::render::splat::{Backdrop, Camera, RenderSettings, read_ply, write_ply};
+    let dir = tempfile::tempdir().unwrap();
+    let ply = dir.path().join("scene.ply");
+    write_ply(&ply, &scene(2000, 3, Vec3::new(0.3, 0.2, 0.2), 4)).unwrap();
+    let camera = Camera::looking_at(Vec3::new(0.1, -1.0, 0.5), Vec3::ZERO, Vec3::Z, 60.0, 64, 48);
+    let camera_file = dir.path().join("camera.json");
+    std::fs::write(&camera_file, serde_json::to_string(&camera.file()).unwrap()).unwrap();
+    let out = dir.path().join("out");
+    let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let (ply_arg, camera_arg, out_arg) = (path(&ply), path(&camera_file), path(&out));
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", "--out", &out_arg];
+        args.extend_from_slice(extra);
+        deformgen(&args)
+    };
+    let done = run(&[
+        "--splats",
+        &ply_arg,
+        "--camera",
+        &camera_arg,
+        "--size",
+        "64x48",
+        "--background",
+        "1,1,1",
+    ]);
+    assert!(done.status.success(), "{}", output_text(&done));
+
+    // The PNGs are the library's image of the file, byte for byte.
+    let (gaussians, _) = read_ply(&ply).unwrap();
+    let camera = Camera::read(&camera_file, 64, 48).unwrap();
+    let want = deformgen::render::splat::render(
+        &gaussians,
+        &camera,
+        Backdrop::Colour([1.0; 3]),
+        RenderSettings::default(),
+    )
+    .unwrap();
+    let rgb = image::open(out.join("rgb.png")).unwrap().to_rgb8();
+    assert_eq!(rgb.dimensions(), (64, 48));
+    assert_eq!(rgb.as_raw(), &want.rgb8());
+    let depth = image::open(out.join("depth.png")).unwrap().to_luma16();
+    let millimetres: Vec<u16> = want
+        .depth
+        .iter()
+        .map(|d| {
+            if d.is_finite() {
+                (d * 1000.0).round().clamp(1.0, 65535.0) as u16
+            } else {
+                0
+            }
+        })
+        .collect();
+    assert_eq!(depth.as_raw(), &millimetres);
+    assert!(millimetres.iter().any(|&d| d > 0) && millimetres.contains(&0));
+
+    // Refused, and nothing written.
+    std::fs::remove_dir_all(&out).unwrap();
+    let broken = dir.path().join("broken.ply");
+    std::fs::write(&broken, b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n").unwrap();
+    let refused = run(&[
+        "--splats",
+        &path(&broken),
+        "--camera",
+        &camera_arg,
+        "--size",
+        "64x48",
+    ]);
+    assert!(!refused.status.success());
+    assert!(
+        output_text(&refused).contains("no float property `f_dc_0`"),
+        "{}",
+        output_text(&refused)
+    );
+    let missing = path(&dir.path().join("nowhere.json"));
+    let refused = run(&[
+        "--splats", &ply_arg, "--camera", &missing, "--size", "64x48",
+    ]);
+    assert!(
+        output_text(&refused).contains("nowhere.json"),
+        "{}",
+        output_text(&refused)
+    );
+    let refused = run(&[
+        "--splats",
+        &ply_arg,
+        "--camera",
+        &camera_arg,
+        "--size",
+        "64x48",
+        "--background",
+        "2,0,0",
+    ]);
+    assert!(
+        output_text(&refused).contains("three numbers in 0..1"),
+        "{}",
+        output_text(&refused)
+    );
+    let refused = run(&["--camera", &camera_arg, "--size", "64x48"]);
+    assert!(
+        output_text(&refused).contains("--splats"),
+        "{}",
+        output_text(&refused)
+    );
+    let refused = run(&["--splats", &ply_arg, "--camera", &camera_arg]);
+    assert!(
+        output_text(&refused).contains("--size"),
+        "{}",
+        output_text(&refused)
+    );
+    assert!(!out.exists(), "a refused run wrote {}", out.display());
+}
