@@ -19,6 +19,7 @@ mod named_choice;
 mod perturb;
 mod plugin_host;
 mod plugin_options;
+mod png;
 mod policy;
 mod progress_bars;
 mod progress_json;

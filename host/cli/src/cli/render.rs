@@ -7,6 +7,7 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 
 use super::parse_size;
+use super::png::{write_depth_png, write_rgb_png};
 use crate::episode::scene::Scene;
 use crate::pipeline::record_episode::settle;
 use crate::render::raster::Image;
@@ -59,50 +60,9 @@ pub struct RenderArgs {
     out: PathBuf,
 }
 
-/// Writes `rgb` (3 bytes a pixel, row by row, of an image of `size`) as a
-/// PNG file at `path`, atomically.
-pub(crate) fn write_rgb_png(path: &Path, size: (usize, usize), rgb: &[u8]) -> Result<(), String> {
-    let buffer = image::RgbImage::from_raw(size.0 as u32, size.1 as u32, rgb.to_vec())
-        .ok_or("the image buffer does not match its size")?;
-    crate::io::atomic::write_atomically(path, |w| {
-        buffer
-            .write_to(w, image::ImageOutputFormat::Png)
-            .map_err(std::io::Error::other)
-    })
-    .map_err(|e| chain(&e))
-}
-
 /// Writes `image` as a PNG file at `path`, atomically.
 fn write_png(path: &Path, image: &Image) -> Result<(), String> {
     write_rgb_png(path, (image.width, image.height), &image.rgb)
-}
-
-/// Writes `depth` (metres, of an image of `size`) as a 16-bit PNG of
-/// millimetres, 0 where infinite.
-pub(crate) fn write_depth_png(
-    path: &Path,
-    size: (usize, usize),
-    depth: &[f32],
-) -> Result<(), String> {
-    let millimetres: Vec<u16> = depth
-        .iter()
-        .map(|d| {
-            if d.is_finite() {
-                (d * 1000.0).round().clamp(1.0, 65535.0) as u16
-            } else {
-                0
-            }
-        })
-        .collect();
-    let buffer: image::ImageBuffer<image::Luma<u16>, Vec<u16>> =
-        image::ImageBuffer::from_raw(size.0 as u32, size.1 as u32, millimetres)
-            .ok_or("the depth buffer does not match its size")?;
-    crate::io::atomic::write_atomically(path, |w| {
-        buffer
-            .write_to(w, image::ImageOutputFormat::Png)
-            .map_err(std::io::Error::other)
-    })
-    .map_err(|e| chain(&e))
 }
 
 /// Runs `render`.

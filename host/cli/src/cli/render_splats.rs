@@ -5,7 +5,7 @@
 use crate::error::chain;
 use std::path::Path;
 
-use super::render::{write_depth_png, write_rgb_png};
+use super::png::{write_depth_png, write_rgb_png};
 use crate::render::splat::{Backdrop, Camera, RenderSettings, read_ply, render};
 
 /// Renders the Gaussians in `splats` as the camera in `camera` sees them at
