@@ -6,8 +6,10 @@
 //! background) is added with the transmittance left. A Gaussian behind
 //! the mesh at a pixel is hidden there.
 //!
-//! All 256 pixels of a tile are computed side by side without branches,
-//! so the compiler runs them as SIMD lanes; the widest level the CPU has is
+//! Each Gaussian visits the rows of the tile within its reach (where its
+//! alpha can reach 1/255), all 16 pixels of a row side by side without
+//! branches, so the compiler runs them as SIMD lanes; a row whose pixels
+//! have all stopped is passed over. The widest SIMD level the CPU has is
 //! chosen at run time (no fused multiply-add, so every level gives the
 //! same bits).
 
@@ -134,6 +136,14 @@ pub fn exp_non_positive(x: f32) -> f32 {
     f32::from_bits(((whole + 127) << 23) as u32) * p
 }
 
+/// Row `j` of a tile's values.
+#[inline(always)]
+fn row_of(values: &mut [f32; TILE_PIXELS], j: usize) -> &mut [f32; TILE] {
+    (&mut values[j * TILE..(j + 1) * TILE])
+        .try_into()
+        .expect("a row of a tile")
+}
+
 #[inline(always)]
 fn blend(
     gaussians: &[&Projected],
@@ -160,7 +170,7 @@ fn blend(
         }
         let [a, b, c] = g.conic;
         let [red, green, blue] = g.colour;
-        // Only the pixels of the tile its alpha can reach.
+        // Only the rows of the tile its alpha can reach.
         let span = |centre: f32, reach: f32, first: usize| {
             let low = (centre - reach - first as f32)
                 .ceil()
@@ -168,31 +178,49 @@ fn blend(
             let high = (centre + reach - first as f32).floor() + 1.0;
             (low, high.clamp(0.0, TILE as f32) as usize)
         };
-        let (i0, i1) = span(g.centre.x, g.reach[0], origin.0);
-        let (j0, j1) = span(g.centre.y, g.reach[1], origin.1);
+        let (j0, j1) = span(g.centre.y, g.reach, origin.1);
+        let [reds, greens, blues] = &mut rgb;
         for j in j0..j1 {
-            for k in j * TILE + i0..j * TILE + i1 {
-                let dx = g.centre.x - px[k];
-                let dy = g.centre.y - py[k];
+            // A whole row of 16 at a time: a fixed length the compiler
+            // runs in SIMD lanes with no remainder; the pixels out of the
+            // Gaussian's reach fail the alpha floor as in the reference.
+            let row = j * TILE..(j + 1) * TILE;
+            let fixed = |s: &[f32]| -> [f32; TILE] { s.try_into().expect("a row of a tile") };
+            let px = fixed(&px[row.clone()]);
+            let py = fixed(&py[row.clone()]);
+            let behind_depth = fixed(&behind.depth[row.clone()]);
+            let done = row_of(&mut done, j);
+            if done.iter().all(|&d| d != 0.0) {
+                continue;
+            }
+            let transmittance = row_of(&mut transmittance, j);
+            let median = row_of(&mut median, j);
+            let found = row_of(&mut found, j);
+            let reds = row_of(reds, j);
+            let greens = row_of(greens, j);
+            let blues = row_of(blues, j);
+            for x in 0..TILE {
+                let dx = g.centre.x - px[x];
+                let dy = g.centre.y - py[x];
                 let power = -0.5 * (a * dx * dx + c * dy * dy) - b * dx * dy;
                 let alpha = (g.opacity * exp_non_positive(power)).min(ALPHA_CAP);
-                let t = transmittance[k];
+                let t = transmittance[x];
                 let next = t * (1.0 - alpha);
-                let live = done[k] == 0.0
-                    && power <= 0.0
-                    && alpha >= ALPHA_FLOOR
-                    && g.depth < behind.depth[k];
-                let stop = live && next < TRANSMITTANCE_FLOOR;
-                let add = live && !stop;
+                let live = (done[x] == 0.0)
+                    & (power <= 0.0)
+                    & (alpha >= ALPHA_FLOOR)
+                    & (g.depth < behind_depth[x]);
+                let stop = live & (next < TRANSMITTANCE_FLOOR);
+                let add = live & !stop;
                 let weight = if add { alpha * t } else { 0.0 };
-                rgb[0][k] += red * weight;
-                rgb[1][k] += green * weight;
-                rgb[2][k] += blue * weight;
-                let reaches = add && found[k] == 0.0 && next <= MEDIAN;
-                median[k] = if reaches { g.depth } else { median[k] };
-                found[k] = if reaches { 1.0 } else { found[k] };
-                transmittance[k] = if add { next } else { t };
-                done[k] = if stop { 1.0 } else { done[k] };
+                reds[x] += red * weight;
+                greens[x] += green * weight;
+                blues[x] += blue * weight;
+                let reaches = add & (found[x] == 0.0) & (next <= MEDIAN);
+                median[x] = if reaches { g.depth } else { median[x] };
+                found[x] = if reaches { 1.0 } else { found[x] };
+                transmittance[x] = if add { next } else { t };
+                done[x] = if stop { 1.0 } else { done[x] };
             }
         }
     }

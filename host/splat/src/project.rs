@@ -39,9 +39,9 @@ pub struct Projected {
     pub colour: [f32; 3],
     /// The tiles it touches: columns `tiles.0..tiles.1`, rows `tiles.2..tiles.3`.
     pub tiles: [u32; 4],
-    /// How far from its centre, in pixels across and down, its alpha can
-    /// reach 1/255 (a pixel further away adds nothing, so is not visited).
-    pub reach: [f32; 2],
+    /// How far above and below its centre, in pixels, its alpha can reach
+    /// 1/255 (a row further away adds nothing, so is not visited).
+    pub reach: f32,
 }
 
 /// The tiles across and down of an image of `width` x `height`.
@@ -106,12 +106,9 @@ pub fn project(gaussians: &Gaussians, i: usize, camera: &Camera) -> Option<Proje
         return None;
     }
     // alpha >= 1/255 needs the squared Mahalanobis distance at most
-    // 2 ln(255 opacity); its ellipse's half extents, one pixel wider.
+    // 2 ln(255 opacity); its ellipse's half height, one pixel more.
     let mahalanobis = 2.0 * (opacity / crate::blend::ALPHA_FLOOR).ln();
-    let reach = [
-        (mahalanobis * a).sqrt() + 1.0,
-        (mahalanobis * c).sqrt() + 1.0,
-    ];
+    let reach = (mahalanobis * c).sqrt() + 1.0;
     let direction = (gaussians.positions[i] - camera.centre()).normalize();
     Some(Projected {
         index: i as u32,
