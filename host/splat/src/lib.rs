@@ -10,10 +10,14 @@ pub mod blend;
 pub mod camera;
 pub mod gaussians;
 pub mod motion;
+#[cfg(test)]
+mod moved_view;
 pub mod ply;
 pub mod project;
 pub mod render;
+pub mod rigid;
 pub mod sh;
+pub mod sh_rotation;
 pub mod synthetic;
 
 pub use camera::{Camera, CameraError, CameraFile};

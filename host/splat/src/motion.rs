@@ -272,7 +272,6 @@ mod tests {
     #[test]
     fn an_object_moved_looks_as_the_object_seen_from_the_camera_moved_back() {
         use crate::camera::Camera;
-        use crate::render::{Backdrop, RenderSettings, render};
         use glam::Affine3A;
         let before = particles();
         let mut g = scene(300, 0, Vec3::new(0.05, 0.04, 0.03), 9);
@@ -295,30 +294,8 @@ mod tests {
             96,
             64,
         );
-        let moved_back = Camera {
-            world_to_camera: camera.world_to_camera * motion,
-            ..camera
-        };
-        let settings = RenderSettings::default();
-        let a = render(&g, &camera, Backdrop::Colour([0.0; 3]), settings)
-            .unwrap()
-            .rgb8();
-        let b = render(&original, &moved_back, Backdrop::Colour([0.0; 3]), settings)
-            .unwrap()
-            .rgb8();
-        let off = a
-            .iter()
-            .zip(&b)
-            .filter(|(x, y)| x.abs_diff(**y) > 1)
-            .count();
-        assert!(
-            a.iter().filter(|&&v| v > 20).count() > a.len() / 10,
-            "the object is not in view"
-        );
-        assert!(
-            off * 1000 <= a.len(),
-            "{off} of {} channels differ",
-            a.len()
-        );
+        let (off, lit, all) = crate::moved_view::channels_off(&g, &original, &camera, motion);
+        assert!(lit > all / 10, "the object is not in view");
+        assert!(off * 1000 <= all, "{off} of {all} channels differ");
     }
 }

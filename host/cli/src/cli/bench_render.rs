@@ -1,7 +1,8 @@
 //! `deformgen bench render`: images per second of the Gaussian splatting
 //! renderer, with the median time of each stage (projection, binning,
-//! sorting, blending), on random scenes of a given size or on a 3DGS PLY
-//! from a camera file, at each SIMD level asked.
+//! sorting, blending), on random scenes (a translucent cloud, or a shell
+//! of opaque surface Gaussians) of a given size or on a 3DGS PLY from a
+//! camera file, at each SIMD level asked.
 
 use clap::Args;
 use std::path::PathBuf;
@@ -10,6 +11,7 @@ use std::time::Duration;
 use super::parse_size;
 use crate::error::chain;
 use crate::render::splat::blend::Lanes;
+use crate::render::splat::synthetic;
 use crate::render::splat::{
     Backdrop, Camera, Gaussians, RenderSettings, StageTimes, read_ply, render_timed,
 };
@@ -22,6 +24,11 @@ pub struct RenderBenchArgs {
     /// 300000), SH degree 3, seen from a fixed camera.
     #[arg(long)]
     gaussians: Vec<usize>,
+    /// The random scenes' layout: `cloud` (translucent Gaussians filling a
+    /// box, the worst case) or `shell` (flat, mostly opaque ones covering a
+    /// sphere twice, as a scan's surfaces do); both when absent.
+    #[arg(long)]
+    scene: Option<String>,
     /// A 3DGS PLY to render instead (with `--camera`).
     #[arg(long, requires = "camera")]
     splats: Option<PathBuf>,
@@ -91,10 +98,20 @@ pub fn run(args: &RenderBenchArgs) -> Result<(), String> {
             width,
             height,
         );
-        for n in counts {
-            let gaussians =
-                crate::render::splat::synthetic::scene(n, 3, Vec3::new(0.8, 0.6, 0.5), 1);
-            scenes.push((format!("random {n}"), gaussians, camera));
+        let layouts: &[&str] = match args.scene.as_deref() {
+            None => &["cloud", "shell"],
+            Some("cloud") => &["cloud"],
+            Some("shell") => &["shell"],
+            Some(other) => return Err(format!("--scene {other}: use cloud or shell")),
+        };
+        for layout in layouts {
+            for &n in &counts {
+                let gaussians = match *layout {
+                    "cloud" => synthetic::scene(n, 3, Vec3::new(0.8, 0.6, 0.5), 1),
+                    _ => synthetic::shell(n, 3, 0.6, 1),
+                };
+                scenes.push((format!("{layout} {n}"), gaussians, camera));
+            }
         }
     }
     println!(
