@@ -9,12 +9,7 @@ use std::path::Path;
 pub(crate) fn write_rgb_png(path: &Path, size: (usize, usize), rgb: &[u8]) -> Result<(), String> {
     let buffer = image::RgbImage::from_raw(size.0 as u32, size.1 as u32, rgb.to_vec())
         .ok_or("the image buffer does not match its size")?;
-    crate::io::atomic::write_atomically(path, |w| {
-        buffer
-            .write_to(w, image::ImageOutputFormat::Png)
-            .map_err(std::io::Error::other)
-    })
-    .map_err(|e| chain(&e))
+    write_image(path, image::DynamicImage::ImageRgb8(buffer))
 }
 
 /// Writes `depth` (metres, of an image of `size`) as a 16-bit PNG of
@@ -37,8 +32,13 @@ pub(crate) fn write_depth_png(
     let buffer: image::ImageBuffer<image::Luma<u16>, Vec<u16>> =
         image::ImageBuffer::from_raw(size.0 as u32, size.1 as u32, millimetres)
             .ok_or("the depth buffer does not match its size")?;
+    write_image(path, image::DynamicImage::ImageLuma16(buffer))
+}
+
+/// Writes `image` as a PNG file at `path`, atomically.
+fn write_image(path: &Path, image: image::DynamicImage) -> Result<(), String> {
     crate::io::atomic::write_atomically(path, |w| {
-        buffer
+        image
             .write_to(w, image::ImageOutputFormat::Png)
             .map_err(std::io::Error::other)
     })

@@ -117,16 +117,20 @@ fn a_splat_file_renders_alone_from_a_camera_file_and_bad_input_writes_nothing() 
         args.extend_from_slice(extra);
         deformgen(&args)
     };
-    let done = run(&[
-        "--splats",
-        &ply_arg,
-        "--camera",
-        &camera_arg,
-        "--size",
-        "64x48",
-        "--background",
-        "1,1,1",
-    ]);
+    // The splats, the camera and the size, then `extra`.
+    let splats = |extra: &[&str]| {
+        let mut args = vec![
+            "--splats",
+            &ply_arg,
+            "--camera",
+            &camera_arg,
+            "--size",
+            "64x48",
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    let done = splats(&["--background", "1,1,1"]);
     assert!(done.status.success(), "{}", output_text(&done));
 
     // The PNGs are the library's image of the file, byte for byte.
@@ -184,16 +188,7 @@ fn a_splat_file_renders_alone_from_a_camera_file_and_bad_input_writes_nothing() 
         "{}",
         output_text(&refused)
     );
-    let refused = run(&[
-        "--splats",
-        &ply_arg,
-        "--camera",
-        &camera_arg,
-        "--size",
-        "64x48",
-        "--background",
-        "2,0,0",
-    ]);
+    let refused = splats(&["--background", "2,0,0"]);
     assert!(
         output_text(&refused).contains("three numbers in 0..1"),
         "{}",
