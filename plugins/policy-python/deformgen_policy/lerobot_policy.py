@@ -159,8 +159,10 @@ def main(argv=None):
         print(f"cannot serve {args.checkpoint}: {e}", file=sys.stderr)
         return 2
     inputs = ", ".join(policy.readers)
+    # Said once the service exists, so that a client started on this line finds it.
+    server = PolicyServer(args.service, policy, max_horizon=256)
     print(f"serving {args.checkpoint} (inputs {inputs}) on {args.service}", flush=True)
-    PolicyServer(args.service, policy, max_horizon=256).serve()
+    server.serve()
 
 
 if __name__ == "__main__":

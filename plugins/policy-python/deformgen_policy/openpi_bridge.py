@@ -49,8 +49,10 @@ def main(argv=None):
     from openpi_client.websocket_client_policy import WebsocketClientPolicy
 
     client = WebsocketClientPolicy(args.server)
+    # Said once the service exists, so that a client started on this line finds it.
+    server = PolicyServer(args.service, bridge(client))
     print(f"bridging {args.service} to {args.server}", flush=True)
-    PolicyServer(args.service, bridge(client)).serve()
+    server.serve()
 
 
 if __name__ == "__main__":
