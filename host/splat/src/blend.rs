@@ -59,11 +59,11 @@ pub enum Lanes {
 impl Lanes {
     /// The widest level this CPU runs.
     pub fn widest() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return Self::Avx2;
+        if Self::Avx2.available() {
+            Self::Avx2
+        } else {
+            Self::Baseline
         }
-        Self::Baseline
     }
 
     /// Whether this CPU runs the level.
@@ -151,15 +151,12 @@ fn blend(
     valid: (usize, usize),
     behind: &Behind,
 ) -> TilePixels {
-    let mut px = [0.0f32; TILE_PIXELS];
-    let mut py = [0.0f32; TILE_PIXELS];
-    let mut done = [0.0f32; TILE_PIXELS];
-    for k in 0..TILE_PIXELS {
-        let (i, j) = (k % TILE, k / TILE);
-        px[k] = (origin.0 + i) as f32;
-        py[k] = (origin.1 + j) as f32;
-        done[k] = if i < valid.0 && j < valid.1 { 0.0 } else { 1.0 };
-    }
+    // The columns' x, the same in every row; pixels outside the image start done.
+    let columns: [f32; TILE] = std::array::from_fn(|i| (origin.0 + i) as f32);
+    let mut done: [f32; TILE_PIXELS] = std::array::from_fn(|k| {
+        let outside = k % TILE >= valid.0 || k / TILE >= valid.1;
+        if outside { 1.0 } else { 0.0 }
+    });
     let mut transmittance = [1.0f32; TILE_PIXELS];
     let mut rgb = [[0.0f32; TILE_PIXELS]; 3];
     let mut median = [f32::INFINITY; TILE_PIXELS];
@@ -171,24 +168,18 @@ fn blend(
         let [a, b, c] = g.conic;
         let [red, green, blue] = g.colour;
         // Only the rows of the tile its alpha can reach.
-        let span = |centre: f32, reach: f32, first: usize| {
-            let low = (centre - reach - first as f32)
-                .ceil()
-                .clamp(0.0, TILE as f32) as usize;
-            let high = (centre + reach - first as f32).floor() + 1.0;
-            (low, high.clamp(0.0, TILE as f32) as usize)
-        };
-        let (j0, j1) = span(g.centre.y, g.reach, origin.1);
+        let above = g.centre.y - origin.1 as f32;
+        let j0 = (above - g.reach).ceil().clamp(0.0, TILE as f32) as usize;
+        let j1 = ((above + g.reach).floor() + 1.0).clamp(0.0, TILE as f32) as usize;
         let [reds, greens, blues] = &mut rgb;
         for j in j0..j1 {
             // A whole row of 16 at a time: a fixed length the compiler
             // runs in SIMD lanes with no remainder; the pixels out of the
             // Gaussian's reach fail the alpha floor as in the reference.
-            let row = j * TILE..(j + 1) * TILE;
-            let fixed = |s: &[f32]| -> [f32; TILE] { s.try_into().expect("a row of a tile") };
-            let px = fixed(&px[row.clone()]);
-            let py = fixed(&py[row.clone()]);
-            let behind_depth = fixed(&behind.depth[row.clone()]);
+            let dy = g.centre.y - (origin.1 + j) as f32;
+            let behind_depth: &[f32; TILE] = behind.depth[j * TILE..(j + 1) * TILE]
+                .try_into()
+                .expect("a row of a tile");
             let done = row_of(&mut done, j);
             if done.iter().all(|&d| d != 0.0) {
                 continue;
@@ -200,8 +191,7 @@ fn blend(
             let greens = row_of(greens, j);
             let blues = row_of(blues, j);
             for x in 0..TILE {
-                let dx = g.centre.x - px[x];
-                let dy = g.centre.y - py[x];
+                let dx = g.centre.x - columns[x];
                 let power = -0.5 * (a * dx * dx + c * dy * dy) - b * dx * dy;
                 let alpha = (g.opacity * exp_non_positive(power)).min(ALPHA_CAP);
                 let t = transmittance[x];

@@ -24,8 +24,6 @@ const FRUSTUM_CLAMP: f32 = 1.3;
 /// A Gaussian on the image.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Projected {
-    /// Its index among the Gaussians.
-    pub index: u32,
     /// Its centre, pixels.
     pub centre: Vec2,
     /// The inverse 2-D covariance (a, b, c): the exponent is
@@ -49,77 +47,103 @@ pub fn tile_grid(width: usize, height: usize) -> (usize, usize) {
     (width.div_ceil(TILE), height.div_ceil(TILE))
 }
 
-/// Gaussian `i` of `gaussians` seen by `camera`, or none when it is culled
-/// or touches no tile.
-pub fn project(gaussians: &Gaussians, i: usize, camera: &Camera) -> Option<Projected> {
-    let view = camera.world_to_camera;
-    let t = view.transform_point3(gaussians.positions[i]);
-    if t.z <= NEAR {
-        return None;
-    }
-    let rotation = Mat3::from_quat(gaussians.rotations[i]);
-    let m = rotation * Mat3::from_diagonal(gaussians.scales[i]);
-    let cov3 = m * m.transpose();
+/// What projecting every Gaussian for one camera shares, found once.
+#[derive(Clone, Copy, Debug)]
+pub struct Projector {
+    camera: Camera,
+    /// The view's rotation, transposed: the rows of J W are W^T times J's rows.
+    rotation_t: Mat3,
+    /// The camera centre in the world, for the SH direction.
+    eye: Vec3,
+    /// x/z and y/z clamped to these (low, high) for the Jacobian: the
+    /// frustum widened to 1.3 times the half image on each side (the image
+    /// spans -0.5 to W - 0.5, pixel centres at whole numbers).
+    limits: [(f32, f32); 2],
+    grid: (usize, usize),
+}
 
-    // The Jacobian at the centre, its x/z and y/z clamped to the frustum
-    // widened to 1.3 times the half image on each side (the image spans
-    // -0.5 to W - 0.5, pixel centres at whole numbers).
-    let widened = |size: usize, centre: f32, focal: f32| {
-        let margin = (FRUSTUM_CLAMP - 1.0) * 0.5 * size as f32;
-        (
-            (-0.5 - margin - centre) / focal,
-            (size as f32 - 0.5 + margin - centre) / focal,
-        )
-    };
-    let (x_low, x_high) = widened(camera.width, camera.cx, camera.fx);
-    let (y_low, y_high) = widened(camera.height, camera.cy, camera.fy);
-    let tx = (t.x / t.z).clamp(x_low, x_high) * t.z;
-    let ty = (t.y / t.z).clamp(y_low, y_high) * t.z;
-    let z2 = t.z * t.z;
-    let j0 = Vec3::new(camera.fx / t.z, 0.0, -camera.fx * tx / z2);
-    let j1 = Vec3::new(0.0, camera.fy / t.z, -camera.fy * ty / z2);
-    let w_rot = Mat3::from(view.matrix3);
-    // Rows of T = J W: each row of J times the view rotation.
-    let r0 = w_rot.transpose() * j0;
-    let r1 = w_rot.transpose() * j1;
-    let a = r0.dot(cov3 * r0) + LOW_PASS;
-    let b = r0.dot(cov3 * r1);
-    let c = r1.dot(cov3 * r1) + LOW_PASS;
-    let det = a * c - b * b;
-    if det == 0.0 {
-        return None;
+impl Projector {
+    /// The projector of `camera`.
+    pub fn new(camera: &Camera) -> Self {
+        let widened = |size: usize, centre: f32, focal: f32| {
+            let margin = (FRUSTUM_CLAMP - 1.0) * 0.5 * size as f32;
+            (
+                (-0.5 - margin - centre) / focal,
+                (size as f32 - 0.5 + margin - centre) / focal,
+            )
+        };
+        Self {
+            camera: *camera,
+            rotation_t: Mat3::from(camera.world_to_camera.matrix3).transpose(),
+            eye: camera.centre(),
+            limits: [
+                widened(camera.width, camera.cx, camera.fx),
+                widened(camera.height, camera.cy, camera.fy),
+            ],
+            grid: tile_grid(camera.width, camera.height),
+        }
     }
-    let conic = [c / det, -b / det, a / det];
-    let mid = 0.5 * (a + c);
-    let lambda = mid + (mid * mid - det).max(0.1).sqrt();
-    let radius = (3.0 * lambda.sqrt()).ceil();
-    let centre = Vec2::new(
-        camera.fx * t.x / t.z + camera.cx,
-        camera.fy * t.y / t.z + camera.cy,
-    );
-    let tiles = touched(centre, radius, tile_grid(camera.width, camera.height));
-    if tiles[0] == tiles[1] || tiles[2] == tiles[3] {
-        return None;
+
+    /// Gaussian `i` of `gaussians` on the image, or none when it is culled,
+    /// too faint to add anything, or touches no tile.
+    pub fn project(&self, gaussians: &Gaussians, i: usize) -> Option<Projected> {
+        let camera = &self.camera;
+        let opacity = gaussians.opacities[i];
+        if opacity < crate::blend::ALPHA_FLOOR {
+            return None;
+        }
+        let t = camera
+            .world_to_camera
+            .transform_point3(gaussians.positions[i]);
+        if t.z <= NEAR {
+            return None;
+        }
+        let rotation = Mat3::from_quat(gaussians.rotations[i]);
+        let m = rotation * Mat3::from_diagonal(gaussians.scales[i]);
+        let cov3 = m * m.transpose();
+
+        let [(x_low, x_high), (y_low, y_high)] = self.limits;
+        let tx = (t.x / t.z).clamp(x_low, x_high) * t.z;
+        let ty = (t.y / t.z).clamp(y_low, y_high) * t.z;
+        let z2 = t.z * t.z;
+        let j0 = Vec3::new(camera.fx / t.z, 0.0, -camera.fx * tx / z2);
+        let j1 = Vec3::new(0.0, camera.fy / t.z, -camera.fy * ty / z2);
+        let r0 = self.rotation_t * j0;
+        let r1 = self.rotation_t * j1;
+        let a = r0.dot(cov3 * r0) + LOW_PASS;
+        let b = r0.dot(cov3 * r1);
+        let c = r1.dot(cov3 * r1) + LOW_PASS;
+        let det = a * c - b * b;
+        if det == 0.0 {
+            return None;
+        }
+        let conic = [c / det, -b / det, a / det];
+        let mid = 0.5 * (a + c);
+        let lambda = mid + (mid * mid - det).max(0.1).sqrt();
+        let radius = (3.0 * lambda.sqrt()).ceil();
+        let centre = Vec2::new(
+            camera.fx * t.x / t.z + camera.cx,
+            camera.fy * t.y / t.z + camera.cy,
+        );
+        let tiles = touched(centre, radius, self.grid);
+        if tiles[0] == tiles[1] || tiles[2] == tiles[3] {
+            return None;
+        }
+        // alpha >= 1/255 needs the squared Mahalanobis distance at most
+        // 2 ln(255 opacity); its ellipse's half height, one pixel more.
+        let mahalanobis = 2.0 * (opacity / crate::blend::ALPHA_FLOOR).ln();
+        let reach = (mahalanobis * c).sqrt() + 1.0;
+        let direction = (gaussians.positions[i] - self.eye).normalize();
+        Some(Projected {
+            centre,
+            conic,
+            opacity,
+            depth: t.z,
+            colour: sh::colour(gaussians.degree, gaussians.sh_of(i), direction),
+            tiles,
+            reach,
+        })
     }
-    let opacity = gaussians.opacities[i];
-    if opacity < crate::blend::ALPHA_FLOOR {
-        return None;
-    }
-    // alpha >= 1/255 needs the squared Mahalanobis distance at most
-    // 2 ln(255 opacity); its ellipse's half height, one pixel more.
-    let mahalanobis = 2.0 * (opacity / crate::blend::ALPHA_FLOOR).ln();
-    let reach = (mahalanobis * c).sqrt() + 1.0;
-    let direction = (gaussians.positions[i] - camera.centre()).normalize();
-    Some(Projected {
-        index: i as u32,
-        centre,
-        conic,
-        opacity,
-        depth: t.z,
-        colour: sh::colour(gaussians.degree, gaussians.sh_of(i), direction),
-        tiles,
-        reach,
-    })
 }
 
 /// The tiles a square of half-side `radius` about `centre` touches, in a
@@ -153,7 +177,7 @@ mod tests {
     #[test]
     fn an_isotropic_gaussian_projects_to_a_circle_of_its_scale_in_pixels() {
         let g = one(Vec3::ZERO, Vec3::splat(0.02));
-        let p = project(&g, 0, &camera()).unwrap();
+        let p = Projector::new(&camera()).project(&g, 0).unwrap();
         // f s / z = 100 * 0.02 / 2 = 1 pixel: variance 1 + 0.3.
         assert!((p.centre - Vec2::new(31.5, 23.5)).length() < 1e-4);
         assert!((1.0 / p.conic[0] - 1.3).abs() < 1e-4, "{:?}", p.conic);
@@ -171,8 +195,8 @@ mod tests {
     #[test]
     fn gaussians_behind_the_near_plane_or_off_the_image_are_culled() {
         let behind = one(Vec3::new(0.0, 0.0, 1.85), Vec3::splat(0.02));
-        assert!(project(&behind, 0, &camera()).is_none());
+        assert!(Projector::new(&camera()).project(&behind, 0).is_none());
         let aside = one(Vec3::new(5.0, 0.0, 0.0), Vec3::splat(0.02));
-        assert!(project(&aside, 0, &camera()).is_none());
+        assert!(Projector::new(&camera()).project(&aside, 0).is_none());
     }
 }

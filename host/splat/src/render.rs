@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use crate::blend::{Behind, Lanes, TILE_PIXELS, blend_tile};
 use crate::camera::Camera;
 use crate::gaussians::Gaussians;
-use crate::project::{Projected, TILE, project, tile_grid};
+use crate::project::{Projected, Projector, TILE, tile_grid};
 
 /// What the Gaussians are drawn over: one colour, or a rasterised layer
 /// (a mesh's colour and depth per pixel) that hides what is behind it.
@@ -126,9 +126,10 @@ pub fn render_timed(
     check_backdrop(backdrop, width, height)?;
     let mut times = StageTimes::default();
     let started = Instant::now();
+    let projector = Projector::new(camera);
     let projected: Vec<Projected> = (0..gaussians.len())
         .into_par_iter()
-        .filter_map(|i| project(gaussians, i, camera))
+        .filter_map(|i| projector.project(gaussians, i))
         .collect();
     times.projection = started.elapsed();
 
@@ -157,8 +158,7 @@ pub fn render_timed(
         .par_iter()
         .enumerate()
         .map(|(t, list)| {
-            let origin = ((t % grid.0) * TILE, (t / grid.0) * TILE);
-            let valid = ((width - origin.0).min(TILE), (height - origin.1).min(TILE));
+            let (origin, valid) = tile_place(t, grid, width, height);
             let behind = behind_of(backdrop, width, origin, valid);
             blend_tile(list, origin, valid, &behind, settings.lanes)
         })
@@ -170,9 +170,9 @@ pub fn render_timed(
         depth: vec![f32::INFINITY; width * height],
     };
     for (t, tile) in tiles.iter().enumerate() {
-        let origin = ((t % grid.0) * TILE, (t / grid.0) * TILE);
-        for j in 0..TILE.min(height - origin.1) {
-            for i in 0..TILE.min(width - origin.0) {
+        let (origin, valid) = tile_place(t, grid, width, height);
+        for j in 0..valid.1 {
+            for i in 0..valid.0 {
                 let (k, at) = (j * TILE + i, (origin.1 + j) * width + origin.0 + i);
                 for c in 0..3 {
                     image.rgb[3 * at + c] = tile.rgb[c][k];
@@ -183,6 +183,21 @@ pub fn render_timed(
     }
     times.blending = started.elapsed();
     Ok((image, times))
+}
+
+/// Tile `t` of `grid` in an image of `width` x `height`: its top-left
+/// pixel, and how many of its pixels across and down are in the image.
+fn tile_place(
+    t: usize,
+    grid: (usize, usize),
+    width: usize,
+    height: usize,
+) -> ((usize, usize), (usize, usize)) {
+    let origin = ((t % grid.0) * TILE, (t / grid.0) * TILE);
+    (
+        origin,
+        ((width - origin.0).min(TILE), (height - origin.1).min(TILE)),
+    )
 }
 
 fn check_backdrop(

@@ -4,7 +4,7 @@
 //! of opaque surface Gaussians) of a given size or on a 3DGS PLY from a
 //! camera file, at each SIMD level asked.
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -27,8 +27,8 @@ pub struct RenderBenchArgs {
     /// The random scenes' layout: `cloud` (translucent Gaussians filling a
     /// box, the worst case) or `shell` (flat, mostly opaque ones covering a
     /// sphere twice, as a scan's surfaces do); both when absent.
-    #[arg(long)]
-    scene: Option<String>,
+    #[arg(long, value_enum)]
+    scene: Option<Layout>,
     /// A 3DGS PLY to render instead (with `--camera`).
     #[arg(long, requires = "camera")]
     splats: Option<PathBuf>,
@@ -46,21 +46,38 @@ pub struct RenderBenchArgs {
     warmup: usize,
     /// SIMD level of the blending: `baseline`, `avx2` or `all` (every one
     /// this CPU has); default: the widest.
-    #[arg(long)]
-    lanes: Option<String>,
+    #[arg(long, value_enum)]
+    lanes: Option<LanesChoice>,
 }
 
-/// The levels `choice` names.
-fn levels(choice: Option<&str>) -> Result<Vec<Lanes>, String> {
+/// The random scenes' layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Layout {
+    /// Translucent Gaussians filling a box.
+    Cloud,
+    /// Flat, mostly opaque Gaussians covering a sphere.
+    Shell,
+}
+
+/// The SIMD levels to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum LanesChoice {
+    /// The target's baseline (SSE2, NEON).
+    Baseline,
+    /// AVX2.
+    Avx2,
+    /// Every level this CPU has.
+    All,
+}
+
+/// The levels `choice` names, each one this CPU has.
+fn levels(choice: Option<LanesChoice>) -> Result<Vec<Lanes>, String> {
     let all = [Lanes::Baseline, Lanes::Avx2];
     let chosen: Vec<Lanes> = match choice {
         None => vec![Lanes::widest()],
-        Some("all") => all.into_iter().filter(|l| l.available()).collect(),
-        Some("baseline") => vec![Lanes::Baseline],
-        Some("avx2") => vec![Lanes::Avx2],
-        Some(other) => {
-            return Err(format!("--lanes {other}: use baseline, avx2 or all"));
-        }
+        Some(LanesChoice::All) => all.into_iter().filter(|l| l.available()).collect(),
+        Some(LanesChoice::Baseline) => vec![Lanes::Baseline],
+        Some(LanesChoice::Avx2) => vec![Lanes::Avx2],
     };
     match chosen.iter().find(|l| !l.available()) {
         Some(missing) => Err(format!("--lanes: this CPU has no {missing:?}")),
@@ -76,7 +93,7 @@ fn median(mut values: Vec<Duration>) -> Duration {
 
 /// Runs `bench render`.
 pub fn run(args: &RenderBenchArgs) -> Result<(), String> {
-    let lanes = levels(args.lanes.as_deref())?;
+    let lanes = levels(args.lanes)?;
     let (width, height) = args.size;
     let mut scenes: Vec<(String, Gaussians, Camera)> = Vec::new();
     if let (Some(splats), Some(camera)) = (&args.splats, &args.camera) {
@@ -98,19 +115,17 @@ pub fn run(args: &RenderBenchArgs) -> Result<(), String> {
             width,
             height,
         );
-        let layouts: &[&str] = match args.scene.as_deref() {
-            None => &["cloud", "shell"],
-            Some("cloud") => &["cloud"],
-            Some("shell") => &["shell"],
-            Some(other) => return Err(format!("--scene {other}: use cloud or shell")),
+        let layouts = match args.scene {
+            None => vec![Layout::Cloud, Layout::Shell],
+            Some(layout) => vec![layout],
         };
         for layout in layouts {
             for &n in &counts {
-                let gaussians = match *layout {
-                    "cloud" => synthetic::scene(n, 3, Vec3::new(0.8, 0.6, 0.5), 1),
-                    _ => synthetic::shell(n, 3, 0.6, 1),
+                let (name, gaussians) = match layout {
+                    Layout::Cloud => ("cloud", synthetic::scene(n, 3, Vec3::new(0.8, 0.6, 0.5), 1)),
+                    Layout::Shell => ("shell", synthetic::shell(n, 3, 0.6, 1)),
                 };
-                scenes.push((format!("{layout} {n}"), gaussians, camera));
+                scenes.push((format!("{name} {n}"), gaussians, camera));
             }
         }
     }

@@ -67,13 +67,16 @@ fn write_png(path: &Path, image: &Image) -> Result<(), String> {
 
 /// Runs `render`.
 pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
-    let (Some(task_name), None) = (&args.task, &args.splats) else {
-        let (Some(splats), Some(camera), Some(size)) = (&args.splats, &args.camera, args.size)
-        else {
+    if let Some(splats) = &args.splats {
+        // clap holds --camera and --size to --splats, and --task out.
+        let (Some(camera), Some(size)) = (&args.camera, args.size) else {
             return Err("--splats needs --camera and --size".into());
         };
         let background = args.background.unwrap_or([0.0; 3]);
         return super::render_splats::run(splats, camera, size, background, &args.out);
+    }
+    let Some(task_name) = &args.task else {
+        return Err("give --task, or --splats with --camera and --size".into());
     };
     let (task, demo, demo_file) =
         super::load_task_and_demo(assets, task_name, args.demo.as_deref())?;
