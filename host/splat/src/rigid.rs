@@ -6,7 +6,7 @@
 use glam::{Affine3A, Mat3, Quat};
 
 use crate::gaussians::Gaussians;
-use crate::sh_rotation::ShRotation;
+use crate::sh_rotation::{ShRotation, ShSampling};
 
 /// Gaussians assigned once to rigid parts.
 #[derive(Clone, Debug, PartialEq)]
@@ -17,6 +17,8 @@ pub struct RigidParts {
     pub part: Vec<u32>,
     /// How many parts.
     pub parts: usize,
+    /// What turning their SH solves against, found once.
+    sampling: ShSampling,
 }
 
 /// Why parts cannot be posed.
@@ -43,6 +45,7 @@ impl RigidParts {
             part.extend(std::iter::repeat_n(i as u32, p.len()));
         }
         Self {
+            sampling: ShSampling::new(local.degree),
             local,
             part,
             parts: parts.len(),
@@ -62,8 +65,7 @@ impl RigidParts {
             .iter()
             .map(|pose| {
                 let rotation = Mat3::from(pose.matrix3);
-                let sh =
-                    (self.local.degree > 0).then(|| ShRotation::new(rotation, self.local.degree));
+                let sh = (self.local.degree > 0).then(|| ShRotation::new(rotation, &self.sampling));
                 (Quat::from_mat3(&rotation).normalize(), sh)
             })
             .collect();

@@ -12,10 +12,19 @@ use nalgebra::DMatrix;
 use crate::gaussians::coefficients;
 use crate::sh::basis;
 
+/// The sampled basis each rotation of coefficients up to a degree solves
+/// against: per degree l, B^-1 with B the degree-l basis at 2l + 1 fixed
+/// directions. It does not depend on the rotation, so it is found once.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShSampling {
+    inverses: Vec<DMatrix<f64>>,
+    degree: usize,
+}
+
 /// Turns coefficients of one colour function by a rotation.
 #[derive(Clone, Debug)]
 pub struct ShRotation {
-    /// Per degree 1..=degree, the (2l + 1)^2 matrix mapping c to c', row-major.
+    /// Per degree 1..=degree, the (2l + 1)^2 matrix mapping c to c'.
     blocks: Vec<DMatrix<f32>>,
     degree: usize,
 }
@@ -34,32 +43,49 @@ fn samples() -> [Vec3; 7] {
     .map(Vec3::normalize)
 }
 
-/// The basis functions of degree exactly `l` at `d`.
-fn degree_values(l: usize, d: Vec3) -> Vec<f32> {
-    let mut all = [0.0f32; 16];
-    basis(l, d, &mut all);
-    all[l * l..(l + 1) * (l + 1)].to_vec()
+/// The degree-`l` basis at the first 2l + 1 sample directions, each turned
+/// by `turn`: row k holds the functions at turn d_k.
+fn sampled(l: usize, turn: Mat3) -> DMatrix<f64> {
+    let n = 2 * l + 1;
+    let mut out = DMatrix::zeros(n, n);
+    for (k, d) in samples()[..n].iter().enumerate() {
+        let mut all = [0.0f32; 16];
+        basis(l, turn * *d, &mut all);
+        for m in 0..n {
+            out[(k, m)] = all[l * l + m] as f64;
+        }
+    }
+    out
+}
+
+impl ShSampling {
+    /// The sampling for coefficients up to degree `degree`.
+    pub fn new(degree: usize) -> Self {
+        let inverses = (1..=degree)
+            .map(|l| {
+                sampled(l, Mat3::IDENTITY)
+                    .try_inverse()
+                    .expect("the sample directions are in general position")
+            })
+            .collect();
+        Self { inverses, degree }
+    }
 }
 
 impl ShRotation {
-    /// The turn by `rotation` of coefficients up to degree `degree`.
-    pub fn new(rotation: Mat3, degree: usize) -> Self {
+    /// The turn by `rotation` of coefficients up to `sampling`'s degree.
+    pub fn new(rotation: Mat3, sampling: &ShSampling) -> Self {
         let inverse = rotation.transpose();
-        let blocks = (1..=degree)
-            .map(|l| {
-                let n = 2 * l + 1;
-                let directions = &samples()[..n];
-                let at = |d: &Vec3| degree_values(l, *d);
-                let b = DMatrix::from_fn(n, n, |k, m| at(&directions[k])[m] as f64);
-                let b_turned =
-                    DMatrix::from_fn(n, n, |k, m| at(&(inverse * directions[k]))[m] as f64);
-                let inverse_b = b
-                    .try_inverse()
-                    .expect("the sample directions are in general position");
-                (inverse_b * b_turned).map(|v| v as f32)
-            })
+        let blocks = sampling
+            .inverses
+            .iter()
+            .zip(1..)
+            .map(|(inverse_b, l)| (inverse_b * sampled(l, inverse)).map(|v| v as f32))
             .collect();
-        Self { blocks, degree }
+        Self {
+            blocks,
+            degree: sampling.degree,
+        }
     }
 
     /// Turns `sh` (coefficient by coefficient, RGB) in place.
@@ -99,7 +125,7 @@ mod tests {
             .map(|i| ((i * 37 % 17) as f32 - 8.0) * 0.05)
             .collect();
         let mut turned = sh.clone();
-        ShRotation::new(rotation, 3).apply(&mut turned);
+        ShRotation::new(rotation, &ShSampling::new(3)).apply(&mut turned);
         for i in 0..50 {
             let t = i as f32 * 0.37;
             let d = Vec3::new(t.sin() * (2.0 * t).cos(), t.cos(), (t * 1.3).sin()).normalize();
@@ -114,7 +140,7 @@ mod tests {
         }
         // Degree 0 does not turn, and the identity changes nothing.
         let mut same = sh.clone();
-        ShRotation::new(Mat3::IDENTITY, 3).apply(&mut same);
+        ShRotation::new(Mat3::IDENTITY, &ShSampling::new(3)).apply(&mut same);
         for (a, b) in same.iter().zip(&sh) {
             assert!((a - b).abs() < 1e-5);
         }
