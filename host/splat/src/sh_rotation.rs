@@ -102,7 +102,11 @@ impl ShRotation {
             let n = 2 * l + 1;
             let first = l * l;
             for channel in 0..3 {
-                let c: Vec<f32> = (0..n).map(|m| sh[3 * (first + m) + channel]).collect();
+                // At most 2 x 3 + 1 coefficients a degree.
+                let mut c = [0.0f32; 7];
+                for (m, value) in c.iter_mut().take(n).enumerate() {
+                    *value = sh[3 * (first + m) + channel];
+                }
                 for row in 0..n {
                     let turned: f32 = (0..n).map(|m| block[(row, m)] * c[m]).sum();
                     sh[3 * (first + row) + channel] = turned;
