@@ -21,9 +21,14 @@ pub fn channels_off(
         ..*camera
     };
     let draw = |g: &Gaussians, c: &Camera| {
-        render(g, c, Backdrop::Colour([0.0; 3]), RenderSettings::default())
-            .expect("a colour backdrop fits any image")
-            .rgb8()
+        render(
+            &[g],
+            c,
+            Backdrop::Colour([0.0; 3]),
+            RenderSettings::default(),
+        )
+        .expect("a colour backdrop fits any image")
+        .rgb8()
     };
     let a = draw(moved, camera);
     let b = draw(original, &moved_back);

@@ -1,5 +1,5 @@
 //! Each Gaussian onto the image, as the reference rasteriser does it: culled
-//! at depth 0.2, its 3-D covariance R S S^T R^T carried to the image by the
+//! nearer than a near plane (the reference's is at depth 0.2), its 3-D covariance R S S^T R^T carried to the image by the
 //! Jacobian of the perspective map at its centre (the centre's x/z and y/z
 //! first clamped to 1.3 times the half field of view), 0.3 pixels^2 added
 //! to the diagonal (the low-pass), the inverse ("conic") kept, a radius of
@@ -12,7 +12,8 @@ use crate::camera::Camera;
 use crate::gaussians::Gaussians;
 use crate::sh;
 
-/// Nearer than this (metres, along the view axis) is culled.
+/// The reference rasteriser's near plane: nearer than this (metres, along
+/// the view axis) is culled.
 pub const NEAR: f32 = 0.2;
 /// Added to the 2-D covariance's diagonal, pixels^2.
 pub const LOW_PASS: f32 = 0.3;
@@ -51,6 +52,8 @@ pub fn tile_grid(width: usize, height: usize) -> (usize, usize) {
 #[derive(Clone, Copy, Debug)]
 pub struct Projector {
     camera: Camera,
+    /// Nearer than this is culled (metres).
+    near: f32,
     /// The view's rotation, transposed: the rows of J W are W^T times J's rows.
     rotation_t: Mat3,
     /// The camera centre in the world, for the SH direction.
@@ -63,8 +66,8 @@ pub struct Projector {
 }
 
 impl Projector {
-    /// The projector of `camera`.
-    pub fn new(camera: &Camera) -> Self {
+    /// The projector of `camera`, culling nearer than `near` (metres).
+    pub fn new(camera: &Camera, near: f32) -> Self {
         let widened = |size: usize, centre: f32, focal: f32| {
             let margin = (FRUSTUM_CLAMP - 1.0) * 0.5 * size as f32;
             (
@@ -74,6 +77,7 @@ impl Projector {
         };
         Self {
             camera: *camera,
+            near,
             rotation_t: Mat3::from(camera.world_to_camera.matrix3).transpose(),
             eye: camera.centre(),
             limits: [
@@ -95,7 +99,7 @@ impl Projector {
         let t = camera
             .world_to_camera
             .transform_point3(gaussians.positions[i]);
-        if t.z <= NEAR {
+        if t.z <= self.near {
             return None;
         }
         let rotation = Mat3::from_quat(gaussians.rotations[i]);
@@ -177,7 +181,7 @@ mod tests {
     #[test]
     fn an_isotropic_gaussian_projects_to_a_circle_of_its_scale_in_pixels() {
         let g = one(Vec3::ZERO, Vec3::splat(0.02));
-        let p = Projector::new(&camera()).project(&g, 0).unwrap();
+        let p = Projector::new(&camera(), NEAR).project(&g, 0).unwrap();
         // f s / z = 100 * 0.02 / 2 = 1 pixel: variance 1 + 0.3.
         assert!((p.centre - Vec2::new(31.5, 23.5)).length() < 1e-4);
         assert!((1.0 / p.conic[0] - 1.3).abs() < 1e-4, "{:?}", p.conic);
@@ -195,8 +199,12 @@ mod tests {
     #[test]
     fn gaussians_behind_the_near_plane_or_off_the_image_are_culled() {
         let behind = one(Vec3::new(0.0, 0.0, 1.85), Vec3::splat(0.02));
-        assert!(Projector::new(&camera()).project(&behind, 0).is_none());
+        assert!(
+            Projector::new(&camera(), NEAR)
+                .project(&behind, 0)
+                .is_none()
+        );
         let aside = one(Vec3::new(5.0, 0.0, 0.0), Vec3::splat(0.02));
-        assert!(Projector::new(&camera()).project(&aside, 0).is_none());
+        assert!(Projector::new(&camera(), NEAR).project(&aside, 0).is_none());
     }
 }

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use crate::blend::{Behind, Lanes, TILE_PIXELS, blend_tile};
 use crate::camera::Camera;
 use crate::gaussians::Gaussians;
-use crate::project::{Projected, Projector, TILE, tile_grid};
+use crate::project::{NEAR, Projected, Projector, TILE, tile_grid};
 
 /// What the Gaussians are drawn over: one colour, or a rasterised layer
 /// (a mesh's colour and depth per pixel) that hides what is behind it.
@@ -77,16 +77,20 @@ impl std::ops::AddAssign for StageTimes {
 }
 
 /// How to render.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
     /// The SIMD level of the blending.
     pub lanes: Lanes,
+    /// Gaussians nearer than this are culled (metres along the view axis).
+    pub near: f32,
 }
 
 impl Default for RenderSettings {
+    /// The widest SIMD level, and the reference's near plane.
     fn default() -> Self {
         Self {
             lanes: Lanes::widest(),
+            near: NEAR,
         }
     }
 }
@@ -105,19 +109,20 @@ pub struct BackdropSizeError {
     pub height: usize,
 }
 
-/// Renders `gaussians` as `camera` sees them over `backdrop`.
+/// Renders the sets of Gaussians in `sets` together (as one set, in
+/// their order) as `camera` sees them over `backdrop`.
 pub fn render(
-    gaussians: &Gaussians,
+    sets: &[&Gaussians],
     camera: &Camera,
     backdrop: Backdrop,
     settings: RenderSettings,
 ) -> Result<SplatImage, BackdropSizeError> {
-    render_timed(gaussians, camera, backdrop, settings).map(|(image, _)| image)
+    render_timed(sets, camera, backdrop, settings).map(|(image, _)| image)
 }
 
 /// [`render`], with the wall time of each stage.
 pub fn render_timed(
-    gaussians: &Gaussians,
+    sets: &[&Gaussians],
     camera: &Camera,
     backdrop: Backdrop,
     settings: RenderSettings,
@@ -126,11 +131,15 @@ pub fn render_timed(
     check_backdrop(backdrop, width, height)?;
     let mut times = StageTimes::default();
     let started = Instant::now();
-    let projector = Projector::new(camera);
-    let projected: Vec<Projected> = (0..gaussians.len())
-        .into_par_iter()
-        .filter_map(|i| projector.project(gaussians, i))
-        .collect();
+    let projector = Projector::new(camera, settings.near);
+    let mut projected: Vec<Projected> = Vec::new();
+    for gaussians in sets {
+        projected.par_extend(
+            (0..gaussians.len())
+                .into_par_iter()
+                .filter_map(|i| projector.project(gaussians, i)),
+        );
+    }
     times.projection = started.elapsed();
 
     let started = Instant::now();
@@ -292,7 +301,16 @@ mod tests {
     }
 
     fn draw(g: &Gaussians, backdrop: Backdrop, lanes: Lanes) -> SplatImage {
-        render(g, &camera(), backdrop, RenderSettings { lanes }).unwrap()
+        render(
+            &[g],
+            &camera(),
+            backdrop,
+            RenderSettings {
+                lanes,
+                ..RenderSettings::default()
+            },
+        )
+        .unwrap()
     }
 
     #[test]
@@ -376,7 +394,7 @@ mod tests {
         assert_eq!(shown.depth[k], 2.0);
         let short = vec![0u8; 5];
         let refused = render(
-            &g,
+            &[&g],
             &camera(),
             Backdrop::Layer {
                 rgb: &short,

@@ -89,7 +89,7 @@ fn random_scenes_match_a_numpy_implementation_of_the_method() {
         let (read, _) = deformgen_splat::read_ply(&dir.path().join("scene.ply")).unwrap();
         let camera = Camera::read(&dir.path().join("camera.json"), WIDTH, HEIGHT).unwrap();
         let ours = render(
-            &read,
+            &[&read],
             &camera,
             Backdrop::Colour([0.0; 3]),
             RenderSettings::default(),

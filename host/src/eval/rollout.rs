@@ -109,10 +109,19 @@ fn run_frames(
     settle(&mut scene, simulator, &hold, SETTLE_FRAMES)
         .map_err(|(frame, e)| Stop::Other(format!("settling frame {frame}: {e}")))?;
     let mut recorder = match &settings.mcap {
-        Some(path) => Some(Recorder::new(path, renderer)?),
+        Some(path) => Some(Recorder::new(path, renderer, &scene)?),
         None => None,
     };
     let size = renderer.map_or((0, 0), Renderer::size);
+    // The policy's view, carried every frame as the recording's is.
+    let mut view = match renderer {
+        Some(renderer) => Some(
+            renderer
+                .start(&scene)
+                .map_err(|e| Stop::Other(e.to_string()))?,
+        ),
+        None => None,
+    };
     let mut codec = match (renderer, settings.images) {
         (Some(_), ObservationImages::Video) => Some(
             EpisodeImages::new(size)
@@ -136,8 +145,8 @@ fn run_frames(
         let asked = Instant::now();
         let mut image_error = None;
         let answer = policy.act(&header, &environment, &mut |front, wrist| {
-            if let Some(renderer) = renderer {
-                renderer.render_into(&scene, front, wrist);
+            if let (Some(renderer), Some(view)) = (renderer, view.as_mut()) {
+                renderer.render_into(view, &scene, front, wrist);
             }
             if let Some(codec) = codec.as_mut() {
                 image_error = codec.show(front, wrist).err();
@@ -169,6 +178,9 @@ fn run_frames(
                     "the simulation diverged at frame {frame}"
                 )));
             }
+            if let (Some(renderer), Some(view)) = (renderer, view.as_mut()) {
+                renderer.follow(view, &scene);
+            }
             history.push(scene.state.x.clone());
             frame += 1;
             result.frames = frame;
@@ -195,15 +207,22 @@ struct Recorder<'a> {
 }
 
 impl<'a> Recorder<'a> {
-    fn new(path: &std::path::Path, renderer: Option<&'a Renderer>) -> Result<Self, Stop> {
+    fn new(
+        path: &std::path::Path,
+        renderer: Option<&'a Renderer>,
+        scene: &Scene,
+    ) -> Result<Self, Stop> {
         let other =
             |e: &dyn std::fmt::Display| Stop::Other(format!("recording {}: {e}", path.display()));
         Ok(Self {
             mcap: McapEpisode::create(path, FPS, renderer.is_some()).map_err(|e| other(&e))?,
-            filming: renderer
-                .map(Filming::new)
-                .transpose()
-                .map_err(|e| other(&e))?,
+            filming: match renderer {
+                Some(renderer) => {
+                    let state = renderer.start(scene).map_err(|e| other(&e))?;
+                    Some(Filming::new(renderer, state).map_err(|e| other(&e))?)
+                }
+                None => None,
+            },
         })
     }
 

@@ -42,6 +42,8 @@ pub mod flag {
     pub const CAMERAS: &str = "cameras";
     /// The cameras' image size (`generate`, `eval`).
     pub const SIZE: &str = "size";
+    /// How the images are drawn (`generate`, `eval`, `render`).
+    pub const RENDERER: &str = "renderer";
     /// The seed of state 0 (`generate`) or of training (`train`).
     pub const SEED: &str = "seed";
     /// The run whose states are copied (`generate`).

@@ -37,7 +37,7 @@ use crate::episode::demo::Demo;
 use crate::io::atomic::{WriteError, write_json};
 use crate::plugin::hot_swap::HotPlugin;
 use crate::record::staged::{StageError, read_staged, remove_partial};
-use crate::render::Cameras;
+use crate::render::{Cameras, RendererKind};
 use crate::sim::body::{BodyError, ParticleState};
 use crate::sim::particle_file::{ParticleFileError, read_particles, read_trajectory};
 use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
@@ -125,6 +125,9 @@ pub struct GenerateConfig {
     /// The cameras rendered (runs made before the choice rendered both).
     #[serde(default)]
     pub cameras: Cameras,
+    /// How the images are drawn (runs made before the choice were flat-shaded).
+    #[serde(default)]
+    pub renderer: RendererKind,
     /// The perturbation plugin, when not the method's own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strategy: Option<String>,
@@ -575,7 +578,7 @@ fn make_episodes(
     let todo = episode_inputs(inputs, config, out, |s| !staged.contains_key(&s))?;
     let renderer = config
         .cameras
-        .renderer(inputs.task, config.size)
+        .renderer(inputs.task, config.size, config.renderer)
         .map_err(GenerateError::Settings)?;
     let settings = RecordSettings {
         mcap: config.formats.contains(&Format::Mcap),
@@ -635,6 +638,7 @@ pub fn assemble_config<'a>(task: &'a Task, config: &'a GenerateConfig) -> Assemb
             "shards": config.shard.1,
             "size": config.size,
             "cameras": config.cameras,
+            "renderer": (config.cameras == Cameras::Both).then_some(config.renderer),
             "check": config.check,
         }),
         check: config.check.map(|spec| (spec, check_seed(task, config))),
@@ -673,6 +677,7 @@ mod tests {
             formats: vec![Format::LerobotV3],
             size: None,
             cameras: Cameras::None,
+            renderer: RendererKind::Flat,
             strategy: None,
             warp: None,
             max_states: None,

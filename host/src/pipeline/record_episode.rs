@@ -14,7 +14,7 @@ use crate::record::staged::{
 };
 use crate::record::stats::ImageSampler;
 use crate::record::video::{VideoEncoder, VideoError};
-use crate::render::Renderer;
+use crate::render::{RenderState, Renderer, RendererKind, StartError};
 use crate::robot::controller::{CommandError, IkRule};
 use crate::sim::body::ParticleState;
 use crate::sim::simulator::Simulator;
@@ -34,6 +34,9 @@ pub enum RecordError {
     /// Video could not be encoded.
     #[error(transparent)]
     Video(#[from] VideoError),
+    /// The images could not start.
+    #[error(transparent)]
+    Start(#[from] StartError),
     /// The recording could not be written.
     #[error(transparent)]
     Mcap(#[from] McapError),
@@ -57,16 +60,19 @@ pub struct RecordSettings {
 /// Both cameras of an episode being filmed: rendered, encoded and sampled for statistics.
 pub struct Filming<'a> {
     renderer: &'a Renderer,
+    state: RenderState,
     encoders: [VideoEncoder; 2],
     samplers: [ImageSampler; 2],
 }
 
 impl<'a> Filming<'a> {
-    /// Encoders and samplers for `renderer`'s images.
-    pub fn new(renderer: &'a Renderer) -> Result<Self, VideoError> {
+    /// Encoders and samplers for `renderer`'s images of an episode whose
+    /// renderer state is `state`.
+    pub fn new(renderer: &'a Renderer, state: RenderState) -> Result<Self, VideoError> {
         let size = renderer.size();
         Ok(Self {
             renderer,
+            state,
             encoders: [VideoEncoder::new(size, FPS)?, VideoEncoder::new(size, FPS)?],
             samplers: [ImageSampler::new(10, 4), ImageSampler::new(10, 4)],
         })
@@ -79,7 +85,7 @@ impl<'a> Filming<'a> {
         times: &mut StageTimes,
     ) -> Result<[Vec<u8>; 2], VideoError> {
         let clock = Instant::now();
-        let images = self.renderer.render(scene);
+        let images = self.renderer.render(&mut self.state, scene);
         times.render_s += clock.elapsed().as_secs_f64();
         let clock = Instant::now();
         let (w, h) = self.renderer.size();
@@ -172,6 +178,7 @@ pub fn record_episode(
         mcap: settings.mcap,
         cameras: renderer.is_some(),
         keypoints: task.keypoints.indices.clone(),
+        renderer: renderer.map_or(RendererKind::Flat, Renderer::kind),
     };
     let failed = |meta: &mut EpisodeMeta, reason: String| {
         meta.outcome = serde_json::json!({"kind": "failed", "reason": reason});
@@ -184,7 +191,10 @@ pub fn record_episode(
         return Ok(meta);
     }
     times.physics_s += started.elapsed().as_secs_f64();
-    let mut filming = renderer.map(Filming::new).transpose()?;
+    let mut filming = match renderer {
+        Some(renderer) => Some(Filming::new(renderer, renderer.start(&scene)?)?),
+        None => None,
+    };
     let mut mcap = match settings.mcap {
         true => Some(McapEpisode::create(
             &partial.join(MCAP_FILE),

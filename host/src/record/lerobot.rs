@@ -2,6 +2,8 @@
 //! table (state, action, the object keypoints as `observation.environment_state`,
 //! timestamp, indices) with its statistics, and the episodes a dataset is made from.
 
+use crate::names::Named;
+use crate::render::RendererKind;
 use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -87,6 +89,8 @@ pub struct DatasetInfo {
     pub cameras: bool,
     /// The object keypoints' particle indices (none: no environment state).
     pub keypoints: Vec<u32>,
+    /// How the images were drawn, when there are cameras.
+    pub renderer: Option<RendererKind>,
 }
 
 impl DatasetInfo {
@@ -95,14 +99,20 @@ impl DatasetInfo {
         let Some(first) = episodes.first() else {
             return Ok(None);
         };
-        let settings = |m: &EpisodeMeta| (m.fps, m.size, m.cameras, m.keypoints.clone());
+        let settings = |m: &EpisodeMeta| {
+            let renderer = m.cameras.then_some(m.renderer);
+            (m.fps, m.size, m.cameras, m.keypoints.clone(), renderer)
+        };
         for e in episodes {
             if settings(&e.meta) != settings(&first.meta) {
-                let cameras = if e.meta.cameras { "with" } else { "without" };
+                let cameras = match e.meta.cameras {
+                    true => format!("with {} cameras", e.meta.renderer.name()),
+                    false => "without cameras".into(),
+                };
                 return Err(DatasetError::Mismatch {
                     state: e.meta.state,
                     what: format!(
-                        "{:?} pixels at {} fps {cameras} cameras, keypoints {:?}",
+                        "{:?} pixels at {} fps {cameras}, keypoints {:?}",
                         e.meta.size, e.meta.fps, e.meta.keypoints
                     ),
                 });
@@ -114,6 +124,7 @@ impl DatasetInfo {
             size: first.meta.size,
             cameras: first.meta.cameras,
             keypoints: first.meta.keypoints.clone(),
+            renderer: first.meta.cameras.then_some(first.meta.renderer),
         }))
     }
 
@@ -161,6 +172,7 @@ pub fn features(info: &DatasetInfo) -> serde_json::Value {
                     "video.fps": info.fps,
                     "video.channels": 3,
                     "has_audio": false,
+                    "video.renderer": info.renderer.map(|r| r.name()),
                 },
             }),
         );

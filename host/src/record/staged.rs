@@ -17,6 +17,7 @@ use super::stats::FeatureStats;
 use super::video::{Sample, VideoError, read_samples, write_samples};
 use crate::io::atomic::{WriteError, write_json};
 use crate::io::npy::write_f32;
+use crate::render::RendererKind;
 
 /// The staged episodes' folder inside a run folder.
 pub const EPISODES_DIR: &str = "episodes";
@@ -103,6 +104,10 @@ pub struct EpisodeMeta {
     /// `environment_state.npy` holds; empty for an episode staged before them.
     #[serde(default)]
     pub keypoints: Vec<u32>,
+    /// How the images were drawn, when there are cameras (episodes staged
+    /// before the choice were flat-shaded).
+    #[serde(default)]
+    pub renderer: RendererKind,
 }
 
 /// Episodes staged before `cameras` was recorded all had both cameras.

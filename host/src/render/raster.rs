@@ -11,7 +11,7 @@ use super::view::View;
 /// Rows per parallel band.
 const BAND_ROWS: usize = 16;
 /// Nearest depth drawn (metres); triangles are clipped to it.
-const NEAR: f32 = 0.01;
+pub const NEAR: f32 = 0.01;
 /// Light not from the sun.
 const AMBIENT: f32 = 0.35;
 
@@ -84,7 +84,8 @@ fn to_byte(c: f32) -> u8 {
     (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
 }
 
-fn shade(colour: [f32; 3], lambert: f32) -> [f32; 3] {
+/// `colour` lit by a sun at cosine `lambert` to the surface's normal, with ambient light.
+pub fn shade(colour: [f32; 3], lambert: f32) -> [f32; 3] {
     let k = AMBIENT + (1.0 - AMBIENT) * lambert.max(0.0);
     colour.map(|c| c * k)
 }

@@ -287,6 +287,41 @@ pub struct TaskSpec {
     /// What a policy observes beside the robot state and the cameras.
     #[serde(default)]
     pub observation: ObservationSpec,
+    /// The scene's 3D Gaussian splats, when it has them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub splats: Option<SplatSpec>,
+}
+
+/// The 3D Gaussian splat files of a task's scene (3DGS PLYs; paths
+/// relative to the task file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplatSpec {
+    /// The background (table, floor, walls) in the world; never moved.
+    pub background: PathBuf,
+    /// A folder with one PLY per robot part, each in its part's frame.
+    pub robot: PathBuf,
+    /// The object at its rest shape, in the world; its particles carry it.
+    pub object: PathBuf,
+    /// Each fixture's Gaussians in its own frame, by fixture name.
+    #[serde(default)]
+    pub fixtures: std::collections::BTreeMap<String, PathBuf>,
+}
+
+impl SplatSpec {
+    /// The same files with their paths joined to `base`.
+    fn resolved(&self, base: &Path) -> Self {
+        Self {
+            background: base.join(&self.background),
+            robot: base.join(&self.robot),
+            object: base.join(&self.object),
+            fixtures: self
+                .fixtures
+                .iter()
+                .map(|(name, path)| (name.clone(), base.join(path)))
+                .collect(),
+        }
+    }
 }
 
 /// What a policy observes of the object.
@@ -335,6 +370,8 @@ pub struct Task {
     pub success: Success,
     /// The object keypoints a policy observes.
     pub keypoints: Keypoints,
+    /// The scene's splat files, their paths resolved, when it has them.
+    pub splats: Option<SplatSpec>,
 }
 
 impl Task {
@@ -486,12 +523,38 @@ impl Task {
                 })
             }
         };
+        let splats = spec.splats.as_ref().map(|s| s.resolved(base));
+        if let Some(named) = &spec.splats {
+            let fixtures: Vec<&str> = spec.fixtures.iter().map(|f| f.name.as_str()).collect();
+            if let Some(missing) = fixtures.iter().find(|f| !named.fixtures.contains_key(**f)) {
+                return Err(invalid(
+                    "splats.fixtures",
+                    format!(
+                        "fixture `{missing}` has no splat file: name one, as `{missing} = \"FILE.ply\"`"
+                    ),
+                ));
+            }
+            if let Some(unknown) = named
+                .fixtures
+                .keys()
+                .find(|k| !fixtures.contains(&k.as_str()))
+            {
+                return Err(invalid(
+                    "splats.fixtures",
+                    format!(
+                        "no fixture is named `{unknown}` (the fixtures: {})",
+                        fixtures.join(", ")
+                    ),
+                ));
+            }
+        }
         Ok(Self {
             spec,
             object,
             body,
             success,
             keypoints,
+            splats,
         })
     }
 }

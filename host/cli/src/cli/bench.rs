@@ -338,7 +338,7 @@ pub fn run(assets: &Path, command: BenchCommand) -> Result<(), String> {
         BenchCommand::Generate(args) => generate_bench(assets, &args),
         BenchCommand::Ipc(args) => super::bench_ipc::run(assets, &args),
         BenchCommand::Plugins(args) => super::bench_plugins::run(assets, &args),
-        BenchCommand::Render(args) => super::bench_render::run(&args),
+        BenchCommand::Render(args) => super::bench_render::run(assets, &args),
     }
 }
 

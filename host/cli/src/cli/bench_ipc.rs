@@ -22,7 +22,7 @@ use crate::eval::states::{SOURCE, load_states};
 use crate::eval::{EvalConfig, PolicyAddress, evaluate};
 use crate::ipc::policy_client::Iox2Policy;
 use crate::policy::PolicyClient;
-use crate::render::{RenderOptions, Renderer};
+use crate::render::{RenderOptions, Renderer, RendererKind};
 use crate::sim::simulator::SimulatorConfig;
 
 /// Options of `bench ipc`.
@@ -184,8 +184,11 @@ fn closed_loop(assets: &Path, args: &IpcBenchArgs, service: &str) -> Result<(), 
         RenderOptions {
             size: Some(args.size),
             depth: false,
+            // The figures of benches/README.md were measured so.
+            kind: RendererKind::Flat,
         },
-    );
+    )
+    .map_err(|e| chain(&e))?;
     let out = tempfile::tempdir().map_err(|e| chain(&e))?;
     for replan in [1, args.horizon] {
         let config = EvalConfig {

@@ -5,16 +5,18 @@
 //! camera file, at each SIMD level asked.
 
 use clap::{Args, ValueEnum};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use super::parse_size;
 use crate::error::chain;
+use crate::pipeline::record_episode::SETTLE_FRAMES;
 use crate::render::splat::blend::Lanes;
 use crate::render::splat::synthetic;
 use crate::render::splat::{
     Backdrop, Camera, Gaussians, RenderSettings, StageTimes, read_ply, render_timed,
 };
+use crate::render::{RenderOptions, Renderer, RendererKind};
 use glam::Vec3;
 
 /// Options of `bench render`.
@@ -29,6 +31,15 @@ pub struct RenderBenchArgs {
     /// sphere twice, as a scan's surfaces do); both when absent.
     #[arg(long, value_enum)]
     scene: Option<Layout>,
+    /// A task's scene to render instead, as `generate` films it: its splat
+    /// assets, both cameras, frame after frame of its demonstration from
+    /// `--frame` (each timed frame is stepped first, untimed, so the
+    /// object's Gaussians follow its particles as in an episode).
+    #[arg(long, conflicts_with_all = ["splats", "gaussians", "scene"])]
+    task: Option<String>,
+    /// With `--task`: the demonstration's frame the timing starts at.
+    #[arg(long, requires = "task", default_value_t = 150)]
+    frame: usize,
     /// A 3DGS PLY to render instead (with `--camera`).
     #[arg(long, requires = "camera")]
     splats: Option<PathBuf>,
@@ -91,8 +102,95 @@ fn median(mut values: Vec<Duration>) -> Duration {
     values[values.len() / 2]
 }
 
+/// The median of each stage of `runs`, in milliseconds.
+fn stage_medians(runs: &[StageTimes]) -> [f64; 4] {
+    let stage =
+        |f: fn(&StageTimes) -> Duration| median(runs.iter().map(f).collect()).as_secs_f64() * 1e3;
+    [
+        stage(|t| t.projection),
+        stage(|t| t.binning),
+        stage(|t| t.sorting),
+        stage(|t| t.blending),
+    ]
+}
+
+/// `bench render --task`: both cameras of the task's scene, frame after frame.
+fn task_scene(assets: &Path, task_name: &str, args: &RenderBenchArgs) -> Result<(), String> {
+    let (task, demo, demo_file) = super::load_task_and_demo(assets, task_name, None)?;
+    let renderer = Renderer::new(
+        &task,
+        RenderOptions {
+            size: Some(args.size),
+            depth: false,
+            kind: RendererKind::Splat,
+        },
+    )
+    .map_err(|e| chain(&e))?;
+    let state = demo
+        .initial_state_for(&demo_file, &task.spec.name, &task.body)
+        .map_err(|e| chain(&e))?;
+    let commands = &demo.commands;
+    let frames = args.warmup + args.frames.max(1);
+    if args.frame + frames > commands.len() {
+        return Err(format!(
+            "--frame {} and {frames} frames run past the demonstration's {} frames",
+            args.frame,
+            commands.len()
+        ));
+    }
+    let (mut scene, mut simulator, mut carried) = super::render::scene_at(
+        &task,
+        state,
+        commands,
+        (SETTLE_FRAMES, args.frame),
+        &renderer,
+    )?;
+    let mut totals = Vec::new();
+    let mut cameras: [Vec<StageTimes>; 2] = [Vec::new(), Vec::new()];
+    for (i, command) in commands[args.frame..args.frame + frames].iter().enumerate() {
+        scene
+            .step(&mut simulator, command)
+            .map_err(|e| format!("command of frame {}: {e}", args.frame + i))?;
+        let started = std::time::Instant::now();
+        let (_, times) = renderer.render_timed(&mut carried, &scene);
+        if i >= args.warmup {
+            totals.push(started.elapsed());
+            let times = times.expect("a splat renderer times its stages");
+            for (k, t) in times.into_iter().enumerate() {
+                cameras[k].push(t);
+            }
+        }
+    }
+    let total = median(totals);
+    println!(
+        "task {} from frame {}: {} Gaussians, {}x{}, {} threads; per frame of both cameras (the object carried by its particles, the robot posed, two images):",
+        task.spec.name,
+        args.frame,
+        renderer.gaussians(),
+        args.size.0,
+        args.size.1,
+        rayon::current_num_threads()
+    );
+    println!(
+        "  {:.1} ms, {:.1} camera frames/s",
+        total.as_secs_f64() * 1e3,
+        2.0 / total.as_secs_f64()
+    );
+    println!(
+        "  camera  projection  binning  sorting  blending   (medians, ms; the cameras run side by side)"
+    );
+    for (name, runs) in ["front", "wrist"].iter().zip(&cameras) {
+        let [p, b, s, bl] = stage_medians(runs);
+        println!("  {name:<6}  {p:>10.1}  {b:>7.1}  {s:>7.1}  {bl:>8.1}");
+    }
+    Ok(())
+}
+
 /// Runs `bench render`.
-pub fn run(args: &RenderBenchArgs) -> Result<(), String> {
+pub fn run(assets: &Path, args: &RenderBenchArgs) -> Result<(), String> {
+    if let Some(task) = &args.task {
+        return task_scene(assets, task, args);
+    }
     let lanes = levels(args.lanes)?;
     let (width, height) = args.size;
     let mut scenes: Vec<(String, Gaussians, Camera)> = Vec::new();
@@ -135,31 +233,33 @@ pub fn run(args: &RenderBenchArgs) -> Result<(), String> {
     );
     for (name, gaussians, camera) in &scenes {
         for &level in &lanes {
-            let settings = RenderSettings { lanes: level };
+            let settings = RenderSettings {
+                lanes: level,
+                ..RenderSettings::default()
+            };
             let mut runs: Vec<(Duration, StageTimes)> = Vec::new();
             for i in 0..args.warmup + args.frames.max(1) {
                 let started = std::time::Instant::now();
                 let (_, times) =
-                    render_timed(gaussians, camera, Backdrop::Colour([0.0; 3]), settings)
+                    render_timed(&[gaussians], camera, Backdrop::Colour([0.0; 3]), settings)
                         .map_err(|e| chain(&e))?;
                 if i >= args.warmup {
                     runs.push((started.elapsed(), times));
                 }
             }
             let total = median(runs.iter().map(|r| r.0).collect());
-            let stage = |f: fn(&StageTimes) -> Duration| {
-                median(runs.iter().map(|r| f(&r.1)).collect()).as_secs_f64() * 1e3
-            };
+            let times: Vec<StageTimes> = runs.iter().map(|r| r.1).collect();
+            let [projection, binning, sorting, blending] = stage_medians(&times);
             println!(
                 "{name:<18}  {:>9}  {:<8}  {:>8.1}  {:>8.1}  {:>10.1}  {:>7.1}  {:>7.1}  {:>8.1}",
                 gaussians.len(),
                 format!("{level:?}").to_lowercase(),
                 1.0 / total.as_secs_f64(),
                 total.as_secs_f64() * 1e3,
-                stage(|t| t.projection),
-                stage(|t| t.binning),
-                stage(|t| t.sorting),
-                stage(|t| t.blending),
+                projection,
+                binning,
+                sorting,
+                blending,
             );
         }
     }

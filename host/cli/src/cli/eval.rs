@@ -15,9 +15,10 @@ use crate::eval::merge::merge_evaluations;
 use crate::eval::results::Summary;
 use crate::eval::states::load_states;
 use crate::eval::{EvalConfig, PolicyAddress, evaluate};
+use crate::names::Named;
 use crate::pipeline::perturb_run::Shard;
 use crate::pipeline::progress::Progress;
-use crate::render::Cameras;
+use crate::render::{Cameras, RendererKind};
 use crate::sim::integrator::IntegratorKind;
 use crate::sim::simulator::SimulatorConfig;
 
@@ -70,6 +71,11 @@ pub struct EvalArgs {
     /// state and the keypoints only).
     #[arg(long = flag::CAMERAS, value_parser = super::named_choice::named::<Cameras>(), default_value = "both")]
     cameras: Cameras,
+    /// How the images are drawn: `splat` (the task's 3D Gaussian splats,
+    /// the default where the task has splat assets) or `flat` (flat-shaded
+    /// boxes and balls, the default otherwise).
+    #[arg(long = flag::RENDERER, value_parser = super::named_choice::named::<RendererKind>())]
+    renderer: Option<RendererKind>,
     /// `rendered` (the frames as drawn) or `video` (each camera's frames
     /// through the H.264 encoder and decoder of `generate`'s videos and
     /// `train`'s reader, as a policy trained on them saw them).
@@ -118,7 +124,8 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     let states = load_states(&task, &args.states, &demo_file).map_err(|e| chain(&e))?;
     let episodes = args.episodes.unwrap_or(states.len() as u64);
     check_images(args.cameras, args.images)?;
-    let renderer = args.cameras.renderer(&task, args.size)?;
+    let kind = RendererKind::for_task(args.renderer, &task);
+    let renderer = args.cameras.renderer(&task, args.size, kind)?;
     let config = EvalConfig {
         policy,
         episodes,
@@ -136,10 +143,11 @@ pub fn run(assets: &std::path::Path, args: &EvalArgs) -> Result<(), String> {
     };
     let images = match &renderer {
         Some(r) => format!(
-            "{}x{} {} images",
+            "{}x{} {} images ({} renderer)",
             r.size().0,
             r.size().1,
-            args.images.name()
+            args.images.name(),
+            r.kind().name()
         ),
         None => "no images".into(),
     };

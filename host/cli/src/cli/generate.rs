@@ -20,7 +20,7 @@ use crate::pipeline::generate::{
 };
 use crate::pipeline::perturb::Source;
 use crate::pipeline::perturb_run::{Shard, check_count};
-use crate::render::Cameras;
+use crate::render::{Cameras, RendererKind};
 use crate::sim::simulator::SimulatorConfig;
 use crate::task::spec::Task;
 use deformgen_ipc_schemas::plugin::abi::PluginKind;
@@ -75,6 +75,11 @@ pub struct GenerateArgs {
     /// `both` (front and wrist videos) or `none` (state, action and keypoints only).
     #[arg(long = flag::CAMERAS, value_parser = super::named_choice::named::<Cameras>(), default_value = "both")]
     cameras: Cameras,
+    /// How the images are drawn: `splat` (the task's 3D Gaussian splats,
+    /// the default where the task has splat assets) or `flat` (flat-shaded
+    /// boxes and balls, the default otherwise).
+    #[arg(long = flag::RENDERER, value_parser = super::named_choice::named::<RendererKind>())]
+    renderer: Option<RendererKind>,
     /// Synthesis preset: ours (`default`), the paper's text (`paper`), the
     /// released code (`released`), or its warp at the tool centre (`yawonly`).
     #[arg(long = flag::PRESET, value_parser = super::named_choice::preset(), default_value = "default")]
@@ -247,6 +252,7 @@ pub(super) fn execute(
         formats: Format::parse_list(&args.format).map_err(|e| e.to_string())?,
         size: args.size,
         cameras: args.cameras,
+        renderer: RendererKind::for_task(args.renderer, &task),
         strategy: args.strategy.clone(),
         warp: args.warp.clone(),
         max_states: args.max_states,

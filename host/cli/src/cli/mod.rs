@@ -15,6 +15,7 @@ mod eval;
 mod experiment;
 mod fidelity;
 mod generate;
+mod make_splats;
 mod named_choice;
 mod perturb;
 mod plugin_host;
@@ -104,6 +105,8 @@ enum Command {
     Schemas,
     /// Render both cameras' images of a demonstration's frame to PNG.
     Render(render::RenderArgs),
+    /// Make a task's splat assets (3DGS PLYs) from its scene's geometry.
+    MakeSplats(make_splats::MakeSplatsArgs),
     /// Warp a trajectory from a source state to a target state with a warp plugin.
     Warp(warp::WarpArgs),
     /// Compare an integrator against the reference on hang, lift, drop, push, demo and perturb scenes.
@@ -226,6 +229,7 @@ pub fn main() -> ExitCode {
         Command::Analyze(args) => analyze::run(&args),
         Command::Warp(args) => warp::run(&assets, &args),
         Command::Render(args) => render::run(&assets, &args),
+        Command::MakeSplats(args) => make_splats::run(&assets, &args),
         Command::Generate(args) => generate::run(&assets, &args),
         Command::Merge(args) => generate::merge(&assets, &args),
         Command::Eval(args) => eval::run(&assets, &args),

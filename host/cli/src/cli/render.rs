@@ -11,9 +11,11 @@ use super::png::{write_depth_png, write_rgb_png};
 use crate::episode::scene::Scene;
 use crate::pipeline::record_episode::settle;
 use crate::render::raster::Image;
-use crate::render::{RenderOptions, Renderer};
+use crate::render::{RenderOptions, RenderState, Renderer, RendererKind};
+use crate::sim::body::ParticleState;
 use crate::sim::particle_file::{read_particles, read_trajectory};
 use crate::sim::simulator::{Simulator, SimulatorConfig};
+use crate::task::spec::Task;
 
 /// Options of `render`.
 #[derive(Debug, Args)]
@@ -52,6 +54,10 @@ pub struct RenderArgs {
     /// Image size WIDTHxHEIGHT (default: the cameras').
     #[arg(long, value_parser = parse_size)]
     size: Option<(usize, usize)>,
+    /// How the images are drawn: `splat` (the task's 3D Gaussian splats,
+    /// the default where the task has splat assets) or `flat`.
+    #[arg(long = crate::experiment::commands::flag::RENDERER, value_parser = super::named_choice::named::<RendererKind>(), conflicts_with = "splats")]
+    renderer: Option<RendererKind>,
     /// Also write each camera's depth as a 16-bit PNG in millimetres (0 where nothing is drawn).
     #[arg(long)]
     depth: bool,
@@ -63,6 +69,34 @@ pub struct RenderArgs {
 /// Writes `image` as a PNG file at `path`, atomically.
 fn write_png(path: &Path, image: &Image) -> Result<(), String> {
     write_rgb_png(path, (image.width, image.height), &image.rgb)
+}
+
+/// `task`'s scene from `state`, settled `settle_frames` frames under the
+/// first of `commands` and then stepped through its first `frame`, with
+/// `renderer`'s state carried along from the first (as an episode's images
+/// are); with the simulator, to go on.
+pub(super) fn scene_at(
+    task: &Task,
+    state: ParticleState,
+    commands: &[[f32; 8]],
+    (settle_frames, frame): (usize, usize),
+    renderer: &Renderer,
+) -> Result<(Scene, Simulator, RenderState), String> {
+    let mut scene = Scene::new(task, state).map_err(|e| chain(&e))?;
+    let mut simulator =
+        Simulator::new(SimulatorConfig::new(task.spec.integrator, 1)).map_err(|e| chain(&e))?;
+    if let Some(first) = commands.first() {
+        settle(&mut scene, &mut simulator, first, settle_frames)
+            .map_err(|(frame, e)| format!("settling frame {frame}: {e}"))?;
+    }
+    let mut carried = renderer.start(&scene).map_err(|e| chain(&e))?;
+    for (frame, command) in commands[..frame].iter().enumerate() {
+        scene
+            .step(&mut simulator, command)
+            .map_err(|e| format!("command of frame {frame}: {e}"))?;
+        renderer.follow(&mut carried, &scene);
+    }
+    Ok((scene, simulator, carried))
 }
 
 /// Runs `render`.
@@ -100,24 +134,23 @@ pub fn run(assets: &Path, args: &RenderArgs) -> Result<(), String> {
             .initial_state_for(&demo_file, &task.spec.name, &task.body)
             .map_err(|e| chain(&e))?,
     };
-    let mut scene = Scene::new(&task, state).map_err(|e| chain(&e))?;
-    let mut simulator =
-        Simulator::new(SimulatorConfig::new(task.spec.integrator, 1)).map_err(|e| chain(&e))?;
-    settle(&mut scene, &mut simulator, &commands[0], args.settle)
-        .map_err(|(frame, e)| format!("settling frame {frame}: {e}"))?;
-    for (frame, command) in commands[..args.frame].iter().enumerate() {
-        scene
-            .step(&mut simulator, command)
-            .map_err(|e| format!("command of frame {frame}: {e}"))?;
-    }
     let renderer = Renderer::new(
         &task,
         RenderOptions {
             size: args.size,
             depth: args.depth,
+            kind: RendererKind::for_task(args.renderer, &task),
         },
-    );
-    let images = renderer.render(&scene);
+    )
+    .map_err(|e| chain(&e))?;
+    let (scene, _, mut state) = scene_at(
+        &task,
+        state,
+        &commands,
+        (args.settle, args.frame),
+        &renderer,
+    )?;
+    let images = renderer.render(&mut state, &scene);
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     for (name, image) in [("front", &images.front), ("wrist", &images.wrist)] {

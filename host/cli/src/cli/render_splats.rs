@@ -21,7 +21,7 @@ pub fn run(
     let (gaussians, repairs) = read_ply(splats).map_err(|e| chain(&e))?;
     let camera = Camera::read(camera, size.0, size.1).map_err(|e| chain(&e))?;
     let image = render(
-        &gaussians,
+        &[&gaussians],
         &camera,
         Backdrop::Colour(background),
         RenderSettings::default(),

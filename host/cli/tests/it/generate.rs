@@ -74,6 +74,17 @@ fn datasets_read_back_with_the_users_tools_and_shards_or_a_top_up_give_the_same(
     assert!(printed.contains("3 of 3 episodes succeeded"), "{printed}");
     let figures = stats(&whole);
     assert_eq!(figures["synthesis_success_rate"], 1.0);
+    // The images are the task's splats (its default), and the datasets say so.
+    assert_eq!(figures["run"]["renderer"], "splat", "{figures}");
+    for format in ["lerobot-v3", "lerobot-v21"] {
+        let info = whole.join("train").join(format).join("meta/info.json");
+        let info: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(info).unwrap()).unwrap();
+        for camera in ["observation.images.front", "observation.images.wrist"] {
+            let renderer = &info["features"][camera]["info"]["video.renderer"];
+            assert_eq!(renderer, "splat", "{format} {camera}");
+        }
+    }
     let index = std::fs::read_to_string(whole.join("trajectories/index.jsonl")).unwrap();
     for line in index.lines() {
         let entry: serde_json::Value = serde_json::from_str(line).unwrap();
