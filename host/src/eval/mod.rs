@@ -25,7 +25,7 @@ use crate::io::atomic::write_atomically;
 use crate::ipc::policy_client::Iox2Policy;
 use crate::pipeline::perturb_run::Shard;
 use crate::policy::{PolicyClient, PolicyError};
-use crate::render::Renderer;
+use crate::render::{Renderer, RendererKind};
 use crate::robot::controller::IkRule;
 use crate::sim::body::ParticleState;
 use crate::sim::simulator::{Simulator, SimulatorConfig, SimulatorError};
@@ -370,7 +370,7 @@ pub fn evaluate(
     let summary = summarise(
         task,
         config,
-        renderer.is_some(),
+        renderer.map(Renderer::kind),
         &results,
         started.elapsed().as_secs_f64(),
         stopped.into_inner().unwrap_or(None),
@@ -396,7 +396,7 @@ fn unconnected(job: &RolloutJob, e: &PolicyError) -> EpisodeResult {
 fn summarise(
     task: &Task,
     config: &EvalConfig,
-    rendered: bool,
+    renderer: Option<RendererKind>,
     results: &[EpisodeResult],
     wall_s: f64,
     stopped: Option<String>,
@@ -408,7 +408,8 @@ fn summarise(
         replan: config.replan,
         max_frames: config.max_frames,
         protocol: config.protocol,
-        images: rendered.then_some(config.images),
+        images: renderer.is_some().then_some(config.images),
+        renderer,
         shard: (config.shard != Shard::ALL).then_some([config.shard.index, config.shard.count]),
     };
     Summary::of(head, results, wall_s, stopped)

@@ -78,6 +78,10 @@ pub struct RunHead {
     /// do earlier builds' summaries of runs without cameras.
     #[serde(default = "rendered_before_the_choice")]
     pub images: Option<super::images::ObservationImages>,
+    /// How the images were drawn: none without cameras, and not recorded
+    /// by summaries written before the choice existed (they were flat).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub renderer: Option<crate::render::RendererKind>,
     /// `[i, n]` when the run made only episodes e with e mod n = i (`eval
     /// --shard i/n`); absent for a whole run.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -53,6 +53,9 @@ pub struct GenerateBenchArgs {
     /// `both` or `none` (state, action and keypoints only: nothing rendered or encoded).
     #[arg(long, value_parser = super::named_choice::named::<crate::render::Cameras>(), default_value = "both")]
     cameras: crate::render::Cameras,
+    /// `splat` or `flat` (default: the task's, `splat` where it names splats).
+    #[arg(long, value_parser = super::named_choice::named::<crate::render::RendererKind>())]
+    renderer: Option<crate::render::RendererKind>,
     /// Folder of plugin libraries (default: the one holding this executable).
     #[arg(long, env = "DEFORMGEN_PLUGINS")]
     plugins: Option<std::path::PathBuf>,
@@ -585,6 +588,9 @@ fn generate_bench_row(
     }
     if args.cameras == crate::render::Cameras::None {
         words.extend(["--cameras", "none"]);
+    }
+    if let Some(renderer) = args.renderer {
+        words.extend(["--renderer", crate::names::Named::name(renderer)]);
     }
     let plugins = args.plugins.as_ref().map(|p| p.display().to_string());
     if let Some(p) = &plugins {

@@ -609,6 +609,12 @@ fn observations_carry_the_object_keypoints_with_images_or_without() {
             summary["images"], shown,
             "{cameras}: the summary names the images shown"
         );
+        // And how they were drawn: the rope's splats, its default.
+        let drawn = match cameras {
+            "both" => serde_json::json!("splat"),
+            _ => serde_json::Value::Null,
+        };
+        assert_eq!(summary["renderer"], drawn, "{cameras}");
         let mcap = out.path().join("rollouts/episode_000000.mcap");
         let checked = crate::common::run_python(
             "check_datasets.py",
