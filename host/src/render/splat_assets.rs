@@ -340,9 +340,33 @@ pub fn write_scene_splats(
 mod tests {
     use super::*;
 
+    /// Whether `a` and `b` hold the same Gaussians, to float rounding (the
+    /// system's maths library may round its last bit otherwise elsewhere).
+    fn same_gaussians(a: &Gaussians, b: &Gaussians) -> bool {
+        let close = |x: f32, y: f32| (x - y).abs() <= 1e-5 * (1.0 + x.abs().max(y.abs()));
+        let vectors = |x: &[Vec3], y: &[Vec3]| {
+            x.iter()
+                .zip(y)
+                .all(|(p, q)| (0..3).all(|k| close(p[k], q[k])))
+        };
+        a.len() == b.len()
+            && a.degree == b.degree
+            && vectors(&a.positions, &b.positions)
+            && vectors(&a.scales, &b.scales)
+            && a.rotations
+                .iter()
+                .zip(&b.rotations)
+                .all(|(p, q)| p.dot(*q).abs() > 1.0 - 1e-5)
+            && a.opacities
+                .iter()
+                .zip(&b.opacities)
+                .all(|(p, q)| close(*p, *q))
+            && a.sh.iter().zip(&b.sh).all(|(p, q)| close(*p, *q))
+    }
+
     /// `assets/splats/make.sh` made the bundled files: making them again
-    /// gives the same bytes, so an edit of the scene or of this file shows
-    /// until they are made anew.
+    /// gives the same Gaussians, so an edit of the scene or of this file
+    /// shows until they are made anew.
     #[test]
     fn the_bundled_splat_assets_are_what_make_splats_writes() {
         let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets");
@@ -354,7 +378,11 @@ mod tests {
             for (path, count) in write_scene_splats(&splats, out.path(), name).unwrap() {
                 let relative = path.strip_prefix(out.path()).unwrap();
                 let bundled = assets.join("splats").join(relative);
-                let same = std::fs::read(&bundled).ok() == Some(std::fs::read(&path).unwrap());
+                let read = |p: &Path| super::super::splat::read_ply(p).map(|(g, _)| g);
+                let same = match (read(&bundled), read(&path)) {
+                    (Ok(a), Ok(b)) => same_gaussians(&a, &b),
+                    _ => false,
+                };
                 assert!(
                     same,
                     "{} differs from what make-splats writes ({count} Gaussians): run assets/splats/make.sh",
