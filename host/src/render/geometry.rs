@@ -11,10 +11,8 @@ use crate::robot::controller::TOOL_OFFSET;
 use crate::sim::body::Body;
 use crate::task::spec::{Look, TaskSpec};
 
-/// The table top's colour.
-pub const TABLE_COLOUR: [f32; 3] = [0.62, 0.55, 0.47];
-/// The table top's thickness (metres).
-pub const TABLE_THICKNESS: f32 = 0.04;
+const TABLE_COLOUR: [f32; 3] = [0.62, 0.55, 0.47];
+const TABLE_THICKNESS: f32 = 0.04;
 const FIXTURE_COLOUR: [f32; 3] = [0.25, 0.45, 0.75];
 const ARM_COLOUR: [f32; 3] = [0.88, 0.88, 0.86];
 const FINGER_COLOUR: [f32; 3] = [0.2, 0.2, 0.22];
@@ -36,7 +34,19 @@ pub enum Surface {
     Finger,
 }
 
-/// A box: centre, unit axes (right-handed), half extents and colour.
+impl Surface {
+    /// Its flat colour, linear RGB in [0, 1].
+    pub fn colour(self) -> [f32; 3] {
+        match self {
+            Self::Table => TABLE_COLOUR,
+            Self::Fixture => FIXTURE_COLOUR,
+            Self::Arm => ARM_COLOUR,
+            Self::Finger => FINGER_COLOUR,
+        }
+    }
+}
+
+/// A box: centre, unit axes (right-handed), half extents and what it is made of.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cuboid {
     /// Centre, in the world.
@@ -45,25 +55,16 @@ pub struct Cuboid {
     pub axes: [Vec3; 3],
     /// Half extents along the axes.
     pub half: Vec3,
-    /// Linear RGB in [0, 1].
-    pub colour: [f32; 3],
-    /// What it is made of.
+    /// What it is made of (and so its colour).
     pub surface: Surface,
 }
 
 impl Cuboid {
     fn new(centre: Vec3, axes: [Vec3; 3], half: Vec3, surface: Surface) -> Self {
-        let colour = match surface {
-            Surface::Table => TABLE_COLOUR,
-            Surface::Fixture => FIXTURE_COLOUR,
-            Surface::Arm => ARM_COLOUR,
-            Surface::Finger => FINGER_COLOUR,
-        };
         Self {
             centre,
             axes,
             half,
-            colour,
             surface,
         }
     }
@@ -101,7 +102,8 @@ impl Cuboid {
 
     /// Its twelve triangles, faces pointing outwards.
     pub fn triangles(&self, out: &mut Vec<Triangle>) {
-        box_triangles(self.centre, self.axes, self.half, self.colour, out);
+        let colour = self.surface.colour();
+        box_triangles(self.centre, self.axes, self.half, colour, out);
     }
 }
 

@@ -94,15 +94,9 @@ impl Lighting {
     }
 }
 
-/// Covers `rect` with Gaussians of `material` (flat colour `base`) on a
-/// grid, lit by `light`'s sun as the flat renderer lights a face (baked).
-fn cover(
-    out: &mut Gaussians,
-    rect: &Rectangle,
-    material: Material,
-    base: [f32; 3],
-    light: Lighting,
-) {
+/// Covers `rect` with Gaussians of `material` on a grid, lit by `light`'s
+/// sun as the flat renderer lights a face (baked).
+fn cover(out: &mut Gaussians, rect: &Rectangle, material: Material, light: Lighting) {
     let step = spacing(material);
     let count = |half: f32| ((2.0 * half / step).ceil() as usize).max(1);
     let (nu, nv) = (count(rect.half.0), count(rect.half.1));
@@ -116,7 +110,7 @@ fn cover(
             let p = rect.centre
                 + rect.u * (-rect.half.0 + (a as f32 + 0.5) * du)
                 + rect.v * (-rect.half.1 + (b as f32 + 0.5) * dv);
-            let rgb = shade(colour(material, base, p), normal.dot(light.sun));
+            let rgb = shade(colour(material, p), normal.dot(light.sun));
             sh[..3].copy_from_slice(&dc_of_colour(rgb));
             if out.degree >= 1 {
                 // Seen along d, the degree-1 terms add sheen * (-d . normal).
@@ -154,7 +148,7 @@ fn cover_cuboid(out: &mut Gaussians, cuboid: &Cuboid, open_below: bool, light: L
                 half,
             };
             let material = Material::Solid(cuboid.surface);
-            cover(out, &rect, material, cuboid.colour, light);
+            cover(out, &rect, material, light);
         }
     }
 }
@@ -174,7 +168,7 @@ fn background(task: &Task) -> Gaussians {
         v: Vec3::Y,
         half,
     };
-    cover(&mut out, &rect, Material::Floor, [0.0; 3], light);
+    cover(&mut out, &rect, Material::Floor, light);
     let up = Vec3::Z * (0.5 * WALL_HEIGHT);
     let walls = [
         (-Vec3::X, Vec3::Y, Vec3::Z),
@@ -196,7 +190,7 @@ fn background(task: &Task) -> Gaussians {
             v,
             half: (along(u), along(v)),
         };
-        cover(&mut out, &rect, Material::Wall, [0.0; 3], light);
+        cover(&mut out, &rect, Material::Wall, light);
     }
     out
 }

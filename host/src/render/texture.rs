@@ -51,10 +51,11 @@ fn scaled(colour: [f32; 3], k: f32) -> [f32; 3] {
     colour.map(|c| (c * k).clamp(0.0, 1.0))
 }
 
-/// The colour of `material` (flat colour `base`) at world point `p`.
-pub fn colour(material: Material, base: [f32; 3], p: Vec3) -> [f32; 3] {
+/// The colour of `material` at point `p` (of the frame it is covered in).
+pub fn colour(material: Material, p: Vec3) -> [f32; 3] {
     match material {
         Material::Solid(Surface::Table) => {
+            let base = Surface::Table.colour();
             // Grain along x, rings bent by the noise.
             let rings = (p.y * 90.0 + 6.0 * noise(p, 0.12)).sin();
             scaled(base, 0.93 + 0.05 * rings + 0.08 * (noise(p, 0.02) - 0.5))
@@ -65,7 +66,7 @@ pub fn colour(material: Material, base: [f32; 3], p: Vec3) -> [f32; 3] {
             scaled([0.5, 0.5, 0.52], tile * (0.92 + 0.16 * noise(p, 0.1)))
         }
         Material::Wall => scaled([0.86, 0.85, 0.81], 0.95 + 0.08 * noise(p, 0.4)),
-        Material::Solid(_) => scaled(base, 0.96 + 0.08 * noise(p, 0.01)),
+        Material::Solid(surface) => scaled(surface.colour(), 0.96 + 0.08 * noise(p, 0.01)),
     }
 }
 
